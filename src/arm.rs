@@ -1,0 +1,136 @@
+//! The planar serial arm: link lengths, joint names and limits.
+//!
+//! This is plain data. It is built from a URDF (see [`crate::load_urdf`]) or directly
+//! with [`ArmModel::uniform`] for tests and the study's arm.
+
+use crate::error::Error;
+
+/// Position, velocity and effort limits of one revolute joint (SI units).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct JointLimits {
+    /// Lower position limit [rad].
+    pub lower: f64,
+    /// Upper position limit [rad].
+    pub upper: f64,
+    /// Velocity limit [rad/s], > 0.
+    pub velocity: f64,
+    /// Effort limit [N·m] (carried through from the URDF; the kinematic controllers ignore it).
+    pub effort: f64,
+}
+
+impl Default for JointLimits {
+    fn default() -> Self {
+        Self {
+            lower: -std::f64::consts::PI,
+            upper: std::f64::consts::PI,
+            velocity: 1.5,
+            effort: 10.0,
+        }
+    }
+}
+
+/// A planar serial arm of N revolute joints about +z, joint i at the end of link i−1.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ArmModel {
+    /// Name of the root link (the frame everything is expressed in).
+    pub base_frame: String,
+    /// Name of the tool frame at the end of the last link.
+    pub tool_frame: String,
+    /// Joint names, base to tip.
+    pub joint_names: Vec<String>,
+    /// Length of link i (from joint i to joint i+1, or the tool) [m].
+    pub link_lengths: Vec<f64>,
+    /// Limits of joint i.
+    pub limits: Vec<JointLimits>,
+}
+
+impl ArmModel {
+    /// An arm of `dof` joints with links of equal `length` and the given velocity limit.
+    ///
+    /// # Examples
+    /// ```
+    /// let arm = arm8r::ArmModel::uniform(8, 1.0, 1.5).unwrap();
+    /// assert_eq!(arm.dof(), 8);
+    /// assert_eq!(arm.reach(), 8.0);
+    /// assert_eq!(arm.joint_names[0], "joint1");
+    /// ```
+    pub fn uniform(dof: usize, length: f64, velocity_limit: f64) -> Result<Self, Error> {
+        let limits = JointLimits {
+            velocity: velocity_limit,
+            ..JointLimits::default()
+        };
+        Self::new(vec![length; dof], vec![limits; dof])
+    }
+
+    /// An arm with the given link lengths and joint limits, default frame and joint names
+    /// (`base_link`, `joint1..jointN`, `tool0`). Checks every number.
+    pub fn new(link_lengths: Vec<f64>, limits: Vec<JointLimits>) -> Result<Self, Error> {
+        let joint_names = (1..=link_lengths.len())
+            .map(|i| format!("joint{i}"))
+            .collect();
+        let arm = Self {
+            base_frame: "base_link".into(),
+            tool_frame: "tool0".into(),
+            joint_names,
+            link_lengths,
+            limits,
+        };
+        arm.validate()?;
+        Ok(arm)
+    }
+
+    /// Number of joints.
+    pub fn dof(&self) -> usize {
+        self.link_lengths.len()
+    }
+
+    /// Sum of the link lengths: the largest distance from the base the tool can reach.
+    pub fn reach(&self) -> f64 {
+        self.link_lengths.iter().sum()
+    }
+
+    /// Velocity limit of every joint, base to tip.
+    pub fn velocity_limits(&self) -> impl Iterator<Item = f64> + '_ {
+        self.limits.iter().map(|l| l.velocity)
+    }
+
+    /// Checks the model: at least two joints, positive finite lengths, sane limits.
+    pub fn validate(&self) -> Result<(), Error> {
+        let n = self.link_lengths.len();
+        if n < 2 {
+            return Err(Error::model(format!(
+                "the arm needs at least 2 joints, it has {n}"
+            )));
+        }
+        if self.limits.len() != n || self.joint_names.len() != n {
+            return Err(Error::model(format!(
+                "{n} links but {} joint names and {} limits",
+                self.joint_names.len(),
+                self.limits.len()
+            )));
+        }
+        for (i, &l) in self.link_lengths.iter().enumerate() {
+            if !(l.is_finite() && l > 0.0) {
+                return Err(Error::model(format!(
+                    "link {} length must be a positive finite number, got {l}",
+                    i + 1
+                )));
+            }
+        }
+        for (name, lim) in self.joint_names.iter().zip(&self.limits) {
+            if !(lim.lower.is_finite() && lim.upper.is_finite() && lim.lower < lim.upper) {
+                return Err(Error::model(format!(
+                    "joint {name}: position limits must be finite with lower < upper, got [{}, {}]",
+                    lim.lower, lim.upper
+                )));
+            }
+            if !(lim.velocity.is_finite() && lim.velocity > 0.0) {
+                return Err(Error::model(format!(
+                    "joint {name}: velocity limit must be positive and finite, got {}",
+                    lim.velocity
+                )));
+            }
+        }
+        Ok(())
+    }
+}

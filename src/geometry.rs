@@ -1,0 +1,230 @@
+//! Obstacles and the arm's closest point to each of them.
+
+use nalgebra::Vector2;
+
+use crate::kinematics::ArmPose;
+
+/// An obstacle in the arm's plane: a point (`radius = 0`, the study's model) or a disc.
+///
+/// Clearance is measured to the obstacle's surface; the avoidance task is active while the
+/// clearance is at most `influence` (the study's region of influence, ρ0).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Obstacle {
+    /// Centre [m].
+    pub center: Vector2<f64>,
+    /// Body radius [m]; 0 for a point obstacle.
+    pub radius: f64,
+    /// Distance from the surface within which the obstacle repels the arm [m].
+    pub influence: f64,
+    /// Velocity of the centre [m/s], for controllers that feed it forward.
+    pub velocity: Vector2<f64>,
+}
+
+impl Obstacle {
+    /// A point obstacle with an influence radius (the study's model).
+    ///
+    /// # Examples
+    /// ```
+    /// let o = arm8r::Obstacle::point(0.9, 1.8, 0.3);
+    /// assert_eq!(o.radius, 0.0);
+    /// ```
+    pub fn point(x: f64, y: f64, influence: f64) -> Self {
+        Self::disc(x, y, 0.0, influence)
+    }
+
+    /// A disc obstacle of body `radius`, repelling within `influence` of its surface.
+    pub fn disc(x: f64, y: f64, radius: f64, influence: f64) -> Self {
+        Self {
+            center: Vector2::new(x, y),
+            radius,
+            influence,
+            velocity: Vector2::zeros(),
+        }
+    }
+
+    /// Whether every number is finite and the radii are not negative.
+    pub fn is_valid(&self) -> bool {
+        self.center.iter().all(|v| v.is_finite())
+            && self.velocity.iter().all(|v| v.is_finite())
+            && self.radius.is_finite()
+            && self.radius >= 0.0
+            && self.influence.is_finite()
+            && self.influence >= 0.0
+    }
+}
+
+/// How the closest point on the arm is found.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ClosestPointMethod {
+    /// Exact projection of the obstacle centre onto every link segment.
+    Exact,
+    /// The study's sense.m: points every `dx` along each link, the nearest one wins
+    /// (first one on ties). Kept for reproducing the study.
+    Sampled {
+        /// Spacing of the samples along a link [m].
+        dx: f64,
+    },
+}
+
+/// The point of the arm closest to one obstacle.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ClosestPoint {
+    /// Link it lies on (0-based).
+    pub link: usize,
+    /// Distance along that link from its joint [m].
+    pub s: f64,
+    /// The point itself.
+    pub point: Vector2<f64>,
+    /// Distance from the obstacle's centre [m].
+    pub distance: f64,
+    /// Distance from the obstacle's surface (`distance − radius`), negative inside [m].
+    pub clearance: f64,
+    /// Unit vector from the obstacle's centre to the point: the direction that increases the
+    /// distance. Where the point coincides with the centre it is the link's left normal, so
+    /// it is always finite.
+    pub direction: Vector2<f64>,
+}
+
+/// The arm's closest point to `obstacle` in `pose`.
+///
+/// # Examples
+/// ```
+/// use arm8r::{ArmModel, ArmPose, forward_kinematics, closest_point, ClosestPointMethod, Obstacle};
+/// let arm = ArmModel::uniform(2, 1.0, 1.0).unwrap();
+/// let mut pose = ArmPose::new(2);
+/// forward_kinematics(&arm, &[0.0, 0.0], &mut pose);           // along +x
+/// let cp = closest_point(&pose, &Obstacle::point(1.5, 0.5, 0.3), ClosestPointMethod::Exact);
+/// assert_eq!(cp.link, 1);
+/// assert!((cp.s - 0.5).abs() < 1e-12 && (cp.distance - 0.5).abs() < 1e-12);
+/// ```
+pub fn closest_point(
+    pose: &ArmPose,
+    obstacle: &Obstacle,
+    method: ClosestPointMethod,
+) -> ClosestPoint {
+    let c = obstacle.center;
+    let mut best_link = 0;
+    let mut best_s = 0.0;
+    let mut best_d2 = f64::INFINITY;
+    for i in 0..pose.dof() {
+        let (a, b) = pose.link(i);
+        let ab = b - a;
+        let len2 = ab.norm_squared();
+        let len = len2.sqrt();
+        match method {
+            ClosestPointMethod::Exact => {
+                let t = if len2 > 0.0 {
+                    ((c - a).dot(&ab) / len2).clamp(0.0, 1.0)
+                } else {
+                    0.0
+                };
+                let d2 = (a + t * ab - c).norm_squared();
+                if d2 < best_d2 {
+                    best_d2 = d2;
+                    best_link = i;
+                    best_s = t * len;
+                }
+            }
+            ClosestPointMethod::Sampled { dx } => {
+                let count = (len / dx + 1e-9).floor() as usize;
+                // sense.m samples link 1 from its joint (s = 0), the others from s = dx.
+                let first = usize::from(i > 0);
+                let unit = if len > 0.0 { ab / len } else { ab };
+                for k in first..=count {
+                    let s = k as f64 * dx;
+                    let d2 = (a + s * unit - c).norm_squared();
+                    if d2 < best_d2 {
+                        best_d2 = d2;
+                        best_link = i;
+                        best_s = s;
+                    }
+                }
+            }
+        }
+    }
+    let point = pose.point_on_link(best_link, best_s);
+    let offset = point - c;
+    let distance = offset.norm();
+    let direction = if distance > 1e-12 {
+        offset / distance
+    } else {
+        let a = pose.angles[best_link];
+        Vector2::new(-a.sin(), a.cos())
+    };
+    ClosestPoint {
+        link: best_link,
+        s: best_s,
+        point,
+        distance,
+        clearance: distance - obstacle.radius,
+        direction,
+    }
+}
+
+/// The smallest clearance of the arm to any of `obstacles` (exact), `+∞` with none.
+pub fn min_clearance(pose: &ArmPose, obstacles: &[Obstacle]) -> f64 {
+    obstacles
+        .iter()
+        .map(|o| closest_point(pose, o, ClosestPointMethod::Exact).clearance)
+        .fold(f64::INFINITY, f64::min)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::arm::ArmModel;
+    use crate::kinematics::forward_kinematics;
+    use proptest::prelude::*;
+
+    proptest! {
+        #[test]
+        fn exact_closest_point_is_never_beaten_by_dense_samples(
+            q in prop::collection::vec(-3.2f64..3.2, 6),
+            ox in -6.0f64..6.0, oy in -6.0f64..6.0, r in 0.0f64..0.5,
+        ) {
+            let arm = ArmModel::new(vec![1.0, 0.6, 1.2, 0.8, 1.0, 0.5], vec![Default::default(); 6]).unwrap();
+            let mut pose = ArmPose::new(6);
+            forward_kinematics(&arm, &q, &mut pose);
+            let o = Obstacle::disc(ox, oy, r, 0.3);
+            let exact = closest_point(&pose, &o, ClosestPointMethod::Exact);
+            let dense = closest_point(&pose, &o, ClosestPointMethod::Sampled { dx: 1e-3 });
+            // Never farther than the samples, and the samples are within half a spacing.
+            prop_assert!(exact.distance <= dense.distance + 1e-12);
+            prop_assert!(dense.distance - exact.distance <= 1e-3);
+            // The reported point lies on the reported link and is at the reported distance.
+            prop_assert!(((exact.point - o.center).norm() - exact.distance).abs() < 1e-12);
+            prop_assert!((exact.clearance - (exact.distance - r)).abs() < 1e-12);
+            prop_assert!((exact.direction.norm() - 1.0).abs() < 1e-9);
+        }
+    }
+
+    #[test]
+    fn point_on_the_obstacle_gives_a_finite_unit_direction() {
+        let arm = ArmModel::uniform(2, 1.0, 1.0).unwrap();
+        let mut pose = ArmPose::new(2);
+        forward_kinematics(&arm, &[0.0, 0.0], &mut pose);
+        let cp = closest_point(
+            &pose,
+            &Obstacle::point(0.5, 0.0, 0.3),
+            ClosestPointMethod::Exact,
+        );
+        assert_eq!(cp.distance, 0.0);
+        assert!((cp.direction - Vector2::new(0.0, 1.0)).norm() < 1e-12);
+    }
+
+    #[test]
+    fn sampled_search_follows_sense_m_link_starts() {
+        // Two links along +x; the obstacle sits right above joint 2 (s = 1 on link 1 and
+        // s = 0 on link 2). sense.m never samples s = 0 on link 2, so link 1 wins the tie.
+        let arm = ArmModel::uniform(2, 1.0, 1.0).unwrap();
+        let mut pose = ArmPose::new(2);
+        forward_kinematics(&arm, &[0.0, 0.0], &mut pose);
+        let cp = closest_point(
+            &pose,
+            &Obstacle::point(1.0, 0.2, 0.3),
+            ClosestPointMethod::Sampled { dx: 0.01 },
+        );
+        assert_eq!(cp.link, 0);
+        assert!((cp.s - 1.0).abs() < 1e-9);
+    }
+}

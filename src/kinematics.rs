@@ -1,0 +1,197 @@
+//! Forward kinematics and analytic Jacobians of the planar arm.
+//!
+//! Everything writes into caller-owned buffers so a control step allocates nothing.
+
+use nalgebra::{Matrix2xX, Vector2};
+
+use crate::arm::ArmModel;
+
+/// Positions of every joint and the tool for one configuration.
+///
+/// `points[i]` is joint i+1 (`points[0]` the base joint at the origin), `points[N]` the tool.
+/// `angles[i]` is the absolute angle of link i (sum of q[0..=i]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ArmPose {
+    /// N+1 points: joint 1 (origin) .. joint N, then the tool.
+    pub points: Vec<Vector2<f64>>,
+    /// Absolute angle of each link [rad].
+    pub angles: Vec<f64>,
+}
+
+impl ArmPose {
+    /// A pose buffer for an arm of `dof` joints (all zero until [`forward_kinematics`] fills it).
+    pub fn new(dof: usize) -> Self {
+        Self {
+            points: vec![Vector2::zeros(); dof + 1],
+            angles: vec![0.0; dof],
+        }
+    }
+
+    /// Number of joints this pose describes.
+    pub fn dof(&self) -> usize {
+        self.angles.len()
+    }
+
+    /// The tool (end-effector) position.
+    pub fn tool(&self) -> Vector2<f64> {
+        self.points[self.angles.len()]
+    }
+
+    /// Start and end of link `i` (0-based).
+    pub fn link(&self, i: usize) -> (Vector2<f64>, Vector2<f64>) {
+        (self.points[i], self.points[i + 1])
+    }
+
+    /// The point at distance `s` along link `i` from its joint.
+    pub fn point_on_link(&self, i: usize, s: f64) -> Vector2<f64> {
+        let a = self.angles[i];
+        self.points[i] + s * Vector2::new(a.cos(), a.sin())
+    }
+}
+
+/// Fills `pose` with the joint and tool positions of configuration `q`.
+///
+/// # Examples
+/// ```
+/// use arm8r::{ArmModel, ArmPose, forward_kinematics};
+/// let arm = ArmModel::uniform(2, 1.0, 1.0).unwrap();
+/// let mut pose = ArmPose::new(2);
+/// forward_kinematics(&arm, &[std::f64::consts::FRAC_PI_2, 0.0], &mut pose);
+/// assert!((pose.tool() - nalgebra::Vector2::new(0.0, 2.0)).norm() < 1e-12);
+/// ```
+pub fn forward_kinematics(arm: &ArmModel, q: &[f64], pose: &mut ArmPose) {
+    let n = arm.dof();
+    debug_assert_eq!(q.len(), n);
+    debug_assert_eq!(pose.dof(), n);
+    let mut angle = 0.0;
+    let mut p = Vector2::zeros();
+    pose.points[0] = p;
+    for i in 0..n {
+        angle += q[i];
+        pose.angles[i] = angle;
+        p += arm.link_lengths[i] * Vector2::new(angle.cos(), angle.sin());
+        pose.points[i + 1] = p;
+    }
+}
+
+/// Writes into `jac` (2×N) the position Jacobian of the point at distance `s` along link
+/// `link` (0-based): column j is ẑ × (p − p_j) for the joints j ≤ `link` that move it, zero
+/// for the joints beyond. `link = N−1, s = l_N` is the end-effector Jacobian.
+///
+/// # Examples
+/// ```
+/// use arm8r::{ArmModel, ArmPose, forward_kinematics, point_jacobian};
+/// let arm = ArmModel::uniform(3, 1.0, 1.0).unwrap();
+/// let mut pose = ArmPose::new(3);
+/// forward_kinematics(&arm, &[0.0, 0.0, 0.0], &mut pose);
+/// let mut j = nalgebra::Matrix2xX::zeros(3);
+/// point_jacobian(&pose, 2, 1.0, &mut j);
+/// // Stretched along x: every joint moves the tip straight up by its lever arm.
+/// assert_eq!(j.row(1).iter().copied().collect::<Vec<_>>(), vec![3.0, 2.0, 1.0]);
+/// ```
+pub fn point_jacobian(pose: &ArmPose, link: usize, s: f64, jac: &mut Matrix2xX<f64>) {
+    let p = pose.point_on_link(link, s);
+    jacobian_of_point(pose, link, p, jac);
+}
+
+/// The end-effector (tool) position Jacobian, 2×N.
+pub fn tool_jacobian(pose: &ArmPose, jac: &mut Matrix2xX<f64>) {
+    let n = pose.dof();
+    jacobian_of_point(pose, n - 1, pose.tool(), jac);
+}
+
+/// Jacobian of a point `p` rigidly attached to link `link`.
+pub(crate) fn jacobian_of_point(
+    pose: &ArmPose,
+    link: usize,
+    p: Vector2<f64>,
+    jac: &mut Matrix2xX<f64>,
+) {
+    for j in 0..pose.dof() {
+        if j <= link {
+            let r = p - pose.points[j];
+            jac[(0, j)] = -r.y;
+            jac[(1, j)] = r.x;
+        } else {
+            jac[(0, j)] = 0.0;
+            jac[(1, j)] = 0.0;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn arm(lengths: Vec<f64>) -> ArmModel {
+        let n = lengths.len();
+        ArmModel::new(lengths, vec![Default::default(); n]).unwrap()
+    }
+
+    fn numeric_jacobian(arm: &ArmModel, q: &[f64], link: usize, s: f64) -> Matrix2xX<f64> {
+        let h = 1e-6;
+        let n = q.len();
+        let mut out = Matrix2xX::zeros(n);
+        let mut pose = ArmPose::new(n);
+        for j in 0..n {
+            let mut qp = q.to_vec();
+            qp[j] += h;
+            forward_kinematics(arm, &qp, &mut pose);
+            let plus = pose.point_on_link(link, s);
+            qp[j] -= 2.0 * h;
+            forward_kinematics(arm, &qp, &mut pose);
+            let minus = pose.point_on_link(link, s);
+            out.set_column(j, &((plus - minus) / (2.0 * h)));
+        }
+        out
+    }
+
+    #[test]
+    fn study_start_pose_matches_hand_computation() {
+        // q0 = [90 90 -90 90 -90 90 -90 0]°: up, left, up, left, up, left, up, up.
+        let a = arm(vec![1.0; 8]);
+        let q: Vec<f64> = [90., 90., -90., 90., -90., 90., -90., 0.]
+            .iter()
+            .map(|d: &f64| d.to_radians())
+            .collect();
+        let mut pose = ArmPose::new(8);
+        forward_kinematics(&a, &q, &mut pose);
+        assert!((pose.tool() - Vector2::new(-3.0, 5.0)).norm() < 1e-12);
+        assert!((pose.points[2] - Vector2::new(-1.0, 1.0)).norm() < 1e-12);
+    }
+
+    proptest! {
+        #[test]
+        fn jacobian_matches_central_differences(
+            lengths in prop::collection::vec(0.2f64..2.0, 2..10),
+            seed in prop::collection::vec(-3.2f64..3.2, 10),
+            link_frac in 0.0f64..1.0,
+            s_frac in 0.0f64..1.0,
+        ) {
+            let a = arm(lengths.clone());
+            let n = lengths.len();
+            let q = &seed[..n];
+            let link = ((link_frac * n as f64) as usize).min(n - 1);
+            let s = s_frac * lengths[link];
+            let mut pose = ArmPose::new(n);
+            forward_kinematics(&a, q, &mut pose);
+            let mut j = Matrix2xX::zeros(n);
+            point_jacobian(&pose, link, s, &mut j);
+            let num = numeric_jacobian(&a, q, link, s);
+            prop_assert!((j - num).amax() < 1e-6);
+        }
+
+        #[test]
+        fn tool_jacobian_is_last_link_end(q in prop::collection::vec(-3.2f64..3.2, 5)) {
+            let a = arm(vec![0.5, 1.0, 0.7, 1.3, 0.9]);
+            let mut pose = ArmPose::new(5);
+            forward_kinematics(&a, &q, &mut pose);
+            let mut j1 = Matrix2xX::zeros(5);
+            let mut j2 = Matrix2xX::zeros(5);
+            tool_jacobian(&pose, &mut j1);
+            point_jacobian(&pose, 4, 0.9, &mut j2);
+            prop_assert!((j1 - j2).amax() < 1e-12);
+        }
+    }
+}

@@ -1,0 +1,368 @@
+//! Pseudo-inverses of 2×N task Jacobians without forming N×N matrices.
+//!
+//! A 2×N matrix J is factored as J = L·Q (Gram–Schmidt on its two rows, L lower-triangular
+//! 2×2, Q with orthonormal rows), then L = U·Σ·Vᵀ in closed form. So J = U·Σ·W with
+//! W = Vᵀ·Q, and every product a controller needs (J⁺x, J⁺J z, J2·J1⁺, J2·(I − J1⁺J1)) costs
+//! O(N). Orthogonalising the rows directly, rather than eigen-decomposing J·Jᵀ, keeps the
+//! small singular value accurate to about ε·σ_max instead of √ε·σ_max.
+
+use nalgebra::{Matrix2, Matrix2xX, Vector2};
+
+/// How a task inverse is regularised.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Damping {
+    /// The Moore–Penrose pseudo-inverse: singular values below MATLAB's `pinv` tolerance
+    /// count as zero, all others are inverted exactly (the study's behaviour).
+    None,
+    /// Damped least squares with a fixed factor λ: σ/(σ² + λ²).
+    Constant(f64),
+    /// Damping that rises as the smallest singular value falls below `threshold`
+    /// (Nakamura & Hanafusa; Chiaverini 1997): λ² = (1 − (σ_min/threshold)²)·λ_max².
+    Adaptive {
+        /// σ below which damping starts.
+        threshold: f64,
+        /// Damping factor reached at σ_min = 0.
+        lambda_max: f64,
+    },
+}
+
+impl Damping {
+    /// The damping factor λ to use when the smallest singular value is `sigma_min`.
+    pub fn lambda(&self, sigma_min: f64) -> f64 {
+        match *self {
+            Damping::None => 0.0,
+            Damping::Constant(l) => l,
+            Damping::Adaptive {
+                threshold,
+                lambda_max,
+            } => {
+                if sigma_min >= threshold || threshold <= 0.0 {
+                    0.0
+                } else {
+                    let r = sigma_min / threshold;
+                    lambda_max * (1.0 - r * r).sqrt()
+                }
+            }
+        }
+    }
+}
+
+/// Closed-form SVD of a 2×2 matrix: `m = u · diag(s) · vᵀ`, `s[0] ≥ s[1] ≥ 0`.
+///
+/// # Examples
+/// ```
+/// let m = nalgebra::Matrix2::new(3.0, 1.0, -2.0, 0.5);
+/// let (u, s, v) = arm8r::svd2(&m);
+/// let back = u * nalgebra::Matrix2::from_diagonal(&s) * v.transpose();
+/// assert!((back - m).amax() < 1e-12);
+/// assert!(s[0] >= s[1] && s[1] >= 0.0);
+/// ```
+pub fn svd2(m: &Matrix2<f64>) -> (Matrix2<f64>, Vector2<f64>, Matrix2<f64>) {
+    let e = 0.5 * (m[(0, 0)] + m[(1, 1)]);
+    let f = 0.5 * (m[(0, 0)] - m[(1, 1)]);
+    let g = 0.5 * (m[(1, 0)] + m[(0, 1)]);
+    let h = 0.5 * (m[(1, 0)] - m[(0, 1)]);
+    let q = e.hypot(h);
+    let r = f.hypot(g);
+    let sx = q + r;
+    let sy = q - r;
+    let a1 = g.atan2(f);
+    let a2 = h.atan2(e);
+    let theta = 0.5 * (a2 - a1);
+    let phi = 0.5 * (a2 + a1);
+    let rot = |x: f64| Matrix2::new(x.cos(), -x.sin(), x.sin(), x.cos());
+    let mut u = rot(phi);
+    // m = R(φ)·diag(sx, sy)·R(θ), so V = R(θ)ᵀ.
+    let v = rot(theta).transpose();
+    if sy < 0.0 {
+        u[(0, 1)] = -u[(0, 1)];
+        u[(1, 1)] = -u[(1, 1)];
+    }
+    (u, Vector2::new(sx, sy.abs()), v)
+}
+
+/// The singular value decomposition of a 2×N matrix, held in reusable buffers.
+#[derive(Debug, Clone)]
+pub struct RowSvd {
+    u: Matrix2<f64>,
+    s: Vector2<f64>,
+    /// Right singular vectors as rows (2×N).
+    w: Matrix2xX<f64>,
+    tol: f64,
+}
+
+impl RowSvd {
+    /// Buffers for 2×`n` matrices.
+    pub fn new(n: usize) -> Self {
+        Self {
+            u: Matrix2::identity(),
+            s: Vector2::zeros(),
+            w: Matrix2xX::zeros(n),
+            tol: 0.0,
+        }
+    }
+
+    /// Decomposes `j` (2×N, N as given to [`RowSvd::new`]). Allocates nothing.
+    pub fn factor(&mut self, j: &Matrix2xX<f64>) {
+        let n = j.ncols();
+        debug_assert_eq!(n, self.w.ncols());
+        // Gram–Schmidt on the rows, with one re-orthogonalisation pass for accuracy.
+        let a2: f64 = (0..n).map(|c| j[(0, c)] * j[(0, c)]).sum();
+        let b2: f64 = (0..n).map(|c| j[(1, c)] * j[(1, c)]).sum();
+        let mut l = Matrix2::zeros();
+        // q rows live in self.w until V is known.
+        if a2 == 0.0 && b2 == 0.0 {
+            self.u = Matrix2::identity();
+            self.s = Vector2::zeros();
+            self.w.fill(0.0);
+            self.tol = 0.0;
+            return;
+        }
+        // Put the longer row first so the first normalisation is well conditioned.
+        let (first, second) = if a2 >= b2 { (0, 1) } else { (1, 0) };
+        let r11 = a2.max(b2).sqrt();
+        for c in 0..n {
+            self.w[(0, c)] = j[(first, c)] / r11;
+            self.w[(1, c)] = j[(second, c)];
+        }
+        let mut r21 = 0.0;
+        for _ in 0..2 {
+            let d: f64 = (0..n).map(|c| self.w[(0, c)] * self.w[(1, c)]).sum();
+            r21 += d;
+            for c in 0..n {
+                self.w[(1, c)] -= d * self.w[(0, c)];
+            }
+        }
+        let r22 = (0..n).map(|c| self.w[(1, c)].powi(2)).sum::<f64>().sqrt();
+        if r22 > 0.0 {
+            for c in 0..n {
+                self.w[(1, c)] /= r22;
+            }
+        }
+        // Rows of J in the original order: row `first` = r11·q1, row `second` = r21·q1 + r22·q2.
+        l[(first, 0)] = r11;
+        l[(second, 0)] = r21;
+        l[(second, 1)] = r22;
+        let (u, s, v) = svd2(&l);
+        // W = Vᵀ·Q.
+        let vt = v.transpose();
+        for c in 0..n {
+            let q0 = self.w[(0, c)];
+            let q1 = self.w[(1, c)];
+            self.w[(0, c)] = vt[(0, 0)] * q0 + vt[(0, 1)] * q1;
+            self.w[(1, c)] = vt[(1, 0)] * q0 + vt[(1, 1)] * q1;
+        }
+        self.u = u;
+        self.s = s;
+        // MATLAB/Octave pinv's default tolerance.
+        self.tol = (n.max(2) as f64) * f64::EPSILON * s[0];
+    }
+
+    /// The singular values, largest first.
+    pub fn singular_values(&self) -> Vector2<f64> {
+        self.s
+    }
+
+    /// The smallest singular value.
+    pub fn sigma_min(&self) -> f64 {
+        self.s[1]
+    }
+
+    /// Gain applied to singular direction k: 1/σ (pseudo-inverse) or σ/(σ²+λ²) (damped).
+    fn gain(&self, k: usize, lambda: f64) -> f64 {
+        let s = self.s[k];
+        if s <= self.tol {
+            0.0
+        } else if lambda == 0.0 {
+            1.0 / s
+        } else {
+            s / (s * s + lambda * lambda)
+        }
+    }
+
+    /// Whether singular direction k counts as non-zero (part of the row space).
+    fn in_rank(&self, k: usize) -> bool {
+        self.s[k] > self.tol
+    }
+
+    /// `out = J⁺·x` (or the damped inverse with factor `lambda`).
+    pub fn solve(&self, x: &Vector2<f64>, lambda: f64, out: &mut [f64]) {
+        let c0 = self.gain(0, lambda) * self.u.column(0).dot(x);
+        let c1 = self.gain(1, lambda) * self.u.column(1).dot(x);
+        for (i, o) in out.iter_mut().enumerate() {
+            *o = c0 * self.w[(0, i)] + c1 * self.w[(1, i)];
+        }
+    }
+
+    /// `out += scale · J⁺·x`.
+    pub fn solve_add(&self, x: &Vector2<f64>, lambda: f64, scale: f64, out: &mut [f64]) {
+        let c0 = scale * self.gain(0, lambda) * self.u.column(0).dot(x);
+        let c1 = scale * self.gain(1, lambda) * self.u.column(1).dot(x);
+        for (i, o) in out.iter_mut().enumerate() {
+            *o += c0 * self.w[(0, i)] + c1 * self.w[(1, i)];
+        }
+    }
+
+    /// `other · J⁺` (2×2) for another 2×N matrix `other` (e.g. J2·J1⁺).
+    pub fn right_multiply_inverse(&self, other: &Matrix2xX<f64>, lambda: f64) -> Matrix2<f64> {
+        let mut m = Matrix2::zeros();
+        for k in 0..2 {
+            let g = self.gain(k, lambda);
+            if g == 0.0 {
+                continue;
+            }
+            let ow = other * self.w.row(k).transpose();
+            m += g * ow * self.u.column(k).transpose();
+        }
+        m
+    }
+
+    /// `out = other · (I − J⁺J)`: `other` with the row space of J projected out.
+    pub fn project_rows_into_null_space(&self, other: &Matrix2xX<f64>, out: &mut Matrix2xX<f64>) {
+        out.copy_from(other);
+        let n = other.ncols();
+        for k in 0..2 {
+            if !self.in_rank(k) {
+                continue;
+            }
+            for r in 0..2 {
+                let d: f64 = (0..n).map(|c| other[(r, c)] * self.w[(k, c)]).sum();
+                for c in 0..n {
+                    out[(r, c)] -= d * self.w[(k, c)];
+                }
+            }
+        }
+    }
+
+    /// `z ← (I − J⁺J)·z`: removes from `z` every component J can see.
+    pub fn project_into_null_space(&self, z: &mut [f64]) {
+        for k in 0..2 {
+            if !self.in_rank(k) {
+                continue;
+            }
+            let d: f64 = z.iter().enumerate().map(|(c, v)| v * self.w[(k, c)]).sum();
+            for (c, v) in z.iter_mut().enumerate() {
+                *v -= d * self.w[(k, c)];
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::{DMatrix, DVector};
+    use proptest::prelude::*;
+
+    fn mat(n: usize, vals: &[f64]) -> Matrix2xX<f64> {
+        Matrix2xX::from_fn(n, |r, c| vals[r * n + c])
+    }
+
+    fn dense_pinv(j: &Matrix2xX<f64>) -> DMatrix<f64> {
+        let d = DMatrix::from_fn(2, j.ncols(), |r, c| j[(r, c)]);
+        d.pseudo_inverse(1e-12).unwrap()
+    }
+
+    proptest! {
+        #[test]
+        fn svd2_reconstructs(a in -5.0f64..5.0, b in -5.0f64..5.0, c in -5.0f64..5.0, d in -5.0f64..5.0) {
+            let m = Matrix2::new(a, b, c, d);
+            let (u, s, v) = svd2(&m);
+            prop_assert!((u * Matrix2::from_diagonal(&s) * v.transpose() - m).amax() < 1e-10);
+            prop_assert!((u.transpose() * u - Matrix2::identity()).amax() < 1e-12);
+            prop_assert!((v.transpose() * v - Matrix2::identity()).amax() < 1e-12);
+            prop_assert!(s[0] >= s[1] && s[1] >= 0.0);
+        }
+
+        #[test]
+        fn pseudo_inverse_matches_dense_svd(n in 2usize..12, vals in prop::collection::vec(-3.0f64..3.0, 24), x in -2.0f64..2.0, y in -2.0f64..2.0) {
+            let j = mat(n, &vals);
+            let mut svd = RowSvd::new(n);
+            svd.factor(&j);
+            let mut out = vec![0.0; n];
+            let rhs = Vector2::new(x, y);
+            svd.solve(&rhs, 0.0, &mut out);
+            let want = dense_pinv(&j) * DVector::from_column_slice(&[x, y]);
+            for i in 0..n { prop_assert!((out[i] - want[i]).abs() < 1e-8); }
+        }
+
+        #[test]
+        fn null_space_projection_is_invisible_to_the_task(n in 2usize..12, vals in prop::collection::vec(-3.0f64..3.0, 24), z in prop::collection::vec(-3.0f64..3.0, 12)) {
+            // J·(I − J⁺J)·z ≈ 0
+            let j = mat(n, &vals);
+            let mut svd = RowSvd::new(n);
+            svd.factor(&j);
+            let mut zz = z[..n].to_vec();
+            svd.project_into_null_space(&mut zz);
+            let jz = &j * DVector::from_column_slice(&zz);
+            prop_assert!(jz.amax() < 1e-9);
+        }
+
+        #[test]
+        fn rank_one_rows_are_handled(n in 2usize..10, row in prop::collection::vec(-3.0f64..3.0, 10), k in -2.0f64..2.0) {
+            // Second row a multiple of the first: rank 1, pinv must still match.
+            let mut vals = row[..n].to_vec();
+            vals.extend(row[..n].iter().map(|v| k * v));
+            let j = mat(n, &vals);
+            let mut svd = RowSvd::new(n);
+            svd.factor(&j);
+            let mut out = vec![0.0; n];
+            svd.solve(&Vector2::new(1.0, -0.5), 0.0, &mut out);
+            prop_assert!(out.iter().all(|v| v.is_finite()));
+            let want = dense_pinv(&j) * DVector::from_column_slice(&[1.0, -0.5]);
+            for i in 0..n { prop_assert!((out[i] - want[i]).abs() < 1e-6 * (1.0 + want[i].abs())); }
+        }
+
+        #[test]
+        fn damped_inverse_is_bounded(n in 2usize..10, vals in prop::collection::vec(-3.0f64..3.0, 20), lambda in 0.01f64..1.0) {
+            // ‖J#λ x‖ ≤ ‖x‖ / (2λ), since σ/(σ²+λ²) ≤ 1/(2λ).
+            let j = mat(n, &vals);
+            let mut svd = RowSvd::new(n);
+            svd.factor(&j);
+            let mut out = vec![0.0; n];
+            let x = Vector2::new(0.3, -0.7);
+            svd.solve(&x, lambda, &mut out);
+            let norm = out.iter().map(|v| v * v).sum::<f64>().sqrt();
+            prop_assert!(norm <= x.norm() / (2.0 * lambda) + 1e-12);
+        }
+    }
+
+    #[test]
+    fn null_space_products_agree_with_dense_algebra() {
+        let j1 = mat(4, &[1.0, 2.0, 0.5, -1.0, 0.0, 1.0, 3.0, 2.0]);
+        let j2 = mat(4, &[0.5, -1.0, 2.0, 1.0, 1.0, 1.0, 0.0, -2.0]);
+        let mut svd = RowSvd::new(4);
+        svd.factor(&j1);
+        let d1 = DMatrix::from_fn(2, 4, |r, c| j1[(r, c)]);
+        let d2 = DMatrix::from_fn(2, 4, |r, c| j2[(r, c)]);
+        let p = DMatrix::identity(4, 4) - dense_pinv(&j1) * &d1;
+        let mut out = Matrix2xX::zeros(4);
+        svd.project_rows_into_null_space(&j2, &mut out);
+        let want = &d2 * p;
+        assert!((DMatrix::from_fn(2, 4, |r, c| out[(r, c)]) - want).amax() < 1e-10);
+        let m = svd.right_multiply_inverse(&j2, 0.0);
+        let want = &d2 * dense_pinv(&j1);
+        assert!((DMatrix::from_fn(2, 2, |r, c| m[(r, c)]) - want).amax() < 1e-10);
+    }
+
+    #[test]
+    fn zero_matrix_has_zero_inverse() {
+        let mut svd = RowSvd::new(3);
+        svd.factor(&Matrix2xX::zeros(3));
+        let mut out = vec![1.0; 3];
+        svd.solve(&Vector2::new(1.0, 1.0), 0.0, &mut out);
+        assert_eq!(out, vec![0.0; 3]);
+        assert_eq!(svd.sigma_min(), 0.0);
+    }
+
+    #[test]
+    fn adaptive_damping_rises_as_sigma_falls() {
+        let d = Damping::Adaptive {
+            threshold: 0.1,
+            lambda_max: 0.05,
+        };
+        assert_eq!(d.lambda(0.2), 0.0);
+        assert!(d.lambda(0.05) > 0.0 && d.lambda(0.05) < d.lambda(0.01));
+        assert!((d.lambda(0.0) - 0.05).abs() < 1e-15);
+    }
+}
