@@ -66,10 +66,10 @@ pub fn forward_kinematics(arm: &ArmModel, q: &[f64], pose: &mut ArmPose) {
     let mut angle = 0.0;
     let mut p = Vector2::zeros();
     pose.points[0] = p;
-    for i in 0..n {
-        angle += q[i];
+    for (i, (&qi, &len)) in q.iter().zip(&arm.link_lengths).enumerate() {
+        angle += qi;
         pose.angles[i] = angle;
-        p += arm.link_lengths[i] * Vector2::new(angle.cos(), angle.sin());
+        p += len * Vector2::new(angle.cos(), angle.sin());
         pose.points[i + 1] = p;
     }
 }

@@ -17,3 +17,17 @@ pub use error::Error;
 pub use geometry::{closest_point, min_clearance, ClosestPoint, ClosestPointMethod, Obstacle};
 pub use kinematics::{forward_kinematics, point_jacobian, tool_jacobian, ArmPose};
 pub use linalg::{svd2, Damping, RowSvd};
+mod config;
+mod controller;
+
+pub use config::{
+    study_start_pose, Mode, NodeSettings, ParamSpec, ParamValue, Params, Settings, CONTROLLERS,
+    NODE_DEFAULT_YAML,
+};
+pub use controller::{
+    limit_velocity, Alpha1, Apf, ApfConfig, ControlInput, Controller, ControllerReport, Pipeline,
+    QpConfig, Sensed, SpeedProfile, SrConfig, StatusCode, StepReport, Tprr, TprrConfig,
+};
+mod sim;
+
+pub use sim::{simulate, Scenario, SimOptions, SimRun, SimSummary, StepRecord};

@@ -1,0 +1,19 @@
+# The node's embedded default scenario (`cargo run --release` with no arguments):
+# the study's arm, start pose, goal and obstacle, with physical speeds fast enough to
+# watch: the arm starts moving at once and reaches the goal in about 15 s at 100 Hz.
+arm8r:
+  ros__parameters:
+    controller: tprr
+    rate_hz: 100.0
+    eps: 0.001
+    goal: [3.0, 1.0]
+    obstacles: [0.9, 1.8, 0.0]
+    influence_radius: 0.3
+    tprr:
+      alpha1_mode: constant
+      alpha1: 1.0
+      alpha2: 1.0
+      eps_p: 0.01
+      vmin: 0.01
+      vmax: 0.5
+      lambda_p: 50.0

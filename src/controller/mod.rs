@@ -1,0 +1,112 @@
+//! Controllers: given the joint state, the goal and the obstacles, a joint velocity q̇.
+//!
+//! Every controller implements [`Controller`] over the same [`Sensed`] data (forward
+//! kinematics, the end-effector Jacobian and its SVD, the closest point to each obstacle),
+//! which the [`Pipeline`] computes once per step. The pipeline then guards the output: no
+//! NaN or infinity ever leaves it, joints stay inside their position limits, and q̇ is
+//! scaled uniformly so no joint exceeds its velocity limit.
+
+mod apf;
+mod pipeline;
+mod qp;
+mod status;
+mod tprr;
+
+pub use apf::{Apf, ApfConfig};
+pub use pipeline::{limit_velocity, Pipeline};
+pub use qp::QpConfig;
+pub use status::{StatusCode, StepReport};
+pub use tprr::{Alpha1, SpeedProfile, SrConfig, Tprr, TprrConfig};
+
+use nalgebra::{Matrix2xX, Vector2};
+
+use crate::geometry::{ClosestPoint, Obstacle};
+use crate::kinematics::ArmPose;
+use crate::linalg::RowSvd;
+
+/// What a controller is asked about at one step.
+#[derive(Debug, Clone, Copy)]
+pub struct ControlInput<'a> {
+    /// Joint positions [rad].
+    pub q: &'a [f64],
+    /// End-effector goal [m].
+    pub goal: Vector2<f64>,
+    /// Obstacles, each with its influence distance.
+    pub obstacles: &'a [Obstacle],
+    /// Control period [s].
+    pub dt: f64,
+}
+
+/// What the pipeline has sensed of the arm at this step, shared by every controller.
+#[derive(Debug, Clone)]
+pub struct Sensed {
+    /// Joint and tool positions.
+    pub pose: ArmPose,
+    /// End-effector position Jacobian (2×N).
+    pub j1: Matrix2xX<f64>,
+    /// SVD of `j1`.
+    pub j1_svd: RowSvd,
+    /// Closest point of the arm to each obstacle, in input order.
+    pub closest: Vec<ClosestPoint>,
+    /// `goal − tool`.
+    pub goal_offset: Vector2<f64>,
+}
+
+impl Sensed {
+    /// Buffers for an arm of `dof` joints.
+    pub fn new(dof: usize) -> Self {
+        Self {
+            pose: ArmPose::new(dof),
+            j1: Matrix2xX::zeros(dof),
+            j1_svd: RowSvd::new(dof),
+            closest: Vec::with_capacity(16),
+            goal_offset: Vector2::zeros(),
+        }
+    }
+
+    /// The end-effector's distance from the goal [m].
+    pub fn goal_error(&self) -> f64 {
+        self.goal_offset.norm()
+    }
+
+    /// The obstacles whose influence region the arm is in, as indices.
+    pub fn active<'a>(&'a self, obstacles: &'a [Obstacle]) -> impl Iterator<Item = usize> + 'a {
+        (0..self.closest.len())
+            .filter(move |&k| self.closest[k].clearance <= obstacles[k].influence)
+    }
+
+    /// The active obstacle with the smallest clearance.
+    pub fn nearest_active(&self, obstacles: &[Obstacle]) -> Option<usize> {
+        self.active(obstacles).min_by(|&a, &b| {
+            self.closest[a]
+                .clearance
+                .total_cmp(&self.closest[b].clearance)
+        })
+    }
+}
+
+/// What a controller says about its own step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ControllerReport {
+    /// Whether an avoidance task or repulsion acted.
+    pub avoidance_active: bool,
+    /// The smallest singular value the controller inverted (J1, or the projected J2 if
+    /// smaller), for "near singularity" reports.
+    pub sigma_min: f64,
+    /// The controller could not solve this step and returned zero velocity.
+    pub failed: bool,
+}
+
+/// A velocity-level controller.
+pub trait Controller: Send {
+    /// The name it is selected by.
+    fn name(&self) -> &'static str;
+
+    /// Writes q̇ for this step into `qdot` (length N). Must not allocate.
+    fn compute(
+        &mut self,
+        input: &ControlInput<'_>,
+        sensed: &Sensed,
+        qdot: &mut [f64],
+    ) -> ControllerReport;
+}

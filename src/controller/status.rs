@@ -1,0 +1,93 @@
+//! Why the arm moves as it does, in the manner of MoveIt Servo's status codes: a code for
+//! programs and a sentence for people.
+
+/// The most important condition of a control step.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum StatusCode {
+    /// Moving toward the goal, nothing in the way.
+    Ok,
+    /// The end effector is within ε of the goal.
+    GoalReached,
+    /// The goal lies outside the arm's workspace; the arm stretches toward it.
+    UnreachableGoal,
+    /// An obstacle is inside its influence region; the avoidance task is acting.
+    AvoidingObstacle,
+    /// The end-effector Jacobian is close to losing rank; motion is damped or erratic.
+    NearSingularity,
+    /// A joint is at its position limit (less the margin) and was held there.
+    JointLimit,
+    /// q̇ was scaled down so no joint exceeds its velocity limit.
+    VelocityLimited,
+    /// No fresh joint state (external mode): zero velocity is commanded.
+    StaleState,
+    /// Input contained NaN or infinity: zero velocity is commanded.
+    InvalidInput,
+    /// The controller's solver failed: zero velocity is commanded.
+    SolverFailure,
+}
+
+impl StatusCode {
+    /// Stable numeric code.
+    pub fn code(&self) -> i32 {
+        match self {
+            StatusCode::Ok => 0,
+            StatusCode::GoalReached => 1,
+            StatusCode::UnreachableGoal => 2,
+            StatusCode::AvoidingObstacle => 3,
+            StatusCode::NearSingularity => 4,
+            StatusCode::JointLimit => 5,
+            StatusCode::VelocityLimited => 6,
+            StatusCode::StaleState => 7,
+            StatusCode::InvalidInput => 8,
+            StatusCode::SolverFailure => 9,
+        }
+    }
+
+    /// diagnostic_msgs/DiagnosticStatus level: 0 OK, 1 WARN, 2 ERROR.
+    pub fn level(&self) -> u8 {
+        match self {
+            StatusCode::Ok | StatusCode::GoalReached | StatusCode::AvoidingObstacle => 0,
+            StatusCode::UnreachableGoal
+            | StatusCode::NearSingularity
+            | StatusCode::JointLimit
+            | StatusCode::VelocityLimited => 1,
+            StatusCode::StaleState | StatusCode::InvalidInput | StatusCode::SolverFailure => 2,
+        }
+    }
+
+    /// A sentence for people.
+    pub fn text(&self) -> &'static str {
+        match self {
+            StatusCode::Ok => "moving to the goal",
+            StatusCode::GoalReached => "goal reached",
+            StatusCode::UnreachableGoal => "goal out of reach: stretching toward it",
+            StatusCode::AvoidingObstacle => "avoiding an obstacle",
+            StatusCode::NearSingularity => "near a singularity: motion damped",
+            StatusCode::JointLimit => "a joint is at its position limit",
+            StatusCode::VelocityLimited => "slowed to respect joint velocity limits",
+            StatusCode::StaleState => "joint state is stale: commanding zero velocity",
+            StatusCode::InvalidInput => "invalid input (NaN or infinity): commanding zero velocity",
+            StatusCode::SolverFailure => "controller failed: commanding zero velocity",
+        }
+    }
+}
+
+/// What one pipeline step did.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepReport {
+    /// End-effector distance from the goal before the step [m].
+    pub goal_error: f64,
+    /// Smallest clearance to any obstacle's surface (exact or as configured) [m]; ∞ without obstacles.
+    pub min_clearance: f64,
+    /// Index of the obstacle with the smallest clearance.
+    pub nearest_obstacle: Option<usize>,
+    /// Whether the avoidance acted.
+    pub avoidance_active: bool,
+    /// Smallest singular value of the end-effector Jacobian (or of the projected
+    /// avoidance Jacobian, where that is smaller and in use).
+    pub sigma_min: f64,
+    /// Factor q̇ was scaled by for the velocity limits (1: not scaled).
+    pub velocity_scale: f64,
+    /// The most important condition.
+    pub status: StatusCode,
+}

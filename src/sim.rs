@@ -1,0 +1,272 @@
+//! Kinematic simulation: q ← q + q̇·dt, as the study's driver.m runs it.
+
+use std::time::Instant;
+
+use nalgebra::Vector2;
+use serde::Serialize;
+
+use crate::arm::ArmModel;
+use crate::config::Settings;
+use crate::controller::{ControlInput, Pipeline};
+use crate::error::Error;
+use crate::geometry::{min_clearance, Obstacle};
+use crate::kinematics::{forward_kinematics, ArmPose};
+
+/// Where a run starts and what it aims for.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Scenario {
+    /// Start configuration [rad].
+    pub q0: Vec<f64>,
+    /// End-effector goal [m].
+    pub goal: Vector2<f64>,
+    /// Obstacles.
+    pub obstacles: Vec<Obstacle>,
+}
+
+impl Scenario {
+    /// The scenario of a settings table, checked against the arm: NaN or infinity anywhere
+    /// is an error naming the field.
+    pub fn from_settings(arm: &ArmModel, s: &Settings) -> Result<Self, Error> {
+        let sc = Self {
+            q0: s.initial_positions.clone(),
+            goal: s.goal,
+            obstacles: s.obstacles.clone(),
+        };
+        sc.validate(arm)?;
+        Ok(sc)
+    }
+
+    /// Checks sizes and that every number is finite.
+    pub fn validate(&self, arm: &ArmModel) -> Result<(), Error> {
+        if self.q0.len() != arm.dof() {
+            return Err(Error::input(
+                "initial_positions",
+                format!(
+                    "the arm has {} joints, got {} positions",
+                    arm.dof(),
+                    self.q0.len()
+                ),
+            ));
+        }
+        if let Some((i, v)) = self.q0.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+            return Err(Error::input(
+                "initial_positions",
+                format!("element {i} is {v}"),
+            ));
+        }
+        if !(self.goal.x.is_finite() && self.goal.y.is_finite()) {
+            return Err(Error::input(
+                "goal",
+                format!("must be finite, got [{}, {}]", self.goal.x, self.goal.y),
+            ));
+        }
+        if let Some(i) = self.obstacles.iter().position(|o| !o.is_valid()) {
+            return Err(Error::input(
+                "obstacles",
+                format!(
+                    "obstacle {i} has a non-finite or negative number: {:?}",
+                    self.obstacles[i]
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    /// Whether the goal lies outside the annulus the arm can reach.
+    pub fn goal_out_of_reach(&self, arm: &ArmModel) -> bool {
+        let longest = arm.link_lengths.iter().cloned().fold(0.0, f64::max);
+        let inner = (2.0 * longest - arm.reach()).max(0.0);
+        let r = self.goal.norm();
+        r > arm.reach() || r < inner
+    }
+}
+
+/// When a run stops.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SimOptions {
+    /// Time step [s].
+    pub dt: f64,
+    /// Goal tolerance [m].
+    pub eps: f64,
+    /// Step budget.
+    pub max_steps: usize,
+    /// Keep every configuration and a row per step.
+    pub record: bool,
+}
+
+impl SimOptions {
+    /// The options of a settings table.
+    pub fn from_settings(s: &Settings, record: bool) -> Self {
+        Self {
+            dt: s.dt,
+            eps: s.eps,
+            max_steps: s.max_steps,
+            record,
+        }
+    }
+}
+
+/// One row of a recorded run (the state a step starts from).
+#[derive(Debug, Clone, PartialEq)]
+pub struct StepRecord {
+    /// Step index, from 0.
+    pub step: usize,
+    /// Time [s].
+    pub t: f64,
+    /// Joint positions [rad].
+    pub q: Vec<f64>,
+    /// End-effector position.
+    pub ee: Vector2<f64>,
+    /// The arm's closest point to the nearest obstacle (NaN without obstacles).
+    pub cp: Vector2<f64>,
+    /// Its clearance (∞ without obstacles).
+    pub clearance: f64,
+    /// End-effector distance from the goal.
+    pub error: f64,
+}
+
+/// The figures of one run.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SimSummary {
+    /// Controller name.
+    pub controller: String,
+    /// The goal error fell below ε within the step budget.
+    pub converged: bool,
+    /// Steps taken (the study's "convergence time" with dt = 1).
+    pub steps: usize,
+    /// Simulated time [s].
+    pub sim_time: f64,
+    /// End-effector distance from the goal at the end [m].
+    pub final_error: f64,
+    /// Smallest clearance over every configuration visited (exact) [m]; null without obstacles.
+    pub min_clearance: f64,
+    /// Clearance at the end (exact) [m].
+    pub final_clearance: f64,
+    /// Largest ‖Δq‖ of one step [rad].
+    pub max_dq_norm: f64,
+    /// Largest |Δq_i| of one joint in one step [rad].
+    pub max_joint_step: f64,
+    /// The goal was outside the arm's reach.
+    pub goal_out_of_reach: bool,
+    /// Mean wall-clock cost of one control step [µs].
+    pub mean_step_us: f64,
+}
+
+/// A run: its summary and, if recorded, its trajectory.
+#[derive(Debug, Clone)]
+pub struct SimRun {
+    /// The figures.
+    pub summary: SimSummary,
+    /// q at every step, the final configuration included (empty unless recorded).
+    pub trajectory: Vec<Vec<f64>>,
+    /// One row per step (empty unless recorded).
+    pub records: Vec<StepRecord>,
+}
+
+/// Runs `pipeline` on `scenario` until the goal error is below ε or the budget is spent.
+///
+/// As in the study's driver, each step tests the error of the configuration it starts
+/// from and still applies its q̇; the run stops after the first step that started within ε.
+///
+/// # Examples
+/// ```
+/// use arm8r::{simulate, ArmModel, Params, Pipeline, Scenario, SimOptions};
+/// let arm = ArmModel::uniform(8, 1.0, 1.5).unwrap();
+/// let p = Params::new();
+/// let mut pipeline = Pipeline::new(&arm, p.settings()).unwrap();
+/// let scenario = Scenario::from_settings(&arm, p.settings()).unwrap();
+/// let run = simulate(&arm, &mut pipeline, &scenario, SimOptions::from_settings(p.settings(), false));
+/// assert!(run.summary.converged);
+/// assert!(run.summary.final_error < 0.01);
+/// ```
+pub fn simulate(
+    arm: &ArmModel,
+    pipeline: &mut Pipeline,
+    scenario: &Scenario,
+    opts: SimOptions,
+) -> SimRun {
+    let n = arm.dof();
+    let mut q = scenario.q0.clone();
+    let mut qdot = vec![0.0; n];
+    let mut pose = ArmPose::new(n);
+    let mut trajectory = Vec::new();
+    let mut records = Vec::new();
+    let mut min_clear = f64::INFINITY;
+    let mut max_dq_norm: f64 = 0.0;
+    let mut max_joint_step: f64 = 0.0;
+    let mut converged = false;
+    let mut steps = 0;
+    let mut step_time = 0.0;
+    while steps < opts.max_steps {
+        let input = ControlInput {
+            q: &q,
+            goal: scenario.goal,
+            obstacles: &scenario.obstacles,
+            dt: opts.dt,
+        };
+        let started = Instant::now();
+        let report = pipeline.step(&input, &mut qdot);
+        step_time += started.elapsed().as_secs_f64();
+        forward_kinematics(arm, &q, &mut pose);
+        min_clear = min_clear.min(min_clearance(&pose, &scenario.obstacles));
+        if opts.record {
+            let (cp, clearance) = match report.nearest_obstacle {
+                Some(k) => {
+                    let c = pipeline.closest_points()[k];
+                    (c.point, c.clearance)
+                }
+                None => (Vector2::new(f64::NAN, f64::NAN), f64::INFINITY),
+            };
+            trajectory.push(q.clone());
+            records.push(StepRecord {
+                step: steps,
+                t: steps as f64 * opts.dt,
+                q: q.clone(),
+                ee: pose.tool(),
+                cp,
+                clearance,
+                error: report.goal_error,
+            });
+        }
+        let mut norm2 = 0.0;
+        for (qi, v) in q.iter_mut().zip(&qdot) {
+            let dq = v * opts.dt;
+            *qi += dq;
+            norm2 += dq * dq;
+            max_joint_step = max_joint_step.max(dq.abs());
+        }
+        max_dq_norm = max_dq_norm.max(norm2.sqrt());
+        steps += 1;
+        if report.goal_error <= opts.eps {
+            converged = true;
+            break;
+        }
+    }
+    forward_kinematics(arm, &q, &mut pose);
+    let final_clearance = min_clearance(&pose, &scenario.obstacles);
+    min_clear = min_clear.min(final_clearance);
+    if opts.record {
+        trajectory.push(q.clone());
+    }
+    SimRun {
+        summary: SimSummary {
+            controller: pipeline.controller_name().to_string(),
+            converged,
+            steps,
+            sim_time: steps as f64 * opts.dt,
+            final_error: (scenario.goal - pose.tool()).norm(),
+            min_clearance: min_clear,
+            final_clearance,
+            max_dq_norm,
+            max_joint_step,
+            goal_out_of_reach: scenario.goal_out_of_reach(arm),
+            mean_step_us: if steps > 0 {
+                1e6 * step_time / steps as f64
+            } else {
+                0.0
+            },
+        },
+        trajectory,
+        records,
+    }
+}
