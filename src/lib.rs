@@ -4,22 +4,20 @@
 //! while keeping every link away from obstacles, as a ROS 2 node.
 //!
 //! The math core (arm model, kinematics, geometry, controllers, simulation) is pure Rust
-//! over plain data with no ROS or tokio dependency; [`node`] is the thin ROS 2 shell.
+//! over plain data with no ROS or tokio dependency; the `node` module is the thin ROS 2
+//! shell around it.
 
 mod arm;
+mod config;
+mod controller;
 mod error;
 mod geometry;
 mod kinematics;
 mod linalg;
+mod sim;
+mod urdf;
 
 pub use arm::{ArmModel, JointLimits};
-pub use error::Error;
-pub use geometry::{closest_point, min_clearance, ClosestPoint, ClosestPointMethod, Obstacle};
-pub use kinematics::{forward_kinematics, point_jacobian, tool_jacobian, ArmPose};
-pub use linalg::{svd2, Damping, RowSvd};
-mod config;
-mod controller;
-
 pub use config::{
     study_start_pose, Mode, NodeSettings, ParamSpec, ParamValue, Params, Settings, CONTROLLERS,
     NODE_DEFAULT_YAML,
@@ -28,6 +26,9 @@ pub use controller::{
     limit_velocity, Alpha1, Apf, ApfConfig, ControlInput, Controller, ControllerReport, Pipeline,
     QpConfig, Sensed, SpeedProfile, SrConfig, StatusCode, StepReport, Tprr, TprrConfig,
 };
-mod sim;
-
+pub use error::Error;
+pub use geometry::{closest_point, min_clearance, ClosestPoint, ClosestPointMethod, Obstacle};
+pub use kinematics::{forward_kinematics, point_jacobian, tool_jacobian, ArmPose};
+pub use linalg::{svd2, Damping, RowSvd};
 pub use sim::{simulate, Scenario, SimOptions, SimRun, SimSummary, StepRecord};
+pub use urdf::{generate_urdf, load_urdf, parse_urdf};
