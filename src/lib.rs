@@ -11,9 +11,11 @@ mod error;
 mod geometry;
 mod kinematics;
 mod linalg;
+mod render;
 
 pub use arm::{ArmModel, JointLimits};
 pub use error::Error;
 pub use geometry::{closest_point, min_clearance, ClosestPoint, ClosestPointMethod, Obstacle};
 pub use kinematics::{forward_kinematics, point_jacobian, tool_jacobian, ArmPose};
 pub use linalg::{svd2, Damping, RowSvd};
+pub use render::{svg_string, write_gif, write_svg, RunPicture};
