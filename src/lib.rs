@@ -14,6 +14,7 @@ mod error;
 mod geometry;
 mod kinematics;
 mod linalg;
+mod render;
 mod sim;
 mod urdf;
 
@@ -30,5 +31,6 @@ pub use error::Error;
 pub use geometry::{closest_point, min_clearance, ClosestPoint, ClosestPointMethod, Obstacle};
 pub use kinematics::{forward_kinematics, point_jacobian, tool_jacobian, ArmPose};
 pub use linalg::{svd2, Damping, RowSvd};
+pub use render::{svg_string, write_gif, write_svg, RunPicture};
 pub use sim::{simulate, Scenario, SimOptions, SimRun, SimSummary, StepRecord};
 pub use urdf::{generate_urdf, load_urdf, parse_urdf};
