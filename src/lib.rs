@@ -16,6 +16,7 @@ mod kinematics;
 mod linalg;
 mod render;
 mod sim;
+pub mod study;
 mod urdf;
 
 pub use arm::{ArmModel, JointLimits};

@@ -1,0 +1,73 @@
+//! Command-line parsing and dispatch.
+
+mod reproduce;
+mod simulate;
+
+use clap::{Parser, Subcommand};
+
+use arm8r::{generate_urdf, ArmModel, Error, JointLimits};
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "arm8r",
+    version,
+    about = "Obstacle-avoiding control of a redundant planar arm, as a ROS 2 node"
+)]
+pub struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Print a URDF for a planar arm (the default is urdf/arm8r.urdf).
+    Urdf(UrdfArgs),
+    /// Run one scenario offline and print a summary.
+    Simulate(Box<simulate::SimulateArgs>),
+    /// Rerun the study's Table 2 (TPRR) and Table 3 (APF) beside the paper's figures.
+    Reproduce(reproduce::ReproduceArgs),
+}
+
+#[derive(clap::Args, Debug)]
+struct UrdfArgs {
+    /// Number of revolute joints.
+    #[arg(long, default_value_t = 8)]
+    dof: usize,
+    /// Link lengths [m], comma-separated (default: 1 m each).
+    #[arg(long, value_delimiter = ',')]
+    link_lengths: Option<Vec<f64>>,
+    /// Velocity limit of every joint [rad/s].
+    #[arg(long, default_value_t = 1.5)]
+    velocity_limit: f64,
+}
+
+pub fn run(cli: Cli) -> Result<(), Error> {
+    match cli.command {
+        None => Err(Error::runtime(
+            "the ROS 2 node is not part of this build yet; try `arm8r simulate`",
+        )),
+        Some(Command::Urdf(a)) => {
+            let lengths = a.link_lengths.unwrap_or_else(|| vec![1.0; a.dof]);
+            let limits = JointLimits {
+                velocity: a.velocity_limit,
+                ..JointLimits::default()
+            };
+            let arm = ArmModel::new(lengths.clone(), vec![limits; lengths.len()])?;
+            print!("{}", generate_urdf(&arm));
+            Ok(())
+        }
+        Some(Command::Simulate(a)) => simulate::run(*a),
+        Some(Command::Reproduce(a)) => reproduce::run(a),
+    }
+}
+
+/// Parses "x,y" or "x,y,r" style lists for clap.
+pub(crate) fn parse_list(s: &str) -> Result<Vec<f64>, String> {
+    s.split(',')
+        .map(|p| {
+            p.trim()
+                .parse::<f64>()
+                .map_err(|_| format!("'{p}' is not a number"))
+        })
+        .collect()
+}
