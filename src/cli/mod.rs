@@ -61,13 +61,18 @@ pub fn run(cli: Cli) -> Result<(), Error> {
     }
 }
 
-/// Parses "x,y" or "x,y,r" style lists for clap.
-pub(crate) fn parse_list(s: &str) -> Result<Vec<f64>, String> {
+/// A comma-separated list of numbers on the command line ("x,y", "x,y,r", degrees...).
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct List(pub Vec<f64>);
+
+/// Parses a [`List`] for clap.
+pub(crate) fn parse_list(s: &str) -> Result<List, String> {
     s.split(',')
         .map(|p| {
             p.trim()
                 .parse::<f64>()
                 .map_err(|_| format!("'{p}' is not a number"))
         })
-        .collect()
+        .collect::<Result<_, _>>()
+        .map(List)
 }

@@ -8,7 +8,7 @@ use arm8r::{
     Pipeline, RunPicture, Scenario, SimOptions, SimRun,
 };
 
-use super::parse_list;
+use super::{parse_list, List};
 
 /// The committed default URDF, used when `urdf/arm8r.urdf` is not found from the working
 /// directory (so the command works from anywhere).
@@ -24,13 +24,13 @@ pub struct SimulateArgs {
     controller: Option<String>,
     /// Goal X,Y [m].
     #[arg(long, value_parser = parse_list, allow_hyphen_values = true)]
-    goal: Option<Vec<f64>>,
+    goal: Option<List>,
     /// Obstacle X,Y[,R] [m] (repeatable; replaces the configured ones).
     #[arg(long, value_parser = parse_list, allow_hyphen_values = true)]
-    obstacle: Vec<Vec<f64>>,
+    obstacle: Vec<List>,
     /// Start configuration in degrees, comma-separated.
     #[arg(long, value_parser = parse_list, allow_hyphen_values = true)]
-    q0: Option<Vec<f64>>,
+    q0: Option<List>,
     /// Goal tolerance [m].
     #[arg(long)]
     eps: Option<f64>,
@@ -69,11 +69,11 @@ fn overrides(a: &SimulateArgs) -> Vec<(String, ParamValue)> {
         out.push(("controller".into(), ParamValue::String(c.clone())));
     }
     if let Some(g) = &a.goal {
-        out.push(("goal".into(), ParamValue::DoubleArray(g.clone())));
+        out.push(("goal".into(), ParamValue::DoubleArray(g.0.clone())));
     }
     if !a.obstacle.is_empty() {
         let mut flat = Vec::new();
-        for o in &a.obstacle {
+        for List(o) in &a.obstacle {
             flat.extend_from_slice(o);
             if o.len() == 2 {
                 flat.push(0.0);
@@ -82,7 +82,7 @@ fn overrides(a: &SimulateArgs) -> Vec<(String, ParamValue)> {
         out.push(("obstacles".into(), ParamValue::DoubleArray(flat)));
     }
     if let Some(q) = &a.q0 {
-        let rad = q.iter().map(|d| d.to_radians()).collect();
+        let rad = q.0.iter().map(|d| d.to_radians()).collect();
         out.push(("initial_positions".into(), ParamValue::DoubleArray(rad)));
     }
     if let Some(e) = a.eps {
@@ -99,7 +99,7 @@ pub fn run(a: SimulateArgs) -> Result<(), Error> {
         Some(p) => Params::from_yaml_file(p)?,
         None => Params::new(),
     };
-    for o in &a.obstacle {
+    for List(o) in &a.obstacle {
         if !(o.len() == 2 || o.len() == 3) {
             return Err(Error::input(
                 "--obstacle",

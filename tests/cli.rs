@@ -1,0 +1,167 @@
+//! The `arm8r` command as a user runs it.
+
+mod common;
+
+use std::process::Command;
+
+fn arm8r(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_arm8r"))
+        .args(args)
+        .current_dir(common::root())
+        .output()
+        .expect("arm8r runs")
+}
+
+fn tmp(name: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("arm8r-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir.join(name)
+}
+
+#[test]
+fn urdf_subcommand_prints_the_committed_default() {
+    let out = arm8r(&["urdf"]);
+    assert!(out.status.success());
+    let committed = std::fs::read_to_string(common::root().join("urdf/arm8r.urdf")).unwrap();
+    assert_eq!(String::from_utf8(out.stdout).unwrap(), committed);
+    let out = arm8r(&["urdf", "--dof", "3", "--link-lengths", "0.5,1,2"]);
+    let arm = arm8r::parse_urdf(&String::from_utf8(out.stdout).unwrap(), "stdout").unwrap();
+    assert_eq!(arm.link_lengths, vec![0.5, 1.0, 2.0]);
+}
+
+#[test]
+fn simulate_writes_summary_json_csv_and_pictures() {
+    let (json, csv, svg, gif) = (tmp("s.json"), tmp("s.csv"), tmp("s.svg"), tmp("s.gif"));
+    let out = arm8r(&[
+        "simulate",
+        "--config",
+        "config/seed_apf.yaml",
+        "--json",
+        json.to_str().unwrap(),
+        "--csv",
+        csv.to_str().unwrap(),
+        "--svg",
+        svg.to_str().unwrap(),
+        "--gif",
+        gif.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let stdout = String::from_utf8(out.stdout).unwrap();
+    assert!(
+        stdout.contains("converged") && stdout.contains("min clearance"),
+        "{stdout}"
+    );
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    for key in [
+        "controller",
+        "converged",
+        "steps",
+        "final_error",
+        "min_clearance",
+        "final_clearance",
+        "max_dq_norm",
+    ] {
+        assert!(v.get(key).is_some(), "missing {key}");
+    }
+    assert_eq!(v["controller"], "apf");
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(
+        lines.next().unwrap(),
+        "step,t,q1,q2,q3,q4,q5,q6,q7,q8,ee_x,ee_y,cp_x,cp_y,clearance,error"
+    );
+    assert_eq!(lines.count() as u64, v["steps"].as_u64().unwrap());
+    assert!(
+        std::fs::read_to_string(&svg).unwrap().starts_with("<?xml")
+            || std::fs::read_to_string(&svg).unwrap().starts_with("<svg")
+    );
+    assert!(std::fs::read(&gif).unwrap().starts_with(b"GIF89a"));
+}
+
+#[test]
+fn simulate_flags_override_the_configuration() {
+    let json = tmp("o.json");
+    let out = arm8r(&[
+        "simulate",
+        "--controller",
+        "tprr_sr",
+        "--goal",
+        "2,-1",
+        "--obstacle",
+        "1.5,0.5,0.1",
+        "--obstacle",
+        "-1,1",
+        "--q0",
+        "10,20,30,0,0,0,0,0",
+        "--eps",
+        "0.001",
+        "--max-steps",
+        "3000",
+        "--json",
+        json.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert_eq!(v["controller"], "tprr_sr");
+    assert!(v["final_error"].as_f64().unwrap() < 0.001 || !v["converged"].as_bool().unwrap());
+}
+
+#[test]
+fn bad_input_is_refused_with_the_field_named() {
+    let out = arm8r(&["simulate", "--goal", "nan,1"]);
+    assert!(!out.status.success());
+    let err = String::from_utf8(out.stderr).unwrap();
+    assert!(err.contains("goal"), "{err}");
+
+    let bad = tmp("bad.yaml");
+    std::fs::write(
+        &bad,
+        "arm8r:\n  ros__parameters:\n    tprr:\n      alpha9: 1.0\n",
+    )
+    .unwrap();
+    let out = arm8r(&["simulate", "--config", bad.to_str().unwrap()]);
+    let err = String::from_utf8(out.stderr).unwrap();
+    assert!(!out.status.success());
+    assert!(
+        err.contains("bad.yaml") && err.contains("tprr.alpha9"),
+        "{err}"
+    );
+
+    let out = arm8r(&["simulate", "--q0", "0,0,0"]);
+    let err = String::from_utf8(out.stderr).unwrap();
+    assert!(
+        !out.status.success() && err.contains("initial_positions"),
+        "{err}"
+    );
+}
+
+#[test]
+fn unreachable_goal_warns_and_still_runs() {
+    let out = arm8r(&["simulate", "--goal", "30,0", "--max-steps", "200"]);
+    assert!(out.status.success());
+    let err = String::from_utf8(out.stderr).unwrap();
+    assert!(err.contains("warning") && err.contains("reach"), "{err}");
+}
+
+#[test]
+fn reproduce_prints_both_tables_with_the_papers_figures() {
+    let out = arm8r(&["reproduce"]);
+    assert!(out.status.success());
+    let s = String::from_utf8(out.stdout).unwrap();
+    assert!(
+        s.contains("Table 2: TPRR") && s.contains("Table 3: APF"),
+        "{s}"
+    );
+    // The paper's figures are printed beside ours (e.g. Table 3 trial 1's 258 steps).
+    assert!(s.contains("258 |"), "{s}");
+}
