@@ -234,6 +234,18 @@ impl RowSvd {
         }
     }
 
+    /// Number of singular values above the pseudo-inverse tolerance (0, 1 or 2).
+    pub fn rank(&self) -> usize {
+        (0..2).filter(|&k| self.in_rank(k)).count()
+    }
+
+    /// Writes the k-th right singular vector (a unit row-space direction of J) into `out`.
+    pub fn right_singular_vector(&self, k: usize, out: &mut [f64]) {
+        for (c, o) in out.iter_mut().enumerate() {
+            *o = self.w[(k, c)];
+        }
+    }
+
     /// `z ← (I − J⁺J)·z`: removes from `z` every component J can see.
     pub fn project_into_null_space(&self, z: &mut [f64]) {
         for k in 0..2 {
