@@ -1,0 +1,24 @@
+#!/usr/bin/env bash
+# Installs what the tests need and runs every test: the Rust unit, property, integration
+# and doc tests, then the interop suite (the real node process against real ROS 2 Jazzy
+# rclpy, each test on its own ROS_DOMAIN_ID, DDS confined to loopback).
+#
+#   ./launch_scripts/run_tests.sh
+#
+# Needs a Rust toolchain and CPython 3.11 with venv (the rclpy wheels are built for 3.11).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+echo "== Python environment (.venv)"
+bash launch_scripts/setup_python.sh
+
+echo "== cargo test"
+cargo test --locked
+
+echo "== interop tests (node vs rclpy)"
+cargo build --locked --bin arm8r
+target_dir=$(cargo metadata --format-version 1 --no-deps | .venv/bin/python -c 'import json,sys; print(json.load(sys.stdin)["target_directory"])')
+export ARM8R_BIN="$target_dir/debug/arm8r"
+# Both sides confined to loopback; each test picks its own ROS_DOMAIN_ID.
+export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST ROS_LOCALHOST_ONLY=1 ROS_DISTRO=jazzy
+.venv/bin/python -m pytest tests/interop -q
