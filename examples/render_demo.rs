@@ -1,63 +1,50 @@
-//! Renders a small run of the study's 8-joint arm as SVG and GIF.
-//!
-//! The run is a damped least-squares resolved-rate motion from the study's start pose
-//! q0 = [90 90 -90 90 -90 90 -90 0]° to the goal (3, 1), with a point obstacle at
-//! (0.9, 1.8) (drawn, not avoided: this is only a picture demo).
+//! Runs the study's appendix TPRR scenario with the singularity-robust controller and draws
+//! it as SVG and GIF: the library calls behind `arm8r simulate --svg --gif`.
 //!
 //! ```text
-//! cargo run --example render_demo -- [OUT_DIR]
+//! cargo run --release --example render_demo -- [OUT_DIR]     # default: the current dir
 //! ```
 
 use std::path::PathBuf;
 
 use arm8r::{
-    forward_kinematics, tool_jacobian, write_gif, write_svg, ArmModel, ArmPose, Obstacle,
-    RunPicture,
+    load_urdf, simulate, write_gif, write_svg, ParamValue, Params, Pipeline, RunPicture, Scenario,
+    SimOptions,
 };
-use nalgebra::{Matrix2, Matrix2xX, Vector2};
 
-fn main() -> Result<(), Box<dyn std::error::Error>> {
+fn main() -> Result<(), arm8r::Error> {
     let out = PathBuf::from(std::env::args().nth(1).unwrap_or_else(|| ".".into()));
-    std::fs::create_dir_all(&out)?;
-
-    let arm = ArmModel::uniform(8, 1.0, 1.5)?;
-    let goal = Vector2::new(3.0, 1.0);
-    let obstacles = [Obstacle::point(0.9, 1.8, 0.3)];
-    let mut q: Vec<f64> = [90., 90., -90., 90., -90., 90., -90., 0.]
-        .iter()
-        .map(|d: &f64| d.to_radians())
-        .collect();
-
-    let mut pose = ArmPose::new(arm.dof());
-    let mut jac = Matrix2xX::zeros(arm.dof());
-    let mut trajectory = vec![q.clone()];
-    for _ in 0..400 {
-        forward_kinematics(&arm, &q, &mut pose);
-        let err = goal - pose.tool();
-        if err.norm() < 1e-3 {
-            break;
-        }
-        // Step of at most 5 cm towards the goal, dq = Jᵀ (J Jᵀ + λ² I)⁻¹ dx.
-        let dx = err * (0.05 / err.norm()).min(1.0);
-        tool_jacobian(&pose, &mut jac);
-        let jjt = &jac * jac.transpose() + Matrix2::identity() * 0.01;
-        let dq = jac.transpose() * jjt.try_inverse().ok_or("singular")? * dx;
-        q.iter_mut().zip(dq.iter()).for_each(|(q, d)| *q += d);
-        trajectory.push(q.clone());
-    }
-
+    let root = env!("CARGO_MANIFEST_DIR");
+    let arm = load_urdf(format!("{root}/urdf/arm8r.urdf"))?;
+    let mut params =
+        Params::from_yaml_file(&PathBuf::from(format!("{root}/config/seed_tprr.yaml")))?;
+    params.set("controller", ParamValue::String("tprr_sr".into()))?;
+    let s = params.settings();
+    let scenario = Scenario::from_settings(&arm, s)?;
+    let mut pipeline = Pipeline::new(&arm, s)?;
+    let run = simulate(
+        &arm,
+        &mut pipeline,
+        &scenario,
+        SimOptions::from_settings(s, true),
+    );
     let pic = RunPicture {
         arm: &arm,
-        trajectory: &trajectory,
-        goal,
-        obstacles: &obstacles,
-        title: format!("demo: DLS resolved rate, {} steps", trajectory.len() - 1),
+        trajectory: &run.trajectory,
+        goal: scenario.goal,
+        obstacles: &scenario.obstacles,
+        title: format!(
+            "tprr_sr: {} steps, converged: {}",
+            run.summary.steps, run.summary.converged
+        ),
     };
-    write_svg(&out.join("render_demo.svg"), &pic, 8)?;
-    write_gif(&out.join("render_demo.gif"), &pic, 60, 400)?;
-    println!(
-        "wrote {0}/render_demo.svg and {0}/render_demo.gif",
-        out.display()
-    );
+    write_svg(&out.join("render_demo.svg"), &pic, 12)?;
+    write_gif(
+        &out.join("render_demo.gif"),
+        &pic,
+        run.trajectory.len().min(300),
+        480,
+    )?;
+    println!("wrote {}/render_demo.svg and .gif", out.display());
     Ok(())
 }
