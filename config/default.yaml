@@ -1,6 +1,6 @@
 # The node's embedded default scenario (`cargo run --release` with no arguments):
 # the study's arm, start pose, goal and obstacle, with physical speeds fast enough to
-# watch: the arm starts moving at once and reaches the goal in about 15 s at 100 Hz.
+# watch: the arm starts moving at once and reaches the goal (1 mm) in about 20 s.
 arm8r:
   ros__parameters:
     controller: tprr
