@@ -26,7 +26,7 @@ pub use config::{
 };
 pub use controller::{
     limit_velocity, Alpha1, Apf, ApfConfig, ControlInput, Controller, ControllerReport, Pipeline,
-    QpConfig, Sensed, SpeedProfile, SrConfig, StatusCode, StepReport, Tprr, TprrConfig,
+    Qp, QpConfig, Sensed, SpeedProfile, SrConfig, StatusCode, StepReport, Tprr, TprrConfig,
 };
 pub use error::Error;
 pub use geometry::{closest_point, min_clearance, ClosestPoint, ClosestPointMethod, Obstacle};

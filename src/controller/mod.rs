@@ -14,7 +14,7 @@ mod tprr;
 
 pub use apf::{Apf, ApfConfig};
 pub use pipeline::{limit_velocity, Pipeline};
-pub use qp::QpConfig;
+pub use qp::{Qp, QpConfig};
 pub use status::{StatusCode, StepReport};
 pub use tprr::{Alpha1, SpeedProfile, SrConfig, Tprr, TprrConfig};
 

@@ -3,7 +3,7 @@
 use nalgebra::Vector2;
 
 use super::{
-    Apf, ControlInput, Controller, ControllerReport, Sensed, StatusCode, StepReport, Tprr,
+    Apf, ControlInput, Controller, ControllerReport, Qp, Sensed, StatusCode, StepReport, Tprr,
 };
 use crate::arm::ArmModel;
 use crate::config::Settings;
@@ -57,6 +57,12 @@ pub(crate) fn build_controller(
         "tprr" => Box::new(Tprr::new(n, settings.tprr)),
         "tprr_sr" => Box::new(Tprr::singularity_robust(n, settings.tprr, settings.sr)),
         "apf" => Box::new(Apf::new(n, settings.apf)),
+        "qp" => Box::new(Qp::new(
+            n,
+            settings.qp,
+            velocity_limits(arm, settings),
+            position_limits(arm, settings),
+        )),
         other => {
             return Err(Error::config(
                 "controller",
@@ -66,28 +72,38 @@ pub(crate) fn build_controller(
     })
 }
 
+/// Each joint's velocity limit if the velocity-limit stage is on.
+fn velocity_limits(arm: &ArmModel, settings: &Settings) -> Option<Vec<f64>> {
+    settings
+        .velocity_limits
+        .then(|| match settings.velocity_limit {
+            Some(v) => vec![v; arm.dof()],
+            None => arm.velocity_limits().collect(),
+        })
+}
+
+/// Each joint's position limits less the margin, if the position-limit stage is on.
+fn position_limits(arm: &ArmModel, settings: &Settings) -> Option<Vec<(f64, f64)>> {
+    let margin = settings.position_limit_margin;
+    settings.position_limits.then(|| {
+        arm.limits
+            .iter()
+            .map(|l| {
+                // A margin wider than half the range would invert it: keep the centre.
+                let m = margin.min(0.5 * (l.upper - l.lower));
+                (l.lower + m, l.upper - m)
+            })
+            .collect()
+    })
+}
+
 impl Pipeline {
     /// The pipeline for `settings` on `arm`.
     pub fn new(arm: &ArmModel, settings: &Settings) -> Result<Self, Error> {
         let n = arm.dof();
         let controller = build_controller(arm, settings)?;
-        let velocity_limits = settings
-            .velocity_limits
-            .then(|| match settings.velocity_limit {
-                Some(v) => vec![v; n],
-                None => arm.velocity_limits().collect(),
-            });
-        let margin = settings.position_limit_margin;
-        let position_limits = settings.position_limits.then(|| {
-            arm.limits
-                .iter()
-                .map(|l| {
-                    // A margin wider than half the range would invert it: keep the centre.
-                    let m = margin.min(0.5 * (l.upper - l.lower));
-                    (l.lower + m, l.upper - m)
-                })
-                .collect()
-        });
+        let velocity_limits = velocity_limits(arm, settings);
+        let position_limits = position_limits(arm, settings);
         let longest = arm.link_lengths.iter().cloned().fold(0.0, f64::max);
         Ok(Self {
             controller,
