@@ -168,6 +168,10 @@ pub struct SimRun {
 /// As in the study's driver, each step tests the error of the configuration it starts
 /// from and still applies its q̇; the run stops after the first step that started within ε.
 ///
+/// Obstacles with a non-zero `velocity` move: each step advances every centre by
+/// velocity·dt after the arm has moved, so step k sees (and clearances are measured against)
+/// the obstacles at time k·dt. Static obstacles stay where the scenario puts them.
+///
 /// # Examples
 /// ```
 /// use arm8r::{simulate, ArmModel, Params, Pipeline, Scenario, SimOptions};
@@ -197,18 +201,20 @@ pub fn simulate(
     let mut converged = false;
     let mut steps = 0;
     let mut step_time = 0.0;
+    let mut obstacles = scenario.obstacles.clone();
+    let moving = obstacles.iter().any(|o| o.velocity != Vector2::zeros());
     while steps < opts.max_steps {
         let input = ControlInput {
             q: &q,
             goal: scenario.goal,
-            obstacles: &scenario.obstacles,
+            obstacles: &obstacles,
             dt: opts.dt,
         };
         let started = Instant::now();
         let report = pipeline.step(&input, &mut qdot);
         step_time += started.elapsed().as_secs_f64();
         forward_kinematics(arm, &q, &mut pose);
-        min_clear = min_clear.min(min_clearance(&pose, &scenario.obstacles));
+        min_clear = min_clear.min(min_clearance(&pose, &obstacles));
         if opts.record {
             let (cp, clearance) = match report.nearest_obstacle {
                 Some(k) => {
@@ -236,6 +242,11 @@ pub fn simulate(
             max_joint_step = max_joint_step.max(dq.abs());
         }
         max_dq_norm = max_dq_norm.max(norm2.sqrt());
+        if moving {
+            for o in &mut obstacles {
+                o.center += o.velocity * opts.dt;
+            }
+        }
         steps += 1;
         if report.goal_error <= opts.eps {
             converged = true;
@@ -243,7 +254,7 @@ pub fn simulate(
         }
     }
     forward_kinematics(arm, &q, &mut pose);
-    let final_clearance = min_clearance(&pose, &scenario.obstacles);
+    let final_clearance = min_clearance(&pose, &obstacles);
     min_clear = min_clear.min(final_clearance);
     if opts.record {
         trajectory.push(q.clone());
@@ -268,5 +279,41 @@ pub fn simulate(
         },
         trajectory,
         records,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::Params;
+
+    #[test]
+    fn moving_obstacles_advance_by_velocity_dt_each_step() {
+        let arm = ArmModel::uniform(2, 1.0, 1.5).unwrap();
+        let p = Params::new();
+        let mut pipeline = Pipeline::new(&arm, p.settings()).unwrap();
+        let mut o = Obstacle::point(1.0, 1.0, 0.3);
+        // The goal is where the tool is: the run ends after one step.
+        let mut scenario = Scenario {
+            q0: vec![0.0, 0.0],
+            goal: Vector2::new(2.0, 0.0),
+            obstacles: vec![o],
+        };
+        let opts = SimOptions {
+            dt: 0.5,
+            eps: 0.01,
+            max_steps: 10,
+            record: false,
+        };
+        let run = simulate(&arm, &mut pipeline, &scenario, opts);
+        assert_eq!(run.summary.steps, 1);
+        assert!((run.summary.final_clearance - 1.0).abs() < 1e-12);
+        o.velocity = Vector2::new(0.0, 1.0);
+        scenario.obstacles = vec![o];
+        let run = simulate(&arm, &mut pipeline, &scenario, opts);
+        assert!((run.summary.final_clearance - 1.5).abs() < 1e-12);
+        assert!((run.summary.min_clearance - 1.0).abs() < 1e-12);
+        // The scenario itself is left as it was.
+        assert_eq!(scenario.obstacles[0].center, Vector2::new(1.0, 1.0));
     }
 }
