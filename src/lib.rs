@@ -8,6 +8,7 @@
 //! shell around it.
 
 mod arm;
+pub mod compare;
 mod config;
 mod controller;
 mod error;

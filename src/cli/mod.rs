@@ -1,5 +1,6 @@
 //! Command-line parsing and dispatch.
 
+mod compare;
 mod reproduce;
 mod simulate;
 
@@ -26,6 +27,8 @@ enum Command {
     Simulate(Box<simulate::SimulateArgs>),
     /// Rerun the study's Table 2 (TPRR) and Table 3 (APF) beside the paper's figures.
     Reproduce(reproduce::ReproduceArgs),
+    /// Run every controller on many random scenes and compare the figures.
+    Compare(compare::CompareArgs),
 }
 
 #[derive(clap::Args, Debug)]
@@ -58,6 +61,7 @@ pub fn run(cli: Cli) -> Result<(), Error> {
         }
         Some(Command::Simulate(a)) => simulate::run(*a),
         Some(Command::Reproduce(a)) => reproduce::run(a),
+        Some(Command::Compare(a)) => compare::run(a),
     }
 }
 

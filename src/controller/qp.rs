@@ -5,12 +5,15 @@
 //! ```text
 //! minimise   ½·λ_q·q̇ᵀq̇ + ½·w·δᵀδ
 //! subject to J1·q̇ + δ = ẋ1*                                  (task, with slack δ)
-//!            −n̂ᵀ·J2·q̇ ≤ ξ·(c − d_s) − max(0, v_obsᵀn̂)       (one damper per obstacle in range)
+//!            −n̂ᵀ·J2·q̇ ≤ ξ·(c − d_s) − max(0, v_obsᵀn̂)       (dampers: per obstacle, per link in range)
 //!            lo ≤ q̇ ≤ hi                                     (joint position and velocity limits)
 //! ```
 //!
 //! ẋ1* = gain·(goal − tool), its norm capped at `max_speed`; λ_q = 1, w = `slack_weight`.
-//! n̂ is the unit vector from the obstacle to the arm's closest point, c its clearance, ξ the
+//! For every obstacle and every link whose clearance to it is within the obstacle's
+//! influence (the arm's closest point is always one of them), J2 is the Jacobian of the
+//! link's point closest to the obstacle,
+//! n̂ is the unit vector from the obstacle to that point, c its clearance, ξ the
 //! damper gain and d_s the safety distance: the closest point may approach at a speed
 //! proportional to the clearance left above d_s, less the speed at which the obstacle
 //! itself approaches. The bounds are lo = max(−v, min(0, (lower − q)/dt)),
@@ -232,20 +235,43 @@ impl Qp {
         self.damper_a.clear();
         self.damper_b.clear();
         let gain = self.config.damper_gain.min(0.5 / input.dt);
-        for (k, o) in input.obstacles.iter().enumerate() {
-            let cp = &sensed.closest[k];
-            if cp.clearance > o.influence {
-                continue;
+        let pose = &sensed.pose;
+        for o in input.obstacles {
+            // One damper per link in range (as NEO does), not only at the arm's closest
+            // point: otherwise a second link may close in unconstrained while the first
+            // holds the closest point.
+            for link in 0..n {
+                let (a, b) = pose.link(link);
+                let ab = b - a;
+                let len2 = ab.norm_squared();
+                let t = if len2 > 0.0 {
+                    ((o.center - a).dot(&ab) / len2).clamp(0.0, 1.0)
+                } else {
+                    0.0
+                };
+                let p = a + ab * t;
+                let d = p - o.center;
+                let dist = d.norm();
+                let clearance = dist - o.radius;
+                if clearance > o.influence {
+                    continue;
+                }
+                let nh = if dist > 1e-12 {
+                    d / dist
+                } else if len2 > 0.0 {
+                    Vector2::new(-ab.y, ab.x) / len2.sqrt()
+                } else {
+                    Vector2::new(1.0, 0.0)
+                };
+                point_jacobian(pose, link, t * len2.sqrt(), &mut self.j2);
+                for c in 0..n {
+                    self.damper_a
+                        .push(-(nh.x * self.j2[(0, c)] + nh.y * self.j2[(1, c)]));
+                }
+                let approach = o.velocity.dot(&nh).max(0.0);
+                self.damper_b
+                    .push(gain * (clearance - self.config.safety_distance) - approach);
             }
-            point_jacobian(&sensed.pose, cp.link, cp.s, &mut self.j2);
-            let nh = cp.direction;
-            for c in 0..n {
-                self.damper_a
-                    .push(-(nh.x * self.j2[(0, c)] + nh.y * self.j2[(1, c)]));
-            }
-            let approach = o.velocity.dot(&nh).max(0.0);
-            self.damper_b
-                .push(gain * (cp.clearance - self.config.safety_distance) - approach);
         }
     }
 
@@ -413,6 +439,7 @@ mod tests {
     use crate::config::{ParamValue, Params};
     use crate::controller::Pipeline;
     use crate::geometry::{closest_point, ClosestPointMethod, Obstacle};
+    use crate::kinematics::point_jacobian;
     use crate::kinematics::{forward_kinematics, tool_jacobian};
     use crate::sim::{simulate, Scenario, SimOptions};
     use proptest::prelude::*;

@@ -1,0 +1,72 @@
+//! `arm8r compare`: every controller on many random scenes.
+
+use std::io::IsTerminal;
+use std::path::PathBuf;
+
+use arm8r::compare::{compare, CompareOptions};
+use arm8r::Error;
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+
+#[derive(clap::Args, Debug)]
+pub struct CompareArgs {
+    /// Number of random scenes.
+    #[arg(long, default_value_t = 1000)]
+    scenes: usize,
+    /// Seed of the scene generator (scene i depends only on the seed and i).
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Controllers, comma-separated.
+    #[arg(long, value_delimiter = ',', default_value = "tprr,tprr_sr,apf,qp")]
+    controllers: Vec<String>,
+    /// Obstacles per scene (points or discs).
+    #[arg(long, default_value_t = 1)]
+    obstacles: usize,
+    /// Give each obstacle a constant velocity toward the arm.
+    #[arg(long)]
+    moving: bool,
+    /// Write the figures as JSON.
+    #[arg(long)]
+    json: Option<PathBuf>,
+    /// Write box plots (SVG) into this directory.
+    #[arg(long)]
+    svg_dir: Option<PathBuf>,
+}
+
+pub fn run(a: CompareArgs) -> Result<(), Error> {
+    let opts = CompareOptions {
+        scenes: a.scenes,
+        seed: a.seed,
+        controllers: a.controllers,
+        obstacles: a.obstacles,
+        moving: a.moving,
+    };
+    let bar = ProgressBar::with_draw_target(
+        Some(opts.scenes as u64),
+        if std::io::stderr().is_terminal() {
+            ProgressDrawTarget::stderr()
+        } else {
+            ProgressDrawTarget::hidden()
+        },
+    );
+    bar.set_style(
+        ProgressStyle::with_template("{bar:40} {pos}/{len} scenes, {elapsed} elapsed, eta {eta}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    let report = compare(&opts, &|| bar.inc(1));
+    bar.finish_and_clear();
+    let report = report?;
+    print!("{}", report.table());
+    if let Some(p) = &a.json {
+        let shown = p.display().to_string();
+        let text = serde_json::to_string_pretty(&report).map_err(|e| Error::file(&shown, e))?;
+        std::fs::write(p, text + "\n").map_err(|e| Error::file(&shown, e))?;
+    }
+    if let Some(dir) = &a.svg_dir {
+        std::fs::create_dir_all(dir).map_err(|e| Error::file(dir.display().to_string(), e))?;
+        for (name, svg) in report.svg_plots() {
+            let p = dir.join(name);
+            std::fs::write(&p, svg).map_err(|e| Error::file(p.display().to_string(), e))?;
+        }
+    }
+    Ok(())
+}
