@@ -18,7 +18,7 @@ fn params(controller: &str) -> Params {
 
 fn step(c: &mut Criterion) {
     let mut group = c.benchmark_group("step");
-    for controller in ["tprr", "tprr_sr", "apf"] {
+    for controller in ["tprr", "tprr_sr", "apf", "qp"] {
         for dof in [8usize, 32, 128] {
             // Links sized so every arm has the study's 8 m reach; a curled pose with the
             // obstacle inside the influence region, so the avoidance task is computed.
