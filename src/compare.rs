@@ -90,6 +90,9 @@ pub struct CompareOptions {
     pub obstacles: usize,
     /// Obstacles move at a constant velocity.
     pub moving: bool,
+    /// A ROS 2 parameter file's text applied on top of [`COMPARE_YAML`] for every
+    /// controller (e.g. another dt or gains), with the name to report errors under.
+    pub overrides: Option<(String, String)>,
 }
 
 impl Default for CompareOptions {
@@ -100,6 +103,7 @@ impl Default for CompareOptions {
             controllers: CONTROLLERS.iter().map(|s| s.to_string()).collect(),
             obstacles: 1,
             moving: false,
+            overrides: None,
         }
     }
 }
@@ -120,7 +124,19 @@ pub fn compare_arm() -> ArmModel {
 
 /// The comparison's parameter table for `controller`.
 pub fn compare_params(controller: &str) -> Result<Params, Error> {
+    compare_params_with(controller, None)
+}
+
+/// The comparison's parameter table for `controller` with a parameter file's
+/// `(source, text)` on top.
+pub fn compare_params_with(
+    controller: &str,
+    overrides: Option<&(String, String)>,
+) -> Result<Params, Error> {
     let mut p = Params::from_yaml_str(COMPARE_YAML, "compare tuning")?;
+    if let Some((source, text)) = overrides {
+        p.merge_yaml_str(text, source)?;
+    }
     p.set("controller", ParamValue::String(controller.to_string()))?;
     Ok(p)
 }
@@ -239,7 +255,7 @@ pub struct CompareReport {
     /// What was compared.
     pub options: CompareOptions,
     /// The tuning (ROS 2 parameter-file text).
-    pub tuning: &'static str,
+    pub tuning: String,
     /// Per controller, in the order asked.
     pub controllers: Vec<ControllerStats>,
     /// Wall-clock time of the runs [s].
@@ -262,7 +278,7 @@ pub fn compare(
     let settings: Vec<Settings> = opts
         .controllers
         .iter()
-        .map(|c| compare_params(c).map(|p| p.settings().clone()))
+        .map(|c| compare_params_with(c, opts.overrides.as_ref()).map(|p| p.settings().clone()))
         .collect::<Result<_, _>>()?;
     // Fail early on a bad name rather than inside a worker.
     for s in &settings {
@@ -306,7 +322,10 @@ pub fn compare(
         .collect();
     Ok(CompareReport {
         options: opts.clone(),
-        tuning: COMPARE_YAML,
+        tuning: match &opts.overrides {
+            Some((source, text)) => format!("{COMPARE_YAML}# overrides from {source}:\n{text}"),
+            None => COMPARE_YAML.to_string(),
+        },
         controllers,
         wall_time_s,
         runs,
@@ -685,6 +704,7 @@ mod tests {
             scenes: 20,
             seed: 3,
             moving: true,
+            overrides: None,
             ..Default::default()
         };
         let report = compare(&opts, &|| {}).unwrap();

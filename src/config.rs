@@ -243,6 +243,11 @@ fn build_specs() -> Vec<ParamSpec> {
             d(0.05),
             "tprr_sr: damping factor at a singularity",
         ),
+        spec(
+            "tprr_sr.critical_clearance",
+            d(0.1),
+            "tprr_sr: below this clearance avoidance takes priority over the goal [m]; 0 never",
+        ),
         spec("apf.zeta", d(1.0), "ζ: attractive gain"),
         spec("apf.eta", d(1.0), "η: repulsive gain"),
         spec("apf.alpha", d(0.005), "α: joint speed ‖q̇‖ [rad/s]"),
@@ -711,6 +716,7 @@ impl Settings {
             sr: SrConfig {
                 sigma_threshold: r.non_negative("tprr_sr.sigma_threshold")?,
                 lambda_max: r.non_negative("tprr_sr.lambda_max")?,
+                critical_clearance: r.non_negative("tprr_sr.critical_clearance")?,
             },
             apf: ApfConfig {
                 zeta: r.non_negative("apf.zeta")?,

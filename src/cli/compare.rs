@@ -27,6 +27,9 @@ pub struct CompareArgs {
     /// Write the figures as JSON.
     #[arg(long)]
     json: Option<PathBuf>,
+    /// A ROS 2 parameter file applied on top of the comparison's tuning (e.g. `dt`).
+    #[arg(long)]
+    config: Option<PathBuf>,
     /// Write box plots (SVG) into this directory.
     #[arg(long)]
     svg_dir: Option<PathBuf>,
@@ -39,6 +42,14 @@ pub fn run(a: CompareArgs) -> Result<(), Error> {
         controllers: a.controllers,
         obstacles: a.obstacles,
         moving: a.moving,
+        overrides: match &a.config {
+            Some(p) => {
+                let shown = p.display().to_string();
+                let text = std::fs::read_to_string(p).map_err(|e| Error::file(&shown, e))?;
+                Some((shown, text))
+            }
+            None => None,
+        },
     };
     let bar = ProgressBar::with_draw_target(
         Some(opts.scenes as u64),

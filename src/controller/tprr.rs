@@ -73,6 +73,17 @@ pub enum Alpha1 {
     InverseDistance,
 }
 
+impl Alpha1 {
+    /// α1 for a closest point at `distance` from the obstacle's centre.
+    pub fn gain(&self, distance: f64) -> f64 {
+        match *self {
+            Alpha1::Constant(a) => a,
+            Alpha1::Distance => distance,
+            Alpha1::InverseDistance => 1.0 / distance.max(1e-9),
+        }
+    }
+}
+
 /// TPRR gains.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TprrConfig {
@@ -94,13 +105,16 @@ impl Default for TprrConfig {
     }
 }
 
-/// Adaptive damping of the singularity-robust variant.
+/// The singularity-robust variant's damping and safety margin.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SrConfig {
     /// Singular value below which damping starts.
     pub sigma_threshold: f64,
     /// Damping factor at a singularity.
     pub lambda_max: f64,
+    /// Clearance below which avoidance takes priority over the goal [m] (0: never). The
+    /// swap is blended in from twice this clearance so q̇ stays continuous.
+    pub critical_clearance: f64,
 }
 
 impl SrConfig {
@@ -112,177 +126,78 @@ impl SrConfig {
     }
 }
 
-/// The TPRR controller (`tprr`, or `tprr_sr` with damping).
+/// A stack of prioritised 2-D tasks: each is solved in the null space of all the tasks
+/// pushed before it (the recursive form of Maciejewski & Klein's scheme).
 #[derive(Debug, Clone)]
-pub struct Tprr {
-    /// Gains (public so a caller can retune between steps).
-    pub config: TprrConfig,
-    damping: Damping,
-    j2: Matrix2xX<f64>,
-    j2_projected: Matrix2xX<f64>,
-    svd2: RowSvd,
-    /// Orthonormal basis of the row spaces of every task so far (row-major, `rank` rows of
-    /// N): projecting a new task against it is the product of all the null-space
-    /// projectors above it, without forming N×N matrices.
+struct TaskStack {
+    /// Orthonormal basis of the row spaces of the tasks so far (row-major, `rank` rows of
+    /// N): projecting against it is the product of the null-space projectors above, with
+    /// no N×N matrix formed.
     basis: Vec<f64>,
     rank: usize,
-    order: Vec<usize>,
+    projected: Matrix2xX<f64>,
+    svd: RowSvd,
     delta: Vec<f64>,
 }
 
-impl Tprr {
-    /// The study's controller: undamped pseudo-inverses.
-    pub fn new(dof: usize, config: TprrConfig) -> Self {
-        Self::with_damping(dof, config, Damping::None)
-    }
-
-    /// The singularity-robust variant.
-    pub fn singularity_robust(dof: usize, config: TprrConfig, sr: SrConfig) -> Self {
-        Self::with_damping(dof, config, sr.damping())
-    }
-
-    fn with_damping(dof: usize, config: TprrConfig, damping: Damping) -> Self {
+impl TaskStack {
+    fn new(n: usize) -> Self {
         Self {
-            config,
-            damping,
-            j2: Matrix2xX::zeros(dof),
-            j2_projected: Matrix2xX::zeros(dof),
-            svd2: RowSvd::new(dof),
-            basis: vec![0.0; dof * dof],
+            basis: vec![0.0; n * n],
             rank: 0,
-            order: Vec::with_capacity(16),
-            delta: vec![0.0; dof],
+            projected: Matrix2xX::zeros(n),
+            svd: RowSvd::new(n),
+            delta: vec![0.0; n],
         }
     }
 
-    fn alpha1(&self, distance: f64) -> f64 {
-        match self.config.alpha1 {
-            Alpha1::Constant(a) => a,
-            Alpha1::Distance => distance,
-            Alpha1::InverseDistance => 1.0 / distance.max(1e-9),
-        }
-    }
-}
-
-impl Controller for Tprr {
-    fn name(&self) -> &'static str {
-        match self.damping {
-            Damping::None => "tprr",
-            _ => "tprr_sr",
-        }
-    }
-
-    fn compute(
+    /// `q̇ += gain · [J·P]^# (ẋ − J·q̇)`, P the null-space projector of the tasks above;
+    /// then J's projected row space joins the stack. Returns σ_min of J·P.
+    fn push(
         &mut self,
-        input: &ControlInput<'_>,
-        sensed: &Sensed,
+        j: &Matrix2xX<f64>,
+        xdot: &Vector2<f64>,
+        gain: f64,
+        damping: Damping,
         qdot: &mut [f64],
-    ) -> ControllerReport {
-        let error = sensed.goal_error();
-        let v = self.config.speed.speed(error);
-        let x1dot = if error > 0.0 {
-            sensed.goal_offset * (v / error)
-        } else {
-            Vector2::zeros()
-        };
-        let svd1 = &sensed.j1_svd;
-        let mut sigma_min = svd1.sigma_min();
-        let lambda1 = self.damping.lambda(sigma_min);
-        svd1.solve(&x1dot, lambda1, qdot);
-
-        // Secondary tasks: every active obstacle, nearest first, each in the null space of
-        // all the tasks above it. With one obstacle this is exactly Eq. 3.
-        self.order.clear();
-        self.order.extend(sensed.active(input.obstacles));
-        if self.order.is_empty() {
-            return ControllerReport {
-                avoidance_active: false,
-                sigma_min,
-                failed: false,
-            };
-        }
-        let closest = &sensed.closest;
-        self.order
-            .sort_unstable_by(|&a, &b| closest[a].clearance.total_cmp(&closest[b].clearance));
+    ) -> f64 {
         let n = qdot.len();
-        self.rank = 0;
-        for k in 0..svd1.rank() {
-            let row = &mut self.basis[self.rank * n..(self.rank + 1) * n];
-            svd1.right_singular_vector(k, row);
-            self.rank += 1;
+        if self.rank >= n {
+            return 0.0;
         }
-        for i in 0..self.order.len() {
-            if self.rank >= n {
-                break;
-            }
-            let k = self.order[i];
-            let cp = &closest[k];
-            let obstacle: &Obstacle = &input.obstacles[k];
-            point_jacobian(&sensed.pose, cp.link, cp.s, &mut self.j2);
-            // Escape along the obstacle-to-point direction; a moving obstacle's approach
-            // speed is fed forward so the point at least keeps pace with it.
-            let approach = obstacle.velocity.dot(&cp.direction).max(0.0);
-            let x2dot = cp.direction * (self.config.alpha2 * v + approach);
-            // α2·ẋ2 − J2·q̇ (for the first task, J2·q̇ = J2·J1⁺·ẋ1 as in Eq. 3).
-            let j2_qdot = Vector2::new(
-                (0..n).map(|c| self.j2[(0, c)] * qdot[c]).sum(),
-                (0..n).map(|c| self.j2[(1, c)] * qdot[c]).sum(),
-            );
-            let rhs = x2dot - j2_qdot;
-            self.project_out_basis();
-            self.svd2.factor(&self.j2_projected);
-            let lambda2 = self.damping.lambda(self.svd2.sigma_min());
-            if !matches!(self.damping, Damping::None) {
-                sigma_min = sigma_min.min(self.svd2.sigma_min());
-            }
-            let alpha1 = self.alpha1(cp.distance);
-            self.svd2.solve(&rhs, lambda2, &mut self.delta);
-            // The increment is in the null space of the tasks above in exact arithmetic;
-            // projecting it once more keeps it there when a nearly singular J̃ amplifies
-            // rounding (otherwise it leaks into the end-effector task).
-            for b in self.basis[..self.rank * n].chunks_exact(n) {
-                let d: f64 = self.delta.iter().zip(b).map(|(x, y)| x * y).sum();
-                self.delta.iter_mut().zip(b).for_each(|(x, y)| *x -= d * y);
-            }
-            qdot.iter_mut()
-                .zip(&self.delta)
-                .for_each(|(q, d)| *q += alpha1 * d);
-            self.extend_basis();
-        }
-        ControllerReport {
-            avoidance_active: true,
-            sigma_min,
-            failed: false,
-        }
-    }
-}
-
-impl Tprr {
-    /// `j2_projected = j2 · Π(I − bᵢbᵢᵀ)` over the basis rows bᵢ.
-    fn project_out_basis(&mut self) {
-        let n = self.j2.ncols();
-        self.j2_projected.copy_from(&self.j2);
+        self.projected.copy_from(j);
         for b in self.basis[..self.rank * n].chunks_exact(n) {
             for r in 0..2 {
-                let d: f64 = (0..n).map(|c| self.j2_projected[(r, c)] * b[c]).sum();
+                let d: f64 = (0..n).map(|c| self.projected[(r, c)] * b[c]).sum();
                 for (c, bc) in b.iter().enumerate() {
-                    self.j2_projected[(r, c)] -= d * bc;
+                    self.projected[(r, c)] -= d * bc;
                 }
             }
         }
-    }
-
-    /// Adds the row space of the task just solved to the basis.
-    fn extend_basis(&mut self) {
-        let n = self.j2.ncols();
-        for k in 0..self.svd2.rank() {
+        self.svd.factor(&self.projected);
+        let sigma = self.svd.sigma_min();
+        let jq = Vector2::new(
+            (0..n).map(|c| j[(0, c)] * qdot[c]).sum(),
+            (0..n).map(|c| j[(1, c)] * qdot[c]).sum(),
+        );
+        self.svd
+            .solve(&(xdot - jq), damping.lambda(sigma), &mut self.delta);
+        // In exact arithmetic the increment is already in the null space above; projecting
+        // it once more keeps it there when a nearly singular J·P amplifies rounding.
+        for b in self.basis[..self.rank * n].chunks_exact(n) {
+            let d: f64 = self.delta.iter().zip(b).map(|(x, y)| x * y).sum();
+            self.delta.iter_mut().zip(b).for_each(|(x, y)| *x -= d * y);
+        }
+        qdot.iter_mut()
+            .zip(&self.delta)
+            .for_each(|(q, d)| *q += gain * d);
+        for k in 0..self.svd.rank() {
             if self.rank >= n {
-                return;
+                break;
             }
             let (done, rest) = self.basis.split_at_mut(self.rank * n);
             let row = &mut rest[..n];
-            self.svd2.right_singular_vector(k, row);
-            // Re-orthogonalise against the basis so rounding does not accumulate.
+            self.svd.right_singular_vector(k, row);
             for b in done.chunks_exact(n) {
                 let d: f64 = row.iter().zip(b).map(|(x, y)| x * y).sum();
                 row.iter_mut().zip(b).for_each(|(x, y)| *x -= d * y);
@@ -292,6 +207,158 @@ impl Tprr {
                 row.iter_mut().for_each(|x| *x /= norm);
                 self.rank += 1;
             }
+        }
+        sigma
+    }
+}
+
+/// The TPRR controller (`tprr`, or `tprr_sr` with damping and a safety margin).
+#[derive(Debug, Clone)]
+pub struct Tprr {
+    /// Gains (public so a caller can retune between steps).
+    pub config: TprrConfig,
+    damping: Damping,
+    critical_clearance: f64,
+    goal_first: TaskStack,
+    avoid_first: TaskStack,
+    /// Per active obstacle, nearest first: its index, point Jacobian and escape velocity.
+    order: Vec<usize>,
+    j2: Vec<Matrix2xX<f64>>,
+    x2dot: Vec<Vector2<f64>>,
+    qdot_avoid_first: Vec<f64>,
+}
+
+impl Tprr {
+    /// The study's controller: undamped pseudo-inverses, the goal always first.
+    pub fn new(dof: usize, config: TprrConfig) -> Self {
+        Self::with(dof, config, Damping::None, 0.0)
+    }
+
+    /// The singularity-robust variant: damped inverses, an escape speed that rises as the
+    /// clearance falls, and avoidance first below the critical clearance.
+    pub fn singularity_robust(dof: usize, config: TprrConfig, sr: SrConfig) -> Self {
+        Self::with(dof, config, sr.damping(), sr.critical_clearance)
+    }
+
+    fn with(dof: usize, config: TprrConfig, damping: Damping, critical_clearance: f64) -> Self {
+        Self {
+            config,
+            damping,
+            critical_clearance,
+            goal_first: TaskStack::new(dof),
+            avoid_first: TaskStack::new(dof),
+            order: Vec::with_capacity(16),
+            j2: vec![Matrix2xX::zeros(dof); 4],
+            x2dot: Vec::with_capacity(16),
+            qdot_avoid_first: vec![0.0; dof],
+        }
+    }
+
+    fn robust(&self) -> bool {
+        !matches!(self.damping, Damping::None)
+    }
+}
+
+impl Controller for Tprr {
+    fn name(&self) -> &'static str {
+        if self.robust() {
+            "tprr_sr"
+        } else {
+            "tprr"
+        }
+    }
+
+    fn compute(
+        &mut self,
+        input: &ControlInput<'_>,
+        sensed: &Sensed,
+        qdot: &mut [f64],
+    ) -> ControllerReport {
+        let n = qdot.len();
+        let error = sensed.goal_error();
+        let v = self.config.speed.speed(error);
+        let x1dot = if error > 0.0 {
+            sensed.goal_offset * (v / error)
+        } else {
+            Vector2::zeros()
+        };
+        // Every active obstacle, nearest first.
+        let closest = &sensed.closest;
+        self.order.clear();
+        self.order.extend(sensed.active(input.obstacles));
+        self.order
+            .sort_unstable_by(|&a, &b| closest[a].clearance.total_cmp(&closest[b].clearance));
+        if self.j2.len() < self.order.len() {
+            // Grows only when more obstacles are in range than ever before.
+            self.j2.resize(self.order.len(), Matrix2xX::zeros(n));
+        }
+        self.x2dot.clear();
+        for (i, &k) in self.order.iter().enumerate() {
+            let cp = &closest[k];
+            let obstacle: &Obstacle = &input.obstacles[k];
+            point_jacobian(&sensed.pose, cp.link, cp.s, &mut self.j2[i]);
+            // Escape along the obstacle-to-point direction at the task speed (the study);
+            // the robust variant never lets that speed fall below a share of vmax that
+            // grows as the clearance falls, so the escape does not die out near the goal.
+            let mut speed = self.config.alpha2 * v;
+            if self.robust() && obstacle.influence > 0.0 {
+                let depth = (1.0 - cp.clearance / obstacle.influence).clamp(0.0, 1.0);
+                speed = speed.max(self.config.alpha2 * self.config.speed.vmax * depth);
+            }
+            // A moving obstacle's approach speed is fed forward so the point at least
+            // keeps pace with it.
+            speed += obstacle.velocity.dot(&cp.direction).max(0.0);
+            self.x2dot.push(cp.direction * speed);
+        }
+
+        // The goal first, then each obstacle in the null space of all above (Eq. 3 for one).
+        let stack = &mut self.goal_first;
+        stack.rank = 0;
+        qdot.iter_mut().for_each(|q| *q = 0.0);
+        let mut sigma_min = stack.push(&sensed.j1, &x1dot, 1.0, self.damping, qdot);
+        for i in 0..self.order.len() {
+            let gain = self.config.alpha1.gain(closest[self.order[i]].distance);
+            let s = stack.push(&self.j2[i], &self.x2dot[i], gain, self.damping, qdot);
+            if !matches!(self.damping, Damping::None) {
+                sigma_min = sigma_min.min(s);
+            }
+        }
+
+        // Inside the critical clearance the robust variant puts avoidance first and the
+        // goal in what freedom is left, blended in so q̇ stays continuous.
+        if let Some(&nearest) = self.order.first() {
+            let c = self.critical_clearance;
+            let rho = closest[nearest].clearance;
+            if c > 0.0 && rho < 2.0 * c {
+                let h = ((2.0 * c - rho) / c).clamp(0.0, 1.0);
+                let stack = &mut self.avoid_first;
+                stack.rank = 0;
+                self.qdot_avoid_first.iter_mut().for_each(|q| *q = 0.0);
+                for i in 0..self.order.len() {
+                    stack.push(
+                        &self.j2[i],
+                        &self.x2dot[i],
+                        1.0,
+                        self.damping,
+                        &mut self.qdot_avoid_first,
+                    );
+                }
+                stack.push(
+                    &sensed.j1,
+                    &x1dot,
+                    1.0,
+                    self.damping,
+                    &mut self.qdot_avoid_first,
+                );
+                for (q, b) in qdot.iter_mut().zip(&self.qdot_avoid_first) {
+                    *q = (1.0 - h) * *q + h * b;
+                }
+            }
+        }
+        ControllerReport {
+            avoidance_active: !self.order.is_empty(),
+            sigma_min,
+            failed: false,
         }
     }
 }
@@ -341,7 +408,7 @@ mod tests {
             let sensed = sense(&arm, &q, goal, &obstacles);
             prop_assume!(sensed.j1_svd.sigma_min() > 0.2);
             let mut tprr = if robust {
-                Tprr::singularity_robust(8, TprrConfig::default(), SrConfig { sigma_threshold: 0.05, lambda_max: 0.05 })
+                Tprr::singularity_robust(8, TprrConfig::default(), SrConfig { sigma_threshold: 0.05, lambda_max: 0.05, critical_clearance: 0.0 })
             } else {
                 Tprr::new(8, TprrConfig::default())
             };
