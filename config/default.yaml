@@ -1,6 +1,8 @@
 # The node's embedded default scenario (`cargo run --release` with no arguments):
 # the study's arm, start pose, goal and obstacle, with physical speeds fast enough to
 # watch: the arm starts moving at once and reaches the goal (1 mm) in about 20 s.
+# Every controller gets gains in physical units (those of `arm8r compare`), so switching
+# `controller` at run time keeps the arm moving at a similar pace.
 arm8r:
   ros__parameters:
     controller: tprr
@@ -17,3 +19,12 @@ arm8r:
       vmin: 0.01
       vmax: 0.5
       lambda_p: 50.0
+    apf:
+      zeta: 1.0
+      eta: 0.01
+      alpha: 0.3
+      conic_distance: 1.0
+      settle_distance: 0.5
+    qp:
+      gain: 1.0
+      max_speed: 0.5
