@@ -7,6 +7,7 @@
 //! scaled uniformly so no joint exceeds its velocity limit.
 
 mod apf;
+mod dense_qp;
 mod pipeline;
 mod qp;
 mod status;

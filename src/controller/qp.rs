@@ -26,12 +26,16 @@
 //! d_s (and overshoot through the linearisation error), so the gain used is
 //! min(ξ, 1/(2·dt)): one step closes at most half of what is left.
 //!
-//! The problem is solved by clarabel (interior point; ZeroCone for the task equality,
-//! NonnegativeCone for every inequality). When the QP's unconstrained optimum — the damped
-//! least-squares step q̇ = J1ᵀ(J1J1ᵀ + λ_q/w·I)⁻¹ẋ1* — already satisfies every inequality,
-//! it is the QP's optimum (the problem is convex), and clarabel is not called: most steps
-//! far from obstacles and limits cost a 2×2 solve. clarabel allocates its workspace on every
-//! call it is given; this controller's own buffers are allocated once in [`Qp::new`].
+//! When the QP's unconstrained optimum — the damped least-squares step
+//! q̇ = J1ᵀ(J1J1ᵀ + λ_q/w·I)⁻¹ẋ1* — already satisfies every inequality, it is the QP's
+//! optimum (the problem is convex) and costs a 2×2 solve. Otherwise δ = ẋ1* − J1q̇ is
+//! eliminated, leaving min ½q̇ᵀ(λ_q·I + w·J1ᵀJ1)q̇ − w·ẋ1*ᵀJ1q̇ over the box and the dampers,
+//! which a dense Goldfarb–Idnani dual active-set solver ([`super::dense_qp`]) solves exactly
+//! in a few active-set changes (about 1 µs for 8 joints). Only when it runs out of its
+//! iteration budget or meets a degenerate or non-finite step is clarabel (interior point;
+//! ZeroCone for the task equality, NonnegativeCone for every inequality) asked instead;
+//! an infeasibility found by the dense solver is final. Every buffer of the dense path is
+//! allocated in [`Qp::new`]; clarabel allocates its workspace on every call it is given.
 //!
 //! A solver failure or a non-finite result returns zero velocity with `failed: true` (the
 //! pipeline turns it into a safe stop, status SolverFailure) — never NaN.
@@ -43,6 +47,7 @@ use clarabel::solver::{
 };
 use nalgebra::{Matrix2xX, Vector2};
 
+use super::dense_qp::{DenseQp, DenseQpError};
 use super::{ControlInput, Controller, ControllerReport, Sensed};
 use crate::kinematics::point_jacobian;
 
@@ -102,7 +107,14 @@ pub struct Qp {
     rowval: Vec<usize>,
     nzval: Vec<f64>,
     b: Vec<f64>,
+    /// The dense solver and its problem: H = λ_q·I + w·J1ᵀJ1 (row-major), g = −w·J1ᵀẋ1*.
+    dense: DenseQp,
+    h: Vec<f64>,
+    g: Vec<f64>,
+    /// Use clarabel only (no dense solver; tests and benches).
+    clarabel_only: bool,
     solver_calls: u64,
+    clarabel_calls: u64,
 }
 
 impl std::fmt::Debug for Qp {
@@ -164,7 +176,12 @@ impl Qp {
             rowval: Vec::with_capacity((n + 2) * 24),
             nzval: Vec::with_capacity((n + 2) * 24),
             b: Vec::with_capacity(2 + 16 + 2 * n),
+            dense: DenseQp::new(n, 16),
+            h: vec![0.0; n * n],
+            g: vec![0.0; n],
+            clarabel_only: false,
             solver_calls: 0,
+            clarabel_calls: 0,
         };
         qp.set_weights();
         qp
@@ -188,9 +205,19 @@ impl Qp {
         self.always_solve = on;
     }
 
-    /// How many steps needed clarabel so far.
+    /// Solve every constrained step with clarabel instead of the dense solver.
+    pub fn set_clarabel_only(&mut self, on: bool) {
+        self.clarabel_only = on;
+    }
+
+    /// How many steps needed a QP solver (the dense one or clarabel) so far.
     pub fn solver_calls(&self) -> u64 {
         self.solver_calls
+    }
+
+    /// How many steps were solved by clarabel (the dense solver failed, or clarabel only).
+    pub fn clarabel_calls(&self) -> u64 {
+        self.clarabel_calls
     }
 
     /// The bounds of q̇ used at the last step.
@@ -311,6 +338,35 @@ impl Qp {
         qdot.iter().all(|v| v.is_finite())
     }
 
+    /// The QP with δ eliminated (δ = ẋ1* − J1q̇): min ½q̇ᵀHq̇ + gᵀq̇ over the box and the
+    /// dampers, by the dense dual active-set solver.
+    fn solve_dense(
+        &mut self,
+        j1: &Matrix2xX<f64>,
+        xdot: Vector2<f64>,
+        qdot: &mut [f64],
+    ) -> Result<(), DenseQpError> {
+        let n = self.lo.len();
+        let wq = JOINT_WEIGHT + REGULARISATION;
+        let ws = self.config.slack_weight + REGULARISATION;
+        for r in 0..n {
+            for c in 0..=r {
+                let v = ws * (j1[(0, r)] * j1[(0, c)] + j1[(1, r)] * j1[(1, c)]);
+                self.h[r * n + c] = v + if r == c { wq } else { 0.0 };
+            }
+            self.g[r] = -ws * (j1[(0, r)] * xdot.x + j1[(1, r)] * xdot.y);
+        }
+        self.dense.solve(
+            &self.h,
+            &self.g,
+            &self.lo,
+            &self.hi,
+            &self.damper_a,
+            &self.damper_b,
+            qdot,
+        )
+    }
+
     /// Assembles A and b (CSC, column by column) and calls clarabel; the q̇ part into `qdot`.
     fn solve(&mut self, j1: &Matrix2xX<f64>, xdot: Vector2<f64>, qdot: &mut [f64]) -> bool {
         let n = self.lo.len();
@@ -360,7 +416,7 @@ impl Qp {
             std::mem::take(&mut self.rowval),
             std::mem::take(&mut self.nzval),
         );
-        self.solver_calls += 1;
+        self.clarabel_calls += 1;
         let ok = match DefaultSolver::new(
             &self.p,
             &self.q,
@@ -412,10 +468,22 @@ impl Controller for Qp {
         let mut ok =
             !self.always_solve && self.unconstrained(&sensed.j1, xdot, qdot) && self.feasible(qdot);
         if !ok {
-            ok = self.solve(&sensed.j1, xdot, qdot);
+            self.solver_calls += 1;
+            let dense = if self.clarabel_only {
+                Err(DenseQpError::MaxIterations)
+            } else {
+                self.solve_dense(&sensed.j1, xdot, qdot)
+            };
+            ok = match dense {
+                Ok(()) => true,
+                // A certificate (no primal or dual step left): no point asking clarabel.
+                Err(DenseQpError::Infeasible) => false,
+                // Out of budget, degenerate or numerically troubled: clarabel decides.
+                Err(_) => self.solve(&sensed.j1, xdot, qdot),
+            };
             if ok {
-                // Interior-point solutions sit within the solver's tolerance of the box:
-                // put them inside it exactly.
+                // Interior-point solutions sit within the solver's tolerance of the box
+                // (the active-set one within rounding): put them inside it exactly.
                 for ((v, lo), hi) in qdot.iter_mut().zip(&self.lo).zip(&self.hi) {
                     *v = v.clamp(*lo, *hi);
                 }
@@ -551,6 +619,78 @@ mod tests {
             }
             // With static obstacles no closer than the safety distance q̇ = 0 is feasible.
             prop_assert!(!report.failed || !all_clear, "solver failed on a feasible problem");
+        }
+    }
+
+    /// ½q̇ᵀHq̇ + gᵀq̇ of the controller's last dense problem.
+    fn objective(ctrl: &Qp, x: &[f64]) -> f64 {
+        let n = x.len();
+        let mut f = 0.0;
+        for r in 0..n {
+            f += ctrl.g[r] * x[r];
+            for c in 0..n {
+                let h = if c <= r {
+                    ctrl.h[r * n + c]
+                } else {
+                    ctrl.h[c * n + r]
+                };
+                f += 0.5 * x[r] * h * x[c];
+            }
+        }
+        f
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(500))]
+        /// The dense active-set solver returns clarabel's optimum on random problems of the
+        /// controller's shape (random J1 and task, box containing 0, up to 6 damper rows),
+        /// feasible or not.
+        #[test]
+        fn dense_solver_matches_clarabel(
+            j1 in prop::collection::vec(-2.0f64..2.0, 2 * N),
+            xdot in (-3.0f64..3.0, -3.0f64..3.0),
+            lo in prop::collection::vec(prop_oneof![Just(f64::NEG_INFINITY), -1.0f64..0.0], N),
+            hi in prop::collection::vec(prop_oneof![Just(f64::INFINITY), 0.0f64..1.0], N),
+            rows in prop::collection::vec((prop::collection::vec(-3.0f64..3.0, N), -1.0f64..1.0), 0..7),
+            weight in prop::sample::select(vec![1.0, 100.0, 1000.0]),
+        ) {
+            let config = QpConfig { slack_weight: weight, ..QpConfig::default() };
+            let mut ctrl = Qp::new(N, config, None, None);
+            ctrl.set_weights();
+            let j1 = Matrix2xX::from_fn(N, |r, c| j1[r * N + c]);
+            let xdot = Vector2::new(xdot.0, xdot.1);
+            ctrl.lo.copy_from_slice(&lo);
+            ctrl.hi.copy_from_slice(&hi);
+            let feasible_by_construction = rows.iter().all(|(_, b)| *b >= 0.0);
+            for (a, b) in &rows {
+                ctrl.damper_a.extend_from_slice(a);
+                ctrl.damper_b.push(*b);
+            }
+            let mut xd = vec![0.0; N];
+            let mut xc = vec![0.0; N];
+            let dense_ok = ctrl.solve_dense(&j1, xdot, &mut xd).is_ok();
+            let clarabel_ok = ctrl.solve(&j1, xdot, &mut xc);
+            if feasible_by_construction {
+                prop_assert!(dense_ok, "dense solver failed on a feasible problem: {:?}", ctrl.dense);
+                prop_assert!(clarabel_ok);
+            }
+            if dense_ok {
+                prop_assert!(xd.iter().all(|v| v.is_finite()));
+                for ((v, l), h) in xd.iter().zip(&lo).zip(&hi) {
+                    prop_assert!(*v >= l - 1e-9 && *v <= h + 1e-9);
+                }
+                for (row, rhs) in ctrl.dampers() {
+                    let ax: f64 = row.iter().zip(&xd).map(|(a, v)| a * v).sum();
+                    prop_assert!(ax <= rhs + 1e-9, "row {ax} > {rhs}");
+                }
+            }
+            if dense_ok && clarabel_ok {
+                let (fd, fc) = (objective(&ctrl, &xd), objective(&ctrl, &xc));
+                prop_assert!(fd <= fc + 1e-6 * (1.0 + fc.abs()), "dense {fd} > clarabel {fc}");
+                for (a, b) in xd.iter().zip(&xc) {
+                    prop_assert!((a - b).abs() <= 1e-4 * (1.0 + b.abs()), "{xd:?} vs {xc:?}");
+                }
+            }
         }
     }
 
