@@ -49,7 +49,7 @@ use nalgebra::{Matrix2xX, Vector2};
 
 use super::dense_qp::{DenseQp, DenseQpError};
 use super::{ControlInput, Controller, ControllerReport, Sensed};
-use crate::kinematics::point_jacobian;
+use crate::kinematics::{point_jacobian, ArmPose};
 
 /// QP gains.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -82,6 +82,14 @@ impl Default for QpConfig {
 const JOINT_WEIGHT: f64 = 1.0;
 /// Added to P's diagonal so it stays positive definite whatever the weights.
 const REGULARISATION: f64 = 1e-9;
+/// A predicted clearance this far below the damper's allowance counts as short [m].
+const SHORTFALL_TOL: f64 = 1e-9;
+/// Re-solves with tightened dampers per step, at most.
+const REFINE_ROUNDS: usize = 3;
+/// Tighten by this fraction more than the shortfall (the shortfall shrinks with the step).
+const REFINE_MARGIN: f64 = 0.1;
+/// Halvings of the step, at most, when re-solving did not make it safe.
+const BACKTRACK_HALVINGS: usize = 8;
 
 /// The QP controller (`qp`).
 pub struct Qp {
@@ -100,6 +108,13 @@ pub struct Qp {
     /// Damper rows −n̂ᵀJ2, N per active obstacle.
     damper_a: Vec<f64>,
     damper_b: Vec<f64>,
+    /// (obstacle, link) of each damper row.
+    damper_of: Vec<(usize, usize)>,
+    /// The pose after the step, the per (obstacle, link) shortfall, the step before a change.
+    next: ArmPose,
+    shortfall: Vec<f64>,
+    saved: Vec<f64>,
+    refinements: u64,
     // Problem data, reused between steps.
     p: CscMatrix<f64>,
     q: Vec<f64>,
@@ -170,6 +185,11 @@ impl Qp {
             hi: vec![0.0; n],
             damper_a: Vec::with_capacity(16 * n),
             damper_b: Vec::with_capacity(16),
+            damper_of: Vec::with_capacity(16),
+            next: ArmPose::new(n),
+            shortfall: Vec::with_capacity(16 * n),
+            saved: vec![0.0; n],
+            refinements: 0,
             p: CscMatrix::identity(n + 2),
             q: vec![0.0; n + 2],
             colptr: Vec::with_capacity(n + 3),
@@ -220,6 +240,11 @@ impl Qp {
         self.clarabel_calls
     }
 
+    /// How many re-solves with tightened dampers the one-step check asked for so far.
+    pub fn refinements(&self) -> u64 {
+        self.refinements
+    }
+
     /// The bounds of q̇ used at the last step.
     pub fn bounds(&self) -> (&[f64], &[f64]) {
         (&self.lo, &self.hi)
@@ -257,49 +282,174 @@ impl Qp {
         }
     }
 
+    /// The damper gain used at period `dt`: min(ξ, 1/(2·dt)).
+    fn gain(&self, dt: f64) -> f64 {
+        self.config.damper_gain.min(0.5 / dt)
+    }
+
     fn build_dampers(&mut self, input: &ControlInput<'_>, sensed: &Sensed) {
         let n = self.lo.len();
         self.damper_a.clear();
         self.damper_b.clear();
-        let gain = self.config.damper_gain.min(0.5 / input.dt);
-        let pose = &sensed.pose;
-        for o in input.obstacles {
+        self.damper_of.clear();
+        for (k, o) in input.obstacles.iter().enumerate() {
             // One damper per link in range (as NEO does), not only at the arm's closest
             // point: otherwise a second link may close in unconstrained while the first
             // holds the closest point.
             for link in 0..n {
-                let (a, b) = pose.link(link);
-                let ab = b - a;
-                let len2 = ab.norm_squared();
-                let t = if len2 > 0.0 {
-                    ((o.center - a).dot(&ab) / len2).clamp(0.0, 1.0)
-                } else {
-                    0.0
-                };
-                let p = a + ab * t;
-                let d = p - o.center;
-                let dist = d.norm();
-                let clearance = dist - o.radius;
-                if clearance > o.influence {
-                    continue;
+                let (_, _, clearance) = segment_clearance(sensed.pose.link(link), o);
+                if clearance <= o.influence {
+                    self.push_damper(input, sensed, k, link);
                 }
-                let nh = if dist > 1e-12 {
-                    d / dist
-                } else if len2 > 0.0 {
-                    Vector2::new(-ab.y, ab.x) / len2.sqrt()
-                } else {
-                    Vector2::new(1.0, 0.0)
-                };
-                point_jacobian(pose, link, t * len2.sqrt(), &mut self.j2);
-                for c in 0..n {
-                    self.damper_a
-                        .push(-(nh.x * self.j2[(0, c)] + nh.y * self.j2[(1, c)]));
-                }
-                let approach = o.velocity.dot(&nh).max(0.0);
-                self.damper_b
-                    .push(gain * (clearance - self.config.safety_distance) - approach);
             }
         }
+    }
+
+    /// Appends the damper of `link` against obstacle `k` at the sensed pose.
+    fn push_damper(&mut self, input: &ControlInput<'_>, sensed: &Sensed, k: usize, link: usize) {
+        let n = self.lo.len();
+        let o = &input.obstacles[k];
+        let pose = &sensed.pose;
+        let (a, b) = pose.link(link);
+        let (s, nh, clearance) = segment_clearance((a, b), o);
+        point_jacobian(pose, link, s, &mut self.j2);
+        for c in 0..n {
+            self.damper_a
+                .push(-(nh.x * self.j2[(0, c)] + nh.y * self.j2[(1, c)]));
+        }
+        let approach = o.velocity.dot(&nh).max(0.0);
+        self.damper_b
+            .push(self.gain(input.dt) * (clearance - self.config.safety_distance) - approach);
+        self.damper_of.push((k, link));
+    }
+
+    /// The clearance every link may keep after one step of `qdot` against every obstacle
+    /// (moved by its velocity): what a damper step would leave, d_s + (1 − ξ·dt)·(c − d_s)
+    /// with c the clearance now (capped at the influence distance for links out of range).
+    /// Writes the worst shortfall of each (obstacle, link) pair into `shortfall` and says
+    /// whether any is positive.
+    fn step_shortfalls(&mut self, input: &ControlInput<'_>, sensed: &Sensed, qdot: &[f64]) -> bool {
+        let n = self.lo.len();
+        let dt = input.dt;
+        advance(&sensed.pose, qdot, dt, &mut self.next);
+        let keep = 1.0 - self.gain(dt) * dt;
+        let ds = self.config.safety_distance;
+        self.shortfall.clear();
+        let mut any = false;
+        for o in input.obstacles {
+            let moved = crate::geometry::Obstacle {
+                center: o.center + o.velocity * dt,
+                ..*o
+            };
+            for link in 0..n {
+                let now = segment_clearance(sensed.pose.link(link), o).2;
+                let next = segment_clearance(self.next.link(link), &moved).2;
+                let target = ds + keep * (now.min(o.influence) - ds);
+                let e = target - next;
+                any |= e > SHORTFALL_TOL;
+                self.shortfall.push(e);
+            }
+        }
+        any
+    }
+
+    /// Whether no link can fall short whatever the step's shape: every obstacle out of
+    /// range, and farther than the most any point can move in the step (each joint's step
+    /// times the length of the chain beyond it, plus the obstacle's own motion) above the
+    /// clearance an out-of-range link may keep.
+    fn step_is_clearly_safe(
+        &self,
+        input: &ControlInput<'_>,
+        sensed: &Sensed,
+        qdot: &[f64],
+    ) -> bool {
+        let pose = &sensed.pose;
+        let n = qdot.len();
+        let mut beyond = 0.0;
+        let mut reach = 0.0;
+        for i in (0..n).rev() {
+            beyond += (pose.points[i + 1] - pose.points[i]).norm();
+            reach += qdot[i].abs() * beyond;
+        }
+        let dt = input.dt;
+        let keep = 1.0 - self.gain(dt) * dt;
+        let ds = self.config.safety_distance;
+        input.obstacles.iter().zip(&sensed.closest).all(|(o, cp)| {
+            cp.clearance > o.influence
+                && cp.clearance - (reach + o.velocity.norm()) * dt
+                    >= ds + keep * (o.influence - ds) + SHORTFALL_TOL
+        })
+    }
+
+    /// Makes the step safe beyond the dampers' linearisation: predicts every link's
+    /// clearance after the step exactly (forward kinematics, the obstacle moved), and where
+    /// one falls short of what the damper allows, tightens that link's damper (adding one
+    /// for a link out of range) by the shortfall and solves again; if rounds run out or
+    /// the tightened problem is infeasible, scales the step down (by halves; only if that
+    /// keeps every damper) until none falls short, or keeps the last answer if even that
+    /// fails.
+    fn make_step_safe(
+        &mut self,
+        input: &ControlInput<'_>,
+        sensed: &Sensed,
+        xdot: Vector2<f64>,
+        qdot: &mut [f64],
+    ) {
+        let n = self.lo.len();
+        let dt = input.dt;
+        if self.step_is_clearly_safe(input, sensed, qdot) {
+            return;
+        }
+        // Scaling the step down keeps a damper only if its right-hand side is ≥ 0 (no
+        // link inside the safety distance, no obstacle approaching).
+        let scalable = self.damper_b.iter().all(|b| *b >= 0.0);
+        for _ in 0..REFINE_ROUNDS {
+            if !self.step_shortfalls(input, sensed, qdot) {
+                return;
+            }
+            self.saved.copy_from_slice(qdot);
+            for idx in 0..self.shortfall.len() {
+                let e = self.shortfall[idx];
+                if e <= SHORTFALL_TOL {
+                    continue;
+                }
+                let key = (idx / n, idx % n);
+                let row = match self.damper_of.iter().position(|&p| p == key) {
+                    Some(r) => r,
+                    None => {
+                        self.push_damper(input, sensed, key.0, key.1);
+                        self.damper_of.len() - 1
+                    }
+                };
+                let a = &self.damper_a[row * n..(row + 1) * n];
+                let approach: f64 = a.iter().zip(qdot.iter()).map(|(a, v)| a * v).sum();
+                let tightened = approach - (1.0 + REFINE_MARGIN) * e / dt;
+                self.damper_b[row] = self.damper_b[row].min(tightened);
+            }
+            self.refinements += 1;
+            if self.solve_dense(&sensed.j1, xdot, qdot).is_err() {
+                qdot.copy_from_slice(&self.saved);
+                break;
+            }
+            for ((v, lo), hi) in qdot.iter_mut().zip(&self.lo).zip(&self.hi) {
+                *v = v.clamp(*lo, *hi);
+            }
+        }
+        if !scalable || !self.step_shortfalls(input, sensed, qdot) {
+            return;
+        }
+        self.saved.copy_from_slice(qdot);
+        let mut scale = 1.0;
+        for _ in 0..BACKTRACK_HALVINGS {
+            scale *= 0.5;
+            for (v, s) in qdot.iter_mut().zip(&self.saved) {
+                *v = s * scale;
+            }
+            if !self.step_shortfalls(input, sensed, qdot) {
+                return;
+            }
+        }
+        qdot.copy_from_slice(&self.saved);
     }
 
     /// Whether `qdot` satisfies every inequality (exactly).
@@ -449,6 +599,45 @@ impl Qp {
     }
 }
 
+/// Closest point of segment (a, b) to obstacle `o`: its distance from a, the unit normal
+/// from the obstacle to it, and the clearance.
+fn segment_clearance(
+    (a, b): (Vector2<f64>, Vector2<f64>),
+    o: &crate::geometry::Obstacle,
+) -> (f64, Vector2<f64>, f64) {
+    let ab = b - a;
+    let len2 = ab.norm_squared();
+    let t = if len2 > 0.0 {
+        ((o.center - a).dot(&ab) / len2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    let d = a + ab * t - o.center;
+    let dist = d.norm();
+    let nh = if dist > 1e-12 {
+        d / dist
+    } else if len2 > 0.0 {
+        Vector2::new(-ab.y, ab.x) / len2.sqrt()
+    } else {
+        Vector2::new(1.0, 0.0)
+    };
+    (t * len2.sqrt(), nh, dist - o.radius)
+}
+
+/// `out` = the pose after joint velocities `qdot` for `dt`, exactly (every link keeps its
+/// length and turns by the sum of the joint steps up to it).
+fn advance(pose: &ArmPose, qdot: &[f64], dt: f64, out: &mut ArmPose) {
+    let mut turn = 0.0;
+    out.points[0] = pose.points[0];
+    for (i, v) in qdot.iter().enumerate() {
+        turn += v * dt;
+        let len = (pose.points[i + 1] - pose.points[i]).norm();
+        let a = pose.angles[i] + turn;
+        out.angles[i] = a;
+        out.points[i + 1] = out.points[i] + len * Vector2::new(a.cos(), a.sin());
+    }
+}
+
 impl Controller for Qp {
     fn name(&self) -> &'static str {
         "qp"
@@ -488,6 +677,9 @@ impl Controller for Qp {
                     *v = v.clamp(*lo, *hi);
                 }
             }
+        }
+        if ok && !input.obstacles.is_empty() {
+            self.make_step_safe(input, sensed, xdot, qdot);
         }
         if !ok {
             qdot.iter_mut().for_each(|v| *v = 0.0);
@@ -613,6 +805,14 @@ mod tests {
                 for ((v, qi), lim) in qdot.iter().zip(&q).zip(&arm.limits) {
                     let next = qi + v * dt;
                     prop_assert!(next <= lim.upper - 0.05 + 1e-9 && next >= lim.lower + 0.05 - 1e-9);
+                }
+                // One step, taken exactly, keeps every link at the safety distance.
+                let next: Vec<f64> = q.iter().zip(&qdot).map(|(qi, v)| qi + v * dt).collect();
+                let mut after = crate::kinematics::ArmPose::new(N);
+                forward_kinematics(&arm, &next, &mut after);
+                if all_clear {
+                    let c = crate::geometry::min_clearance(&after, &obstacles);
+                    prop_assert!(c >= config.safety_distance - 1e-9, "clearance after the step {c}");
                 }
             } else {
                 prop_assert!(qdot.iter().all(|v| *v == 0.0));
