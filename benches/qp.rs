@@ -1,6 +1,18 @@
 //! Control-step cost of the `qp` controller through the pipeline: far from everything (the
-//! unconstrained optimum is feasible, no solver call), near an obstacle (clarabel with
-//! dampers), and against saturated velocity limits (clarabel with active bounds).
+//! unconstrained optimum is feasible, no solver call), near an obstacle (dampers in range,
+//! the unconstrained optimum feasible, the one-step clearance check) and against saturated
+//! velocity limits (the dense active-set solver with all 8 bounds active); then the
+//! controller alone with a solver forced, two dampers active: the dense solver, clarabel.
+//!
+//! On the 2-core development machine (shared, `--warm-up-time 1 --measurement-time 3`):
+//!
+//! | bench                                          | time    |
+//! |------------------------------------------------|---------|
+//! | qp_step_free                                   | 0.39 µs |
+//! | qp_step_near_obstacles_unconstrained_optimum   | 0.79 µs |
+//! | qp_step_velocity_bound                         | 3.1 µs  |
+//! | qp_dense_solve_2_obstacles                     | 0.82 µs |
+//! | qp_clarabel_solve_2_obstacles                  | 39 µs   |
 
 use std::hint::black_box;
 
@@ -58,7 +70,8 @@ fn bench(c: &mut Criterion) {
             b.iter(|| black_box(p.step(black_box(&input), &mut qdot)))
         });
     }
-    // The controller alone with clarabel forced on every step, two dampers active.
+    // The controller alone with a solver forced on every step, two dampers active: the
+    // dense active-set solver, then clarabel (the fallback).
     let obstacles = [
         Obstacle::point(-0.5, 1.2, 0.3),
         Obstacle::disc(-1.3, 2.5, 0.1, 0.3),
@@ -74,24 +87,31 @@ fn bench(c: &mut Criterion) {
             .closest
             .push(closest_point(&sensed.pose, o, ClosestPointMethod::Exact));
     }
-    let vel = arm.velocity_limits().collect();
-    let pos = arm
+    let vel: Vec<f64> = arm.velocity_limits().collect();
+    let pos: Vec<(f64, f64)> = arm
         .limits
         .iter()
         .map(|l| (l.lower + 0.05, l.upper - 0.05))
         .collect();
-    let mut qp = Qp::new(8, QpConfig::default(), Some(vel), Some(pos));
-    qp.set_always_solve(true);
     let input = ControlInput {
         q: &q,
         goal,
         obstacles: &obstacles,
         dt: 0.05,
     };
-    assert!(qp.compute(&input, &sensed, &mut qdot).avoidance_active);
-    c.bench_function("qp_clarabel_solve_2_obstacles", |b| {
-        b.iter(|| black_box(qp.compute(black_box(&input), &sensed, &mut qdot)))
-    });
+    for (name, clarabel) in [
+        ("qp_dense_solve_2_obstacles", false),
+        ("qp_clarabel_solve_2_obstacles", true),
+    ] {
+        let mut qp = Qp::new(8, QpConfig::default(), Some(vel.clone()), Some(pos.clone()));
+        qp.set_always_solve(true);
+        qp.set_clarabel_only(clarabel);
+        assert!(qp.compute(&input, &sensed, &mut qdot).avoidance_active);
+        assert_eq!(qp.clarabel_calls(), u64::from(clarabel));
+        c.bench_function(name, |b| {
+            b.iter(|| black_box(qp.compute(black_box(&input), &sensed, &mut qdot)))
+        });
+    }
 }
 
 criterion_group!(benches, bench);

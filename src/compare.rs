@@ -36,8 +36,9 @@ use crate::sim::{simulate, Scenario, SimOptions, SimSummary};
 ///   the linear settle within 0.5 m that lets it converge. η = 0.001 or α = 0.5 converge
 ///   a little more often (65–70 %) but collide (3–8 %); η = 0.01, α = 0.3 never did.
 /// - QP: its defaults, slack weight 1000, damper gain 1/s, safety distance 0.05 m
-///   (weight 1000: 88 % success, 3.3 % collisions; 300: 87 %, 2.4 %; 100: 86 %, 0.8 %;
-///   10: 84 %, 0 %).
+///   (weight 1000: 85.5 % success; 300: 85.5 %; 100: 85.1 %; 10: 83.9 %; no collision
+///   at any weight since each step's clearance is checked exactly — before that check,
+///   weight 1000 gave 88 % success with 3.3 % collisions, 10 gave 84 % with none).
 ///
 /// Every obstacle repels within 0.3 m of its surface; dt = 0.05 s, ε = 0.01 m, 600 steps
 /// (30 s), the URDF's 1.5 rad/s velocity limits and ±π position limits less 0.05 rad.
