@@ -37,6 +37,19 @@
 //! an infeasibility found by the dense solver is final. Every buffer of the dense path is
 //! allocated in [`Qp::new`]; clarabel allocates its workspace on every call it is given.
 //!
+//! One step, exactly: the dampers are a linearisation, and over a period of 0.05 s at
+//! 1.5 rad/s per joint the second-order motion of a link (and a link out of range, which has
+//! no damper) can carry it well past what the damper allows. After solving, every link's
+//! clearance after the step is therefore predicted exactly (forward kinematics of
+//! q + q̇·dt, each obstacle moved by its velocity) and compared with what one damper step
+//! allows, d_s + (1 − ξ·dt)·(c − d_s) (c capped at the influence distance for links out of
+//! range). A link falling short has its damper tightened by the shortfall (plus 10 %) —
+//! one is added for a link out of range — and the QP is solved again, up to 3 rounds; if
+//! that does not do it, the step is halved (up to 8 times) while every damper's right-hand
+//! side is ≥ 0, so scaling keeps the dampers. A step whose every obstacle is farther than
+//! any point can move skips the check. With static obstacles and a start at clearance ≥ d_s
+//! the arm then never comes closer than d_s (compare: 0 collisions at dt = 0.05 and 0.01).
+//!
 //! A solver failure or a non-finite result returns zero velocity with `failed: true` (the
 //! pipeline turns it into a safe stop, status SolverFailure) — never NaN.
 
