@@ -26,12 +26,29 @@
 //! d_s (and overshoot through the linearisation error), so the gain used is
 //! min(ξ, 1/(2·dt)): one step closes at most half of what is left.
 //!
-//! The problem is solved by clarabel (interior point; ZeroCone for the task equality,
-//! NonnegativeCone for every inequality). When the QP's unconstrained optimum — the damped
-//! least-squares step q̇ = J1ᵀ(J1J1ᵀ + λ_q/w·I)⁻¹ẋ1* — already satisfies every inequality,
-//! it is the QP's optimum (the problem is convex), and clarabel is not called: most steps
-//! far from obstacles and limits cost a 2×2 solve. clarabel allocates its workspace on every
-//! call it is given; this controller's own buffers are allocated once in [`Qp::new`].
+//! When the QP's unconstrained optimum — the damped least-squares step
+//! q̇ = J1ᵀ(J1J1ᵀ + λ_q/w·I)⁻¹ẋ1* — already satisfies every inequality, it is the QP's
+//! optimum (the problem is convex) and costs a 2×2 solve. Otherwise δ = ẋ1* − J1q̇ is
+//! eliminated, leaving min ½q̇ᵀ(λ_q·I + w·J1ᵀJ1)q̇ − w·ẋ1*ᵀJ1q̇ over the box and the dampers,
+//! which a dense Goldfarb–Idnani dual active-set solver ([`super::dense_qp`]) solves exactly
+//! in a few active-set changes (about 1 µs for 8 joints). Only when it runs out of its
+//! iteration budget or meets a degenerate or non-finite step is clarabel (interior point;
+//! ZeroCone for the task equality, NonnegativeCone for every inequality) asked instead;
+//! an infeasibility found by the dense solver is final. Every buffer of the dense path is
+//! allocated in [`Qp::new`]; clarabel allocates its workspace on every call it is given.
+//!
+//! One step, exactly: the dampers are a linearisation, and over a period of 0.05 s at
+//! 1.5 rad/s per joint the second-order motion of a link (and a link out of range, which has
+//! no damper) can carry it well past what the damper allows. After solving, every link's
+//! clearance after the step is therefore predicted exactly (forward kinematics of
+//! q + q̇·dt, each obstacle moved by its velocity) and compared with what one damper step
+//! allows, d_s + (1 − ξ·dt)·(c − d_s) (c capped at the influence distance for links out of
+//! range). A link falling short has its damper tightened by the shortfall (plus 10 %) —
+//! one is added for a link out of range — and the QP is solved again, up to 3 rounds; if
+//! that does not do it, the step is halved (up to 8 times) while every damper's right-hand
+//! side is ≥ 0, so scaling keeps the dampers. A step whose every obstacle is farther than
+//! any point can move skips the check. With static obstacles and a start at clearance ≥ d_s
+//! the arm then never comes closer than d_s (compare: 0 collisions at dt = 0.05 and 0.01).
 //!
 //! A solver failure or a non-finite result returns zero velocity with `failed: true` (the
 //! pipeline turns it into a safe stop, status SolverFailure) — never NaN.
@@ -43,8 +60,9 @@ use clarabel::solver::{
 };
 use nalgebra::{Matrix2xX, Vector2};
 
+use super::dense_qp::{DenseQp, DenseQpError};
 use super::{ControlInput, Controller, ControllerReport, Sensed};
-use crate::kinematics::point_jacobian;
+use crate::kinematics::{point_jacobian, ArmPose};
 
 /// QP gains.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -77,6 +95,14 @@ impl Default for QpConfig {
 const JOINT_WEIGHT: f64 = 1.0;
 /// Added to P's diagonal so it stays positive definite whatever the weights.
 const REGULARISATION: f64 = 1e-9;
+/// A predicted clearance this far below the damper's allowance counts as short [m].
+const SHORTFALL_TOL: f64 = 1e-9;
+/// Re-solves with tightened dampers per step, at most.
+const REFINE_ROUNDS: usize = 3;
+/// Tighten by this fraction more than the shortfall (the shortfall shrinks with the step).
+const REFINE_MARGIN: f64 = 0.1;
+/// Halvings of the step, at most, when re-solving did not make it safe.
+const BACKTRACK_HALVINGS: usize = 8;
 
 /// The QP controller (`qp`).
 pub struct Qp {
@@ -95,6 +121,13 @@ pub struct Qp {
     /// Damper rows −n̂ᵀJ2, N per active obstacle.
     damper_a: Vec<f64>,
     damper_b: Vec<f64>,
+    /// (obstacle, link) of each damper row.
+    damper_of: Vec<(usize, usize)>,
+    /// The pose after the step, the per (obstacle, link) shortfall, the step before a change.
+    next: ArmPose,
+    shortfall: Vec<f64>,
+    saved: Vec<f64>,
+    refinements: u64,
     // Problem data, reused between steps.
     p: CscMatrix<f64>,
     q: Vec<f64>,
@@ -102,7 +135,14 @@ pub struct Qp {
     rowval: Vec<usize>,
     nzval: Vec<f64>,
     b: Vec<f64>,
+    /// The dense solver and its problem: H = λ_q·I + w·J1ᵀJ1 (row-major), g = −w·J1ᵀẋ1*.
+    dense: DenseQp,
+    h: Vec<f64>,
+    g: Vec<f64>,
+    /// Use clarabel only (no dense solver; tests and benches).
+    clarabel_only: bool,
     solver_calls: u64,
+    clarabel_calls: u64,
 }
 
 impl std::fmt::Debug for Qp {
@@ -158,13 +198,23 @@ impl Qp {
             hi: vec![0.0; n],
             damper_a: Vec::with_capacity(16 * n),
             damper_b: Vec::with_capacity(16),
+            damper_of: Vec::with_capacity(16),
+            next: ArmPose::new(n),
+            shortfall: Vec::with_capacity(16 * n),
+            saved: vec![0.0; n],
+            refinements: 0,
             p: CscMatrix::identity(n + 2),
             q: vec![0.0; n + 2],
             colptr: Vec::with_capacity(n + 3),
             rowval: Vec::with_capacity((n + 2) * 24),
             nzval: Vec::with_capacity((n + 2) * 24),
             b: Vec::with_capacity(2 + 16 + 2 * n),
+            dense: DenseQp::new(n, 16),
+            h: vec![0.0; n * n],
+            g: vec![0.0; n],
+            clarabel_only: false,
             solver_calls: 0,
+            clarabel_calls: 0,
         };
         qp.set_weights();
         qp
@@ -188,9 +238,24 @@ impl Qp {
         self.always_solve = on;
     }
 
-    /// How many steps needed clarabel so far.
+    /// Solve every constrained step with clarabel instead of the dense solver.
+    pub fn set_clarabel_only(&mut self, on: bool) {
+        self.clarabel_only = on;
+    }
+
+    /// How many steps needed a QP solver (the dense one or clarabel) so far.
     pub fn solver_calls(&self) -> u64 {
         self.solver_calls
+    }
+
+    /// How many steps were solved by clarabel (the dense solver failed, or clarabel only).
+    pub fn clarabel_calls(&self) -> u64 {
+        self.clarabel_calls
+    }
+
+    /// How many re-solves with tightened dampers the one-step check asked for so far.
+    pub fn refinements(&self) -> u64 {
+        self.refinements
     }
 
     /// The bounds of q̇ used at the last step.
@@ -230,49 +295,174 @@ impl Qp {
         }
     }
 
+    /// The damper gain used at period `dt`: min(ξ, 1/(2·dt)).
+    fn gain(&self, dt: f64) -> f64 {
+        self.config.damper_gain.min(0.5 / dt)
+    }
+
     fn build_dampers(&mut self, input: &ControlInput<'_>, sensed: &Sensed) {
         let n = self.lo.len();
         self.damper_a.clear();
         self.damper_b.clear();
-        let gain = self.config.damper_gain.min(0.5 / input.dt);
-        let pose = &sensed.pose;
-        for o in input.obstacles {
+        self.damper_of.clear();
+        for (k, o) in input.obstacles.iter().enumerate() {
             // One damper per link in range (as NEO does), not only at the arm's closest
             // point: otherwise a second link may close in unconstrained while the first
             // holds the closest point.
             for link in 0..n {
-                let (a, b) = pose.link(link);
-                let ab = b - a;
-                let len2 = ab.norm_squared();
-                let t = if len2 > 0.0 {
-                    ((o.center - a).dot(&ab) / len2).clamp(0.0, 1.0)
-                } else {
-                    0.0
-                };
-                let p = a + ab * t;
-                let d = p - o.center;
-                let dist = d.norm();
-                let clearance = dist - o.radius;
-                if clearance > o.influence {
-                    continue;
+                let (_, _, clearance) = segment_clearance(sensed.pose.link(link), o);
+                if clearance <= o.influence {
+                    self.push_damper(input, sensed, k, link);
                 }
-                let nh = if dist > 1e-12 {
-                    d / dist
-                } else if len2 > 0.0 {
-                    Vector2::new(-ab.y, ab.x) / len2.sqrt()
-                } else {
-                    Vector2::new(1.0, 0.0)
-                };
-                point_jacobian(pose, link, t * len2.sqrt(), &mut self.j2);
-                for c in 0..n {
-                    self.damper_a
-                        .push(-(nh.x * self.j2[(0, c)] + nh.y * self.j2[(1, c)]));
-                }
-                let approach = o.velocity.dot(&nh).max(0.0);
-                self.damper_b
-                    .push(gain * (clearance - self.config.safety_distance) - approach);
             }
         }
+    }
+
+    /// Appends the damper of `link` against obstacle `k` at the sensed pose.
+    fn push_damper(&mut self, input: &ControlInput<'_>, sensed: &Sensed, k: usize, link: usize) {
+        let n = self.lo.len();
+        let o = &input.obstacles[k];
+        let pose = &sensed.pose;
+        let (a, b) = pose.link(link);
+        let (s, nh, clearance) = segment_clearance((a, b), o);
+        point_jacobian(pose, link, s, &mut self.j2);
+        for c in 0..n {
+            self.damper_a
+                .push(-(nh.x * self.j2[(0, c)] + nh.y * self.j2[(1, c)]));
+        }
+        let approach = o.velocity.dot(&nh).max(0.0);
+        self.damper_b
+            .push(self.gain(input.dt) * (clearance - self.config.safety_distance) - approach);
+        self.damper_of.push((k, link));
+    }
+
+    /// The clearance every link may keep after one step of `qdot` against every obstacle
+    /// (moved by its velocity): what a damper step would leave, d_s + (1 − ξ·dt)·(c − d_s)
+    /// with c the clearance now (capped at the influence distance for links out of range).
+    /// Writes the worst shortfall of each (obstacle, link) pair into `shortfall` and says
+    /// whether any is positive.
+    fn step_shortfalls(&mut self, input: &ControlInput<'_>, sensed: &Sensed, qdot: &[f64]) -> bool {
+        let n = self.lo.len();
+        let dt = input.dt;
+        advance(&sensed.pose, qdot, dt, &mut self.next);
+        let keep = 1.0 - self.gain(dt) * dt;
+        let ds = self.config.safety_distance;
+        self.shortfall.clear();
+        let mut any = false;
+        for o in input.obstacles {
+            let moved = crate::geometry::Obstacle {
+                center: o.center + o.velocity * dt,
+                ..*o
+            };
+            for link in 0..n {
+                let now = segment_clearance(sensed.pose.link(link), o).2;
+                let next = segment_clearance(self.next.link(link), &moved).2;
+                let target = ds + keep * (now.min(o.influence) - ds);
+                let e = target - next;
+                any |= e > SHORTFALL_TOL;
+                self.shortfall.push(e);
+            }
+        }
+        any
+    }
+
+    /// Whether no link can fall short whatever the step's shape: every obstacle out of
+    /// range, and farther than the most any point can move in the step (each joint's step
+    /// times the length of the chain beyond it, plus the obstacle's own motion) above the
+    /// clearance an out-of-range link may keep.
+    fn step_is_clearly_safe(
+        &self,
+        input: &ControlInput<'_>,
+        sensed: &Sensed,
+        qdot: &[f64],
+    ) -> bool {
+        let pose = &sensed.pose;
+        let n = qdot.len();
+        let mut beyond = 0.0;
+        let mut reach = 0.0;
+        for i in (0..n).rev() {
+            beyond += (pose.points[i + 1] - pose.points[i]).norm();
+            reach += qdot[i].abs() * beyond;
+        }
+        let dt = input.dt;
+        let keep = 1.0 - self.gain(dt) * dt;
+        let ds = self.config.safety_distance;
+        input.obstacles.iter().zip(&sensed.closest).all(|(o, cp)| {
+            cp.clearance > o.influence
+                && cp.clearance - (reach + o.velocity.norm()) * dt
+                    >= ds + keep * (o.influence - ds) + SHORTFALL_TOL
+        })
+    }
+
+    /// Makes the step safe beyond the dampers' linearisation: predicts every link's
+    /// clearance after the step exactly (forward kinematics, the obstacle moved), and where
+    /// one falls short of what the damper allows, tightens that link's damper (adding one
+    /// for a link out of range) by the shortfall and solves again; if rounds run out or
+    /// the tightened problem is infeasible, scales the step down (by halves; only if that
+    /// keeps every damper) until none falls short, or keeps the last answer if even that
+    /// fails.
+    fn make_step_safe(
+        &mut self,
+        input: &ControlInput<'_>,
+        sensed: &Sensed,
+        xdot: Vector2<f64>,
+        qdot: &mut [f64],
+    ) {
+        let n = self.lo.len();
+        let dt = input.dt;
+        if self.step_is_clearly_safe(input, sensed, qdot) {
+            return;
+        }
+        // Scaling the step down keeps a damper only if its right-hand side is ≥ 0 (no
+        // link inside the safety distance, no obstacle approaching).
+        let scalable = self.damper_b.iter().all(|b| *b >= 0.0);
+        for _ in 0..REFINE_ROUNDS {
+            if !self.step_shortfalls(input, sensed, qdot) {
+                return;
+            }
+            self.saved.copy_from_slice(qdot);
+            for idx in 0..self.shortfall.len() {
+                let e = self.shortfall[idx];
+                if e <= SHORTFALL_TOL {
+                    continue;
+                }
+                let key = (idx / n, idx % n);
+                let row = match self.damper_of.iter().position(|&p| p == key) {
+                    Some(r) => r,
+                    None => {
+                        self.push_damper(input, sensed, key.0, key.1);
+                        self.damper_of.len() - 1
+                    }
+                };
+                let a = &self.damper_a[row * n..(row + 1) * n];
+                let approach: f64 = a.iter().zip(qdot.iter()).map(|(a, v)| a * v).sum();
+                let tightened = approach - (1.0 + REFINE_MARGIN) * e / dt;
+                self.damper_b[row] = self.damper_b[row].min(tightened);
+            }
+            self.refinements += 1;
+            if self.solve_dense(&sensed.j1, xdot, qdot).is_err() {
+                qdot.copy_from_slice(&self.saved);
+                break;
+            }
+            for ((v, lo), hi) in qdot.iter_mut().zip(&self.lo).zip(&self.hi) {
+                *v = v.clamp(*lo, *hi);
+            }
+        }
+        if !scalable || !self.step_shortfalls(input, sensed, qdot) {
+            return;
+        }
+        self.saved.copy_from_slice(qdot);
+        let mut scale = 1.0;
+        for _ in 0..BACKTRACK_HALVINGS {
+            scale *= 0.5;
+            for (v, s) in qdot.iter_mut().zip(&self.saved) {
+                *v = s * scale;
+            }
+            if !self.step_shortfalls(input, sensed, qdot) {
+                return;
+            }
+        }
+        qdot.copy_from_slice(&self.saved);
     }
 
     /// Whether `qdot` satisfies every inequality (exactly).
@@ -309,6 +499,35 @@ impl Qp {
             *out = (j1[(0, c)] * mu.x + j1[(1, c)] * mu.y) / wq;
         }
         qdot.iter().all(|v| v.is_finite())
+    }
+
+    /// The QP with δ eliminated (δ = ẋ1* − J1q̇): min ½q̇ᵀHq̇ + gᵀq̇ over the box and the
+    /// dampers, by the dense dual active-set solver.
+    fn solve_dense(
+        &mut self,
+        j1: &Matrix2xX<f64>,
+        xdot: Vector2<f64>,
+        qdot: &mut [f64],
+    ) -> Result<(), DenseQpError> {
+        let n = self.lo.len();
+        let wq = JOINT_WEIGHT + REGULARISATION;
+        let ws = self.config.slack_weight + REGULARISATION;
+        for r in 0..n {
+            for c in 0..=r {
+                let v = ws * (j1[(0, r)] * j1[(0, c)] + j1[(1, r)] * j1[(1, c)]);
+                self.h[r * n + c] = v + if r == c { wq } else { 0.0 };
+            }
+            self.g[r] = -ws * (j1[(0, r)] * xdot.x + j1[(1, r)] * xdot.y);
+        }
+        self.dense.solve(
+            &self.h,
+            &self.g,
+            &self.lo,
+            &self.hi,
+            &self.damper_a,
+            &self.damper_b,
+            qdot,
+        )
     }
 
     /// Assembles A and b (CSC, column by column) and calls clarabel; the q̇ part into `qdot`.
@@ -360,7 +579,7 @@ impl Qp {
             std::mem::take(&mut self.rowval),
             std::mem::take(&mut self.nzval),
         );
-        self.solver_calls += 1;
+        self.clarabel_calls += 1;
         let ok = match DefaultSolver::new(
             &self.p,
             &self.q,
@@ -393,6 +612,45 @@ impl Qp {
     }
 }
 
+/// Closest point of segment (a, b) to obstacle `o`: its distance from a, the unit normal
+/// from the obstacle to it, and the clearance.
+fn segment_clearance(
+    (a, b): (Vector2<f64>, Vector2<f64>),
+    o: &crate::geometry::Obstacle,
+) -> (f64, Vector2<f64>, f64) {
+    let ab = b - a;
+    let len2 = ab.norm_squared();
+    let t = if len2 > 0.0 {
+        ((o.center - a).dot(&ab) / len2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    let d = a + ab * t - o.center;
+    let dist = d.norm();
+    let nh = if dist > 1e-12 {
+        d / dist
+    } else if len2 > 0.0 {
+        Vector2::new(-ab.y, ab.x) / len2.sqrt()
+    } else {
+        Vector2::new(1.0, 0.0)
+    };
+    (t * len2.sqrt(), nh, dist - o.radius)
+}
+
+/// `out` = the pose after joint velocities `qdot` for `dt`, exactly (every link keeps its
+/// length and turns by the sum of the joint steps up to it).
+fn advance(pose: &ArmPose, qdot: &[f64], dt: f64, out: &mut ArmPose) {
+    let mut turn = 0.0;
+    out.points[0] = pose.points[0];
+    for (i, v) in qdot.iter().enumerate() {
+        turn += v * dt;
+        let len = (pose.points[i + 1] - pose.points[i]).norm();
+        let a = pose.angles[i] + turn;
+        out.angles[i] = a;
+        out.points[i + 1] = out.points[i] + len * Vector2::new(a.cos(), a.sin());
+    }
+}
+
 impl Controller for Qp {
     fn name(&self) -> &'static str {
         "qp"
@@ -412,14 +670,29 @@ impl Controller for Qp {
         let mut ok =
             !self.always_solve && self.unconstrained(&sensed.j1, xdot, qdot) && self.feasible(qdot);
         if !ok {
-            ok = self.solve(&sensed.j1, xdot, qdot);
+            self.solver_calls += 1;
+            let dense = if self.clarabel_only {
+                Err(DenseQpError::MaxIterations)
+            } else {
+                self.solve_dense(&sensed.j1, xdot, qdot)
+            };
+            ok = match dense {
+                Ok(()) => true,
+                // A certificate (no primal or dual step left): no point asking clarabel.
+                Err(DenseQpError::Infeasible) => false,
+                // Out of budget, degenerate or numerically troubled: clarabel decides.
+                Err(_) => self.solve(&sensed.j1, xdot, qdot),
+            };
             if ok {
-                // Interior-point solutions sit within the solver's tolerance of the box:
-                // put them inside it exactly.
+                // Interior-point solutions sit within the solver's tolerance of the box
+                // (the active-set one within rounding): put them inside it exactly.
                 for ((v, lo), hi) in qdot.iter_mut().zip(&self.lo).zip(&self.hi) {
                     *v = v.clamp(*lo, *hi);
                 }
             }
+        }
+        if ok && !input.obstacles.is_empty() {
+            self.make_step_safe(input, sensed, xdot, qdot);
         }
         if !ok {
             qdot.iter_mut().for_each(|v| *v = 0.0);
@@ -546,11 +819,91 @@ mod tests {
                     let next = qi + v * dt;
                     prop_assert!(next <= lim.upper - 0.05 + 1e-9 && next >= lim.lower + 0.05 - 1e-9);
                 }
+                // One step, taken exactly, keeps every link at the safety distance.
+                let next: Vec<f64> = q.iter().zip(&qdot).map(|(qi, v)| qi + v * dt).collect();
+                let mut after = crate::kinematics::ArmPose::new(N);
+                forward_kinematics(&arm, &next, &mut after);
+                if all_clear {
+                    let c = crate::geometry::min_clearance(&after, &obstacles);
+                    prop_assert!(c >= config.safety_distance - 1e-9, "clearance after the step {c}");
+                }
             } else {
                 prop_assert!(qdot.iter().all(|v| *v == 0.0));
             }
             // With static obstacles no closer than the safety distance q̇ = 0 is feasible.
             prop_assert!(!report.failed || !all_clear, "solver failed on a feasible problem");
+        }
+    }
+
+    /// ½q̇ᵀHq̇ + gᵀq̇ of the controller's last dense problem.
+    fn objective(ctrl: &Qp, x: &[f64]) -> f64 {
+        let n = x.len();
+        let mut f = 0.0;
+        for r in 0..n {
+            f += ctrl.g[r] * x[r];
+            for c in 0..n {
+                let h = if c <= r {
+                    ctrl.h[r * n + c]
+                } else {
+                    ctrl.h[c * n + r]
+                };
+                f += 0.5 * x[r] * h * x[c];
+            }
+        }
+        f
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(500))]
+        /// The dense active-set solver returns clarabel's optimum on random problems of the
+        /// controller's shape (random J1 and task, box containing 0, up to 6 damper rows),
+        /// feasible or not.
+        #[test]
+        fn dense_solver_matches_clarabel(
+            j1 in prop::collection::vec(-2.0f64..2.0, 2 * N),
+            xdot in (-3.0f64..3.0, -3.0f64..3.0),
+            lo in prop::collection::vec(prop_oneof![Just(f64::NEG_INFINITY), -1.0f64..0.0], N),
+            hi in prop::collection::vec(prop_oneof![Just(f64::INFINITY), 0.0f64..1.0], N),
+            rows in prop::collection::vec((prop::collection::vec(-3.0f64..3.0, N), -1.0f64..1.0), 0..7),
+            weight in prop::sample::select(vec![1.0, 100.0, 1000.0]),
+        ) {
+            let config = QpConfig { slack_weight: weight, ..QpConfig::default() };
+            let mut ctrl = Qp::new(N, config, None, None);
+            ctrl.set_weights();
+            let j1 = Matrix2xX::from_fn(N, |r, c| j1[r * N + c]);
+            let xdot = Vector2::new(xdot.0, xdot.1);
+            ctrl.lo.copy_from_slice(&lo);
+            ctrl.hi.copy_from_slice(&hi);
+            let feasible_by_construction = rows.iter().all(|(_, b)| *b >= 0.0);
+            for (a, b) in &rows {
+                ctrl.damper_a.extend_from_slice(a);
+                ctrl.damper_b.push(*b);
+            }
+            let mut xd = vec![0.0; N];
+            let mut xc = vec![0.0; N];
+            let dense_ok = ctrl.solve_dense(&j1, xdot, &mut xd).is_ok();
+            let clarabel_ok = ctrl.solve(&j1, xdot, &mut xc);
+            if feasible_by_construction {
+                prop_assert!(dense_ok, "dense solver failed on a feasible problem: {:?}", ctrl.dense);
+                prop_assert!(clarabel_ok);
+            }
+            if dense_ok {
+                prop_assert!(xd.iter().all(|v| v.is_finite()));
+                for ((v, l), h) in xd.iter().zip(&lo).zip(&hi) {
+                    prop_assert!(*v >= l - 1e-9 && *v <= h + 1e-9);
+                }
+                for (row, rhs) in ctrl.dampers() {
+                    let ax: f64 = row.iter().zip(&xd).map(|(a, v)| a * v).sum();
+                    prop_assert!(ax <= rhs + 1e-9, "row {ax} > {rhs}");
+                }
+            }
+            if dense_ok && clarabel_ok {
+                let (fd, fc) = (objective(&ctrl, &xd), objective(&ctrl, &xc));
+                prop_assert!(fd <= fc + 1e-6 * (1.0 + fc.abs()), "dense {fd} > clarabel {fc}");
+                for (a, b) in xd.iter().zip(&xc) {
+                    prop_assert!((a - b).abs() <= 1e-4 * (1.0 + b.abs()), "{xd:?} vs {xc:?}");
+                }
+            }
         }
     }
 
