@@ -133,8 +133,13 @@ impl RowSvd {
                 self.w[(1, c)] -= d * self.w[(0, c)];
             }
         }
-        let r22 = (0..n).map(|c| self.w[(1, c)].powi(2)).sum::<f64>().sqrt();
-        if r22 > 0.0 {
+        let mut r22 = (0..n).map(|c| self.w[(1, c)].powi(2)).sum::<f64>().sqrt();
+        // A residual no larger than rounding of the second row leaves is no direction at
+        // all: the rows are parallel, and inverting that noise would be meaningless.
+        if r22 <= (n.max(2) as f64) * f64::EPSILON * a2.min(b2).sqrt() {
+            r22 = 0.0;
+            self.w.row_mut(1).fill(0.0);
+        } else {
             for c in 0..n {
                 self.w[(1, c)] /= r22;
             }
@@ -291,11 +296,17 @@ mod tests {
             let j = mat(n, &vals);
             let mut svd = RowSvd::new(n);
             svd.factor(&j);
+            let s = svd.singular_values();
+            // Both sides are accurate to about ε·κ relative; near rank deficiency the two
+            // rank decisions may differ, which the rank-one test covers exactly.
+            let kappa = s[0] / s[1];
+            prop_assume!(kappa < 1e8);
             let mut out = vec![0.0; n];
             let rhs = Vector2::new(x, y);
             svd.solve(&rhs, 0.0, &mut out);
             let want = dense_pinv(&j) * DVector::from_column_slice(&[x, y]);
-            for i in 0..n { prop_assert!((out[i] - want[i]).abs() < 1e-8); }
+            let err = (DVector::from_column_slice(&out) - &want).norm();
+            prop_assert!(err <= 1e-12 * kappa * (1.0 + want.norm()), "err {err}, κ {kappa}");
         }
 
         #[test]
@@ -312,17 +323,19 @@ mod tests {
 
         #[test]
         fn rank_one_rows_are_handled(n in 2usize..10, row in prop::collection::vec(-3.0f64..3.0, 10), k in -2.0f64..2.0) {
-            // Second row a multiple of the first: rank 1, pinv must still match.
+            // Second row a multiple of the first: rank 1, whose pseudo-inverse is exactly
+            // Jᵀ/‖J‖²_F (a dense SVD of a wide matrix is not a reliable reference here).
             let mut vals = row[..n].to_vec();
             vals.extend(row[..n].iter().map(|v| k * v));
             let j = mat(n, &vals);
             let mut svd = RowSvd::new(n);
             svd.factor(&j);
+            prop_assert_eq!(svd.rank(), 1);
             let mut out = vec![0.0; n];
-            svd.solve(&Vector2::new(1.0, -0.5), 0.0, &mut out);
-            prop_assert!(out.iter().all(|v| v.is_finite()));
-            let want = dense_pinv(&j) * DVector::from_column_slice(&[1.0, -0.5]);
-            for i in 0..n { prop_assert!((out[i] - want[i]).abs() < 1e-6 * (1.0 + want[i].abs())); }
+            let x = Vector2::new(1.0, -0.5);
+            svd.solve(&x, 0.0, &mut out);
+            let want = j.transpose() * x / j.norm_squared();
+            for i in 0..n { prop_assert!((out[i] - want[i]).abs() < 1e-12 * (1.0 + want.amax()), "{i}: {} vs {}", out[i], want[i]); }
         }
 
         #[test]
