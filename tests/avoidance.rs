@@ -3,13 +3,23 @@
 use arm8r::compare::{compare, CompareOptions};
 
 fn rates(controllers: &[&str], scenes: usize, obstacles: usize, moving: bool) -> Vec<(f64, f64)> {
+    rates_with(controllers, scenes, obstacles, moving, None)
+}
+
+fn rates_with(
+    controllers: &[&str],
+    scenes: usize,
+    obstacles: usize,
+    moving: bool,
+    overrides: Option<&str>,
+) -> Vec<(f64, f64)> {
     let opts = CompareOptions {
         scenes,
         seed: 7,
         controllers: controllers.iter().map(|c| c.to_string()).collect(),
         obstacles,
         moving,
-        overrides: None,
+        overrides: overrides.map(|t| ("test overrides".to_string(), t.to_string())),
     };
     let report = compare(&opts, &|| {}).unwrap();
     report
@@ -40,4 +50,18 @@ fn several_moving_obstacles_leave_every_output_finite_and_most_runs_successful()
         assert!(success.is_finite() && collision.is_finite());
         assert!(success > 0.2, "{name}: success {success}");
     }
+}
+
+#[test]
+fn joints_held_at_their_limits_do_not_cost_the_avoidance() {
+    // Limits tightened to ±1.94 rad engage in most runs; the locked joints are taken out
+    // of every task and the others keep avoiding, so collisions do not rise.
+    let tight = "arm8r:\n  ros__parameters:\n    position_limit_margin: 1.2\n";
+    let free = rates(&["tprr_sr"], 300, 1, false)[0];
+    let limited = rates_with(&["tprr_sr"], 300, 1, false, Some(tight))[0];
+    assert!(
+        limited.1 <= free.1 + 0.01,
+        "collisions {free:?} → {limited:?}"
+    );
+    assert!(limited.0 >= free.0 - 0.1, "success {free:?} → {limited:?}");
 }

@@ -9,7 +9,6 @@
 use nalgebra::{Matrix2xX, Vector2};
 
 use super::{ControlInput, Controller, ControllerReport, Sensed};
-use crate::kinematics::point_jacobian;
 
 /// APF gains.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -104,7 +103,7 @@ impl Controller for Apf {
             }
             active = true;
             let f = cp.direction * mag;
-            point_jacobian(&sensed.pose, cp.link, cp.s, &mut self.j2);
+            sensed.point_jacobian(cp.link, cp.s, &mut self.j2);
             for (c, out) in qdot.iter_mut().enumerate().take(n) {
                 *out += self.j2[(0, c)] * f.x + self.j2[(1, c)] * f.y;
             }

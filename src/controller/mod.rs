@@ -51,6 +51,9 @@ pub struct Sensed {
     pub closest: Vec<ClosestPoint>,
     /// `goal − tool`.
     pub goal_offset: Vector2<f64>,
+    /// Joints the pipeline holds still this step (at a position limit): their Jacobian
+    /// columns are zero, so every task is solved with the other joints.
+    pub locked: Vec<bool>,
 }
 
 impl Sensed {
@@ -62,6 +65,16 @@ impl Sensed {
             j1_svd: RowSvd::new(dof),
             closest: Vec::with_capacity(16),
             goal_offset: Vector2::zeros(),
+            locked: vec![false; dof],
+        }
+    }
+
+    /// The Jacobian of the point at `s` along `link`, with the locked joints' columns zero.
+    pub fn point_jacobian(&self, link: usize, s: f64, out: &mut Matrix2xX<f64>) {
+        crate::kinematics::point_jacobian(&self.pose, link, s, out);
+        for (c, _) in self.locked.iter().enumerate().filter(|(_, l)| **l) {
+            out[(0, c)] = 0.0;
+            out[(1, c)] = 0.0;
         }
     }
 

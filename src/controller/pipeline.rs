@@ -179,6 +179,49 @@ impl Pipeline {
         } else {
             self.controller.compute(input, &self.sensed, qdot)
         };
+        // A joint the step would carry past its position limit is held still and the
+        // controller solves again with the others (saturation in the null space, in the
+        // manner of Flacco et al. 2012), so the tasks, avoidance first of all, are kept
+        // by the joints that can still move instead of being bent by a clamp.
+        let mut out = out;
+        if let Some(limits) = &self.position_limits {
+            for _ in 0..n {
+                // Judge the step the velocity-limit stage will let through, not the raw
+                // one: a huge q̇ that is about to be scaled down locks nothing.
+                let scale = match &self.velocity_limits {
+                    Some(vl) => velocity_scale(qdot, vl),
+                    None => 1.0,
+                };
+                let mut newly = false;
+                for (i, (&v, (&q, &(lo, hi)))) in
+                    qdot.iter().zip(input.q.iter().zip(limits)).enumerate()
+                {
+                    let (lo_rate, hi_rate) = limit_rates(q, lo, hi, input.dt);
+                    let v = v * scale;
+                    if !self.sensed.locked[i] && (v < lo_rate || v > hi_rate) {
+                        self.sensed.locked[i] = true;
+                        newly = true;
+                    }
+                }
+                if !newly || self.sensed.locked.iter().all(|l| *l) {
+                    break;
+                }
+                let s = &mut self.sensed;
+                for (c, _) in s.locked.iter().enumerate().filter(|(_, l)| **l) {
+                    s.j1[(0, c)] = 0.0;
+                    s.j1[(1, c)] = 0.0;
+                }
+                s.j1_svd.factor(&s.j1);
+                out = self.controller.compute(input, &self.sensed, qdot);
+                for (v, _) in qdot
+                    .iter_mut()
+                    .zip(&self.sensed.locked)
+                    .filter(|(_, l)| **l)
+                {
+                    *v = 0.0;
+                }
+            }
+        }
         report.avoidance_active = out.avoidance_active;
         report.sigma_min = out.sigma_min;
         if out.failed || qdot.iter().any(|v| !v.is_finite()) {
@@ -186,15 +229,14 @@ impl Pipeline {
             report.status = StatusCode::SolverFailure;
             return report;
         }
-        let mut held = false;
+        let mut held = self.sensed.locked.iter().any(|l| *l);
         if let Some(limits) = &self.position_limits {
             // Never let a step carry a joint past its (margin-reduced) limit: a joint
             // already outside may only move back in.
             for ((v, &q), &(lo, hi)) in qdot.iter_mut().zip(input.q).zip(limits) {
                 // Both bounds include 0, so the clamp is well defined and a later uniform
                 // scaling for the velocity limits keeps it.
-                let lo_rate = ((lo - q) / input.dt).min(0.0);
-                let hi_rate = ((hi - q) / input.dt).max(0.0);
+                let (lo_rate, hi_rate) = limit_rates(q, lo, hi, input.dt);
                 let clamped = v.clamp(lo_rate, hi_rate);
                 if clamped != *v {
                     held = true;
@@ -230,6 +272,7 @@ impl Pipeline {
         tool_jacobian(&s.pose, &mut s.j1);
         s.j1_svd.factor(&s.j1);
         s.goal_offset = input.goal - s.pose.tool();
+        s.locked.iter_mut().for_each(|l| *l = false);
         s.closest.clear();
         for o in input.obstacles {
             s.closest.push(closest_point(&s.pose, o, self.method));
@@ -247,18 +290,31 @@ impl Pipeline {
 /// assert_eq!(qdot, [1.0, -0.25]);
 /// ```
 pub fn limit_velocity(qdot: &mut [f64], limits: &[f64]) -> f64 {
+    let s = velocity_scale(qdot, limits);
+    if s < 1.0 {
+        qdot.iter_mut().for_each(|v| *v *= s);
+    }
+    s
+}
+
+/// The factor (≤ 1) that brings every joint of `qdot` within its limit.
+fn velocity_scale(qdot: &[f64], limits: &[f64]) -> f64 {
     let worst = qdot
         .iter()
         .zip(limits)
         .map(|(v, l)| v.abs() / l)
         .fold(0.0, f64::max);
     if worst > 1.0 {
-        let s = 1.0 / worst;
-        qdot.iter_mut().for_each(|v| *v *= s);
-        s
+        1.0 / worst
     } else {
         1.0
     }
+}
+
+/// The joint velocities that keep `q` inside `[lo, hi]` over one step: both bounds include
+/// 0, so a joint outside may only move back in.
+fn limit_rates(q: f64, lo: f64, hi: f64, dt: f64) -> (f64, f64) {
+    (((lo - q) / dt).min(0.0), ((hi - q) / dt).max(0.0))
 }
 
 fn input_is_valid(input: &ControlInput<'_>, n: usize) -> bool {

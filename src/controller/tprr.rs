@@ -12,7 +12,6 @@ use nalgebra::{Matrix2xX, Vector2};
 
 use super::{ControlInput, Controller, ControllerReport, Sensed};
 use crate::geometry::Obstacle;
-use crate::kinematics::point_jacobian;
 use crate::linalg::{Damping, RowSvd};
 
 /// The resolved-rate speed profile of the study's RRA_TaskPrio.m.
@@ -296,7 +295,7 @@ impl Controller for Tprr {
         for (i, &k) in self.order.iter().enumerate() {
             let cp = &closest[k];
             let obstacle: &Obstacle = &input.obstacles[k];
-            point_jacobian(&sensed.pose, cp.link, cp.s, &mut self.j2[i]);
+            sensed.point_jacobian(cp.link, cp.s, &mut self.j2[i]);
             // Escape along the obstacle-to-point direction at the task speed (the study);
             // the robust variant never lets that speed fall below a share of vmax that
             // grows as the clearance falls, so the escape does not die out near the goal.
@@ -369,7 +368,7 @@ mod tests {
     use crate::arm::ArmModel;
     use crate::controller::Sensed;
     use crate::geometry::{closest_point, ClosestPointMethod};
-    use crate::kinematics::{forward_kinematics, tool_jacobian};
+    use crate::kinematics::{forward_kinematics, point_jacobian, tool_jacobian};
     use proptest::prelude::*;
 
     fn sense(arm: &ArmModel, q: &[f64], goal: Vector2<f64>, obstacles: &[Obstacle]) -> Sensed {
