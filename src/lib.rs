@@ -11,9 +11,15 @@ mod error;
 mod geometry;
 mod kinematics;
 mod linalg;
+pub mod node;
+mod placeholder; // TEMPORARY until main's controllers land
 
 pub use arm::{ArmModel, JointLimits};
 pub use error::Error;
 pub use geometry::{closest_point, min_clearance, ClosestPoint, ClosestPointMethod, Obstacle};
 pub use kinematics::{forward_kinematics, point_jacobian, tool_jacobian, ArmPose};
 pub use linalg::{svd2, Damping, RowSvd};
+pub use placeholder::{
+    generate_urdf, load_urdf, ControlInput, Mode, NodeSettings, ParamSpec, ParamValue, Params,
+    Pipeline, Settings, StatusCode, StepReport,
+};

@@ -1,0 +1,155 @@
+//! `/diagnostics` (1 Hz): one DiagnosticStatus "arm8r: controller" whose level and message
+//! come from the last step's [`StatusCode`], with the loop's timing figures over the last
+//! window.
+
+use std::time::{Duration, Instant};
+
+use nalgebra::Vector2;
+
+use super::msgs::{DiagnosticArray, DiagnosticStatus, Header, KeyValue, Time};
+use crate::{StatusCode, StepReport};
+
+/// Name of the status in the DiagnosticArray.
+pub const STATUS_NAME: &str = "arm8r: controller";
+
+/// Timing of the control loop over one diagnostics window.
+#[derive(Debug, Clone)]
+pub struct LoopStats {
+    start: Instant,
+    ticks: u64,
+    step_sum: Duration,
+    step_max: Duration,
+    tick_sum: Duration,
+    tick_max: Duration,
+    /// Publishes refused by DDS (send window full) in this window.
+    pub dropped: u64,
+}
+
+impl LoopStats {
+    /// An empty window starting now.
+    pub fn new() -> Self {
+        Self {
+            start: Instant::now(),
+            ticks: 0,
+            step_sum: Duration::ZERO,
+            step_max: Duration::ZERO,
+            tick_sum: Duration::ZERO,
+            tick_max: Duration::ZERO,
+            dropped: 0,
+        }
+    }
+
+    /// Records one tick: `step` the controller's time, `tick` the whole loop body's.
+    pub fn record(&mut self, step: Duration, tick: Duration) {
+        self.ticks += 1;
+        self.step_sum += step;
+        self.step_max = self.step_max.max(step);
+        self.tick_sum += tick;
+        self.tick_max = self.tick_max.max(tick);
+    }
+
+    /// Seconds since the window started.
+    pub fn elapsed(&self) -> f64 {
+        self.start.elapsed().as_secs_f64()
+    }
+
+    /// Ticks per second over the window.
+    pub fn rate_hz(&self) -> f64 {
+        let t = self.elapsed();
+        if t > 0.0 {
+            self.ticks as f64 / t
+        } else {
+            0.0
+        }
+    }
+
+    fn mean_us(sum: Duration, n: u64) -> f64 {
+        if n == 0 {
+            0.0
+        } else {
+            sum.as_secs_f64() * 1e6 / n as f64
+        }
+    }
+}
+
+impl Default for LoopStats {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+/// What the diagnostics report besides the timing.
+#[derive(Debug, Clone)]
+pub struct Snapshot<'a> {
+    pub controller: &'a str,
+    pub mode: &'a str,
+    pub goal: Vector2<f64>,
+    pub report: &'a StepReport,
+    pub eps: f64,
+    pub rate_target_hz: f64,
+    pub obstacles: usize,
+    pub rejected_inputs: u64,
+}
+
+fn kv(key: &str, value: impl std::fmt::Display) -> KeyValue {
+    KeyValue {
+        key: key.to_string(),
+        value: value.to_string(),
+    }
+}
+
+/// A number as text, never "NaN" or "inf" (those become "none").
+fn num(v: f64) -> String {
+    if v.is_finite() {
+        format!("{v:.6}")
+    } else {
+        "none".to_string()
+    }
+}
+
+/// The DiagnosticArray for this window.
+pub fn build(stamp: Time, frame: &str, s: &Snapshot, stats: &LoopStats) -> DiagnosticArray {
+    let r = s.report;
+    let status: StatusCode = r.status;
+    let values = vec![
+        kv("controller", s.controller),
+        kv("mode", s.mode),
+        kv("goal", format!("{} {}", num(s.goal.x), num(s.goal.y))),
+        kv("error", num(r.goal_error)),
+        kv("min_clearance", num(r.min_clearance)),
+        kv("avoidance_active", r.avoidance_active),
+        kv(
+            "converged",
+            r.goal_error.is_finite() && r.goal_error < s.eps,
+        ),
+        kv("obstacles", s.obstacles),
+        kv("sigma_min", num(r.sigma_min)),
+        kv("velocity_scale", num(r.velocity_scale)),
+        kv("status_code", status.code()),
+        kv("status", status.text()),
+        kv("rate_target_hz", num(s.rate_target_hz)),
+        kv("rate_achieved_hz", num(stats.rate_hz())),
+        kv(
+            "step_time_us_mean",
+            num(LoopStats::mean_us(stats.step_sum, stats.ticks)),
+        ),
+        kv("step_time_us_max", num(stats.step_max.as_secs_f64() * 1e6)),
+        kv(
+            "tick_time_us_mean",
+            num(LoopStats::mean_us(stats.tick_sum, stats.ticks)),
+        ),
+        kv("tick_time_us_max", num(stats.tick_max.as_secs_f64() * 1e6)),
+        kv("publish_dropped", stats.dropped),
+        kv("rejected_inputs", s.rejected_inputs),
+    ];
+    DiagnosticArray {
+        header: Header::new(stamp, frame),
+        status: vec![DiagnosticStatus {
+            level: status.level(),
+            name: STATUS_NAME.to_string(),
+            message: status.text().to_string(),
+            hardware_id: "arm8r".to_string(),
+            values,
+        }],
+    }
+}

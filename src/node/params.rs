@@ -1,0 +1,184 @@
+//! The node's parameters as ROS 2 parameters: conversion between the core's
+//! [`ParamValue`] and ros2-client's [`ParameterValue`], and the validator / set action
+//! that ros2-client's parameter services call.
+//!
+//! The core's [`Params`] table is the single source of truth. A remote set is validated
+//! by applying it to a copy of the current table (which checks key, type and range) and by
+//! building a [`Pipeline`] from the result; only if both succeed is it applied. The
+//! control loop notices the new generation and rebuilds its pipeline on its next tick.
+
+use std::sync::{Arc, Mutex};
+
+use ros2_client::ParameterValue;
+
+use super::shared::Shared;
+use crate::{ArmModel, ParamValue, Params, Pipeline};
+
+/// What ros2-client calls to validate or apply a parameter set.
+pub type ParamCallback = Box<dyn Fn(&str, &ParameterValue) -> Result<(), String> + Send + Sync>;
+
+/// Parameters that shape the node's graph or its initial state: fixed after start-up,
+/// whatever the core's table says.
+pub const NODE_READ_ONLY: &[&str] = &["mode", "urdf", "command_topic", "initial_positions"];
+
+/// A core value as a ROS 2 parameter value.
+pub fn to_ros(value: &ParamValue) -> ParameterValue {
+    match value {
+        ParamValue::Bool(b) => ParameterValue::Boolean(*b),
+        ParamValue::Integer(i) => ParameterValue::Integer(*i),
+        ParamValue::Double(d) => ParameterValue::Double(*d),
+        ParamValue::String(s) => ParameterValue::String(s.clone()),
+        ParamValue::DoubleArray(a) => ParameterValue::DoubleArray(a.clone()),
+    }
+}
+
+/// A ROS 2 parameter value as a core value, or why it cannot be one.
+pub fn from_ros(value: &ParameterValue) -> Result<ParamValue, String> {
+    Ok(match value {
+        ParameterValue::Boolean(b) => ParamValue::Bool(*b),
+        ParameterValue::Integer(i) => ParamValue::Integer(*i),
+        ParameterValue::Double(d) => ParamValue::Double(*d),
+        ParameterValue::String(s) => ParamValue::String(s.clone()),
+        ParameterValue::DoubleArray(a) => ParamValue::DoubleArray(a.clone()),
+        other => {
+            return Err(format!(
+                "type {:?} is not used by arm8r",
+                other.to_parameter_type()
+            ))
+        }
+    })
+}
+
+/// Whether `name` may be changed while the node runs.
+pub fn is_read_only(name: &str) -> bool {
+    NODE_READ_ONLY.contains(&name)
+        || Params::specs()
+            .iter()
+            .any(|spec| spec.name == name && spec.read_only)
+}
+
+/// Checks a set of `name` to `value` against `current` without changing it; returns the
+/// table as it would be after the set.
+pub fn check_set(
+    arm: &ArmModel,
+    current: &Params,
+    name: &str,
+    value: &ParameterValue,
+) -> Result<Params, String> {
+    let value = from_ros(value).map_err(|e| format!("parameter '{name}': {e}"))?;
+    let mut trial = current.clone();
+    trial.set(name, value.clone()).map_err(|e| e.to_string())?;
+    if trial.get(name) == current.get(name) {
+        // Setting a value to what it is (also what ros2-client does for every declared
+        // parameter at start-up) is always fine, read-only or not.
+        return Ok(trial);
+    }
+    if is_read_only(name) {
+        return Err(format!(
+            "parameter '{name}' is read-only while the node runs (restart with a params file)"
+        ));
+    }
+    Pipeline::new(arm, &trial.settings()).map_err(|e| e.to_string())?;
+    Ok(trial)
+}
+
+/// The validator for [`ros2_client::NodeOptions::parameter_validator`].
+pub fn validator(arm: Arc<ArmModel>, shared: Arc<Mutex<Shared>>) -> ParamCallback {
+    Box::new(move |name, value| {
+        let current = shared.lock().expect("shared state").params.clone();
+        let result = check_set(&arm, &current, name, value).map(|_| ());
+        if let Err(reason) = &result {
+            tracing::warn!(parameter = name, value = ?value, "rejected parameter set: {reason}");
+        }
+        result
+    })
+}
+
+/// The set action for [`ros2_client::NodeOptions::parameter_set_action`]: applies an
+/// accepted value to the shared table and bumps its generation if it changed.
+pub fn set_action(arm: Arc<ArmModel>, shared: Arc<Mutex<Shared>>) -> ParamCallback {
+    Box::new(move |name, value| {
+        let mut s = shared.lock().expect("shared state");
+        let trial = check_set(&arm, &s.params, name, value)?;
+        if trial != s.params {
+            tracing::info!(parameter = name, value = ?value, "parameter set");
+            s.params = trial;
+            s.params_generation += 1;
+        }
+        Ok(())
+    })
+}
+
+/// Every parameter of `params`, as ROS 2 declarations.
+pub fn declarations(params: &Params) -> Vec<(String, ParameterValue)> {
+    params
+        .iter()
+        .map(|(name, value)| (name.to_string(), to_ros(value)))
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn arm() -> ArmModel {
+        ArmModel::uniform(8, 1.0, 1.5).unwrap()
+    }
+
+    #[test]
+    fn values_round_trip() {
+        for v in [
+            ParamValue::Bool(true),
+            ParamValue::Integer(-3),
+            ParamValue::Double(0.25),
+            ParamValue::String("apf".into()),
+            ParamValue::DoubleArray(vec![1.0, 2.0]),
+        ] {
+            assert_eq!(from_ros(&to_ros(&v)).unwrap(), v);
+        }
+        assert!(from_ros(&ParameterValue::StringArray(vec![])).is_err());
+    }
+
+    #[test]
+    fn invalid_set_is_refused_with_a_reason() {
+        let p = Params::node_default();
+        let err = check_set(&arm(), &p, "rate_hz", &ParameterValue::Double(-1.0)).unwrap_err();
+        assert!(err.contains("rate_hz"), "{err}");
+        let err = check_set(
+            &arm(),
+            &p,
+            "controller",
+            &ParameterValue::String("nope".into()),
+        )
+        .unwrap_err();
+        assert!(err.contains("controller"), "{err}");
+        let err = check_set(&arm(), &p, "no_such_key", &ParameterValue::Double(1.0)).unwrap_err();
+        assert!(err.contains("no_such_key"), "{err}");
+    }
+
+    #[test]
+    fn read_only_only_bites_on_change() {
+        let p = Params::node_default();
+        let mode = to_ros(p.get("mode").unwrap());
+        assert!(check_set(&arm(), &p, "mode", &mode).is_ok());
+        let other = match p.get("mode").unwrap() {
+            ParamValue::String(s) if s == "sim" => "external",
+            _ => "sim",
+        };
+        let err = check_set(&arm(), &p, "mode", &ParameterValue::String(other.into())).unwrap_err();
+        assert!(err.contains("read-only"), "{err}");
+    }
+
+    #[test]
+    fn a_valid_set_changes_the_trial_table() {
+        let p = Params::node_default();
+        let t = check_set(
+            &arm(),
+            &p,
+            "controller",
+            &ParameterValue::String("apf".into()),
+        )
+        .unwrap();
+        assert_eq!(t.get("controller"), Some(&ParamValue::String("apf".into())));
+    }
+}

@@ -1,0 +1,488 @@
+//! DDS plumbing: participant (domain id and loopback from the environment), node,
+//! parameters, publishers, subscription tasks, the timed loop and a clean shutdown.
+
+use std::net::Ipv4Addr;
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use futures::{pin_mut, StreamExt};
+use ros2_client::qos::{Durability, History, QosProfile, WhenFull};
+use ros2_client::{Context, MessageTypeName, Name, Node, NodeName, NodeOptions, Publisher};
+use rustdds::DomainParticipantBuilder;
+use serde::{de::DeserializeOwned, Serialize};
+use tokio::signal::unix::{signal, SignalKind};
+use tokio::task::JoinHandle;
+use tokio::time::MissedTickBehavior;
+
+use super::control::ControlLoop;
+use super::diagnostics::{self, LoopStats, Snapshot};
+use super::inputs;
+use super::markers::MarkerBuilder;
+use super::msgs::*;
+use super::params;
+use super::shared::{Shared, WarnLimiter};
+use super::{resolve_urdf, NODE_NAME};
+use crate::{Error, Mode, Params};
+
+/// Where DDS may talk, from the standard ROS 2 environment variables.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct DiscoverySettings {
+    /// `ROS_DOMAIN_ID` (default 0).
+    pub domain_id: u16,
+    /// Whether to stay on 127.0.0.1: `ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST` (or `OFF`),
+    /// or `ROS_LOCALHOST_ONLY=1`.
+    pub localhost_only: bool,
+}
+
+/// Reads `ROS_DOMAIN_ID`, `ROS_AUTOMATIC_DISCOVERY_RANGE` and `ROS_LOCALHOST_ONLY`.
+pub fn discovery_settings() -> Result<DiscoverySettings, Error> {
+    let var = |k: &str| std::env::var(k).ok().map(|v| v.trim().to_string());
+    let domain_id = match var("ROS_DOMAIN_ID").filter(|v| !v.is_empty()) {
+        None => 0,
+        Some(v) => match v.parse::<u16>() {
+            Ok(id) if id <= 232 => id,
+            _ => {
+                return Err(Error::config(
+                    "ROS_DOMAIN_ID",
+                    format!("must be an integer in 0..=232, got '{v}'"),
+                ))
+            }
+        },
+    };
+    let range = var("ROS_AUTOMATIC_DISCOVERY_RANGE").unwrap_or_default();
+    let localhost_only = range.eq_ignore_ascii_case("LOCALHOST")
+        || range.eq_ignore_ascii_case("OFF")
+        || var("ROS_LOCALHOST_ONLY").as_deref() == Some("1");
+    Ok(DiscoverySettings {
+        domain_id,
+        localhost_only,
+    })
+}
+
+fn rt<E: std::fmt::Debug>(what: &str) -> impl FnOnce(E) -> Error + '_ {
+    move |e| Error::runtime(format!("{what}: {e:?}"))
+}
+
+/// Reliable, never blocking the caller: a full send window fails the write instead.
+const OUT_QOS: QosProfile = QosProfile::publisher_default()
+    .reliability_reliable(WhenFull::Fail)
+    .history(History::KeepLast { depth: 10 });
+/// Like robot_state_publisher's /robot_description: reliable, transient local, depth 1.
+const LATCHED_QOS: QosProfile = OUT_QOS
+    .durability(Durability::TransientLocal)
+    .history(History::KeepLast { depth: 1 });
+/// Commands in (goal, obstacles): reliable depth 10, as rclpy publishes by default.
+const IN_QOS: QosProfile = OUT_QOS;
+/// Sensor data in (/joint_states, external mode): best effort, which also hears reliable
+/// publishers.
+const STATE_IN_QOS: QosProfile =
+    QosProfile::subscription_default().history(History::KeepLast { depth: 10 });
+
+fn topic_name(full: &str) -> Result<Name, Error> {
+    let full = if full.starts_with('/') {
+        full.to_string()
+    } else {
+        format!("/{full}")
+    };
+    let (ns, base) = full.rsplit_once('/').unwrap_or(("", &full));
+    let ns = if ns.is_empty() { "/" } else { ns };
+    Name::new(ns, base)
+        .map_err(|e| Error::config("topic", format!("bad topic name '{full}': {e:?}")))
+}
+
+struct Outputs {
+    joint_states: Option<Publisher<JointState>>,
+    commands: Option<Publisher<Float64MultiArray>>,
+    closest: Publisher<MarkerArray>,
+    diagnostics: Publisher<DiagnosticArray>,
+    _description: Publisher<StringMsg>,
+}
+
+fn publisher<M: Serialize>(
+    node: &mut Node,
+    name: &str,
+    pkg: &str,
+    ty: &str,
+    qos: QosProfile,
+) -> Result<Publisher<M>, Error> {
+    let topic = node
+        .create_topic(&topic_name(name)?, MessageTypeName::new(pkg, ty), &qos)
+        .map_err(rt(name))?;
+    node.create_publisher(&topic, Some(qos)).map_err(rt(name))
+}
+
+fn subscribe<M, F>(
+    node: &mut Node,
+    name: &'static str,
+    pkg: &str,
+    ty: &str,
+    qos: QosProfile,
+    mut handle: F,
+) -> Result<JoinHandle<()>, Error>
+where
+    M: DeserializeOwned + Send + Sync + 'static,
+    F: FnMut(M) + Send + 'static,
+{
+    let topic = node
+        .create_topic(&topic_name(name)?, MessageTypeName::new(pkg, ty), &qos)
+        .map_err(rt(name))?;
+    let sub = node
+        .create_subscription::<M>(&topic, Some(qos))
+        .map_err(rt(name))?;
+    Ok(tokio::spawn(async move {
+        let stream = sub.async_stream();
+        pin_mut!(stream);
+        let mut limiter = WarnLimiter::default();
+        while let Some(item) = stream.next().await {
+            match item {
+                Ok((msg, _info)) => handle(msg),
+                Err(e) => limiter.warn(name, &format!("cannot decode message: {e:?}")),
+            }
+        }
+    }))
+}
+
+fn send<M: Serialize>(p: &Publisher<M>, msg: M, stats: &mut LoopStats) {
+    if p.publish(msg).is_err() {
+        stats.dropped += 1;
+    }
+}
+
+/// A warning about an empty frame, once per topic.
+fn empty_frame_note(warned: &mut bool, topic: &str, base: &str) {
+    if !*warned {
+        *warned = true;
+        tracing::warn!("{topic}: empty header.frame_id taken as '{base}' (noted once)");
+    }
+}
+
+fn spawn_inputs(
+    node: &mut Node,
+    shared: &Arc<Mutex<Shared>>,
+    base: &str,
+    joint_names: &[String],
+    mode: Mode,
+) -> Result<Vec<JoinHandle<()>>, Error> {
+    let mut tasks = Vec::new();
+
+    let (sh, b) = (shared.clone(), base.to_string());
+    let (mut warned, mut limiter) = (false, WarnLimiter::default());
+    tasks.push(subscribe(
+        node,
+        "/goal",
+        "geometry_msgs",
+        "PointStamped",
+        IN_QOS,
+        move |m: PointStamped| {
+            let mut s = sh.lock().expect("shared state");
+            match inputs::goal_from_point(&m, &b) {
+                Ok((g, empty)) => {
+                    s.goal = g;
+                    s.goal_generation += 1;
+                    if empty {
+                        empty_frame_note(&mut warned, "/goal", &b);
+                    }
+                }
+                Err(e) => {
+                    s.rejected_inputs += 1;
+                    limiter.warn("/goal", &e);
+                }
+            }
+        },
+    )?);
+
+    let (sh, b) = (shared.clone(), base.to_string());
+    let (mut warned, mut limiter) = (false, WarnLimiter::default());
+    tasks.push(subscribe(
+        node,
+        "/obstacle",
+        "geometry_msgs",
+        "PointStamped",
+        IN_QOS,
+        move |m: PointStamped| {
+            let mut s = sh.lock().expect("shared state");
+            match s.obstacles.apply_point(&m, &b, Instant::now()) {
+                Ok(empty) if empty => empty_frame_note(&mut warned, "/obstacle", &b),
+                Ok(_) => {}
+                Err(e) => {
+                    s.rejected_inputs += 1;
+                    limiter.warn("/obstacle", &e);
+                }
+            }
+        },
+    )?);
+
+    let (sh, b) = (shared.clone(), base.to_string());
+    let (mut warned, mut limiter) = (false, WarnLimiter::default());
+    tasks.push(subscribe(
+        node,
+        "/obstacles",
+        "visualization_msgs",
+        "MarkerArray",
+        IN_QOS,
+        move |m: MarkerArray| {
+            let mut s = sh.lock().expect("shared state");
+            let (errors, empty) = s.obstacles.apply_markers(&m, &b, Instant::now());
+            if empty {
+                empty_frame_note(&mut warned, "/obstacles", &b);
+            }
+            s.rejected_inputs += errors.len() as u64;
+            for e in errors {
+                limiter.warn("/obstacles", &e);
+            }
+        },
+    )?);
+
+    if mode == Mode::External {
+        let sh = shared.clone();
+        let names = joint_names.to_vec();
+        let mut q = vec![0.0; names.len()];
+        let mut limiter = WarnLimiter::default();
+        tasks.push(subscribe(
+            node,
+            "/joint_states",
+            "sensor_msgs",
+            "JointState",
+            STATE_IN_QOS,
+            move |m: JointState| match inputs::joint_positions(&m, &names, &mut q) {
+                Ok(()) => {
+                    let mut s = sh.lock().expect("shared state");
+                    s.joint_state = Some((q.clone(), Instant::now()));
+                }
+                Err(e) => {
+                    sh.lock().expect("shared state").rejected_inputs += 1;
+                    limiter.warn("/joint_states", &e);
+                }
+            },
+        )?);
+    }
+    Ok(tasks)
+}
+
+fn new_interval(period: Duration) -> tokio::time::Interval {
+    let mut i = tokio::time::interval(period);
+    i.set_missed_tick_behavior(MissedTickBehavior::Skip);
+    i
+}
+
+/// Builds the node and runs it until SIGINT/SIGTERM.
+pub async fn serve(params: Params) -> Result<(), Error> {
+    let settings = params.settings();
+    let urdf_path = resolve_urdf(&settings.node.urdf)?;
+    let urdf_text = std::fs::read_to_string(&urdf_path)
+        .map_err(|e| Error::file(urdf_path.display().to_string(), e))?;
+    let arm = crate::load_urdf(&urdf_path)?;
+    let mut control = ControlLoop::new(arm.clone(), &params)?;
+    let base = arm.base_frame.clone();
+    let mode = settings.node.mode;
+    let shared = Arc::new(Mutex::new(Shared::new(params.clone())));
+
+    let disc = discovery_settings()?;
+    let mut builder = DomainParticipantBuilder::new(disc.domain_id);
+    if disc.localhost_only {
+        builder = builder.with_only_networks([Ipv4Addr::LOCALHOST]);
+    }
+    let participant = builder.build().map_err(rt("DDS participant"))?;
+    let context = Context::from_domain_participant(participant).map_err(rt("ROS context"))?;
+
+    let arm_arc = Arc::new(arm.clone());
+    let mut options = NodeOptions::new()
+        .enable_rosout(true)
+        .parameter_validator(params::validator(arm_arc.clone(), shared.clone()))
+        .parameter_set_action(params::set_action(arm_arc, shared.clone()));
+    for (name, value) in params::declarations(&params) {
+        options = options.declare_parameter(&name, value);
+    }
+    let mut node = context
+        .new_node(
+            NodeName::new("/", NODE_NAME).map_err(rt("node name"))?,
+            options,
+        )
+        .map_err(rt("ROS node"))?;
+
+    let outputs = Outputs {
+        joint_states: match mode {
+            Mode::Sim => Some(publisher(
+                &mut node,
+                "/joint_states",
+                "sensor_msgs",
+                "JointState",
+                OUT_QOS,
+            )?),
+            Mode::External => None,
+        },
+        commands: match mode {
+            Mode::External => Some(publisher(
+                &mut node,
+                &settings.node.command_topic,
+                "std_msgs",
+                "Float64MultiArray",
+                OUT_QOS,
+            )?),
+            Mode::Sim => None,
+        },
+        closest: publisher(
+            &mut node,
+            "/closest_point",
+            "visualization_msgs",
+            "MarkerArray",
+            OUT_QOS,
+        )?,
+        diagnostics: publisher(
+            &mut node,
+            "/diagnostics",
+            "diagnostic_msgs",
+            "DiagnosticArray",
+            OUT_QOS,
+        )?,
+        _description: {
+            let p = publisher(
+                &mut node,
+                "/robot_description",
+                "std_msgs",
+                "String",
+                LATCHED_QOS,
+            )?;
+            p.publish(StringMsg { data: urdf_text })
+                .map_err(rt("/robot_description"))?;
+            p
+        },
+    };
+    let tasks = spawn_inputs(&mut node, &shared, &base, &arm.joint_names, mode)?;
+    let spinner = tokio::spawn(node.spinner().map_err(rt("spinner"))?.spin());
+
+    let mut sigint = signal(SignalKind::interrupt()).map_err(rt("SIGINT handler"))?;
+    let mut sigterm = signal(SignalKind::terminate()).map_err(rt("SIGTERM handler"))?;
+    tracing::info!(
+        "node {NODE_NAME} up: domain {}, {}, mode {:?}, controller {}, {} Hz, {} joints from {}",
+        disc.domain_id,
+        if disc.localhost_only {
+            "loopback only"
+        } else {
+            "all interfaces"
+        },
+        mode,
+        control.controller_name(),
+        settings.node.rate_hz,
+        arm.dof(),
+        urdf_path.display()
+    );
+
+    let mode_name = match mode {
+        Mode::Sim => "sim",
+        Mode::External => "external",
+    };
+    let mut interval = new_interval(control.period());
+    let mut stats = LoopStats::new();
+    let mut markers = MarkerBuilder::default();
+    let marker_period = Duration::from_millis(40);
+    let mut next_markers = Instant::now();
+    let mut next_diag = Instant::now() + Duration::from_secs(1);
+    let mut last_status = None;
+    let signal_name = loop {
+        tokio::select! {
+            biased;
+            _ = sigint.recv() => break "SIGINT",
+            _ = sigterm.recv() => break "SIGTERM",
+            _ = interval.tick() => {}
+        }
+        let t0 = Instant::now();
+        control.tick(&shared, t0);
+        let stamp = Time::now();
+        if let Some(p) = &outputs.joint_states {
+            let msg = JointState {
+                header: Header::new(stamp, ""),
+                name: arm.joint_names.clone(),
+                position: control.q.clone(),
+                velocity: control.qdot.clone(),
+                effort: Vec::new(),
+            };
+            send(p, msg, &mut stats);
+        }
+        if let Some(p) = &outputs.commands {
+            let n = control.qdot.len() as u32;
+            let msg = Float64MultiArray {
+                layout: MultiArrayLayout {
+                    dim: vec![MultiArrayDimension {
+                        label: "joints".into(),
+                        size: n,
+                        stride: n,
+                    }],
+                    data_offset: 0,
+                },
+                data: control.qdot.clone(),
+            };
+            send(p, msg, &mut stats);
+        }
+        if t0 >= next_markers {
+            next_markers = t0 + marker_period;
+            let msg = markers.build(
+                stamp,
+                &base,
+                &control.pose,
+                control.goal,
+                &control.obstacles,
+                control.closest_points(),
+            );
+            send(&outputs.closest, msg, &mut stats);
+        }
+        if last_status != Some(control.report.status) {
+            last_status = Some(control.report.status);
+            tracing::info!(
+                "status: {} (error {:.4} m, clearance {:.4} m)",
+                control.report.status.text(),
+                control.report.goal_error,
+                control.report.min_clearance
+            );
+        }
+        if t0 >= next_diag {
+            next_diag = t0 + Duration::from_secs(1);
+            let snap = Snapshot {
+                controller: control.controller_name(),
+                mode: mode_name,
+                goal: control.goal,
+                report: &control.report,
+                eps: control.settings.eps,
+                rate_target_hz: control.settings.node.rate_hz,
+                obstacles: control.obstacles.len(),
+                rejected_inputs: control.rejected_inputs,
+            };
+            let msg = diagnostics::build(stamp, &base, &snap, &stats);
+            send(&outputs.diagnostics, msg, &mut stats);
+            stats = LoopStats::new();
+        }
+        if control.rate_changed {
+            tracing::info!("loop rate now {} Hz", control.settings.node.rate_hz);
+            interval = new_interval(control.period());
+        }
+        stats.record(control.step_time, t0.elapsed());
+    };
+
+    let t_stop = Instant::now();
+    tracing::info!("{signal_name}: shutting down");
+    if mode == Mode::External {
+        // Leave the robot commanded to stand still.
+        if let Some(p) = &outputs.commands {
+            let n = arm.dof();
+            let _ = p.publish(Float64MultiArray {
+                layout: MultiArrayLayout::default(),
+                data: vec![0.0; n],
+            });
+        }
+    }
+    for t in &tasks {
+        t.abort();
+    }
+    for t in tasks {
+        let _ = t.await;
+    }
+    drop(outputs);
+    drop(node); // signals the spinner to stop
+    let _ = tokio::time::timeout(Duration::from_millis(300), spinner).await;
+    drop(context);
+    tracing::info!(
+        "left the graph in {:.0} ms",
+        t_stop.elapsed().as_secs_f64() * 1e3
+    );
+    Ok(())
+}
