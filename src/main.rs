@@ -1,25 +1,18 @@
-//! `arm8r`: with no arguments, runs the ROS 2 node on the embedded default scenario;
-//! `arm8r node [--params-file FILE]` runs it on a ROS 2 params file.
+//! The `arm8r` command: the ROS 2 node (the default), the offline simulator, the study's
+//! tables, and the URDF generator.
 
-use std::path::PathBuf;
+mod cli;
+
 use std::process::ExitCode;
 
-fn usage() -> ExitCode {
-    eprintln!("usage: arm8r [node [--params-file FILE.yaml]]");
-    ExitCode::from(2)
-}
+use clap::Parser;
 
 fn main() -> ExitCode {
-    let args: Vec<String> = std::env::args().skip(1).collect();
-    let params_file = match args.iter().map(String::as_str).collect::<Vec<_>>()[..] {
-        [] | ["node"] => None,
-        ["node", "--params-file", f] => Some(PathBuf::from(f)),
-        _ => return usage(),
-    };
-    match arm8r::node::run(params_file) {
+    let args = cli::Cli::parse();
+    match cli::run(args) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("arm8r: {e}");
+            eprintln!("arm8r: error: {e}");
             ExitCode::FAILURE
         }
     }

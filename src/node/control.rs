@@ -44,6 +44,7 @@ fn initial_report() -> StepReport {
     StepReport {
         goal_error: f64::INFINITY,
         min_clearance: f64::INFINITY,
+        nearest_obstacle: None,
         avoidance_active: false,
         sigma_min: 0.0,
         velocity_scale: 1.0,
@@ -54,7 +55,7 @@ fn initial_report() -> StepReport {
 impl ControlLoop {
     /// A loop at the start pose of `params` (sim) or waiting for a state (external).
     pub fn new(arm: ArmModel, params: &Params) -> Result<Self, Error> {
-        let settings = params.settings();
+        let settings = params.settings().clone();
         let n = arm.dof();
         if settings.initial_positions.len() != n {
             return Err(Error::config(
@@ -65,7 +66,8 @@ impl ControlLoop {
                 ),
             ));
         }
-        let pipeline = Pipeline::new(&arm, &settings)?;
+        let mut pipeline = Pipeline::new(&arm, &settings)?;
+        pipeline.set_hold_at_goal(true);
         let mut pose = ArmPose::new(n);
         forward_kinematics(&arm, &settings.initial_positions, &mut pose);
         Ok(Self {
@@ -111,9 +113,10 @@ impl ControlLoop {
         self.rate_changed = false;
         if s.params_generation != self.params_generation {
             self.params_generation = s.params_generation;
-            let new = s.params.settings();
+            let new = s.params.settings().clone();
             match Pipeline::new(&self.arm, &new) {
-                Ok(p) => {
+                Ok(mut p) => {
+                    p.set_hold_at_goal(true);
                     if new.goal != self.settings.goal {
                         s.goal = new.goal;
                         s.goal_generation += 1;

@@ -78,7 +78,7 @@ pub fn check_set(
             "parameter '{name}' is read-only while the node runs (restart with a params file)"
         ));
     }
-    Pipeline::new(arm, &trial.settings()).map_err(|e| e.to_string())?;
+    Pipeline::new(arm, trial.settings()).map_err(|e| e.to_string())?;
     Ok(trial)
 }
 
@@ -100,7 +100,7 @@ pub fn set_action(arm: Arc<ArmModel>, shared: Arc<Mutex<Shared>>) -> ParamCallba
     Box::new(move |name, value| {
         let mut s = shared.lock().expect("shared state");
         let trial = check_set(&arm, &s.params, name, value)?;
-        if trial != s.params {
+        if !trial.iter().eq(s.params.iter()) {
             tracing::info!(parameter = name, value = ?value, "parameter set");
             s.params = trial;
             s.params_generation += 1;

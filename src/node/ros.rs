@@ -267,7 +267,7 @@ fn new_interval(period: Duration) -> tokio::time::Interval {
 
 /// Builds the node and runs it until SIGINT/SIGTERM.
 pub async fn serve(params: Params) -> Result<(), Error> {
-    let settings = params.settings();
+    let settings = params.settings().clone();
     let urdf_path = resolve_urdf(&settings.node.urdf)?;
     let urdf_text = std::fs::read_to_string(&urdf_path)
         .map_err(|e| Error::file(urdf_path.display().to_string(), e))?;

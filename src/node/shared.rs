@@ -32,7 +32,7 @@ pub struct Shared {
 impl Shared {
     /// State at start-up: the configured goal and obstacles.
     pub fn new(params: Params) -> Self {
-        let settings = params.settings();
+        let settings = params.settings().clone();
         let mut obstacles = ObstacleSet::default();
         obstacles.set_config(&settings.obstacles);
         Self {
