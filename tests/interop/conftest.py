@@ -44,6 +44,16 @@ from std_msgs.msg import String  # noqa: E402
 
 EXIT_TIMEOUT = 1.0  # s: SIGINT/SIGTERM must end the node within this
 
+# A quick scenario for tests: no configured obstacle, TPRR at a brisk speed profile.
+FAST = {
+    "eps": 0.01,
+    "obstacles": [],
+    "tprr.vmax": 1.0,
+    "tprr.vmin": 0.01,
+    "tprr.eps_p": 0.01,
+    "tprr.lambda_p": 20.0,
+}
+
 
 @pytest.fixture(scope="session")
 def arm8r_bin():
