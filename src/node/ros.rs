@@ -227,8 +227,10 @@ fn spawn_inputs(
                 empty_frame_note(&mut warned, "/obstacles", &b);
             }
             s.rejected_inputs += errors.len() as u64;
-            for e in errors {
-                limiter.warn("/obstacles", &e);
+            if !errors.is_empty() {
+                // One line per message, so the limiter counts messages, not markers.
+                let text: Vec<String> = errors.iter().map(ToString::to_string).collect();
+                limiter.warn("/obstacles", &text.join("; "));
             }
         },
     )?);

@@ -207,14 +207,23 @@ class Ros:
         pub = self.node.create_publisher(msg_type, topic, qos)
         if wait:
             self.wait_until(lambda: pub.get_subscription_count() > 0, 10, f"{topic} subscriber")
+            # Our side matched; give the node's reader a moment to match us too.
+            self.spin(0.3)
         return pub
 
     def call(self, srv_type, name, request, timeout=5.0):
-        cli = self.node.create_client(srv_type, name)
-        assert cli.wait_for_service(timeout_sec=timeout), f"service {name} not available"
+        """Calls a service (clients are kept: matching a new one takes a while)."""
+        if not hasattr(self, "_clients"):
+            self._clients = {}
+        cli = self._clients.get(name)
+        if cli is None:
+            cli = self._clients[name] = self.node.create_client(srv_type, name)
+            end = time.monotonic() + timeout
+            while not cli.service_is_ready() and time.monotonic() < end:
+                self.executor.spin_once(timeout_sec=0.01)
+            assert cli.service_is_ready(), f"service {name} not available"
         fut = cli.call_async(request)
         self.wait_until(fut.done, timeout, f"reply from {name}")
-        self.node.destroy_client(cli)
         return fut.result()
 
 

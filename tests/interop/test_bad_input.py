@@ -1,0 +1,140 @@
+"""Bad input: warned about on stderr, never a NaN out, the last valid input stays in force."""
+
+import math
+import random
+import time
+
+from conftest import FAST, a8, finite_everywhere
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PointStamped
+from sensor_msgs.msg import JointState
+from visualization_msgs.msg import Marker, MarkerArray
+
+NODE_PARAMS = dict(FAST, goal=[3.0, 1.0])
+G1 = (2.0, 4.0)
+
+
+class Watch:
+    """Collects every output topic for the whole module."""
+
+    def __init__(self, ros):
+        self.js = ros.subscribe(JointState, "/joint_states", 100)
+        self.mk = ros.subscribe(MarkerArray, "/closest_point", 100)
+        self.diag = ros.subscribe(DiagnosticArray, "/diagnostics", 100)
+        self.goal = ros.publisher(PointStamped, "/goal")
+        self.obstacle = ros.publisher(PointStamped, "/obstacle")
+        self.obstacles = ros.publisher(MarkerArray, "/obstacles")
+        self.ros = ros
+
+    def fresh_diag(self):
+        self.ros.spin(1.0)
+        t = time.monotonic()
+        self.ros.wait_until(lambda: self.diag.since(t), 3, "diagnostics")
+        return a8.diag_values(self.diag.last())[2]
+
+
+_watch = {}
+
+
+def watch(arm8r):
+    if "w" not in _watch:
+        _watch["w"] = Watch(arm8r.ros)
+    return _watch["w"]
+
+
+def goal_of(kv):
+    return tuple(float(v) for v in kv["goal"].split())
+
+
+def test_nan_inf_and_foreign_frame_goals_are_ignored(arm8r):
+    w = watch(arm8r)
+    w.goal.publish(a8.point_stamped(*G1))
+    w.ros.spin(0.3)
+    for bad in (
+        a8.point_stamped(float("nan"), 1.0),
+        a8.point_stamped(1.0, float("inf")),
+        a8.point_stamped(-float("inf"), float("nan")),
+        a8.point_stamped(1.0, 1.0, frame="world"),
+    ):
+        w.goal.publish(bad)
+    kv = w.fresh_diag()
+    assert goal_of(kv) == G1
+    err = arm8r.node.stderr()
+    assert "/goal point: coordinates must be finite, got (NaN, 1)" in err, err[-2000:]
+    assert "got (1, inf)" in err
+    assert "frame_id 'world' is not 'base_link'" in err
+    assert int(kv["rejected_inputs"]) >= 4
+
+
+def test_empty_frame_is_taken_as_base_link(arm8r):
+    w = watch(arm8r)
+    w.goal.publish(a8.point_stamped(2.5, 3.5, frame=""))
+    kv = w.fresh_diag()
+    assert goal_of(kv) == (2.5, 3.5)
+    assert "empty header.frame_id taken as 'base_link'" in arm8r.node.stderr()
+    w.goal.publish(a8.point_stamped(*G1))
+
+
+def test_bad_point_obstacle_is_ignored(arm8r):
+    w = watch(arm8r)
+    before = int(w.fresh_diag()["obstacles"])
+    w.obstacle.publish(a8.point_stamped(float("nan"), 0.0))
+    w.obstacle.publish(a8.point_stamped(0.5, 0.5, frame="map"))
+    assert int(w.fresh_diag()["obstacles"]) == before
+    assert "/obstacle point: coordinates must be finite" in arm8r.node.stderr()
+
+
+def test_empty_and_malformed_marker_arrays(arm8r):
+    w = watch(arm8r)
+    before = int(w.fresh_diag()["obstacles"])
+    w.obstacles.publish(MarkerArray())
+    cube = a8.obstacle_marker("bad", 1, 5.0, 5.0, 0.1, kind=Marker.CUBE)
+    nan = a8.obstacle_marker("bad", 2, float("nan"), 5.0, 0.1)
+    neg = a8.obstacle_marker("bad", 3, 5.0, 5.0, -0.1)
+    inf_scale = a8.obstacle_marker("bad", 4, 5.0, 5.0, 0.1)
+    inf_scale.scale.x = float("inf")
+    odd_action = a8.obstacle_marker("bad", 5, 5.0, 5.0, 0.1, action=1)
+    foreign = a8.obstacle_marker("bad", 6, 5.0, 5.0, 0.1, frame="odom")
+    good = a8.obstacle_marker("good", 1, -6.0, 6.0, 0.1)
+    w.obstacles.publish(MarkerArray(markers=[cube, nan, neg, inf_scale, odd_action, foreign, good]))
+    kv = w.fresh_diag()
+    assert int(kv["obstacles"]) == before + 1, "only the good marker applies"
+    err = arm8r.node.stderr()
+    assert "empty MarkerArray" in err
+    assert "is not SPHERE (2) or CYLINDER (3)" in err
+    assert "pose.position: coordinates must be finite" in err
+    assert "scale.x: diameter must be finite and >= 0, got -0.2" in err
+    assert "action 1 is not ADD/MODIFY" in err
+    assert "frame_id 'odom'" in err
+
+
+def test_flood_of_1000_goals_keeps_the_last_valid_one(arm8r):
+    w = watch(arm8r)
+    lines_before = arm8r.node.stderr().count("\n")
+    rng = random.Random(3)
+    last = (-1.5, 3.5)
+    for k in range(999):
+        if k % 2:
+            w.goal.publish(a8.point_stamped(float("nan"), rng.uniform(-1, 1)))
+        else:
+            w.goal.publish(a8.point_stamped(rng.uniform(-4, 4), rng.uniform(1, 5)))
+    w.goal.publish(a8.point_stamped(*last))
+    w.goal.publish(a8.point_stamped(float("inf"), 0.0))  # and a bad one after it
+    kv = w.fresh_diag()
+    assert goal_of(kv) == last
+    assert float(kv["rate_achieved_hz"]) > 50
+    new_lines = arm8r.node.stderr().count("\n") - lines_before
+    assert new_lines < 60, f"warnings must be rate-limited, got {new_lines} lines"
+
+
+def test_no_nan_or_inf_on_any_topic(arm8r):
+    w = watch(arm8r)
+    w.ros.spin(0.5)
+    assert len(w.js.items) > 100 and len(w.mk.items) > 10 and len(w.diag.items) > 3
+    for c in (w.js, w.mk, w.diag):
+        for msg in c.msgs:
+            bad = finite_everywhere(msg)
+            assert not bad, bad
+    for msg in w.diag.msgs:
+        for kv in msg.status[0].values:
+            assert kv.value.lower() not in ("nan", "inf", "-inf"), (kv.key, kv.value)
