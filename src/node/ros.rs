@@ -381,6 +381,7 @@ pub async fn serve(params: Params) -> Result<(), Error> {
     let mut next_markers = Instant::now();
     let mut next_diag = Instant::now() + Duration::from_secs(1);
     let mut last_status = None;
+    let mut last_status_log = Instant::now() - Duration::from_secs(2);
     let signal_name = loop {
         tokio::select! {
             biased;
@@ -428,8 +429,12 @@ pub async fn serve(params: Params) -> Result<(), Error> {
             );
             send(&outputs.closest, msg, &mut stats);
         }
-        if last_status != Some(control.report.status) {
+        // Status changes are logged at most once a second (statuses can flicker per tick).
+        if last_status != Some(control.report.status)
+            && t0.duration_since(last_status_log) >= Duration::from_secs(1)
+        {
             last_status = Some(control.report.status);
+            last_status_log = t0;
             tracing::info!(
                 "status: {} (error {:.4} m, clearance {:.4} m)",
                 control.report.status.text(),

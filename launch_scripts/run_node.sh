@@ -1,0 +1,26 @@
+#!/usr/bin/env bash
+# Runs the arm8r ROS 2 node (release build, built first if needed) with DDS kept on
+# loopback unless your environment says otherwise.
+#
+#   launch_scripts/run_node.sh                       # embedded default scenario
+#   launch_scripts/run_node.sh config/FILE.yaml      # a ROS 2 params file
+#   ROS_DOMAIN_ID=7 launch_scripts/run_node.sh       # another domain
+#
+# Ctrl-C (SIGINT) or SIGTERM stops it cleanly within a second.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+export ROS_AUTOMATIC_DISCOVERY_RANGE=${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}
+export ROS_DISTRO=${ROS_DISTRO:-jazzy}
+TARGET=${CARGO_TARGET_DIR:-target}
+cargo build --release --quiet --bin arm8r --example arm8r_node
+# `arm8r node` once the CLI has it; until then the equivalent arm8r_node example.
+if "$TARGET/release/arm8r" --help 2>/dev/null | grep -qE '^\s+node\b'; then
+  BIN=("$TARGET/release/arm8r" node)
+else
+  BIN=("$TARGET/release/examples/arm8r_node" node)
+fi
+if [[ $# -ge 1 ]]; then
+  exec "${BIN[@]}" --params-file "$1"
+else
+  exec "${BIN[@]}"
+fi
