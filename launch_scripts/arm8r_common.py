@@ -20,7 +20,6 @@ STATUS_NAME = "arm8r: controller"
 def loopback_defaults(domain_id=None):
     """Keeps DDS on 127.0.0.1 unless the caller's environment says otherwise."""
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    os.environ.setdefault("ROS_LOCALHOST_ONLY", "1")
     os.environ.setdefault("ROS_DISTRO", "jazzy")
     os.environ.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
     if domain_id is not None:

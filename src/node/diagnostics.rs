@@ -23,6 +23,8 @@ pub struct LoopStats {
     tick_max: Duration,
     /// Publishes refused by DDS (send window full) in this window.
     pub dropped: u64,
+    /// Ticks given up after a stall longer than the catch-up limit, in this window.
+    pub missed: u64,
 }
 
 impl LoopStats {
@@ -36,6 +38,7 @@ impl LoopStats {
             tick_sum: Duration::ZERO,
             tick_max: Duration::ZERO,
             dropped: 0,
+            missed: 0,
         }
     }
 
@@ -140,6 +143,7 @@ pub fn build(stamp: Time, frame: &str, s: &Snapshot, stats: &LoopStats) -> Diagn
         ),
         kv("tick_time_us_max", num(stats.tick_max.as_secs_f64() * 1e6)),
         kv("publish_dropped", stats.dropped),
+        kv("missed_ticks", stats.missed),
         kv("rejected_inputs", s.rejected_inputs),
     ];
     DiagnosticArray {

@@ -7,10 +7,13 @@
 //! `WhenFull::Fail`, so a full send window drops that one sample (counted in
 //! `/diagnostics` as `publish_dropped`) instead of blocking the loop.
 //!
-//! The loop's interval uses [`MissedTickBehavior::Skip`]: a late tick runs as soon as
-//! possible and the next one stays on the original grid, so a hiccup never produces a
-//! burst of catch-up commands; ticks missed by more than a period are lost (visible as
-//! `rate_achieved_hz`).
+//! The loop's interval uses `MissedTickBehavior::Burst`, bounded: a tick that is late
+//! (tokio's timer has a 1 ms grain, and on a busy 2-core machine the thread is sometimes
+//! preempted for a few ms) is caught up at once, so the average rate is exactly `rate_hz`
+//! and sim time keeps pace with the wall clock; a loop more than 5 periods behind (a real
+//! stall) gives those ticks up (`missed_ticks` in `/diagnostics`) and restarts its grid,
+//! so a stall never turns into a long burst of commands. Measured: Skip loses ~8 % of the
+//! ticks at 1 kHz to the timer grain alone (see docs/node.md).
 
 pub mod diagnostics;
 pub mod inputs;

@@ -261,9 +261,24 @@ fn spawn_inputs(
     Ok(tasks)
 }
 
+/// The loop's missed-tick policy: Burst (late ticks are caught up, so the average rate is
+/// exact even though tokio's timer has a 1 ms grain), bounded by [`CATCH_UP_PERIODS`].
+/// `ARM8R_MISSED_TICK=skip|delay` selects tokio's other policies (for benchmarking).
+fn missed_tick_behavior() -> MissedTickBehavior {
+    match std::env::var("ARM8R_MISSED_TICK").as_deref() {
+        Ok("skip") => MissedTickBehavior::Skip,
+        Ok("delay") => MissedTickBehavior::Delay,
+        _ => MissedTickBehavior::Burst,
+    }
+}
+
+/// A loop more than this many periods behind (a stall, not timer grain) gives the missed
+/// ticks up and restarts its grid from now, so a stall never causes a long burst.
+const CATCH_UP_PERIODS: u32 = 5;
+
 fn new_interval(period: Duration) -> tokio::time::Interval {
     let mut i = tokio::time::interval(period);
-    i.set_missed_tick_behavior(MissedTickBehavior::Skip);
+    i.set_missed_tick_behavior(missed_tick_behavior());
     i
 }
 
@@ -387,7 +402,14 @@ pub async fn serve(params: Params) -> Result<(), Error> {
             biased;
             _ = sigint.recv() => break "SIGINT",
             _ = sigterm.recv() => break "SIGTERM",
-            _ = interval.tick() => {}
+            deadline = interval.tick() => {
+                let lag = Instant::now().saturating_duration_since(deadline.into_std());
+                let period = control.period();
+                if lag > period * CATCH_UP_PERIODS {
+                    stats.missed += (lag.as_secs_f64() / period.as_secs_f64()) as u64;
+                    interval.reset();
+                }
+            }
         }
         let t0 = Instant::now();
         control.tick(&shared, t0);
