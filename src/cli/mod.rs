@@ -1,5 +1,6 @@
 //! Command-line parsing and dispatch.
 
+mod compare;
 mod reproduce;
 mod simulate;
 
@@ -26,6 +27,8 @@ enum Command {
     Simulate(Box<simulate::SimulateArgs>),
     /// Rerun the study's Table 2 (TPRR) and Table 3 (APF) beside the paper's figures.
     Reproduce(reproduce::ReproduceArgs),
+    /// Run every controller on many random scenes and compare the figures.
+    Compare(compare::CompareArgs),
 }
 
 #[derive(clap::Args, Debug)]
@@ -58,16 +61,22 @@ pub fn run(cli: Cli) -> Result<(), Error> {
         }
         Some(Command::Simulate(a)) => simulate::run(*a),
         Some(Command::Reproduce(a)) => reproduce::run(a),
+        Some(Command::Compare(a)) => compare::run(a),
     }
 }
 
-/// Parses "x,y" or "x,y,r" style lists for clap.
-pub(crate) fn parse_list(s: &str) -> Result<Vec<f64>, String> {
+/// A comma-separated list of numbers on the command line ("x,y", "x,y,r", degrees...).
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct List(pub Vec<f64>);
+
+/// Parses a [`List`] for clap.
+pub(crate) fn parse_list(s: &str) -> Result<List, String> {
     s.split(',')
         .map(|p| {
             p.trim()
                 .parse::<f64>()
                 .map_err(|_| format!("'{p}' is not a number"))
         })
-        .collect()
+        .collect::<Result<_, _>>()
+        .map(List)
 }
