@@ -109,6 +109,7 @@ def bench(binary, rate, seconds, trials, node, executor):
         "node_rate_hz": statistics.mean(float(k["rate_achieved_hz"]) for k in node_kv) if node_kv else float("nan"),
         "node_step_us_mean": statistics.mean(float(k["step_time_us_mean"]) for k in node_kv) if node_kv else float("nan"),
         "node_tick_us_max": max(float(k["tick_time_us_max"]) for k in node_kv) if node_kv else float("nan"),
+        "node_publish_us_max": max(float(k.get("publish_us_max", "nan")) for k in node_kv) if node_kv else float("nan"),
         "node_dropped": sum(int(k["publish_dropped"]) for k in node_kv),
         "node_missed_ticks": sum(int(k.get("missed_ticks", 0)) for k in node_kv),
         "load_avg_1min": os.getloadavg()[0],

@@ -21,10 +21,12 @@ pub struct LoopStats {
     step_max: Duration,
     tick_sum: Duration,
     tick_max: Duration,
-    /// Publishes refused by DDS (send window full) in this window.
+    /// Messages not published (publishing thread behind, or DDS send window full), since start.
     pub dropped: u64,
     /// Ticks given up after a stall longer than the catch-up limit, in this window.
     pub missed: u64,
+    /// Longest single `publish` call (on the publishing thread) in this window.
+    pub publish_max: Duration,
 }
 
 impl LoopStats {
@@ -39,6 +41,7 @@ impl LoopStats {
             tick_max: Duration::ZERO,
             dropped: 0,
             missed: 0,
+            publish_max: Duration::ZERO,
         }
     }
 
@@ -142,6 +145,7 @@ pub fn build(stamp: Time, frame: &str, s: &Snapshot, stats: &LoopStats) -> Diagn
             num(LoopStats::mean_us(stats.tick_sum, stats.ticks)),
         ),
         kv("tick_time_us_max", num(stats.tick_max.as_secs_f64() * 1e6)),
+        kv("publish_us_max", num(stats.publish_max.as_secs_f64() * 1e6)),
         kv("publish_dropped", stats.dropped),
         kv("missed_ticks", stats.missed),
         kv("rejected_inputs", s.rejected_inputs),

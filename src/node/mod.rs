@@ -3,23 +3,25 @@
 //! One tokio runtime; the ros2-client spinner (parameter services, graph), one task per
 //! subscription, and the fixed-rate control loop in the main task. Inputs land in a small
 //! [`shared::Shared`] struct behind a mutex; the loop copies what it needs at the start
-//! of a tick and never waits on DDS: every publisher is reliable with
-//! `WhenFull::Fail`, so a full send window drops that one sample (counted in
-//! `/diagnostics` as `publish_dropped`) instead of blocking the loop.
+//! of a tick and never waits on DDS: it hands its messages to a publishing thread over a
+//! bounded channel ([`publish`]); every publisher is reliable with `WhenFull::Fail`, so a
+//! full send window or a full channel drops that one sample (counted in `/diagnostics` as
+//! `publish_dropped`) instead of blocking the loop.
 //!
 //! The loop's interval uses `MissedTickBehavior::Burst`, bounded: a tick that is late
-//! (tokio's timer has a 1 ms grain, and on a busy 2-core machine the thread is sometimes
-//! preempted for a few ms) is caught up at once, so the average rate is exactly `rate_hz`
-//! and sim time keeps pace with the wall clock; a loop more than 5 periods behind (a real
-//! stall) gives those ticks up (`missed_ticks` in `/diagnostics`) and restarts its grid,
-//! so a stall never turns into a long burst of commands. Measured: Skip loses ~8 % of the
-//! ticks at 1 kHz to the timer grain alone (see docs/node.md).
+//! (tokio's timer has a 1 ms grain, and this VM stalls the whole guest for up to ~70 ms a
+//! few times a minute) is caught up at once, so the average rate is exactly `rate_hz` and
+//! sim time keeps pace with the wall clock; a loop more than 100 ms behind (a real stall)
+//! gives those ticks up (`missed_ticks` in `/diagnostics`) and restarts its grid, so a
+//! stall never turns into a long burst of commands. Measured: Skip loses ~8 % of the ticks
+//! at 1 kHz here (see docs/node.md).
 
 pub mod diagnostics;
 pub mod inputs;
 pub mod markers;
 pub mod msgs;
 pub mod params;
+pub mod publish;
 pub mod shared;
 
 mod control;

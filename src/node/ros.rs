@@ -2,6 +2,7 @@
 //! parameters, publishers, subscription tasks, the timed loop and a clean shutdown.
 
 use std::net::Ipv4Addr;
+use std::sync::atomic::Ordering;
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
@@ -20,6 +21,7 @@ use super::inputs;
 use super::markers::MarkerBuilder;
 use super::msgs::*;
 use super::params;
+use super::publish::{Outgoing, PublishQueue, Publishers};
 use super::shared::{Shared, WarnLimiter};
 use super::{resolve_urdf, NODE_NAME};
 use crate::{Error, Mode, Params};
@@ -90,14 +92,6 @@ fn topic_name(full: &str) -> Result<Name, Error> {
         .map_err(|e| Error::config("topic", format!("bad topic name '{full}': {e:?}")))
 }
 
-struct Outputs {
-    joint_states: Option<Publisher<JointState>>,
-    commands: Option<Publisher<Float64MultiArray>>,
-    closest: Publisher<MarkerArray>,
-    diagnostics: Publisher<DiagnosticArray>,
-    _description: Publisher<StringMsg>,
-}
-
 fn publisher<M: Serialize>(
     node: &mut Node,
     name: &str,
@@ -140,12 +134,6 @@ where
             }
         }
     }))
-}
-
-fn send<M: Serialize>(p: &Publisher<M>, msg: M, stats: &mut LoopStats) {
-    if p.publish(msg).is_err() {
-        stats.dropped += 1;
-    }
 }
 
 /// A warning about an empty frame, once per topic.
@@ -262,7 +250,7 @@ fn spawn_inputs(
 }
 
 /// The loop's missed-tick policy: Burst (late ticks are caught up, so the average rate is
-/// exact even though tokio's timer has a 1 ms grain), bounded by [`CATCH_UP_PERIODS`].
+/// exact even though tokio's timer has a 1 ms grain), bounded by [`CATCH_UP`].
 /// `ARM8R_MISSED_TICK=skip|delay` selects tokio's other policies (for benchmarking).
 fn missed_tick_behavior() -> MissedTickBehavior {
     match std::env::var("ARM8R_MISSED_TICK").as_deref() {
@@ -272,9 +260,11 @@ fn missed_tick_behavior() -> MissedTickBehavior {
     }
 }
 
-/// A loop more than this many periods behind (a stall, not timer grain) gives the missed
-/// ticks up and restarts its grid from now, so a stall never causes a long burst.
-const CATCH_UP_PERIODS: u32 = 5;
+/// A loop further behind than this gives the missed ticks up and restarts its grid from
+/// now, so a long stall never causes a long burst. Shorter stalls are caught up: this VM
+/// stalls the whole guest for up to ~70 ms a few times a minute (a plain 1 ms sleep loop
+/// sees the same), and catching those up is what keeps 1 kHz on average.
+const CATCH_UP: Duration = Duration::from_millis(100);
 
 fn new_interval(period: Duration) -> tokio::time::Interval {
     let mut i = tokio::time::interval(period);
@@ -317,7 +307,7 @@ pub async fn serve(params: Params) -> Result<(), Error> {
         )
         .map_err(rt("ROS node"))?;
 
-    let outputs = Outputs {
+    let publishers = Publishers {
         joint_states: match mode {
             Mode::Sim => Some(publisher(
                 &mut node,
@@ -352,19 +342,20 @@ pub async fn serve(params: Params) -> Result<(), Error> {
             "DiagnosticArray",
             OUT_QOS,
         )?,
-        _description: {
-            let p = publisher(
-                &mut node,
-                "/robot_description",
-                "std_msgs",
-                "String",
-                LATCHED_QOS,
-            )?;
-            p.publish(StringMsg { data: urdf_text })
-                .map_err(rt("/robot_description"))?;
-            p
-        },
     };
+    let description = {
+        let p = publisher(
+            &mut node,
+            "/robot_description",
+            "std_msgs",
+            "String",
+            LATCHED_QOS,
+        )?;
+        p.publish(StringMsg { data: urdf_text })
+            .map_err(rt("/robot_description"))?;
+        p
+    };
+    let queue = PublishQueue::start(publishers).map_err(rt("publishing thread"))?;
     let tasks = spawn_inputs(&mut node, &shared, &base, &arm.joint_names, mode)?;
     let spinner = tokio::spawn(node.spinner().map_err(rt("spinner"))?.spin());
 
@@ -405,7 +396,7 @@ pub async fn serve(params: Params) -> Result<(), Error> {
             deadline = interval.tick() => {
                 let lag = Instant::now().saturating_duration_since(deadline.into_std());
                 let period = control.period();
-                if lag > period * CATCH_UP_PERIODS {
+                if lag > CATCH_UP.max(period * 2) {
                     stats.missed += (lag.as_secs_f64() / period.as_secs_f64()) as u64;
                     interval.reset();
                 }
@@ -414,7 +405,7 @@ pub async fn serve(params: Params) -> Result<(), Error> {
         let t0 = Instant::now();
         control.tick(&shared, t0);
         let stamp = Time::now();
-        if let Some(p) = &outputs.joint_states {
+        if mode == Mode::Sim {
             let msg = JointState {
                 header: Header::new(stamp, ""),
                 name: arm.joint_names.clone(),
@@ -422,9 +413,8 @@ pub async fn serve(params: Params) -> Result<(), Error> {
                 velocity: control.qdot.clone(),
                 effort: Vec::new(),
             };
-            send(p, msg, &mut stats);
-        }
-        if let Some(p) = &outputs.commands {
+            queue.send(Outgoing::JointState(msg));
+        } else {
             let n = control.qdot.len() as u32;
             let msg = Float64MultiArray {
                 layout: MultiArrayLayout {
@@ -437,7 +427,7 @@ pub async fn serve(params: Params) -> Result<(), Error> {
                 },
                 data: control.qdot.clone(),
             };
-            send(p, msg, &mut stats);
+            queue.send(Outgoing::Command(msg));
         }
         if t0 >= next_markers {
             next_markers = t0 + marker_period;
@@ -449,7 +439,7 @@ pub async fn serve(params: Params) -> Result<(), Error> {
                 &control.obstacles,
                 control.closest_points(),
             );
-            send(&outputs.closest, msg, &mut stats);
+            queue.send(Outgoing::Markers(msg));
         }
         // Status changes are logged at most once a second (statuses can flicker per tick).
         if last_status != Some(control.report.status)
@@ -476,8 +466,11 @@ pub async fn serve(params: Params) -> Result<(), Error> {
                 obstacles: control.obstacles.len(),
                 rejected_inputs: control.rejected_inputs,
             };
+            let qs = &queue.stats;
+            stats.dropped = qs.dropped.load(Ordering::Relaxed) + qs.refused.load(Ordering::Relaxed);
+            stats.publish_max = Duration::from_micros(qs.take_max_us());
             let msg = diagnostics::build(stamp, &base, &snap, &stats);
-            send(&outputs.diagnostics, msg, &mut stats);
+            queue.send(Outgoing::Diagnostics(msg));
             stats = LoopStats::new();
         }
         if control.rate_changed {
@@ -491,13 +484,10 @@ pub async fn serve(params: Params) -> Result<(), Error> {
     tracing::info!("{signal_name}: shutting down");
     if mode == Mode::External {
         // Leave the robot commanded to stand still.
-        if let Some(p) = &outputs.commands {
-            let n = arm.dof();
-            let _ = p.publish(Float64MultiArray {
-                layout: MultiArrayLayout::default(),
-                data: vec![0.0; n],
-            });
-        }
+        queue.send_blocking(Outgoing::Command(Float64MultiArray {
+            layout: MultiArrayLayout::default(),
+            data: vec![0.0; arm.dof()],
+        }));
     }
     for t in &tasks {
         t.abort();
@@ -505,7 +495,8 @@ pub async fn serve(params: Params) -> Result<(), Error> {
     for t in tasks {
         let _ = t.await;
     }
-    drop(outputs);
+    drop(queue.finish()); // publishes what is queued, then the publishers go
+    drop(description);
     drop(node); // signals the spinner to stop
     let _ = tokio::time::timeout(Duration::from_millis(300), spinner).await;
     drop(context);

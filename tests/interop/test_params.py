@@ -105,7 +105,7 @@ def test_switching_controller_mid_run_does_not_jump(arm8r):
     goal = ros.publisher(PointStamped, "/goal")
     goal.publish(a8.point_stamped(-2.0, 3.0))  # a long way: the arm is moving when we switch
     ros.spin(1.0)
-    for name in ("apf", "tprr_sr", "tprr"):
+    for name in ("apf", "tprr_sr", "qp", "tprr"):
         r = set_(ros, "controller", name)
         assert r.successful, r.reason
         ros.spin(0.7)
