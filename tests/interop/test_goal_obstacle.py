@@ -28,7 +28,13 @@ def test_goal_from_rclpy_is_reached(arm8r):
     pub.publish(a8.point_stamped(*GOAL))
     eps = FAST["eps"]
     ros.wait_until(lambda: js.items and ee_error(arm8r, js, GOAL) < 3 * eps, 20, "goal reached")
-    ros.spin(1.2)  # the arm holds there
+    # The diagnostics (1 Hz) catch up and say converged; the arm holds there.
+    ros.wait_until(
+        lambda: diag.items and a8.diag_values(diag.last())[2]["converged"] == "true",
+        5,
+        "diagnostics: converged",
+    )
+    ros.spin(0.5)
     assert ee_error(arm8r, js, GOAL) < 3 * eps
     assert max(abs(v) for v in js.last().velocity) < 1e-6, "holds still at the goal"
     level, message, kv = a8.diag_values(diag.last())
