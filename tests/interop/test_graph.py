@@ -33,10 +33,17 @@ def test_node_and_topics_in_graph(arm8r):
     types = dict(ros.node.get_topic_names_and_types())
     for topic, ty in EXPECTED_TOPICS.items():
         assert types[topic] == [ty], (topic, types[topic])
-    pubs = {t for t, _ in ros.node.get_publisher_names_and_types_by_node("arm8r", "/")}
-    subs = {t for t, _ in ros.node.get_subscriber_names_and_types_by_node("arm8r", "/")}
-    assert {"/joint_states", "/closest_point", "/robot_description", "/diagnostics"} <= pubs
-    assert {"/goal", "/obstacle", "/obstacles"} <= subs
+    # Which node owns which endpoint comes from ros_discovery_info, which can trail the
+    # plain DDS discovery above by a moment.
+    want_pubs = {"/joint_states", "/closest_point", "/robot_description", "/diagnostics"}
+    want_subs = {"/goal", "/obstacle", "/obstacles"}
+
+    def owned():
+        pubs = {t for t, _ in ros.node.get_publisher_names_and_types_by_node("arm8r", "/")}
+        subs = {t for t, _ in ros.node.get_subscriber_names_and_types_by_node("arm8r", "/")}
+        return want_pubs <= pubs and want_subs <= subs
+
+    ros.wait_until(owned, 10, "arm8r's publishers and subscriptions listed by node")
 
 
 def test_joint_states_rate_names_and_values(arm8r):
