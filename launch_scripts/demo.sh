@@ -4,6 +4,7 @@
 #
 #   bash launch_scripts/setup_python.sh      # once
 #   bash launch_scripts/demo.sh              # 30 s; DEMO_SECONDS=60 for longer
+#   DEMO_PARAMS=config/FILE.yaml bash launch_scripts/demo.sh   # another scenario
 #
 # Ctrl-C stops everything cleanly. Output: out/demo.png.
 set -euo pipefail
@@ -15,7 +16,7 @@ export ROS_DOMAIN_ID=${ROS_DOMAIN_ID:-$(( $$ % 100 + 1 ))}
 PY=.venv/bin/python
 [[ -x $PY ]] || { echo "run launch_scripts/setup_python.sh first" >&2; exit 1; }
 echo "demo on ROS_DOMAIN_ID=$ROS_DOMAIN_ID for ${SECONDS_TOTAL} s"
-launch_scripts/run_node.sh &
+launch_scripts/run_node.sh ${DEMO_PARAMS:-} &
 NODE=$!
 RECORD=
 cleanup() {
@@ -25,7 +26,7 @@ cleanup() {
 }
 trap cleanup EXIT
 trap 'exit 130' INT TERM
-$PY launch_scripts/record_plot.py --seconds "$SECONDS_TOTAL" --out out/demo.png &
+$PY launch_scripts/record_plot.py --seconds "$((SECONDS_TOTAL + 1))" --out out/demo.png &
 RECORD=$!
 $PY launch_scripts/demo_client.py --seconds "$SECONDS_TOTAL"
 wait "$RECORD" || true

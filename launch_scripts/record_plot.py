@@ -44,9 +44,12 @@ def main():
                              lambda m: rec["js"].append((time.monotonic(), m)), 50)
     node.create_subscription(MarkerArray, "/closest_point",
                              lambda m: rec["markers"].append((time.monotonic(), m)), 10)
-    end = time.monotonic() + a.seconds
-    print(f"recording {a.seconds:.0f} s ...", flush=True)
+    wait_end = time.monotonic() + 15.0
     try:
+        while not rec["js"] and time.monotonic() < wait_end:  # the clock starts with the data
+            rclpy.spin_once(node, timeout_sec=0.05)
+        end = time.monotonic() + a.seconds
+        print(f"recording {a.seconds:.0f} s ...", flush=True)
         while time.monotonic() < end:
             rclpy.spin_once(node, timeout_sec=0.05)
     except KeyboardInterrupt:
@@ -69,7 +72,8 @@ def main():
             if m.action != 0:
                 continue
             if m.ns == "obstacle":
-                obs[m.id] = (m.pose.position.x, m.pose.position.y, m.scale.x / 2)
+                r = 0.0 if m.text == "point" else m.scale.x / 2
+                obs[m.id] = (m.pose.position.x, m.pose.position.y, r)
             elif m.ns == "goal":
                 goals.append((m.pose.position.x, m.pose.position.y))
         obstacle_track.append((t - t0, obs))

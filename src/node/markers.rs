@@ -119,16 +119,15 @@ impl MarkerBuilder {
                 vec![p(cp.point), p(o.center)],
                 color,
             ));
-            let mut body = sphere(
-                &header,
-                "obstacle",
-                slot,
-                o.center,
-                (2.0 * o.radius).max(0.05),
-                GREY,
-            );
+            let point = o.radius <= 0.0;
+            // A point obstacle is drawn 5 cm wide and says so in `text`.
+            let d = if point { 0.05 } else { 2.0 * o.radius };
+            let mut body = sphere(&header, "obstacle", slot, o.center, d, GREY);
             body.r#type = Marker::CYLINDER;
             body.scale.z = 0.05;
+            if point {
+                body.text = "point".into();
+            }
             markers.push(body);
             let r = o.radius + o.influence;
             let circle = (0..=CIRCLE_SEGMENTS)
