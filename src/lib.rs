@@ -15,6 +15,7 @@ mod error;
 mod geometry;
 mod kinematics;
 mod linalg;
+pub mod node;
 mod render;
 mod sim;
 pub mod study;
