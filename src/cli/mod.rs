@@ -21,6 +21,8 @@ pub struct Cli {
 
 #[derive(Subcommand, Debug)]
 enum Command {
+    /// Run the ROS 2 node (the default with no subcommand: the embedded default scenario).
+    Node(NodeArgs),
     /// Print a URDF for a planar arm (the default is urdf/arm8r.urdf).
     Urdf(UrdfArgs),
     /// Run one scenario offline and print a summary.
@@ -29,6 +31,14 @@ enum Command {
     Reproduce(reproduce::ReproduceArgs),
     /// Run every controller on many random scenes and compare the figures.
     Compare(compare::CompareArgs),
+}
+
+#[derive(clap::Args, Debug)]
+struct NodeArgs {
+    /// ROS 2 parameter file (`arm8r:` or `/**:` → `ros__parameters:`), applied on top of
+    /// the study's defaults.
+    #[arg(long)]
+    params_file: Option<std::path::PathBuf>,
 }
 
 #[derive(clap::Args, Debug)]
@@ -46,9 +56,8 @@ struct UrdfArgs {
 
 pub fn run(cli: Cli) -> Result<(), Error> {
     match cli.command {
-        None => Err(Error::runtime(
-            "the ROS 2 node is not part of this build yet; try `arm8r simulate`",
-        )),
+        None => arm8r::node::run(None),
+        Some(Command::Node(a)) => arm8r::node::run(a.params_file),
         Some(Command::Urdf(a)) => {
             let lengths = a.link_lengths.unwrap_or_else(|| vec![1.0; a.dof]);
             let limits = JointLimits {
