@@ -148,7 +148,7 @@ fn build_specs() -> Vec<ParamSpec> {
             Integer(5000),
             "simulation: steps before giving up",
         ),
-        spec(
+        read_only(
             "initial_positions",
             DoubleArray(study_start_pose()),
             "start configuration [rad]",

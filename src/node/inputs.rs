@@ -1,6 +1,6 @@
 //! Validation of incoming messages into core data.
 //!
-//! Rules (documented in docs/node.md):
+//! Rules (documented in README.md, "Input rules"):
 //! - Frames: `header.frame_id` must be the arm's base frame (`base_link`) or empty; an
 //!   empty frame is taken as the base frame (warned about once per topic); any other frame
 //!   rejects the message (there is no TF in this node).

@@ -14,7 +14,7 @@
 //! sim time keeps pace with the wall clock; a loop more than 100 ms behind (a real stall)
 //! gives those ticks up (`missed_ticks` in `/diagnostics`) and restarts its grid, so a
 //! stall never turns into a long burst of commands. Measured: Skip loses ~8 % of the ticks
-//! at 1 kHz here (see docs/node.md).
+//! at 1 kHz here (see README.md, "The loop and its timing").
 
 pub mod diagnostics;
 pub mod inputs;
