@@ -106,11 +106,8 @@ fn run(p: Publishers, rx: Receiver<Outgoing>, stats: &PublishStats) -> Publisher
     while let Ok(msg) = rx.recv() {
         let t0 = Instant::now();
         let ok = match msg {
-            Outgoing::JointState(m) => p
-                .joint_states
-                .as_ref()
-                .map_or(true, |w| w.publish(m).is_ok()),
-            Outgoing::Command(m) => p.commands.as_ref().map_or(true, |w| w.publish(m).is_ok()),
+            Outgoing::JointState(m) => p.joint_states.as_ref().is_none_or(|w| w.publish(m).is_ok()),
+            Outgoing::Command(m) => p.commands.as_ref().is_none_or(|w| w.publish(m).is_ok()),
             Outgoing::Markers(m) => p.closest.publish(m).is_ok(),
             Outgoing::Diagnostics(m) => p.diagnostics.publish(m).is_ok(),
         };

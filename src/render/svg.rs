@@ -292,10 +292,7 @@ pub fn svg_string(pic: &RunPicture, poses: usize) -> String {
     let mut pts: Vec<Vector2<f64>> = Vec::new();
     for (i, q) in drawable.iter().enumerate() {
         let last = i + 1 == drawable.len();
-        if pts
-            .last()
-            .map_or(true, |r| last || (q - r).norm() >= 0.5 * u)
-        {
+        if pts.last().is_none_or(|r| last || (q - r).norm() >= 0.5 * u) {
             pts.push(*q);
         }
     }
