@@ -1,0 +1,334 @@
+//! Comparison at scale: every controller on many random, feasible scenes.
+//!
+//! Scene `i` of seed `s` is drawn from a ChaCha8 generator seeded with `s` on stream `i`, so
+//! a scene depends only on (seed, index) — not on how many scenes run, in which order, or
+//! on how many threads. Every controller runs on the same scenes with the gains of
+//! [`COMPARE_YAML`] (physical units: dt = 0.05 s, velocity and position limits on).
+
+use rayon::prelude::*;
+use serde::Serialize;
+
+use crate::arm::ArmModel;
+use crate::config::{ParamValue, Params, Settings, CONTROLLERS};
+use crate::controller::Pipeline;
+use crate::error::Error;
+use crate::sim::{simulate, SimOptions, SimSummary};
+use stats::stats;
+
+mod plots;
+mod scene;
+mod stats;
+
+pub use plots::box_plot_svg;
+pub use scene::generate_scene;
+pub use stats::{quantile, succeeded, ControllerStats};
+
+/// The comparison's gains, on top of the defaults. Every controller gets the same task
+/// speed: 0.5 m/s far from the goal, then an exponential approach at 1/s below 0.5 m
+/// (TPRR's profile with eps_p = vmin = 0.01 and vmax = 0.5 is exactly the QP's
+/// gain·error capped at max_speed). Each controller's remaining gains were picked by the
+/// success rate on 1000 scenes of seed 1 (one static obstacle) from a small sweep:
+///
+/// - TPRR and tprr_sr: α1 = 5, α2 = 1 (α1 = 1: 68 % / 74 % success, 14 % / 10 % collisions;
+///   α1 = 5: 72 % / 75 %, 12 % / 9 %); tprr_sr damps below σ = 0.05 up to λ = 0.05.
+/// - APF: ‖q̇‖ = 0.3 rad/s (the tool then moves at roughly the others' 0.5 m/s), a conic
+///   well beyond 1 m so the balance with the repulsion does not depend on the goal's
+///   distance, η = 0.01 (the repulsion equals a 1 m attraction near 0.1 m clearance) and
+///   the linear settle within 0.5 m that lets it converge. η = 0.001 or α = 0.5 converge
+///   a little more often (65–70 %) but collide (3–8 %); η = 0.01, α = 0.3 never did.
+/// - QP: its defaults, slack weight 1000, damper gain 1/s, safety distance 0.05 m
+///   (weight 1000: 85.5 % success; 300: 85.5 %; 100: 85.1 %; 10: 83.9 %; no collision
+///   at any weight since each step's clearance is checked exactly — before that check,
+///   weight 1000 gave 88 % success with 3.3 % collisions, 10 gave 84 % with none).
+///
+/// Every obstacle repels within 0.3 m of its surface; dt = 0.05 s, ε = 0.01 m, 600 steps
+/// (30 s), the URDF's 1.5 rad/s velocity limits and ±π position limits less 0.05 rad.
+pub const COMPARE_YAML: &str = "arm8r:
+  ros__parameters:
+    dt: 0.05
+    eps: 0.01
+    max_steps: 600
+    influence_radius: 0.3
+    closest_point: exact
+    velocity_limits: true
+    velocity_limit: 0.0
+    position_limits: true
+    position_limit_margin: 0.05
+    tprr:
+      alpha1_mode: constant
+      alpha1: 5.0
+      alpha2: 1.0
+      eps_p: 0.01
+      vmin: 0.01
+      vmax: 0.5
+      lambda_p: 50.0
+    tprr_sr:
+      sigma_threshold: 0.05
+      lambda_max: 0.05
+    apf:
+      zeta: 1.0
+      eta: 0.01
+      alpha: 0.3
+      conic_distance: 1.0
+      settle_distance: 0.5
+    qp:
+      gain: 1.0
+      max_speed: 0.5
+      slack_weight: 1000.0
+      damper_gain: 1.0
+      safety_distance: 0.05
+";
+
+/// What to compare.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CompareOptions {
+    /// Number of scenes.
+    pub scenes: usize,
+    /// Seed of the scene generator.
+    pub seed: u64,
+    /// Controller names.
+    pub controllers: Vec<String>,
+    /// Obstacles per scene.
+    pub obstacles: usize,
+    /// Obstacles move at a constant velocity.
+    pub moving: bool,
+    /// A ROS 2 parameter file's text applied on top of [`COMPARE_YAML`] for every
+    /// controller (e.g. another dt or gains), with the name to report errors under.
+    pub overrides: Option<(String, String)>,
+}
+
+impl Default for CompareOptions {
+    fn default() -> Self {
+        Self {
+            scenes: 1000,
+            seed: 1,
+            controllers: CONTROLLERS.iter().map(|s| s.to_string()).collect(),
+            obstacles: 1,
+            moving: false,
+            overrides: None,
+        }
+    }
+}
+
+/// The arm of the comparison: 8 joints, 1 m links, 1.5 rad/s, ±π.
+pub fn compare_arm() -> ArmModel {
+    ArmModel::uniform(8, 1.0, 1.5).expect("valid arm")
+}
+
+/// The comparison's parameter table for `controller`.
+pub fn compare_params(controller: &str) -> Result<Params, Error> {
+    compare_params_with(controller, None)
+}
+
+/// The comparison's parameter table for `controller` with a parameter file's
+/// `(source, text)` on top.
+pub fn compare_params_with(
+    controller: &str,
+    overrides: Option<&(String, String)>,
+) -> Result<Params, Error> {
+    let mut p = Params::from_yaml_str(COMPARE_YAML, "compare tuning")?;
+    if let Some((source, text)) = overrides {
+        p.merge_yaml_str(text, source)?;
+    }
+    p.set("controller", ParamValue::String(controller.to_string()))?;
+    Ok(p)
+}
+
+/// The outcome of a comparison.
+#[derive(Debug, Clone, Serialize)]
+pub struct CompareReport {
+    /// What was compared.
+    pub options: CompareOptions,
+    /// The tuning (ROS 2 parameter-file text).
+    pub tuning: String,
+    /// Per controller, in the order asked.
+    pub controllers: Vec<ControllerStats>,
+    /// Wall-clock time of the runs [s].
+    pub wall_time_s: f64,
+    /// Per run, `runs[scene][controller]`.
+    #[serde(skip)]
+    pub runs: Vec<Vec<SimSummary>>,
+}
+
+/// Runs every controller of `opts` on every scene, in parallel over the scenes;
+/// `on_scene` is called once per finished scene (for a progress bar).
+pub fn compare(
+    opts: &CompareOptions,
+    on_scene: &(dyn Fn() + Sync),
+) -> Result<CompareReport, Error> {
+    if opts.controllers.is_empty() {
+        return Err(Error::input("--controllers", "no controller given"));
+    }
+    let arm = compare_arm();
+    let settings: Vec<Settings> = opts
+        .controllers
+        .iter()
+        .map(|c| compare_params_with(c, opts.overrides.as_ref()).map(|p| p.settings().clone()))
+        .collect::<Result<_, _>>()?;
+    // Fail early on a bad name rather than inside a worker.
+    for s in &settings {
+        Pipeline::new(&arm, s)?;
+    }
+    let influence = settings[0].influence_radius;
+    let started = std::time::Instant::now();
+    let runs: Vec<Vec<SimSummary>> = (0..opts.scenes)
+        .into_par_iter()
+        .map_init(
+            || {
+                settings
+                    .iter()
+                    .map(|s| Pipeline::new(&arm, s).expect("checked above"))
+                    .collect::<Vec<_>>()
+            },
+            |pipelines, i| {
+                let scene = generate_scene(
+                    &arm,
+                    opts.seed,
+                    i as u64,
+                    opts.obstacles,
+                    opts.moving,
+                    influence,
+                );
+                let out = pipelines
+                    .iter_mut()
+                    .zip(&settings)
+                    .map(|(p, s)| {
+                        simulate(&arm, p, &scene, SimOptions::from_settings(s, false)).summary
+                    })
+                    .collect();
+                on_scene();
+                out
+            },
+        )
+        .collect();
+    let wall_time_s = started.elapsed().as_secs_f64();
+    let controllers = (0..opts.controllers.len())
+        .map(|c| stats(&opts.controllers[c], runs.iter().map(|r| &r[c])))
+        .collect();
+    Ok(CompareReport {
+        options: opts.clone(),
+        tuning: match &opts.overrides {
+            Some((source, text)) => format!("{COMPARE_YAML}# overrides from {source}:\n{text}"),
+            None => COMPARE_YAML.to_string(),
+        },
+        controllers,
+        wall_time_s,
+        runs,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    #[test]
+    fn small_compare_reports_every_figure() {
+        let opts = CompareOptions {
+            scenes: 20,
+            seed: 3,
+            moving: true,
+            overrides: None,
+            ..Default::default()
+        };
+        let report = compare(&opts, &|| {}).unwrap();
+        assert_eq!(report.runs.len(), 20);
+        let json = serde_json::to_value(&report).unwrap();
+        let cs = json["controllers"].as_array().unwrap();
+        assert_eq!(cs.len(), 4);
+        for key in [
+            "controller",
+            "runs",
+            "success_rate",
+            "collision_rate",
+            "min_clearance_min",
+            "min_clearance_p5",
+            "min_clearance_median",
+            "time_to_goal_median",
+            "time_to_goal_p90",
+            "joint_step_max",
+            "joint_step_p99",
+            "step_cost_mean_us",
+        ] {
+            assert!(cs[0].get(key).is_some(), "missing {key}");
+        }
+        assert!(json["wall_time_s"].is_number());
+        assert_eq!(json["options"]["scenes"], 20);
+        let names: Vec<_> = cs
+            .iter()
+            .map(|c| c["controller"].as_str().unwrap())
+            .collect();
+        assert_eq!(names, ["tprr", "tprr_sr", "apf", "qp"]);
+        // Same seed, same figures (timing aside).
+        let again = compare(&opts, &|| {}).unwrap();
+        for (a, b) in report
+            .runs
+            .iter()
+            .flatten()
+            .zip(again.runs.iter().flatten())
+        {
+            assert_eq!(
+                (a.converged, a.steps, a.min_clearance),
+                (b.converged, b.steps, b.min_clearance)
+            );
+        }
+        for (name, svg) in report.svg_plots() {
+            assert!(
+                svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"),
+                "{name}"
+            );
+            assert!(!svg.contains("NaN") && !svg.contains("inf"), "{name}");
+        }
+        assert!(report.table().contains("qp"));
+    }
+
+    #[test]
+    fn unknown_controller_is_an_error() {
+        let opts = CompareOptions {
+            scenes: 1,
+            controllers: vec!["pid".into()],
+            ..Default::default()
+        };
+        assert!(compare(&opts, &|| {}).is_err());
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(24))]
+        #[test]
+        fn no_nan_on_random_scenes(
+            seed in any::<u64>(),
+            index in 0u64..1_000_000,
+            k in 0usize..4,
+            moving in any::<bool>(),
+        ) {
+            let arm = compare_arm();
+            let scene = generate_scene(&arm, seed, index, k, moving, 0.3);
+            for c in CONTROLLERS {
+                let p = compare_params(c).unwrap();
+                let s = p.settings();
+                let mut pipeline = Pipeline::new(&arm, s).unwrap();
+                let mut opts = SimOptions::from_settings(s, true);
+                opts.max_steps = 150;
+                let run = simulate(&arm, &mut pipeline, &scene, opts);
+                for q in &run.trajectory {
+                    prop_assert!(q.iter().all(|v| v.is_finite()), "{c}: non-finite q");
+                }
+                // q̇ = Δq/dt along the trajectory.
+                for w in run.trajectory.windows(2) {
+                    for (a, b) in w[0].iter().zip(&w[1]) {
+                        let qdot = (b - a) / s.dt;
+                        prop_assert!(qdot.is_finite() && qdot.abs() <= 1.5 + 1e-9, "{c}: q̇ = {qdot}");
+                    }
+                }
+                let r = &run.summary;
+                for v in [r.sim_time, r.final_error, r.max_dq_norm, r.max_joint_step, r.mean_step_us] {
+                    prop_assert!(v.is_finite(), "{c}: {r:?}");
+                }
+                prop_assert!(!r.min_clearance.is_nan() && !r.final_clearance.is_nan(), "{c}: {r:?}");
+                if k > 0 {
+                    prop_assert!(r.min_clearance.is_finite());
+                }
+            }
+        }
+    }
+}
