@@ -1,0 +1,107 @@
+//! The constraints of the QP: the bounds of q̇ and the velocity dampers.
+
+use nalgebra::Vector2;
+
+use super::Qp;
+use crate::controller::{ControlInput, Sensed};
+use crate::kinematics::point_jacobian;
+
+impl Qp {
+    pub(super) fn build_bounds(&mut self, q: &[f64], dt: f64) {
+        for i in 0..self.lo.len() {
+            let v = self.velocity[i];
+            let (mut lo, mut hi) = (-v, v);
+            if let Some(p) = &self.position {
+                let (lower, upper) = p[i];
+                lo = lo.max(((lower - q[i]) / dt).min(0.0));
+                hi = hi.min(((upper - q[i]) / dt).max(0.0));
+            }
+            self.lo[i] = lo;
+            self.hi[i] = hi;
+        }
+    }
+
+    /// The damper gain used at period `dt`: min(ξ, 1/(2·dt)).
+    pub(super) fn gain(&self, dt: f64) -> f64 {
+        self.config.damper_gain.min(0.5 / dt)
+    }
+
+    pub(super) fn build_dampers(&mut self, input: &ControlInput<'_>, sensed: &Sensed) {
+        let n = self.lo.len();
+        self.damper_a.clear();
+        self.damper_b.clear();
+        self.damper_of.clear();
+        for (k, o) in input.obstacles.iter().enumerate() {
+            // One damper per link in range (as NEO does), not only at the arm's closest
+            // point: otherwise a second link may close in unconstrained while the first
+            // holds the closest point.
+            for link in 0..n {
+                let (_, _, clearance) = segment_clearance(sensed.pose.link(link), o);
+                if clearance <= o.influence {
+                    self.push_damper(input, sensed, k, link);
+                }
+            }
+        }
+    }
+
+    /// Appends the damper of `link` against obstacle `k` at the sensed pose.
+    pub(super) fn push_damper(
+        &mut self,
+        input: &ControlInput<'_>,
+        sensed: &Sensed,
+        k: usize,
+        link: usize,
+    ) {
+        let n = self.lo.len();
+        let o = &input.obstacles[k];
+        let pose = &sensed.pose;
+        let (a, b) = pose.link(link);
+        let (s, nh, clearance) = segment_clearance((a, b), o);
+        point_jacobian(pose, link, s, &mut self.j2);
+        for c in 0..n {
+            self.damper_a
+                .push(-(nh.x * self.j2[(0, c)] + nh.y * self.j2[(1, c)]));
+        }
+        let approach = o.velocity.dot(&nh).max(0.0);
+        self.damper_b
+            .push(self.gain(input.dt) * (clearance - self.config.safety_distance) - approach);
+        self.damper_of.push((k, link));
+    }
+
+    /// Whether `qdot` satisfies every inequality (exactly).
+    pub(super) fn feasible(&self, qdot: &[f64]) -> bool {
+        let in_box = qdot
+            .iter()
+            .zip(self.lo.iter().zip(&self.hi))
+            .all(|(v, (lo, hi))| *v >= *lo && *v <= *hi);
+        in_box
+            && self
+                .dampers()
+                .all(|(row, rhs)| row.iter().zip(qdot).map(|(a, v)| a * v).sum::<f64>() <= rhs)
+    }
+}
+
+/// Closest point of segment (a, b) to obstacle `o`: its distance from a, the unit normal
+/// from the obstacle to it, and the clearance.
+pub(super) fn segment_clearance(
+    (a, b): (Vector2<f64>, Vector2<f64>),
+    o: &crate::geometry::Obstacle,
+) -> (f64, Vector2<f64>, f64) {
+    let ab = b - a;
+    let len2 = ab.norm_squared();
+    let t = if len2 > 0.0 {
+        ((o.center - a).dot(&ab) / len2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    let d = a + ab * t - o.center;
+    let dist = d.norm();
+    let nh = if dist > 1e-12 {
+        d / dist
+    } else if len2 > 0.0 {
+        Vector2::new(-ab.y, ab.x) / len2.sqrt()
+    } else {
+        Vector2::new(1.0, 0.0)
+    };
+    (t * len2.sqrt(), nh, dist - o.radius)
+}

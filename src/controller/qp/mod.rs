@@ -1,0 +1,332 @@
+//! Reactive quadratic-program controller in the manner of NEO (Haviland & Corke 2021).
+//!
+//! Decision variables x = [q̇ (N); δ (2)]:
+//!
+//! ```text
+//! minimise   ½·λ_q·q̇ᵀq̇ + ½·w·δᵀδ
+//! subject to J1·q̇ + δ = ẋ1*                                  (task, with slack δ)
+//!            −n̂ᵀ·J2·q̇ ≤ ξ·(c − d_s) − max(0, v_obsᵀn̂)       (dampers: per obstacle, per link in range)
+//!            lo ≤ q̇ ≤ hi                                     (joint position and velocity limits)
+//! ```
+//!
+//! ẋ1* = gain·(goal − tool), its norm capped at `max_speed`; λ_q = 1, w = `slack_weight`.
+//! For every obstacle and every link whose clearance to it is within the obstacle's
+//! influence (the arm's closest point is always one of them), J2 is the Jacobian of the
+//! link's point closest to the obstacle,
+//! n̂ is the unit vector from the obstacle to that point, c its clearance, ξ the
+//! damper gain and d_s the safety distance: the closest point may approach at a speed
+//! proportional to the clearance left above d_s, less the speed at which the obstacle
+//! itself approaches. The bounds are lo = max(−v, min(0, (lower − q)/dt)),
+//! hi = min(v, max(0, (upper − q)/dt)) with the margin-reduced position limits, so a joint
+//! never steps past its limit, one already outside may only move back in, and q̇ = 0 is
+//! always inside the box. With static obstacles at clearance ≥ d_s, q̇ = 0 is therefore
+//! feasible and the QP always has a solution.
+//!
+//! Discrete time: a damper with ξ·dt ≥ 1 would let one step close the whole distance to
+//! d_s (and overshoot through the linearisation error), so the gain used is
+//! min(ξ, 1/(2·dt)): one step closes at most half of what is left.
+//!
+//! When the QP's unconstrained optimum — the damped least-squares step
+//! q̇ = J1ᵀ(J1J1ᵀ + λ_q/w·I)⁻¹ẋ1* — already satisfies every inequality, it is the QP's
+//! optimum (the problem is convex) and costs a 2×2 solve. Otherwise δ = ẋ1* − J1q̇ is
+//! eliminated, leaving min ½q̇ᵀ(λ_q·I + w·J1ᵀJ1)q̇ − w·ẋ1*ᵀJ1q̇ over the box and the dampers,
+//! which a dense Goldfarb–Idnani dual active-set solver ([`super::dense_qp`]) solves exactly
+//! in a few active-set changes (about 1 µs for 8 joints). Only when it runs out of its
+//! iteration budget or meets a degenerate or non-finite step is clarabel (interior point;
+//! ZeroCone for the task equality, NonnegativeCone for every inequality) asked instead;
+//! an infeasibility found by the dense solver is final. Every buffer of the dense path is
+//! allocated in [`Qp::new`]; clarabel allocates its workspace on every call it is given.
+//!
+//! One step, exactly: the dampers are a linearisation, and over a period of 0.05 s at
+//! 1.5 rad/s per joint the second-order motion of a link (and a link out of range, which has
+//! no damper) can carry it well past what the damper allows. After solving, every link's
+//! clearance after the step is therefore predicted exactly (forward kinematics of
+//! q + q̇·dt, each obstacle moved by its velocity) and compared with what one damper step
+//! allows, d_s + (1 − ξ·dt)·(c − d_s) (c capped at the influence distance for links out of
+//! range). A link falling short has its damper tightened by the shortfall (plus 10 %) —
+//! one is added for a link out of range — and the QP is solved again, up to 3 rounds; if
+//! that does not do it, the step is halved (up to 8 times) while every damper's right-hand
+//! side is ≥ 0, so scaling keeps the dampers. A step whose every obstacle is farther than
+//! any point can move skips the check. With static obstacles and a start at clearance ≥ d_s
+//! the arm then never comes closer than d_s (compare: 0 collisions at dt = 0.05 and 0.01).
+//!
+//! A solver failure or a non-finite result returns zero velocity with `failed: true` (the
+//! pipeline turns it into a safe stop, status SolverFailure) — never NaN.
+
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{DefaultSettings, DefaultSettingsBuilder};
+use nalgebra::{Matrix2xX, Vector2};
+
+use super::dense_qp::{DenseQp, DenseQpError};
+use super::{ControlInput, Controller, ControllerReport, Sensed};
+use crate::kinematics::ArmPose;
+
+mod constraints;
+mod safety;
+mod solve;
+#[cfg(test)]
+mod tests;
+
+/// QP gains.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct QpConfig {
+    /// End-effector velocity per metre of error [1/s].
+    pub gain: f64,
+    /// Cap of the end-effector speed [m/s].
+    pub max_speed: f64,
+    /// Cost of task slack relative to joint speed.
+    pub slack_weight: f64,
+    /// Velocity damper: approach speed per metre of clearance above the safety distance [1/s].
+    pub damper_gain: f64,
+    /// Clearance the damper keeps [m].
+    pub safety_distance: f64,
+}
+
+impl Default for QpConfig {
+    fn default() -> Self {
+        Self {
+            gain: 1.0,
+            max_speed: 0.5,
+            slack_weight: 1000.0,
+            damper_gain: 1.0,
+            safety_distance: 0.05,
+        }
+    }
+}
+
+/// Weight λ_q of the joint speed in the cost.
+const JOINT_WEIGHT: f64 = 1.0;
+/// Added to P's diagonal so it stays positive definite whatever the weights.
+const REGULARISATION: f64 = 1e-9;
+
+/// The QP controller (`qp`).
+pub struct Qp {
+    /// Gains (public so a caller can retune between steps).
+    pub config: QpConfig,
+    /// Velocity limit of each joint [rad/s] (∞: none).
+    velocity: Vec<f64>,
+    /// Margin-reduced position limits, if enforced.
+    position: Option<Vec<(f64, f64)>>,
+    /// Always call the solver, even when the unconstrained optimum is feasible (tests).
+    always_solve: bool,
+    settings: DefaultSettings<f64>,
+    j2: Matrix2xX<f64>,
+    lo: Vec<f64>,
+    hi: Vec<f64>,
+    /// Damper rows −n̂ᵀJ2, N per active obstacle.
+    damper_a: Vec<f64>,
+    damper_b: Vec<f64>,
+    /// (obstacle, link) of each damper row.
+    damper_of: Vec<(usize, usize)>,
+    /// The pose after the step, the per (obstacle, link) shortfall, the step before a change.
+    next: ArmPose,
+    shortfall: Vec<f64>,
+    saved: Vec<f64>,
+    refinements: u64,
+    // Problem data, reused between steps.
+    p: CscMatrix<f64>,
+    q: Vec<f64>,
+    colptr: Vec<usize>,
+    rowval: Vec<usize>,
+    nzval: Vec<f64>,
+    b: Vec<f64>,
+    /// The dense solver and its problem: H = λ_q·I + w·J1ᵀJ1 (row-major), g = −w·J1ᵀẋ1*.
+    dense: DenseQp,
+    h: Vec<f64>,
+    g: Vec<f64>,
+    /// Use clarabel only (no dense solver; tests and benches).
+    clarabel_only: bool,
+    solver_calls: u64,
+    clarabel_calls: u64,
+}
+
+impl std::fmt::Debug for Qp {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Qp")
+            .field("config", &self.config)
+            .field("velocity", &self.velocity)
+            .field("position", &self.position)
+            .finish_non_exhaustive()
+    }
+}
+
+impl Qp {
+    /// A QP controller for `dof` joints. `velocity` holds each joint's velocity limit
+    /// (None: unbounded), `position` each joint's position limits already reduced by the
+    /// margin to keep (None: not enforced).
+    ///
+    /// # Examples
+    /// ```
+    /// use arm8r::{ArmModel, Qp, QpConfig};
+    /// let arm = ArmModel::uniform(8, 1.0, 1.5).unwrap();
+    /// let vel: Vec<f64> = arm.velocity_limits().collect();
+    /// let pos = arm.limits.iter().map(|l| (l.lower + 0.05, l.upper - 0.05)).collect();
+    /// let qp = Qp::new(8, QpConfig::default(), Some(vel), Some(pos));
+    /// assert_eq!(qp.solver_calls(), 0);
+    /// ```
+    pub fn new(
+        dof: usize,
+        config: QpConfig,
+        velocity: Option<Vec<f64>>,
+        position: Option<Vec<(f64, f64)>>,
+    ) -> Self {
+        let n = dof;
+        let velocity = velocity.unwrap_or_else(|| vec![f64::INFINITY; n]);
+        assert_eq!(velocity.len(), n, "one velocity limit per joint");
+        if let Some(p) = &position {
+            assert_eq!(p.len(), n, "one position limit pair per joint");
+        }
+        let settings = DefaultSettingsBuilder::default()
+            .verbose(false)
+            .max_iter(100)
+            .presolve_enable(false)
+            .build()
+            .expect("valid clarabel settings");
+        let mut qp = Self {
+            config,
+            velocity,
+            position,
+            always_solve: false,
+            settings,
+            j2: Matrix2xX::zeros(n),
+            lo: vec![0.0; n],
+            hi: vec![0.0; n],
+            damper_a: Vec::with_capacity(16 * n),
+            damper_b: Vec::with_capacity(16),
+            damper_of: Vec::with_capacity(16),
+            next: ArmPose::new(n),
+            shortfall: Vec::with_capacity(16 * n),
+            saved: vec![0.0; n],
+            refinements: 0,
+            p: CscMatrix::identity(n + 2),
+            q: vec![0.0; n + 2],
+            colptr: Vec::with_capacity(n + 3),
+            rowval: Vec::with_capacity((n + 2) * 24),
+            nzval: Vec::with_capacity((n + 2) * 24),
+            b: Vec::with_capacity(2 + 16 + 2 * n),
+            dense: DenseQp::new(n, 16),
+            h: vec![0.0; n * n],
+            g: vec![0.0; n],
+            clarabel_only: false,
+            solver_calls: 0,
+            clarabel_calls: 0,
+        };
+        qp.set_weights();
+        qp
+    }
+
+    /// Re-derives the cost matrix from the gains (call after changing `slack_weight`).
+    pub fn set_weights(&mut self) {
+        let n = self.q.len() - 2;
+        for (i, v) in self.p.nzval.iter_mut().enumerate() {
+            *v = REGULARISATION
+                + if i < n {
+                    JOINT_WEIGHT
+                } else {
+                    self.config.slack_weight
+                };
+        }
+    }
+
+    /// Call clarabel on every step, even where the unconstrained optimum is feasible.
+    pub fn set_always_solve(&mut self, on: bool) {
+        self.always_solve = on;
+    }
+
+    /// Solve every constrained step with clarabel instead of the dense solver.
+    pub fn set_clarabel_only(&mut self, on: bool) {
+        self.clarabel_only = on;
+    }
+
+    /// How many steps needed a QP solver (the dense one or clarabel) so far.
+    pub fn solver_calls(&self) -> u64 {
+        self.solver_calls
+    }
+
+    /// How many steps were solved by clarabel (the dense solver failed, or clarabel only).
+    pub fn clarabel_calls(&self) -> u64 {
+        self.clarabel_calls
+    }
+
+    /// How many re-solves with tightened dampers the one-step check asked for so far.
+    pub fn refinements(&self) -> u64 {
+        self.refinements
+    }
+
+    /// The bounds of q̇ used at the last step.
+    pub fn bounds(&self) -> (&[f64], &[f64]) {
+        (&self.lo, &self.hi)
+    }
+
+    /// The damper constraints of the last step, as (row −n̂ᵀJ2, right-hand side).
+    pub fn dampers(&self) -> impl Iterator<Item = (&[f64], f64)> {
+        let n = self.lo.len();
+        self.damper_a.chunks(n).zip(self.damper_b.iter().copied())
+    }
+
+    /// The end-effector velocity the task asks for.
+    fn task_velocity(&self, sensed: &Sensed) -> Vector2<f64> {
+        let e = sensed.goal_offset;
+        let v = e * self.config.gain;
+        let norm = v.norm();
+        if norm > self.config.max_speed && norm > 0.0 {
+            v * (self.config.max_speed / norm)
+        } else {
+            v
+        }
+    }
+}
+
+impl Controller for Qp {
+    fn name(&self) -> &'static str {
+        "qp"
+    }
+
+    fn compute(
+        &mut self,
+        input: &ControlInput<'_>,
+        sensed: &Sensed,
+        qdot: &mut [f64],
+    ) -> ControllerReport {
+        let sigma_min = sensed.j1_svd.sigma_min();
+        let xdot = self.task_velocity(sensed);
+        self.build_bounds(input.q, input.dt);
+        self.build_dampers(input, sensed);
+        let avoidance_active = !self.damper_b.is_empty();
+        let mut ok =
+            !self.always_solve && self.unconstrained(&sensed.j1, xdot, qdot) && self.feasible(qdot);
+        if !ok {
+            self.solver_calls += 1;
+            let dense = if self.clarabel_only {
+                Err(DenseQpError::MaxIterations)
+            } else {
+                self.solve_dense(&sensed.j1, xdot, qdot)
+            };
+            ok = match dense {
+                Ok(()) => true,
+                // A certificate (no primal or dual step left): no point asking clarabel.
+                Err(DenseQpError::Infeasible) => false,
+                // Out of budget, degenerate or numerically troubled: clarabel decides.
+                Err(_) => self.solve(&sensed.j1, xdot, qdot),
+            };
+            if ok {
+                // Interior-point solutions sit within the solver's tolerance of the box
+                // (the active-set one within rounding): put them inside it exactly.
+                for ((v, lo), hi) in qdot.iter_mut().zip(&self.lo).zip(&self.hi) {
+                    *v = v.clamp(*lo, *hi);
+                }
+            }
+        }
+        if ok && !input.obstacles.is_empty() {
+            self.make_step_safe(input, sensed, xdot, qdot);
+        }
+        if !ok {
+            qdot.iter_mut().for_each(|v| *v = 0.0);
+        }
+        ControllerReport {
+            avoidance_active,
+            sigma_min,
+            failed: !ok,
+        }
+    }
+}

@@ -1,0 +1,274 @@
+//! Tests of the QP controller.
+
+use super::*;
+use crate::arm::ArmModel;
+use crate::config::{ParamValue, Params};
+use crate::controller::Pipeline;
+use crate::geometry::{closest_point, ClosestPointMethod, Obstacle};
+use crate::kinematics::point_jacobian;
+use crate::kinematics::{forward_kinematics, tool_jacobian};
+use crate::sim::{simulate, Scenario, SimOptions};
+use proptest::prelude::*;
+
+const N: usize = 8;
+
+fn sense(arm: &ArmModel, q: &[f64], goal: Vector2<f64>, obstacles: &[Obstacle]) -> Sensed {
+    let mut s = Sensed::new(arm.dof());
+    forward_kinematics(arm, q, &mut s.pose);
+    tool_jacobian(&s.pose, &mut s.j1);
+    s.j1_svd.factor(&s.j1);
+    s.goal_offset = goal - s.pose.tool();
+    for o in obstacles {
+        s.closest
+            .push(closest_point(&s.pose, o, ClosestPointMethod::Exact));
+    }
+    s
+}
+
+fn qp(arm: &ArmModel, config: QpConfig) -> Qp {
+    let vel = arm.velocity_limits().collect();
+    let pos = arm
+        .limits
+        .iter()
+        .map(|l| (l.lower + 0.05, l.upper - 0.05))
+        .collect();
+    Qp::new(arm.dof(), config, Some(vel), Some(pos))
+}
+
+/// −n̂ᵀJ2q̇ and the damper's right-hand side, computed independently of the controller.
+fn damper_check(
+    sensed: &Sensed,
+    o: &Obstacle,
+    k: usize,
+    c: &QpConfig,
+    dt: f64,
+    qdot: &[f64],
+) -> (f64, f64) {
+    let cp = &sensed.closest[k];
+    let mut j2 = Matrix2xX::zeros(qdot.len());
+    point_jacobian(&sensed.pose, cp.link, cp.s, &mut j2);
+    let v = Vector2::new(
+        (0..qdot.len()).map(|i| j2[(0, i)] * qdot[i]).sum(),
+        (0..qdot.len()).map(|i| j2[(1, i)] * qdot[i]).sum(),
+    );
+    let gain = c.damper_gain.min(0.5 / dt);
+    let rhs = gain * (cp.clearance - c.safety_distance) - o.velocity.dot(&cp.direction).max(0.0);
+    (-cp.direction.dot(&v), rhs)
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(200))]
+    #[test]
+    fn damper_and_limits_hold_near_obstacles(
+        q in prop::collection::vec(-2.5f64..2.5, N),
+        link in 0usize..N,
+        s_frac in 0.1f64..1.0,
+        angle in -3.2f64..3.2,
+        clear_frac in 0.0f64..1.0,
+        radius in prop::sample::select(vec![0.0, 0.1, 0.3]),
+        goal in (-6.0f64..6.0, -6.0f64..6.0),
+        second in any::<bool>(),
+        always_solve in any::<bool>(),
+        dt in prop::sample::select(vec![0.01, 0.05, 1.0]),
+    ) {
+        let arm = ArmModel::uniform(N, 1.0, 1.5).unwrap();
+        let config = QpConfig::default();
+        let influence = 0.3;
+        let mut pose = crate::kinematics::ArmPose::new(N);
+        forward_kinematics(&arm, &q, &mut pose);
+        // An obstacle whose surface is between the safety distance and the influence
+        // distance from a point of the arm (another part of the arm may be closer).
+        let p = pose.point_on_link(link, s_frac);
+        let clearance = config.safety_distance + clear_frac * (influence - config.safety_distance);
+        let d = Vector2::new(angle.cos(), angle.sin());
+        let c = p + d * (radius + clearance);
+        let mut obstacles = vec![Obstacle::disc(c.x, c.y, radius, influence)];
+        if second {
+            let p2 = pose.point_on_link((link + 3) % N, 0.5);
+            let c2 = p2 - d * (0.2 + clearance);
+            obstacles.push(Obstacle::disc(c2.x, c2.y, 0.2, influence));
+        }
+        let goal = Vector2::new(goal.0, goal.1);
+        let sensed = sense(&arm, &q, goal, &obstacles);
+        let mut ctrl = qp(&arm, config);
+        ctrl.set_always_solve(always_solve);
+        let input = ControlInput { q: &q, goal, obstacles: &obstacles, dt };
+        let mut qdot = vec![f64::NAN; N];
+        let report = ctrl.compute(&input, &sensed, &mut qdot);
+        prop_assert!(qdot.iter().all(|v| v.is_finite()));
+        let all_clear = sensed.closest.iter().all(|cp| cp.clearance >= config.safety_distance);
+        if !report.failed {
+            for (k, o) in obstacles.iter().enumerate() {
+                if sensed.closest[k].clearance <= o.influence {
+                    let (lhs, rhs) = damper_check(&sensed, o, k, &config, dt, &qdot);
+                    prop_assert!(lhs <= rhs + 1e-6, "damper {k}: {lhs} > {rhs}");
+                }
+            }
+            for (v, l) in qdot.iter().zip(arm.velocity_limits()) {
+                prop_assert!(v.abs() <= l + 1e-12);
+            }
+            for ((v, qi), lim) in qdot.iter().zip(&q).zip(&arm.limits) {
+                let next = qi + v * dt;
+                prop_assert!(next <= lim.upper - 0.05 + 1e-9 && next >= lim.lower + 0.05 - 1e-9);
+            }
+            // One step, taken exactly, keeps every link at the safety distance.
+            let next: Vec<f64> = q.iter().zip(&qdot).map(|(qi, v)| qi + v * dt).collect();
+            let mut after = crate::kinematics::ArmPose::new(N);
+            forward_kinematics(&arm, &next, &mut after);
+            if all_clear {
+                let c = crate::geometry::min_clearance(&after, &obstacles);
+                prop_assert!(c >= config.safety_distance - 1e-9, "clearance after the step {c}");
+            }
+        } else {
+            prop_assert!(qdot.iter().all(|v| *v == 0.0));
+        }
+        // With static obstacles no closer than the safety distance q̇ = 0 is feasible.
+        prop_assert!(!report.failed || !all_clear, "solver failed on a feasible problem");
+    }
+}
+
+/// ½q̇ᵀHq̇ + gᵀq̇ of the controller's last dense problem.
+fn objective(ctrl: &Qp, x: &[f64]) -> f64 {
+    let n = x.len();
+    let mut f = 0.0;
+    for r in 0..n {
+        f += ctrl.g[r] * x[r];
+        for c in 0..n {
+            let h = if c <= r {
+                ctrl.h[r * n + c]
+            } else {
+                ctrl.h[c * n + r]
+            };
+            f += 0.5 * x[r] * h * x[c];
+        }
+    }
+    f
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(500))]
+    /// The dense active-set solver returns clarabel's optimum on random problems of the
+    /// controller's shape (random J1 and task, box containing 0, up to 6 damper rows),
+    /// feasible or not.
+    #[test]
+    fn dense_solver_matches_clarabel(
+        j1 in prop::collection::vec(-2.0f64..2.0, 2 * N),
+        xdot in (-3.0f64..3.0, -3.0f64..3.0),
+        lo in prop::collection::vec(prop_oneof![Just(f64::NEG_INFINITY), -1.0f64..0.0], N),
+        hi in prop::collection::vec(prop_oneof![Just(f64::INFINITY), 0.0f64..1.0], N),
+        rows in prop::collection::vec((prop::collection::vec(-3.0f64..3.0, N), -1.0f64..1.0), 0..7),
+        weight in prop::sample::select(vec![1.0, 100.0, 1000.0]),
+    ) {
+        let config = QpConfig { slack_weight: weight, ..QpConfig::default() };
+        let mut ctrl = Qp::new(N, config, None, None);
+        ctrl.set_weights();
+        let j1 = Matrix2xX::from_fn(N, |r, c| j1[r * N + c]);
+        let xdot = Vector2::new(xdot.0, xdot.1);
+        ctrl.lo.copy_from_slice(&lo);
+        ctrl.hi.copy_from_slice(&hi);
+        let feasible_by_construction = rows.iter().all(|(_, b)| *b >= 0.0);
+        for (a, b) in &rows {
+            ctrl.damper_a.extend_from_slice(a);
+            ctrl.damper_b.push(*b);
+        }
+        let mut xd = vec![0.0; N];
+        let mut xc = vec![0.0; N];
+        let dense_ok = ctrl.solve_dense(&j1, xdot, &mut xd).is_ok();
+        let clarabel_ok = ctrl.solve(&j1, xdot, &mut xc);
+        if feasible_by_construction {
+            prop_assert!(dense_ok, "dense solver failed on a feasible problem: {:?}", ctrl.dense);
+            prop_assert!(clarabel_ok);
+        }
+        if dense_ok {
+            prop_assert!(xd.iter().all(|v| v.is_finite()));
+            for ((v, l), h) in xd.iter().zip(&lo).zip(&hi) {
+                prop_assert!(*v >= l - 1e-9 && *v <= h + 1e-9);
+            }
+            for (row, rhs) in ctrl.dampers() {
+                let ax: f64 = row.iter().zip(&xd).map(|(a, v)| a * v).sum();
+                prop_assert!(ax <= rhs + 1e-9, "row {ax} > {rhs}");
+            }
+        }
+        if dense_ok && clarabel_ok {
+            let (fd, fc) = (objective(&ctrl, &xd), objective(&ctrl, &xc));
+            prop_assert!(fd <= fc + 1e-6 * (1.0 + fc.abs()), "dense {fd} > clarabel {fc}");
+            for (a, b) in xd.iter().zip(&xc) {
+                prop_assert!((a - b).abs() <= 1e-4 * (1.0 + b.abs()), "{xd:?} vs {xc:?}");
+            }
+        }
+    }
+}
+
+#[test]
+fn fast_path_matches_the_solver() {
+    let arm = ArmModel::uniform(N, 1.0, 1.5).unwrap();
+    let q = crate::config::study_start_pose();
+    let goal = Vector2::new(3.0, 1.0);
+    let sensed = sense(&arm, &q, goal, &[]);
+    let input = ControlInput {
+        q: &q,
+        goal,
+        obstacles: &[],
+        dt: 0.05,
+    };
+    let mut fast = qp(&arm, QpConfig::default());
+    let mut slow = qp(&arm, QpConfig::default());
+    slow.set_always_solve(true);
+    let (mut a, mut b) = (vec![0.0; N], vec![0.0; N]);
+    assert!(!fast.compute(&input, &sensed, &mut a).failed);
+    assert!(!slow.compute(&input, &sensed, &mut b).failed);
+    assert_eq!(fast.solver_calls(), 0);
+    assert_eq!(slow.solver_calls(), 1);
+    for (x, y) in a.iter().zip(&b) {
+        assert!((x - y).abs() < 1e-6, "{a:?} vs {b:?}");
+    }
+}
+
+#[test]
+fn infeasible_problem_is_a_zero_velocity_failure() {
+    // An obstacle rushing at the arm faster than the joints can escape.
+    let arm = ArmModel::uniform(N, 1.0, 0.01).unwrap();
+    let q = crate::config::study_start_pose();
+    let mut o = Obstacle::disc(0.3, 1.0, 0.1, 0.3);
+    let goal = Vector2::new(3.0, 1.0);
+    let sensed = sense(&arm, &q, goal, &[o]);
+    o.velocity = sensed.closest[0].direction * 10.0;
+    let obstacles = [o];
+    let input = ControlInput {
+        q: &q,
+        goal,
+        obstacles: &obstacles,
+        dt: 0.05,
+    };
+    let mut qdot = vec![1.0; N];
+    let mut ctrl = qp(&arm, QpConfig::default());
+    let report = ctrl.compute(&input, &sensed, &mut qdot);
+    assert!(report.failed);
+    assert!(qdot.iter().all(|v| *v == 0.0));
+}
+
+#[test]
+fn reaches_the_appendix_goal_without_collision() {
+    let mut p =
+        Params::from_yaml_str(include_str!("../../../config/seed_tprr.yaml"), "seed_tprr").unwrap();
+    p.set_many([
+        ("controller".to_string(), ParamValue::String("qp".into())),
+        ("velocity_limits".to_string(), ParamValue::Bool(true)),
+    ])
+    .unwrap();
+    let arm = ArmModel::uniform(N, 1.0, 1.5).unwrap();
+    let s = p.settings();
+    let mut pipeline = Pipeline::new(&arm, s).unwrap();
+    let scenario = Scenario::from_settings(&arm, s).unwrap();
+    let run = simulate(
+        &arm,
+        &mut pipeline,
+        &scenario,
+        SimOptions::from_settings(s, false),
+    );
+    let r = &run.summary;
+    assert_eq!(r.controller, "qp");
+    assert!(r.converged, "{r:?}");
+    assert!(r.min_clearance >= 0.0, "{r:?}");
+    assert!(r.final_error <= s.eps);
+}
