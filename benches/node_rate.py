@@ -4,7 +4,7 @@ JointState rate, inter-arrival jitter, stamp-to-callback latency, goal-to-reacti
 latency, and the node's own loop figures and CPU use, at each requested rate.
 
     bash launch_scripts/bench_node.sh                 # builds release, 100 Hz and 1 kHz
-    .venv/bin/python benches/node_rate.py --bin target/release/examples/arm8r_node \\
+    .venv/bin/python benches/node_rate.py --bin target/release/arm8r \\
         --rates 100 1000 --seconds 10 --trials 20
 
 Jitter is the spread of the arrival intervals around the period (std and p99 of
@@ -160,7 +160,7 @@ def bench(binary, rate, seconds, trials, node, executor):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--bin", default=os.path.join(REPO, "target/release/examples/arm8r_node"))
+    ap.add_argument("--bin", default=os.path.join(REPO, "target/release/arm8r"))
     ap.add_argument("--rates", type=float, nargs="+", default=[100, 1000])
     ap.add_argument("--seconds", type=float, default=10)
     ap.add_argument("--trials", type=int, default=20)

@@ -7,8 +7,8 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 TARGET=${CARGO_TARGET_DIR:-target}
-cargo build --release --quiet --example arm8r_node
+cargo build --release --quiet --bin arm8r
 export ROS_AUTOMATIC_DISCOVERY_RANGE=${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}
 export ROS_DISTRO=${ROS_DISTRO:-jazzy}
 export ROS_DOMAIN_ID=${ROS_DOMAIN_ID:-$(( $$ % 100 + 1 ))}
-exec .venv/bin/python benches/node_rate.py --bin "$TARGET/release/examples/arm8r_node" "$@"
+exec .venv/bin/python benches/node_rate.py --bin "$TARGET/release/arm8r" "$@"

@@ -12,13 +12,8 @@ cd "$(dirname "$0")/.."
 export ROS_AUTOMATIC_DISCOVERY_RANGE=${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}
 export ROS_DISTRO=${ROS_DISTRO:-jazzy}
 TARGET=${CARGO_TARGET_DIR:-target}
-cargo build --release --quiet --bin arm8r --example arm8r_node
-# `arm8r node` once the CLI has it; until then the equivalent arm8r_node example.
-if "$TARGET/release/arm8r" --help 2>/dev/null | grep -qE '^\s+node\b'; then
-  BIN=("$TARGET/release/arm8r" node)
-else
-  BIN=("$TARGET/release/examples/arm8r_node" node)
-fi
+cargo build --release --quiet --bin arm8r
+BIN=("$TARGET/release/arm8r" node)
 if [[ $# -ge 1 ]]; then
   exec "${BIN[@]}" --params-file "$1"
 else

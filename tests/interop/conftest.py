@@ -6,9 +6,8 @@ Run (from the repository root):
     .venv/bin/python -m pytest tests/interop -q
 
 The node binary is `$ARM8R_BIN` if set (e.g. `target/release/arm8r`), else
-`cargo build --example arm8r_node` is run once and that example (the same
-`arm8r::node::run` as `arm8r node`, independent of the CLI) is used from
-`$CARGO_TARGET_DIR` (or `target/`).
+`cargo build --bin arm8r` is run once and `arm8r` is used from `$CARGO_TARGET_DIR`
+(or `target/`): the same binary and `arm8r node` command a user runs.
 
 Every node process gets its own ROS_DOMAIN_ID in 1..100 (leased with a lock file under
 /tmp so concurrent runs on one machine do not meet) and both sides keep DDS on loopback
@@ -62,10 +61,10 @@ def arm8r_bin():
         path = Path(env_bin)
     else:
         subprocess.run(
-            ["cargo", "build", "--quiet", "--example", "arm8r_node"], cwd=REPO, check=True
+            ["cargo", "build", "--quiet", "--bin", "arm8r"], cwd=REPO, check=True
         )
         target = Path(os.environ.get("CARGO_TARGET_DIR", REPO / "target"))
-        path = target / "debug" / "examples" / "arm8r_node"
+        path = target / "debug" / "arm8r"
     assert path.is_file(), f"node binary {path} not found"
     return path
 
