@@ -21,8 +21,9 @@ pub use tprr::{Alpha1, SpeedProfile, SrConfig, Tprr, TprrConfig};
 
 use nalgebra::{Matrix2xX, Vector2};
 
-use crate::geometry::{ClosestPoint, Obstacle};
-use crate::kinematics::ArmPose;
+use crate::arm::ArmModel;
+use crate::geometry::{closest_point, ClosestPoint, ClosestPointMethod, Obstacle};
+use crate::kinematics::{forward_kinematics, tool_jacobian, ArmPose};
 use crate::linalg::RowSvd;
 
 /// What a controller is asked about at one step.
@@ -66,6 +67,28 @@ impl Sensed {
             closest: Vec::with_capacity(16),
             goal_offset: Vector2::zeros(),
             locked: vec![false; dof],
+        }
+    }
+
+    /// Senses the arm at `q`: pose, end-effector Jacobian and its SVD, the goal offset and
+    /// the closest point to each obstacle (by `method`); no joint locked. Allocates nothing
+    /// while the obstacles fit the buffer's capacity.
+    pub fn update(
+        &mut self,
+        arm: &ArmModel,
+        q: &[f64],
+        goal: Vector2<f64>,
+        obstacles: &[Obstacle],
+        method: ClosestPointMethod,
+    ) {
+        forward_kinematics(arm, q, &mut self.pose);
+        tool_jacobian(&self.pose, &mut self.j1);
+        self.j1_svd.factor(&self.j1);
+        self.goal_offset = goal - self.pose.tool();
+        self.locked.iter_mut().for_each(|l| *l = false);
+        self.closest.clear();
+        for o in obstacles {
+            self.closest.push(closest_point(&self.pose, o, method));
         }
     }
 

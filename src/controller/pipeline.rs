@@ -8,8 +8,7 @@ use super::{
 use crate::arm::ArmModel;
 use crate::config::Settings;
 use crate::error::Error;
-use crate::geometry::{closest_point, ClosestPoint, ClosestPointMethod};
-use crate::kinematics::{forward_kinematics, tool_jacobian};
+use crate::geometry::{ClosestPoint, ClosestPointMethod};
 
 /// The selected controller between the shared sensing and the safety stages.
 ///
@@ -145,15 +144,7 @@ impl Pipeline {
     /// the velocity limits and (if enabled) keeps every joint inside its position limits.
     pub fn step(&mut self, input: &ControlInput<'_>, qdot: &mut [f64]) -> StepReport {
         let n = self.sensed.pose.dof();
-        let mut report = StepReport {
-            goal_error: f64::NAN,
-            min_clearance: f64::INFINITY,
-            nearest_obstacle: None,
-            avoidance_active: false,
-            sigma_min: 0.0,
-            velocity_scale: 1.0,
-            status: StatusCode::Ok,
-        };
+        let mut report = StepReport::unknown();
         if !input_is_valid(input, n) || qdot.len() != n {
             qdot.iter_mut().for_each(|v| *v = 0.0);
             report.status = StatusCode::InvalidInput;
@@ -267,16 +258,8 @@ impl Pipeline {
     }
 
     fn sense(&mut self, input: &ControlInput<'_>) {
-        let s = &mut self.sensed;
-        forward_kinematics(&self.arm, input.q, &mut s.pose);
-        tool_jacobian(&s.pose, &mut s.j1);
-        s.j1_svd.factor(&s.j1);
-        s.goal_offset = input.goal - s.pose.tool();
-        s.locked.iter_mut().for_each(|l| *l = false);
-        s.closest.clear();
-        for o in input.obstacles {
-            s.closest.push(closest_point(&s.pose, o, self.method));
-        }
+        self.sensed
+            .update(&self.arm, input.q, input.goal, input.obstacles, self.method);
     }
 }
 

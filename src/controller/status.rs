@@ -91,3 +91,18 @@ pub struct StepReport {
     /// The most important condition.
     pub status: StatusCode,
 }
+
+impl StepReport {
+    /// A report before anything is known: no goal error (NaN), no obstacle, at rest.
+    pub fn unknown() -> Self {
+        Self {
+            goal_error: f64::NAN,
+            min_clearance: f64::INFINITY,
+            nearest_obstacle: None,
+            avoidance_active: false,
+            sigma_min: 0.0,
+            velocity_scale: 1.0,
+            status: StatusCode::Ok,
+        }
+    }
+}

@@ -367,20 +367,13 @@ mod tests {
     use super::*;
     use crate::arm::ArmModel;
     use crate::controller::Sensed;
-    use crate::geometry::{closest_point, ClosestPointMethod};
-    use crate::kinematics::{forward_kinematics, point_jacobian, tool_jacobian};
+    use crate::geometry::ClosestPointMethod;
+    use crate::kinematics::{forward_kinematics, point_jacobian};
     use proptest::prelude::*;
 
     fn sense(arm: &ArmModel, q: &[f64], goal: Vector2<f64>, obstacles: &[Obstacle]) -> Sensed {
         let mut s = Sensed::new(arm.dof());
-        forward_kinematics(arm, q, &mut s.pose);
-        tool_jacobian(&s.pose, &mut s.j1);
-        s.j1_svd.factor(&s.j1);
-        s.goal_offset = goal - s.pose.tool();
-        s.closest = obstacles
-            .iter()
-            .map(|o| closest_point(&s.pose, o, ClosestPointMethod::Exact))
-            .collect();
+        s.update(arm, q, goal, obstacles, ClosestPointMethod::Exact);
         s
     }
 

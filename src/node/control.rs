@@ -40,18 +40,6 @@ pub struct ControlLoop {
     pub step_time: Duration,
 }
 
-fn initial_report() -> StepReport {
-    StepReport {
-        goal_error: f64::INFINITY,
-        min_clearance: f64::INFINITY,
-        nearest_obstacle: None,
-        avoidance_active: false,
-        sigma_min: 0.0,
-        velocity_scale: 1.0,
-        status: StatusCode::Ok,
-    }
-}
-
 impl ControlLoop {
     /// A loop at the start pose of `params` (sim) or waiting for a state (external).
     pub fn new(arm: ArmModel, params: &Params) -> Result<Self, Error> {
@@ -77,7 +65,7 @@ impl ControlLoop {
             goal: settings.goal,
             obstacles: Vec::new(),
             obstacle_list: Vec::new(),
-            report: initial_report(),
+            report: StepReport::unknown(),
             params_generation: 0,
             goal_generation: 0,
             obstacles_generation: u64::MAX,

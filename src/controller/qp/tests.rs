@@ -4,9 +4,9 @@ use super::*;
 use crate::arm::ArmModel;
 use crate::config::{ParamValue, Params};
 use crate::controller::Pipeline;
-use crate::geometry::{closest_point, ClosestPointMethod, Obstacle};
+use crate::geometry::{ClosestPointMethod, Obstacle};
+use crate::kinematics::forward_kinematics;
 use crate::kinematics::point_jacobian;
-use crate::kinematics::{forward_kinematics, tool_jacobian};
 use crate::sim::{simulate, Scenario, SimOptions};
 use proptest::prelude::*;
 
@@ -14,14 +14,7 @@ const N: usize = 8;
 
 fn sense(arm: &ArmModel, q: &[f64], goal: Vector2<f64>, obstacles: &[Obstacle]) -> Sensed {
     let mut s = Sensed::new(arm.dof());
-    forward_kinematics(arm, q, &mut s.pose);
-    tool_jacobian(&s.pose, &mut s.j1);
-    s.j1_svd.factor(&s.j1);
-    s.goal_offset = goal - s.pose.tool();
-    for o in obstacles {
-        s.closest
-            .push(closest_point(&s.pose, o, ClosestPointMethod::Exact));
-    }
+    s.update(arm, q, goal, obstacles, ClosestPointMethod::Exact);
     s
 }
 
