@@ -41,7 +41,7 @@ fn pipeline_step_does_not_allocate() {
         Obstacle::point(-0.8, 1.5, 0.3),
         Obstacle::disc(0.2, 1.2, 0.1, 0.3),
     ];
-    for controller in ["tprr", "tprr_sr", "apf"] {
+    for controller in ["tprr", "tprr_sr", "apf", "qp"] {
         for method in ["exact", "sampled"] {
             let p = with(
                 Params::new(),
