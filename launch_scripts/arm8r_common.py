@@ -148,3 +148,32 @@ def obstacle_marker(ns, mid, x, y, radius, action=0, frame=BASE_FRAME, kind=2):
     m.scale.x = m.scale.y = m.scale.z = float(2 * radius)
     m.color.r = m.color.a = 1.0
     return m
+
+
+def publish_once(node_name, msg_type, topic, msg, timeout=5.0):
+    """Publishes one message on `topic` from a short-lived node, once a subscriber (the
+    arm8r node) has matched: rclpy messages sent before matching are lost. Returns a
+    process exit code (1 when nobody listens within `timeout` seconds)."""
+    import sys
+    import time
+
+    import rclpy
+
+    rclpy.init()
+    node = rclpy.create_node(node_name)
+    try:
+        pub = node.create_publisher(msg_type, topic, 10)
+        end = time.monotonic() + timeout
+        while pub.get_subscription_count() == 0 and time.monotonic() < end:
+            rclpy.spin_once(node, timeout_sec=0.05)
+        if pub.get_subscription_count() == 0:
+            print(f"{node_name}: no subscriber on {topic} (is the node running, same ROS_DOMAIN_ID?)",
+                  file=sys.stderr)
+            return 1
+        rclpy.spin_once(node, timeout_sec=0.3)  # let the node's side match too
+        pub.publish(msg)
+        rclpy.spin_once(node, timeout_sec=0.3)
+        return 0
+    finally:
+        node.destroy_node()
+        rclpy.shutdown()

@@ -16,13 +16,11 @@ repels within the node's influence_radius parameter of its surface.
 import argparse
 import os
 import sys
-import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import arm8r_common as a8  # noqa: E402
 
 a8.loopback_defaults()
-import rclpy  # noqa: E402
 from visualization_msgs.msg import MarkerArray  # noqa: E402
 
 ADD, DELETE, DELETEALL = 0, 2, 3
@@ -53,22 +51,10 @@ def main():
     else:
         m = a8.obstacle_marker("" if a.all else a.ns, 0, 0, 0, 0, DELETEALL)
 
-    rclpy.init()
-    node = rclpy.create_node("arm8r_obstacles")
-    pub = node.create_publisher(MarkerArray, "/obstacles", 10)
-    end = time.monotonic() + 5.0
-    while pub.get_subscription_count() == 0 and time.monotonic() < end:
-        rclpy.spin_once(node, timeout_sec=0.05)
-    if pub.get_subscription_count() == 0:
-        print("obstacles: no subscriber on /obstacles (is the node running?)", file=sys.stderr)
-        return 1
-    rclpy.spin_once(node, timeout_sec=0.3)
-    pub.publish(MarkerArray(markers=[m]))
-    rclpy.spin_once(node, timeout_sec=0.3)
-    print(f"{a.cmd} sent")
-    node.destroy_node()
-    rclpy.shutdown()
-    return 0
+    rc = a8.publish_once("arm8r_obstacles", MarkerArray, "/obstacles", MarkerArray(markers=[m]))
+    if rc == 0:
+        print(f"{a.cmd} sent")
+    return rc
 
 
 if __name__ == "__main__":

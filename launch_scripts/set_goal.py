@@ -11,13 +11,11 @@ Same ROS_DOMAIN_ID as the node; DDS stays on loopback unless the environment say
 import argparse
 import os
 import sys
-import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import arm8r_common as a8  # noqa: E402
 
 a8.loopback_defaults()
-import rclpy  # noqa: E402
 from geometry_msgs.msg import PointStamped  # noqa: E402
 
 
@@ -28,22 +26,11 @@ def main():
     ap.add_argument("--frame", default=a8.BASE_FRAME)
     ap.add_argument("--timeout", type=float, default=5.0, help="wait this long for the node [s]")
     a = ap.parse_args()
-    rclpy.init()
-    node = rclpy.create_node("arm8r_set_goal")
-    pub = node.create_publisher(PointStamped, "/goal", 10)
-    end = time.monotonic() + a.timeout
-    while pub.get_subscription_count() == 0 and time.monotonic() < end:
-        rclpy.spin_once(node, timeout_sec=0.05)
-    if pub.get_subscription_count() == 0:
-        print("set_goal: no subscriber on /goal (is the node running, same ROS_DOMAIN_ID?)", file=sys.stderr)
-        return 1
-    rclpy.spin_once(node, timeout_sec=0.3)  # let the node's side match too
-    pub.publish(a8.point_stamped(a.x, a.y, a.frame))
-    rclpy.spin_once(node, timeout_sec=0.3)
-    print(f"goal ({a.x}, {a.y}) sent")
-    node.destroy_node()
-    rclpy.shutdown()
-    return 0
+    rc = a8.publish_once("arm8r_set_goal", PointStamped, "/goal",
+                         a8.point_stamped(a.x, a.y, a.frame), timeout=a.timeout)
+    if rc == 0:
+        print(f"goal ({a.x}, {a.y}) sent")
+    return rc
 
 
 if __name__ == "__main__":

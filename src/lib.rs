@@ -20,6 +20,7 @@ mod render;
 mod sim;
 pub mod study;
 mod urdf;
+mod xml;
 
 pub use arm::{ArmModel, JointLimits};
 pub use config::{

@@ -5,7 +5,6 @@
 //! accepting only what the planar model can represent: one serial chain of ≥ 2 revolute joints
 //! about +z, each on the x axis of the previous link, ending in a fixed tool joint.
 
-use std::borrow::Cow;
 use std::collections::{HashMap, HashSet};
 use std::fmt::{self, Write};
 use std::path::Path;
@@ -14,6 +13,7 @@ use urdf_rs::{Joint, JointLimit, JointType, Robot};
 
 use crate::arm::{ArmModel, JointLimits};
 use crate::error::Error;
+use crate::xml::escape;
 
 /// Tolerance for "zero" offsets and rotations and for the +z axis.
 const EPS: f64 = 1e-9;
@@ -45,7 +45,7 @@ pub fn generate_urdf(arm: &ArmModel) -> String {
 }
 
 fn write_urdf(out: &mut String, arm: &ArmModel) -> fmt::Result {
-    let (base, tool) = (esc(&arm.base_frame), esc(&arm.tool_frame));
+    let (base, tool) = (escape(&arm.base_frame), escape(&arm.tool_frame));
     write!(
         out,
         r#"<?xml version="1.0"?>
@@ -82,7 +82,7 @@ fn write_urdf(out: &mut String, arm: &ArmModel) -> fmt::Result {
     <limit lower="{lower}" upper="{upper}" velocity="{velocity}" effort="{effort}"/>
   </joint>
 "#,
-            name = esc(name),
+            name = escape(name),
             lower = lim.lower,
             upper = lim.upper,
             velocity = lim.velocity,
@@ -137,25 +137,6 @@ fn write_link(out: &mut String, name: &str, len: f64) -> fmt::Result {
 /// Whether `v` is zero within [`EPS`] (false for NaN).
 fn is_zero(v: f64) -> bool {
     v.abs() <= EPS
-}
-
-/// Escapes the five XML special characters of a name.
-fn esc(s: &str) -> Cow<'_, str> {
-    if !s.contains(['&', '<', '>', '"', '\'']) {
-        return Cow::Borrowed(s);
-    }
-    let mut out = String::with_capacity(s.len() + 8);
-    for c in s.chars() {
-        match c {
-            '&' => out.push_str("&amp;"),
-            '<' => out.push_str("&lt;"),
-            '>' => out.push_str("&gt;"),
-            '"' => out.push_str("&quot;"),
-            '\'' => out.push_str("&apos;"),
-            c => out.push(c),
-        }
-    }
-    Cow::Owned(out)
 }
 
 /// Reads a planar arm from URDF text; `source` names it in errors (a path, or `"<string>"`).
@@ -464,11 +445,5 @@ mod tests {
             assert_eq!((link.visual.len(), link.collision.len()), (1, 1));
         }
         assert_eq!(robot.links[0].visual.len(), 1);
-    }
-
-    #[test]
-    fn escapes_xml_specials() {
-        assert_eq!(esc("joint1"), "joint1");
-        assert_eq!(esc(r#"a<&>"'b"#), "a&lt;&amp;&gt;&quot;&apos;b");
     }
 }

@@ -5,6 +5,7 @@ use std::fmt::Write as _;
 use super::stats::{quantile, sorted, succeeded};
 use super::CompareReport;
 use crate::sim::SimSummary;
+use crate::xml::escape;
 
 impl CompareReport {
     /// SVG box plots (file name, document): minimum clearance, time to goal of the
@@ -70,12 +71,6 @@ const COLORS: [&str; 6] = [
     "#1f5fa8", "#f28e00", "#2ca02c", "#d62728", "#7b4fa8", "#8c564b",
 ];
 
-fn xml_escape(s: &str) -> String {
-    s.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
-}
-
 /// A hand-written SVG box plot: per series a box from p25 to p75, the median, whiskers to
 /// p5 and p95, and the minimum and maximum as dots; `reference` draws a dashed line.
 pub fn box_plot_svg(
@@ -118,7 +113,7 @@ pub fn box_plot_svg(
         s,
         r##"<text x="{}" y="22" text-anchor="middle" font-size="15" fill="#222233">{}</text>"##,
         w / 2.0,
-        xml_escape(title)
+        escape(title)
     );
     // Axis with 5 ticks.
     let _ = writeln!(
@@ -143,7 +138,7 @@ pub fn box_plot_svg(
         r##"<text x="16" y="{:.1}" transform="rotate(-90 16 {:.1})" text-anchor="middle" fill="#6b6b80">{}</text>"##,
         h / 2.0,
         h / 2.0,
-        xml_escape(unit)
+        escape(unit)
     );
     if let Some(r) = reference {
         let yy = y(r);
@@ -162,7 +157,7 @@ pub fn box_plot_svg(
             s,
             r##"<text x="{cx:.1}" y="{:.1}" text-anchor="middle" fill="#222233">{} (n={})</text>"##,
             h - bottom + 20.0,
-            xml_escape(name),
+            escape(name),
             v.len()
         );
         if v.is_empty() {

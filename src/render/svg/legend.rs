@@ -4,9 +4,10 @@ use std::fmt::Write as _;
 
 use nalgebra::Vector2;
 
-use super::parts::{escape, star, Num};
+use super::parts::{star, Num};
 use super::{ARM, FRAME, GOAL, GOAL_EDGE, INK, LEGEND_W, OBSTACLE, OBSTACLE_EDGE, PATH, TOOL};
 use crate::render::{sane, RunPicture};
+use crate::xml::escape;
 
 /// The legend box with its top-left corner at document pixel (`x`, `y`).
 pub(super) fn legend(

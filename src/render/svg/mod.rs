@@ -20,9 +20,10 @@ mod parts;
 #[cfg(test)]
 mod tests;
 
+use crate::xml::escape;
 use legend::legend;
 pub(crate) use parts::nice_step;
-use parts::{escape, star, tick_label, Num};
+use parts::{star, tick_label, Num};
 
 /// Size of the plot's longer side [px].
 const PLOT_PX: f64 = 640.0;

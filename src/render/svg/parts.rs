@@ -43,22 +43,6 @@ impl Num {
     }
 }
 
-pub(super) fn escape(text: &str) -> String {
-    let mut out = String::with_capacity(text.len());
-    for c in text.chars() {
-        match c {
-            '&' => out.push_str("&amp;"),
-            '<' => out.push_str("&lt;"),
-            '>' => out.push_str("&gt;"),
-            '"' => out.push_str("&quot;"),
-            '\'' => out.push_str("&apos;"),
-            c if c.is_control() => out.push(' '),
-            c => out.push(c),
-        }
-    }
-    out
-}
-
 /// A round grid spacing (1, 2 or 5 × 10^k) giving about `target` cells over `extent`.
 pub(crate) fn nice_step(extent: f64, target: f64) -> f64 {
     let raw = (extent / target).max(1e-9);
