@@ -27,7 +27,7 @@ import time
 HERE = os.path.dirname(os.path.abspath(__file__))
 REPO = os.path.dirname(HERE)
 sys.path.insert(0, os.path.join(REPO, "launch_scripts"))
-import arm8r_common as a8  # noqa: E402
+from arm8r_tools import common as a8  # noqa: E402
 
 a8.loopback_defaults(domain_id=os.environ.get("ROS_DOMAIN_ID", 1 + os.getpid() % 100))
 import rclpy  # noqa: E402

@@ -21,16 +21,14 @@ import math
 import os
 import signal
 import subprocess
-import sys
 import time
 from pathlib import Path
 
 import pytest
 
-REPO = Path(__file__).resolve().parents[2]
-sys.path.insert(0, str(REPO / "launch_scripts"))
+from arm8r_tools import common as a8  # from launch_scripts/ (pytest.ini: pythonpath)
 
-import arm8r_common as a8  # noqa: E402
+REPO = Path(__file__).resolve().parents[2]
 
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ["ROS_LOCALHOST_ONLY"] = "1"

@@ -1,11 +1,13 @@
-"""Shared helpers for the arm8r rclpy scripts and the interop tests.
+"""What every arm8r tool and the interop tests share: the arm read from its URDF, planar
+geometry, the node's names and message helpers.
 
-Not run directly. Import it after putting launch_scripts/ on sys.path:
-
-    import arm8r_common as a8
-    a8.loopback_defaults()          # before importing rclpy
+    from arm8r_tools import common as a8
+    a8.loopback_defaults()          # before rclpy creates a context
     arm = a8.Arm.from_urdf(text)    # joint names, link lengths, limits
     pts = arm.fk(q)                 # joint and tool positions in base_link
+
+Nothing here imports rclpy at module level, so the geometry is usable (and testable)
+without ROS.
 """
 
 import math
@@ -15,6 +17,23 @@ import xml.etree.ElementTree as ET
 NODE = "arm8r"
 BASE_FRAME = "base_link"
 STATUS_NAME = "arm8r: controller"
+
+# Topic names as the node uses them. Relative names resolve in the tool's namespace (the
+# root unless `--ros-args -r __ns:=/arm1` says otherwise), as the node's will once it is
+# namespaced; /diagnostics and /rosout are global by ROS convention.
+GOAL = "goal"
+OBSTACLE = "obstacle"
+OBSTACLES = "obstacles"
+JOINT_STATES = "joint_states"
+CLOSEST_POINT = "closest_point"
+ROBOT_DESCRIPTION = "robot_description"
+DIAGNOSTICS = "/diagnostics"
+ROSOUT = "/rosout"
+COMMANDS = "/forward_velocity_controller/commands"
+
+# visualization_msgs/Marker constants (the node reads SPHERE and CYLINDER).
+SPHERE, CYLINDER = 2, 3
+ADD, DELETE, DELETEALL = 0, 2, 3
 
 
 def loopback_defaults(domain_id=None):
@@ -32,7 +51,7 @@ class Arm:
     def __init__(self, joint_names, lengths, limits):
         self.joint_names = joint_names
         self.lengths = lengths
-        self.limits = limits  # (lower, upper, velocity) per joint
+        self.limits = limits  # (lower, upper, velocity, effort) per joint
 
     @classmethod
     def from_urdf(cls, text):
@@ -59,6 +78,7 @@ class Arm:
                         float(lim.get("lower", -math.pi)) if lim is not None else -math.pi,
                         float(lim.get("upper", math.pi)) if lim is not None else math.pi,
                         float(lim.get("velocity", 1.0)) if lim is not None else 1.0,
+                        float(lim.get("effort", 0.0)) if lim is not None else 0.0,
                     )
                 )
         # Link i runs from joint i to the next joint (or the tool): the next origin offset.
@@ -148,32 +168,3 @@ def obstacle_marker(ns, mid, x, y, radius, action=0, frame=BASE_FRAME, kind=2):
     m.scale.x = m.scale.y = m.scale.z = float(2 * radius)
     m.color.r = m.color.a = 1.0
     return m
-
-
-def publish_once(node_name, msg_type, topic, msg, timeout=5.0):
-    """Publishes one message on `topic` from a short-lived node, once a subscriber (the
-    arm8r node) has matched: rclpy messages sent before matching are lost. Returns a
-    process exit code (1 when nobody listens within `timeout` seconds)."""
-    import sys
-    import time
-
-    import rclpy
-
-    rclpy.init()
-    node = rclpy.create_node(node_name)
-    try:
-        pub = node.create_publisher(msg_type, topic, 10)
-        end = time.monotonic() + timeout
-        while pub.get_subscription_count() == 0 and time.monotonic() < end:
-            rclpy.spin_once(node, timeout_sec=0.05)
-        if pub.get_subscription_count() == 0:
-            print(f"{node_name}: no subscriber on {topic} (is the node running, same ROS_DOMAIN_ID?)",
-                  file=sys.stderr)
-            return 1
-        rclpy.spin_once(node, timeout_sec=0.3)  # let the node's side match too
-        pub.publish(msg)
-        rclpy.spin_once(node, timeout_sec=0.3)
-        return 0
-    finally:
-        node.destroy_node()
-        rclpy.shutdown()
