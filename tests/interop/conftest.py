@@ -20,6 +20,7 @@ import json
 import math
 import os
 import signal
+import sys
 import subprocess
 import time
 from pathlib import Path
@@ -280,3 +281,21 @@ def finite_everywhere(msg, path="msg"):
         for i, v in enumerate(msg.tolist()):
             bad += finite_everywhere(float(v), f"{path}[{i}]")
     return bad
+
+
+def run_tool(domain, tool, *args, timeout=60.0):
+    """Runs launch_scripts/<tool>.py (the README's entry point) on `domain`; returns the
+    CompletedProcess (text stdout/stderr)."""
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
+               ROS_LOCALHOST_ONLY="1", ROS_DISTRO="jazzy")
+    return subprocess.run([sys.executable, str(REPO / "launch_scripts" / f"{tool}.py"), *map(str, args)],
+                          cwd=REPO, env=env, capture_output=True, text=True, timeout=timeout)
+
+
+def start_tool(domain, tool, *args, log=None):
+    """Starts launch_scripts/<tool>.py on `domain` in the background (stdout+stderr to `log`)."""
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
+               ROS_LOCALHOST_ONLY="1", ROS_DISTRO="jazzy")
+    out = open(log, "w") if log else subprocess.DEVNULL
+    return subprocess.Popen([sys.executable, str(REPO / "launch_scripts" / f"{tool}.py"), *map(str, args)],
+                            cwd=REPO, env=env, stdout=out, stderr=subprocess.STDOUT)

@@ -1,0 +1,81 @@
+"""The MuJoCo arm without ROS: the contact judge, velocity tracking, torque and velocity
+limits, the derived gains."""
+
+import math
+
+import numpy as np
+import pytest
+from conftest import REPO
+
+mujoco_sim = pytest.importorskip("arm8r_tools.mujoco_sim")
+Sim, SimConfig = mujoco_sim.Sim, mujoco_sim.SimConfig
+
+URDF = REPO / "urdf" / "arm8r.urdf"
+Q0 = np.radians([90, 90, -90, 90, -90, 90, -90, 0])  # link 2 runs from (0, 1) to (-1, 1)
+
+
+def test_contact_judge_sees_an_obstacle_on_link2_and_nothing_else():
+    sim = Sim.load(URDF, SimConfig(), Q0)
+    sim.set_obstacle(("t", 1), -0.5, 1.05, 0.1, cylinder=True)  # overlaps link 2 by 75 mm
+    sim.set_obstacle(("t", 2), 5.0, 5.0, 0.1, cylinder=False)  # far away
+    sim.step(1)
+    s = sim.judge.summary()
+    assert s["events"] == 1 and list(s["per_obstacle"]) == ["t/1"], s
+    rec = s["per_obstacle"]["t/1"]
+    assert rec["links"] == ["link2"]
+    # Disc radius 0.1 centred 0.05 from the box axis, box half-width 0.025.
+    assert rec["deepest_m"] == pytest.approx(0.1 + 0.025 - 0.05, abs=2e-3)
+    # A rigid obstacle pushes the arm away: the contact ends by itself.
+    sim.step(500)
+    assert sim.judge.summary()["events"] == 1
+    assert sim.judge.summary()["per_obstacle"]["t/1"]["last_s"] < 0.4
+    assert np.max(np.abs(sim.positions() - Q0)) > 0.01
+
+
+def test_removed_obstacle_no_longer_touches():
+    sim = Sim.load(URDF, SimConfig(), Q0)
+    sim.set_obstacle(("a", 1), -0.5, 1.0, 0.2, cylinder=False)
+    assert sim.remove_obstacles(lambda k: k[0] == "a") == 1
+    sim.step(10)
+    assert sim.judge.summary()["events"] == 0 and sim.obstacles() == {}
+
+
+def test_velocity_tracking_follows_a_first_order_lag_of_tau():
+    tau = 0.02
+    sim = Sim.load(URDF, SimConfig(tau=tau), np.zeros(8))  # stretched: kv = M88 / tau exactly
+    target = np.zeros(8)
+    target[7] = 0.5  # the last joint: its torque limit allows the step
+    sim.command(target)
+    sim.step(round(tau / sim.model.opt.timestep))
+    v_tau = sim.velocities()[7] / 0.5
+    # Time constant tau against M88; the other joints give a little (their loops are stiff,
+    # not rigid), so the last joint sees less inertia and is somewhat faster, never slower.
+    assert 1 - math.exp(-1) - 0.02 <= v_tau <= 1 - math.exp(-2.5), v_tau
+    # The reaction on the inner joints (torque-limited against the URDF's heavy links)
+    # leaves the last joint a few per cent short for a while.
+    sim.step(round(7 * tau / sim.model.opt.timestep))
+    assert sim.velocities()[7] == pytest.approx(0.5, rel=0.05)
+
+
+def test_torque_never_exceeds_the_urdf_effort_and_commands_are_clamped():
+    sim = Sim.load(URDF, SimConfig(kv=1e5), Q0)
+    sim.command([5.0] * 8)  # beyond the 1.5 rad/s limit
+    assert sim.peaks.clamped_commands == 1
+    assert np.allclose(sim.data.ctrl[sim.act_ids], 1.5)
+    sim.step(200)
+    assert np.all(sim.peaks.effort <= sim.effort + 1e-9), sim.peaks.effort
+    assert np.all(sim.peaks.saturated_steps > 0)
+    assert np.all(np.abs(sim.velocities()) <= 1.5 + 1e-6)
+
+
+def test_derived_gains_are_the_stretched_inertia_over_tau():
+    sim = Sim.load(URDF, SimConfig(tau=0.05), Q0)
+    m_stretched = sim.inertia_diagonal(np.zeros(8))
+    assert np.allclose(sim.kv, m_stretched / 0.05)
+    assert np.all(np.diff(m_stretched) < 0), "inner joints carry more of the arm"
+    assert sim.reach == pytest.approx(sum(1.0 for _ in range(8)), rel=1e-9)
+
+
+def test_bad_initial_positions_are_refused():
+    with pytest.raises(ValueError, match="initial positions: 3 values for 8 joints"):
+        Sim.load(URDF, SimConfig(), [0.0, 0.0, 0.0])

@@ -1,0 +1,63 @@
+"""The tools' pieces that need no running node: the plot view, MCAP schema texts."""
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+from conftest import REPO, a8  # noqa: E402
+
+from arm8r_tools import plot, record_mcap  # noqa: E402
+
+ARM = a8.Arm.from_urdf((REPO / "urdf" / "arm8r.urdf").read_text())
+
+
+def test_far_goal_keeps_the_arm_readable_and_points_at_the_goal():
+    poses = [ARM.fk([0.1 * k] * 8) for k in range(5)]
+    fig, ax = plt.subplots()
+    lim = plot.draw_arm_view(ax, ARM, poses, goals=[(20.0, 20.0)])
+    limit = ARM.reach * (1 + plot.MARGIN)
+    assert all(abs(v) <= limit + 1e-9 for v in lim), lim
+    assert ax.get_xlim() == (lim[0], lim[1])
+    arrows = [t for t in ax.texts if "goal (20, 20)" in t.get_text()]
+    assert len(arrows) == 1, [t.get_text() for t in ax.texts]
+    head = arrows[0].xy
+    assert not plot.outside(head, lim) and head[0] > 0 and head[1] > 0  # toward (20, 20)
+    plt.close(fig)
+
+
+def test_goal_in_view_is_a_star_not_an_arrow():
+    fig, ax = plt.subplots()
+    plot.draw_arm_view(ax, ARM, [ARM.fk([0.0] * 8)], goals=[(3.0, 1.0)])
+    assert not ax.texts
+    assert any(line.get_marker() == "*" for line in ax.lines)
+    plt.close(fig)
+
+
+def test_schema_texts_match_rosbag2_layout():
+    js = record_mcap.message_definition("sensor_msgs/msg/JointState")
+    assert js.startswith(record_mcap.msg_file("sensor_msgs/msg/JointState"))
+    assert "\n" + "=" * 80 + "\nMSG: std_msgs/Header\n" in js
+    assert "MSG: builtin_interfaces/Time\n" in js and js.count("MSG: ") == 2
+    mk = record_mcap.message_definition("visualization_msgs/msg/MarkerArray")
+    # Jazzy's Marker and everything it pulls in, each once.
+    for dep in ("visualization_msgs/Marker", "visualization_msgs/UVCoordinate", "visualization_msgs/MeshFile",
+                "sensor_msgs/CompressedImage", "geometry_msgs/Pose", "geometry_msgs/Point",
+                "geometry_msgs/Quaternion", "geometry_msgs/Vector3", "std_msgs/ColorRGBA", "std_msgs/Header",
+                "builtin_interfaces/Duration", "builtin_interfaces/Time"):
+        assert mk.count(f"MSG: {dep}\n") == 1, dep
+
+
+def test_schema_text_encodes_and_decodes_a_jazzy_marker():
+    """mcap_ros2 builds a CDR codec from the text; the real rclpy bytes must decode."""
+    from mcap_ros2._dynamic import generate_dynamic
+    from rclpy.serialization import serialize_message
+    from visualization_msgs.msg import MarkerArray
+
+    m = a8.obstacle_marker("ns", 7, 1.5, -2.0, 0.25, kind=a8.CYLINDER)
+    m.mesh_file.filename = "x.stl"
+    data = serialize_message(MarkerArray(markers=[m]))
+    name = "visualization_msgs/msg/MarkerArray"
+    decoded = generate_dynamic(name, record_mcap.message_definition(name))[name](data)
+    got = decoded.markers[0]
+    assert (got.ns, got.id, got.type) == ("ns", 7, a8.CYLINDER)
+    assert (got.pose.position.x, got.scale.x, got.mesh_file.filename) == (1.5, 0.5, "x.stl")
