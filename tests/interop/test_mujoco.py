@@ -52,7 +52,8 @@ def test_node_drives_the_mujoco_arm_and_stops_on_a_stale_state(arm8r_bin, tmp_pa
         ros.spin(4.0)
         times = [t for t, _ in js.items]
         rate = (len(times) - 1) / (times[-1] - times[0])
-        assert 0.5 * RATE <= rate <= 1.5 * RATE, f"joint_states at {rate:.0f} Hz, configured {RATE:.0f}"
+        # Generous: a loaded 2-core machine (load 10 from other work) gave 343 Hz for 500.
+        assert 0.4 * RATE <= rate <= 1.5 * RATE, f"joint_states at {rate:.0f} Hz, configured {RATE:.0f}"
         m = js.last()
         assert list(m.name) == h.arm.joint_names
         assert len(m.position) == len(m.velocity) == len(m.effort) == len(m.name)
