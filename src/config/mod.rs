@@ -136,8 +136,8 @@ impl Params {
 
     /// Applies a ROS 2 parameter file's values on top of the current ones.
     pub fn merge_yaml_str(&mut self, text: &str, source: &str) -> Result<(), Error> {
-        let doc: serde_yaml::Value =
-            serde_yaml::from_str(text).map_err(|e| Error::file(source, e))?;
+        let doc: yaml_serde::Value =
+            yaml_serde::from_str(text).map_err(|e| Error::file(source, e))?;
         let node = ["arm8r", "/arm8r", "/**"]
             .iter()
             .find_map(|k| doc.get(*k))
@@ -158,10 +158,10 @@ impl Params {
 
 fn flatten(
     prefix: &str,
-    v: &serde_yaml::Value,
+    v: &yaml_serde::Value,
     out: &mut Vec<(String, ParamValue)>,
 ) -> Result<(), Error> {
-    use serde_yaml::Value as Y;
+    use yaml_serde::Value as Y;
     let Y::Mapping(map) = v else {
         return Err(Error::config(prefix, "expected a mapping of parameters"));
     };
