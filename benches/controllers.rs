@@ -24,7 +24,7 @@ fn step(c: &mut Criterion) {
             // obstacle inside the influence region, so the avoidance task is computed.
             let arm = ArmModel::uniform(dof, 8.0 / dof as f64, 1.5).unwrap();
             let p = params(controller);
-            let mut pipeline = Pipeline::new(&arm, p.settings()).unwrap();
+            let mut pipeline = Pipeline::new(&arm, &p.settings().pipeline).unwrap();
             let q: Vec<f64> = (0..dof).map(|i| if i == 0 { 1.2 } else { 0.15 }).collect();
             let mut pose = arm8r::ArmPose::new(dof);
             arm8r::forward_kinematics(&arm, &q, &mut pose);
@@ -65,7 +65,7 @@ fn whole_run(c: &mut Criterion) {
         let scenario = Scenario::from_settings(&arm, &s).unwrap();
         group.bench_function(name, |b| {
             b.iter(|| {
-                let mut pipeline = Pipeline::new(&arm, &s).unwrap();
+                let mut pipeline = Pipeline::new(&arm, &s.pipeline).unwrap();
                 simulate(
                     &arm,
                     &mut pipeline,

@@ -34,7 +34,7 @@ fn pipeline(arm: &ArmModel, velocity_limit: f64) -> Pipeline {
         ),
     ])
     .unwrap();
-    Pipeline::new(arm, p.settings()).unwrap()
+    Pipeline::new(arm, &p.settings().pipeline).unwrap()
 }
 
 fn bench(c: &mut Criterion) {

@@ -21,7 +21,7 @@ fn main() -> Result<(), arm8r::Error> {
     params.set("controller", ParamValue::String("tprr_sr".into()))?;
     let s = params.settings();
     let scenario = Scenario::from_settings(&arm, s)?;
-    let mut pipeline = Pipeline::new(&arm, s)?;
+    let mut pipeline = Pipeline::new(&arm, &s.pipeline)?;
     let run = simulate(
         &arm,
         &mut pipeline,

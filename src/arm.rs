@@ -3,6 +3,8 @@
 //! This is plain data. It is built from a URDF (see [`crate::load_urdf`]) or directly
 //! with [`ArmModel::uniform`] for tests and the study's arm.
 
+use nalgebra::Vector2;
+
 use crate::error::Error;
 
 /// Position, velocity and effort limits of one revolute joint (SI units).
@@ -26,6 +28,23 @@ impl Default for JointLimits {
             velocity: 1.5,
             effort: 10.0,
         }
+    }
+}
+
+/// The distances from the base an arm's tool can reach: `inner ≤ ‖p‖ ≤ outer`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ReachAnnulus {
+    /// Smallest reachable distance [m].
+    pub inner: f64,
+    /// Largest reachable distance [m].
+    pub outer: f64,
+}
+
+impl ReachAnnulus {
+    /// Whether `p` lies in the ring (boundaries included).
+    pub fn contains(&self, p: Vector2<f64>) -> bool {
+        let r = p.norm();
+        !(r > self.outer || r < self.inner)
     }
 }
 
@@ -87,6 +106,31 @@ impl ArmModel {
     /// Sum of the link lengths: the largest distance from the base the tool can reach.
     pub fn reach(&self) -> f64 {
         self.link_lengths.iter().sum()
+    }
+
+    /// The ring of distances from the base the tool can reach: out to [`ArmModel::reach`],
+    /// and in to what the longest link leaves when the others fold back over it.
+    ///
+    /// # Examples
+    /// ```
+    /// use arm8r::{ArmModel, JointLimits};
+    /// let arm = ArmModel::new(vec![3.0, 1.0], vec![JointLimits::default(); 2]).unwrap();
+    /// let ring = arm.reach_annulus();
+    /// assert_eq!((ring.inner, ring.outer), (2.0, 4.0));
+    /// assert!(arm.can_reach(nalgebra::Vector2::new(0.0, 3.0)));
+    /// assert!(!arm.can_reach(nalgebra::Vector2::new(1.0, 0.0)));
+    /// ```
+    pub fn reach_annulus(&self) -> ReachAnnulus {
+        let longest = self.link_lengths.iter().cloned().fold(0.0, f64::max);
+        ReachAnnulus {
+            inner: (2.0 * longest - self.reach()).max(0.0),
+            outer: self.reach(),
+        }
+    }
+
+    /// Whether the tool can get to `goal` (a point in the base frame).
+    pub fn can_reach(&self, goal: Vector2<f64>) -> bool {
+        self.reach_annulus().contains(goal)
     }
 
     /// Velocity limit of every joint, base to tip.

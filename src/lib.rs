@@ -22,14 +22,14 @@ pub mod study;
 mod urdf;
 mod xml;
 
-pub use arm::{ArmModel, JointLimits};
+pub use arm::{ArmModel, JointLimits, ReachAnnulus};
 pub use config::{
-    study_start_pose, Mode, NodeSettings, ParamSpec, ParamValue, Params, Settings, CONTROLLERS,
-    NODE_DEFAULT_YAML,
+    Check, Mode, NodeSettings, ParamSpec, ParamValue, Params, Settings, NODE_DEFAULT_YAML,
 };
 pub use controller::{
-    limit_velocity, Alpha1, Apf, ApfConfig, ControlInput, Controller, ControllerReport, Pipeline,
-    Qp, QpConfig, Sensed, SpeedProfile, SrConfig, StatusCode, StepReport, Tprr, TprrConfig,
+    limit_velocity, Alpha1, Apf, ApfConfig, ControlInput, Controller, ControllerConfig,
+    ControllerKind, ControllerReport, Pipeline, PipelineConfig, Qp, QpConfig, Sensed, SpeedProfile,
+    SrConfig, StatusCode, StepReport, Tprr, TprrConfig, VelocityLimits,
 };
 pub use error::Error;
 pub use geometry::{closest_point, min_clearance, ClosestPoint, ClosestPointMethod, Obstacle};
@@ -37,4 +37,5 @@ pub use kinematics::{forward_kinematics, point_jacobian, tool_jacobian, ArmPose}
 pub use linalg::{svd2, Damping, RowSvd};
 pub use render::{svg_string, write_gif, write_svg, RunPicture};
 pub use sim::{simulate, Scenario, SimOptions, SimRun, SimSummary, StepRecord};
+pub use study::study_start_pose;
 pub use urdf::{generate_urdf, load_urdf, parse_urdf};

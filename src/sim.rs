@@ -74,10 +74,7 @@ impl Scenario {
 
     /// Whether the goal lies outside the annulus the arm can reach.
     pub fn goal_out_of_reach(&self, arm: &ArmModel) -> bool {
-        let longest = arm.link_lengths.iter().cloned().fold(0.0, f64::max);
-        let inner = (2.0 * longest - arm.reach()).max(0.0);
-        let r = self.goal.norm();
-        r > arm.reach() || r < inner
+        !arm.can_reach(self.goal)
     }
 }
 
@@ -99,7 +96,7 @@ impl SimOptions {
     pub fn from_settings(s: &Settings, record: bool) -> Self {
         Self {
             dt: s.dt,
-            eps: s.eps,
+            eps: s.pipeline.eps,
             max_steps: s.max_steps,
             record,
         }
@@ -177,7 +174,7 @@ pub struct SimRun {
 /// use arm8r::{simulate, ArmModel, Params, Pipeline, Scenario, SimOptions};
 /// let arm = ArmModel::uniform(8, 1.0, 1.5).unwrap();
 /// let p = Params::new();
-/// let mut pipeline = Pipeline::new(&arm, p.settings()).unwrap();
+/// let mut pipeline = Pipeline::new(&arm, &p.settings().pipeline).unwrap();
 /// let scenario = Scenario::from_settings(&arm, p.settings()).unwrap();
 /// let run = simulate(&arm, &mut pipeline, &scenario, SimOptions::from_settings(p.settings(), false));
 /// assert!(run.summary.converged);
@@ -291,7 +288,7 @@ mod tests {
     fn moving_obstacles_advance_by_velocity_dt_each_step() {
         let arm = ArmModel::uniform(2, 1.0, 1.5).unwrap();
         let p = Params::new();
-        let mut pipeline = Pipeline::new(&arm, p.settings()).unwrap();
+        let mut pipeline = Pipeline::new(&arm, &p.settings().pipeline).unwrap();
         let mut o = Obstacle::point(1.0, 1.0, 0.3);
         // The goal is where the tool is: the run ends after one step.
         let mut scenario = Scenario {

@@ -16,7 +16,7 @@ fn rates_with(
     let opts = CompareOptions {
         scenes,
         seed: 7,
-        controllers: controllers.iter().map(|c| c.to_string()).collect(),
+        controllers: controllers.iter().map(|c| c.parse().unwrap()).collect(),
         obstacles,
         moving,
         overrides: overrides.map(|t| ("test overrides".to_string(), t.to_string())),

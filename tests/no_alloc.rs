@@ -50,7 +50,7 @@ fn pipeline_step_does_not_allocate() {
                     ("closest_point", ParamValue::String(method.into())),
                 ],
             );
-            let mut pipeline = Pipeline::new(&arm, p.settings()).unwrap();
+            let mut pipeline = Pipeline::new(&arm, &p.settings().pipeline).unwrap();
             let mut q = p.settings().initial_positions.clone();
             let mut qdot = vec![0.0; 8];
             let before = ALLOCATIONS.with(|c| c.get());

@@ -8,23 +8,35 @@ fn readme() -> String {
     std::fs::read_to_string(common::root().join("README.md")).unwrap()
 }
 
+/// README's parameter table: from its header row to the first line that is not a row.
+fn readme_parameter_table(text: &str) -> String {
+    let mut lines = text
+        .lines()
+        .skip_while(|l| !l.starts_with("| name | type | unit | check |"));
+    let mut table = String::new();
+    for l in lines.by_ref().take_while(|l| l.starts_with('|')) {
+        table.push_str(l);
+        table.push('\n');
+    }
+    table
+}
+
 #[test]
-fn every_parameter_is_documented_with_its_node_default() {
-    let text = readme();
-    let node = Params::node_default();
+fn the_parameter_table_is_the_generated_one() {
+    let readme = readme_parameter_table(&readme());
+    let generated = Params::markdown_table();
+    assert!(
+        readme == generated,
+        "README's parameter table differs from `cargo run --example param_table`; \
+         paste its output into README.md.\n--- README\n{readme}--- generated\n{generated}"
+    );
+    // Every declared parameter has its row, so the comparison above is not vacuous.
     for spec in Params::specs() {
-        let row = text
-            .lines()
-            .find(|l| l.starts_with(&format!("| `{}` |", spec.name)))
-            .unwrap_or_else(|| panic!("README has no row for parameter {}", spec.name));
-        assert!(row.contains(spec.default.type_name()), "{row}");
-        if let Some(arm8r::ParamValue::Double(d)) = node.get(spec.name) {
-            assert!(
-                row.contains(&format!("| {d} |")),
-                "node default of {}: {row}",
-                spec.name
-            );
-        }
+        assert!(
+            readme.contains(&format!("| `{}` |", spec.name)),
+            "{}",
+            spec.name
+        );
     }
 }
 

@@ -40,7 +40,7 @@ proptest! {
     ) {
         let arm = default_arm();
         let p = params_for(CONTROLLERS[which]);
-        let mut pipeline = Pipeline::new(&arm, p.settings()).unwrap();
+        let mut pipeline = Pipeline::new(&arm, &p.settings().pipeline).unwrap();
         let obstacles: Vec<Obstacle> = obstacles.iter().map(|&(x, y, r)| Obstacle::disc(x, y, r, 0.3)).collect();
         let mut qdot = vec![0.0; 8];
         let dt = 0.05;
@@ -84,7 +84,7 @@ fn joints_never_pass_their_position_limits_over_whole_runs() {
 fn non_finite_input_gives_zero_velocity_and_says_why() {
     let arm = default_arm();
     let p = Params::new();
-    let mut pipeline = Pipeline::new(&arm, p.settings()).unwrap();
+    let mut pipeline = Pipeline::new(&arm, &p.settings().pipeline).unwrap();
     let q = p.settings().initial_positions.clone();
     let mut bad_q = q.clone();
     bad_q[3] = f64::NAN;
@@ -146,7 +146,7 @@ fn unreachable_goal_runs_stably_toward_it() {
             ],
         );
         let arm = default_arm();
-        let mut pipeline = Pipeline::new(&arm, p.settings()).unwrap();
+        let mut pipeline = Pipeline::new(&arm, &p.settings().pipeline).unwrap();
         let s = p.settings();
         let r = run(&p, true);
         assert!(!r.summary.converged);
@@ -186,7 +186,7 @@ fn closest_point_on_the_obstacle_and_singular_poses_stay_finite() {
     let on_arm = [Obstacle::point(2.5, 0.0, 0.3)];
     for c in CONTROLLERS {
         let p = params_for(c);
-        let mut pipeline = Pipeline::new(&arm, p.settings()).unwrap();
+        let mut pipeline = Pipeline::new(&arm, &p.settings().pipeline).unwrap();
         for goal in [
             Vector2::new(8.0, 0.0),
             Vector2::new(3.0, 1.0),

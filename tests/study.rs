@@ -4,7 +4,7 @@
 mod common;
 
 use arm8r::study::{table2, table3};
-use arm8r::ParamValue;
+use arm8r::{simulate, ArmModel, ParamValue, Pipeline, Scenario, SimOptions};
 use common::{preset, run, with};
 
 #[test]
@@ -92,4 +92,30 @@ fn settling_apf_converges_on_the_trials_that_hop_forever() {
         assert!(r.converged, "trial {}: {r:?}", t.number);
         assert!(r.min_clearance > 0.0, "trial {}: {r:?}", t.number);
     }
+}
+
+#[test]
+fn qp_reaches_the_appendix_goal_without_collision() {
+    let p = with(
+        preset("seed_tprr.yaml"),
+        &[
+            ("controller", ParamValue::String("qp".into())),
+            ("velocity_limits", ParamValue::Bool(true)),
+        ],
+    );
+    let arm = ArmModel::uniform(8, 1.0, 1.5).unwrap();
+    let s = p.settings();
+    let mut pipeline = Pipeline::new(&arm, &s.pipeline).unwrap();
+    let scenario = Scenario::from_settings(&arm, s).unwrap();
+    let run = simulate(
+        &arm,
+        &mut pipeline,
+        &scenario,
+        SimOptions::from_settings(s, false),
+    );
+    let r = &run.summary;
+    assert_eq!(r.controller, "qp");
+    assert!(r.converged, "{r:?}");
+    assert!(r.min_clearance >= 0.0, "{r:?}");
+    assert!(r.final_error <= s.pipeline.eps);
 }

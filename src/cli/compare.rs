@@ -39,7 +39,11 @@ pub fn run(a: CompareArgs) -> Result<(), Error> {
     let opts = CompareOptions {
         scenes: a.scenes,
         seed: a.seed,
-        controllers: a.controllers,
+        controllers: a
+            .controllers
+            .iter()
+            .map(|c| c.parse())
+            .collect::<Result<_, _>>()?,
         obstacles: a.obstacles,
         moving: a.moving,
         overrides: match &a.config {

@@ -33,7 +33,7 @@ fn run_trial(trial: &Trial, improved: bool) -> Result<SimSummary, Error> {
     let arm = arm_for(&params)?;
     let s = params.settings();
     let scenario = Scenario::from_settings(&arm, s)?;
-    let mut pipeline = Pipeline::new(&arm, s)?;
+    let mut pipeline = Pipeline::new(&arm, &s.pipeline)?;
     Ok(simulate(
         &arm,
         &mut pipeline,

@@ -119,7 +119,7 @@ pub fn run(a: SimulateArgs) -> Result<(), Error> {
             arm.reach()
         );
     }
-    let mut pipeline = Pipeline::new(&arm, s)?;
+    let mut pipeline = Pipeline::new(&arm, &s.pipeline)?;
     let record = a.csv.is_some() || a.svg.is_some() || a.gif.is_some();
     let run = simulate(
         &arm,

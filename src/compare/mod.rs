@@ -9,8 +9,8 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::arm::ArmModel;
-use crate::config::{ParamValue, Params, Settings, CONTROLLERS};
-use crate::controller::Pipeline;
+use crate::config::{ParamValue, Params, Settings};
+use crate::controller::{ControllerKind, Pipeline};
 use crate::error::Error;
 use crate::sim::{simulate, SimOptions, SimSummary};
 use stats::stats;
@@ -23,61 +23,18 @@ pub use plots::box_plot_svg;
 pub use scene::generate_scene;
 pub use stats::{quantile, succeeded, ControllerStats};
 
-/// The comparison's gains, on top of the defaults. Every controller gets the same task
-/// speed: 0.5 m/s far from the goal, then an exponential approach at 1/s below 0.5 m
-/// (TPRR's profile with eps_p = vmin = 0.01 and vmax = 0.5 is exactly the QP's
-/// gain·error capped at max_speed). Each controller's remaining gains were picked by the
-/// success rate on 1000 scenes of seed 1 (one static obstacle) from a small sweep:
-///
-/// - TPRR and tprr_sr: α1 = 5, α2 = 1 (α1 = 1: 68 % / 74 % success, 14 % / 10 % collisions;
-///   α1 = 5: 72 % / 75 %, 12 % / 9 %); tprr_sr damps below σ = 0.05 up to λ = 0.05.
-/// - APF: ‖q̇‖ = 0.3 rad/s (the tool then moves at roughly the others' 0.5 m/s), a conic
-///   well beyond 1 m so the balance with the repulsion does not depend on the goal's
-///   distance, η = 0.01 (the repulsion equals a 1 m attraction near 0.1 m clearance) and
-///   the linear settle within 0.5 m that lets it converge. η = 0.001 or α = 0.5 converge
-///   a little more often (65–70 %) but collide (3–8 %); η = 0.01, α = 0.3 never did.
-/// - QP: its defaults, slack weight 1000, damper gain 1/s, safety distance 0.05 m
-///   (weight 1000: 85.5 % success; 300: 85.5 %; 100: 85.1 %; 10: 83.9 %; no collision
-///   at any weight since each step's clearance is checked exactly — before that check,
-///   weight 1000 gave 88 % success with 3.3 % collisions, 10 gave 84 % with none).
-///
-/// Every obstacle repels within 0.3 m of its surface; dt = 0.05 s, ε = 0.01 m, 600 steps
-/// (30 s), the URDF's 1.5 rad/s velocity limits and ±π position limits less 0.05 rad.
-pub const COMPARE_YAML: &str = "arm8r:
-  ros__parameters:
-    dt: 0.05
-    eps: 0.01
-    max_steps: 600
-    influence_radius: 0.3
-    closest_point: exact
-    velocity_limits: true
-    velocity_limit: 0.0
-    position_limits: true
-    position_limit_margin: 0.05
-    tprr:
-      alpha1_mode: constant
-      alpha1: 5.0
-      alpha2: 1.0
-      eps_p: 0.01
-      vmin: 0.01
-      vmax: 0.5
-      lambda_p: 50.0
-    tprr_sr:
-      sigma_threshold: 0.05
-      lambda_max: 0.05
-    apf:
-      zeta: 1.0
-      eta: 0.01
-      alpha: 0.3
-      conic_distance: 1.0
-      settle_distance: 0.5
-    qp:
-      gain: 1.0
-      max_speed: 0.5
-      slack_weight: 1000.0
-      damper_gain: 1.0
-      safety_distance: 0.05
-";
+/// The comparison's tuning, a ROS 2 parameter file applied on top of the defaults
+/// (`config/compare.yaml`; docs/compare.md tells how its gains were picked).
+pub const COMPARE_YAML: &str = include_str!("../../config/compare.yaml");
+
+/// The tuning's parameters without the file's leading comment.
+fn tuning_parameters() -> &'static str {
+    let mut rest = COMPARE_YAML;
+    while rest.starts_with('#') {
+        rest = rest.split_once('\n').map_or("", |(_, tail)| tail);
+    }
+    rest
+}
 
 /// What to compare.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -86,8 +43,8 @@ pub struct CompareOptions {
     pub scenes: usize,
     /// Seed of the scene generator.
     pub seed: u64,
-    /// Controller names.
-    pub controllers: Vec<String>,
+    /// The controllers, in the order reported.
+    pub controllers: Vec<ControllerKind>,
     /// Obstacles per scene.
     pub obstacles: usize,
     /// Obstacles move at a constant velocity.
@@ -102,7 +59,7 @@ impl Default for CompareOptions {
         Self {
             scenes: 1000,
             seed: 1,
-            controllers: CONTROLLERS.iter().map(|s| s.to_string()).collect(),
+            controllers: ControllerKind::ALL.to_vec(),
             obstacles: 1,
             moving: false,
             overrides: None,
@@ -116,21 +73,33 @@ pub fn compare_arm() -> ArmModel {
 }
 
 /// The comparison's parameter table for `controller`.
-pub fn compare_params(controller: &str) -> Result<Params, Error> {
+///
+/// # Examples
+/// ```
+/// use arm8r::compare::compare_params;
+/// use arm8r::ControllerKind;
+/// let p = compare_params(ControllerKind::Qp).unwrap();
+/// assert_eq!(p.settings().dt, 0.05);
+/// assert_eq!(p.settings().pipeline.controller.kind(), ControllerKind::Qp);
+/// ```
+pub fn compare_params(controller: ControllerKind) -> Result<Params, Error> {
     compare_params_with(controller, None)
 }
 
 /// The comparison's parameter table for `controller` with a parameter file's
 /// `(source, text)` on top.
 pub fn compare_params_with(
-    controller: &str,
+    controller: ControllerKind,
     overrides: Option<&(String, String)>,
 ) -> Result<Params, Error> {
-    let mut p = Params::from_yaml_str(COMPARE_YAML, "compare tuning")?;
+    let mut p = Params::from_yaml_str(COMPARE_YAML, "config/compare.yaml")?;
     if let Some((source, text)) = overrides {
         p.merge_yaml_str(text, source)?;
     }
-    p.set("controller", ParamValue::String(controller.to_string()))?;
+    p.set(
+        "controller",
+        ParamValue::String(controller.name().to_string()),
+    )?;
     Ok(p)
 }
 
@@ -139,7 +108,7 @@ pub fn compare_params_with(
 pub struct CompareReport {
     /// What was compared.
     pub options: CompareOptions,
-    /// The tuning (ROS 2 parameter-file text).
+    /// The tuning's parameters (ROS 2 parameter-file text).
     pub tuning: String,
     /// Per controller, in the order asked.
     pub controllers: Vec<ControllerStats>,
@@ -163,11 +132,11 @@ pub fn compare(
     let settings: Vec<Settings> = opts
         .controllers
         .iter()
-        .map(|c| compare_params_with(c, opts.overrides.as_ref()).map(|p| p.settings().clone()))
+        .map(|&c| compare_params_with(c, opts.overrides.as_ref()).map(|p| p.settings().clone()))
         .collect::<Result<_, _>>()?;
-    // Fail early on a bad name rather than inside a worker.
+    // Fail early rather than inside a worker.
     for s in &settings {
-        Pipeline::new(&arm, s)?;
+        Pipeline::new(&arm, &s.pipeline)?;
     }
     let influence = settings[0].influence_radius;
     let started = std::time::Instant::now();
@@ -177,7 +146,7 @@ pub fn compare(
             || {
                 settings
                     .iter()
-                    .map(|s| Pipeline::new(&arm, s).expect("checked above"))
+                    .map(|s| Pipeline::new(&arm, &s.pipeline).expect("checked above"))
                     .collect::<Vec<_>>()
             },
             |pipelines, i| {
@@ -203,13 +172,15 @@ pub fn compare(
         .collect();
     let wall_time_s = started.elapsed().as_secs_f64();
     let controllers = (0..opts.controllers.len())
-        .map(|c| stats(&opts.controllers[c], runs.iter().map(|r| &r[c])))
+        .map(|c| stats(opts.controllers[c].name(), runs.iter().map(|r| &r[c])))
         .collect();
     Ok(CompareReport {
         options: opts.clone(),
         tuning: match &opts.overrides {
-            Some((source, text)) => format!("{COMPARE_YAML}# overrides from {source}:\n{text}"),
-            None => COMPARE_YAML.to_string(),
+            Some((source, text)) => {
+                format!("{}# overrides from {source}:\n{text}", tuning_parameters())
+            }
+            None => tuning_parameters().to_string(),
         },
         controllers,
         wall_time_s,
@@ -283,11 +254,26 @@ mod tests {
     }
 
     #[test]
-    fn unknown_controller_is_an_error() {
+    fn the_report_carries_the_tuning_and_bad_overrides_name_their_file() {
+        let tuning = tuning_parameters();
+        assert!(
+            tuning.starts_with("arm8r:\n  ros__parameters:\n"),
+            "{tuning}"
+        );
+        assert!(COMPARE_YAML.ends_with(tuning) && COMPARE_YAML.len() > tuning.len());
         let opts = CompareOptions {
             scenes: 1,
-            controllers: vec!["pid".into()],
+            overrides: Some((
+                "mine.yaml".into(),
+                "arm8r:\n  ros__parameters:\n    dt: 0.0\n".into(),
+            )),
             ..Default::default()
+        };
+        let e = compare(&opts, &|| {}).unwrap_err().to_string();
+        assert!(e.contains("mine.yaml") && e.contains("dt"), "{e}");
+        let opts = CompareOptions {
+            controllers: vec![],
+            ..opts
         };
         assert!(compare(&opts, &|| {}).is_err());
     }
@@ -303,10 +289,10 @@ mod tests {
         ) {
             let arm = compare_arm();
             let scene = generate_scene(&arm, seed, index, k, moving, 0.3);
-            for c in CONTROLLERS {
+            for c in ControllerKind::ALL {
                 let p = compare_params(c).unwrap();
                 let s = p.settings();
-                let mut pipeline = Pipeline::new(&arm, s).unwrap();
+                let mut pipeline = Pipeline::new(&arm, &s.pipeline).unwrap();
                 let mut opts = SimOptions::from_settings(s, true);
                 opts.max_steps = 150;
                 let run = simulate(&arm, &mut pipeline, &scene, opts);

@@ -22,7 +22,7 @@ impl CompareReport {
                         .iter()
                         .filter_map(|r| f(&r[c]))
                         .filter(|v| v.is_finite());
-                    (name.clone(), sorted(v.collect()))
+                    (name.to_string(), sorted(v.collect()))
                 })
                 .collect()
         };

@@ -5,9 +5,11 @@
 //! them (`tprr: {alpha1: 10}`). Every change is validated as a whole: [`Params::set`] either
 //! takes the new value or leaves everything as it was and says why.
 
+mod markdown;
 mod settings;
 mod specs;
 mod value;
+mod yaml;
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -15,10 +17,19 @@ use std::sync::OnceLock;
 
 use crate::error::Error;
 
-pub use settings::{Mode, NodeSettings, Settings, CONTROLLERS};
-pub use specs::study_start_pose;
-pub use value::{ParamSpec, ParamValue};
+pub use settings::{Mode, NodeSettings, Settings};
+pub use value::{Check, ParamSpec, ParamValue};
 
+/// Every parameter's current value, validated as a whole, and its typed view.
+///
+/// # Examples
+/// ```
+/// use arm8r::{ControllerKind, ParamValue, Params};
+/// let mut p = Params::new();
+/// p.set("controller", ParamValue::String("qp".into())).unwrap();
+/// assert_eq!(p.settings().pipeline.controller.kind(), ControllerKind::Qp);
+/// assert_eq!(p.get("controller"), Some(&ParamValue::String("qp".into())));
+/// ```
 #[derive(Debug, Clone)]
 pub struct Params {
     values: BTreeMap<&'static str, ParamValue>,
@@ -37,28 +48,54 @@ pub const NODE_DEFAULT_YAML: &str = include_str!("../../config/default.yaml");
 
 impl Params {
     /// All parameters at their defaults (the study's values).
+    ///
+    /// # Examples
+    /// ```
+    /// let p = arm8r::Params::new();
+    /// assert_eq!(p.settings().pipeline.eps, 0.01);
+    /// assert_eq!(p.iter().count(), arm8r::Params::specs().len());
+    /// ```
     pub fn new() -> Self {
         let values = Self::specs()
             .iter()
             .map(|s| (s.name, s.default.clone()))
             .collect();
-        let settings = Settings::from_values(&values).expect("defaults are valid");
+        let settings = Settings::from_values(Self::specs(), &values).expect("defaults are valid");
         Self { values, settings }
     }
 
     /// The node's embedded default scenario (`config/default.yaml`).
+    ///
+    /// # Examples
+    /// ```
+    /// let p = arm8r::Params::node_default();
+    /// assert_eq!(p.settings().pipeline.eps, 0.001);
+    /// ```
     pub fn node_default() -> Self {
         Self::from_yaml_str(NODE_DEFAULT_YAML, "config/default.yaml")
             .expect("embedded default is valid")
     }
 
     /// The declared parameters, in a stable order.
+    ///
+    /// # Examples
+    /// ```
+    /// let names: Vec<_> = arm8r::Params::specs().iter().map(|s| s.name).collect();
+    /// assert!(names.contains(&"tprr.alpha1") && names.contains(&"qp.gain"));
+    /// ```
     pub fn specs() -> &'static [ParamSpec] {
         static SPECS: OnceLock<Vec<ParamSpec>> = OnceLock::new();
         SPECS.get_or_init(specs::build_specs)
     }
 
     /// The declaration of `name`.
+    ///
+    /// # Examples
+    /// ```
+    /// let spec = arm8r::Params::spec("mode").unwrap();
+    /// assert!(spec.read_only);
+    /// assert!(arm8r::Params::spec("no.such").is_none());
+    /// ```
     pub fn spec(name: &str) -> Option<&'static ParamSpec> {
         Self::specs().iter().find(|s| s.name == name)
     }
@@ -86,16 +123,28 @@ impl Params {
     /// use arm8r::{Params, ParamValue};
     /// let mut p = Params::new();
     /// p.set("apf.alpha", ParamValue::Double(0.01)).unwrap();
-    /// assert_eq!(p.settings().apf.alpha, 0.01);
+    /// assert_eq!(p.get("apf.alpha"), Some(&ParamValue::Double(0.01)));
     /// let err = p.set("apf.alpha", ParamValue::Double(f64::NAN)).unwrap_err();
     /// assert!(err.to_string().contains("apf.alpha"));
-    /// assert_eq!(p.settings().apf.alpha, 0.01);
+    /// assert_eq!(p.get("apf.alpha"), Some(&ParamValue::Double(0.01)));
     /// ```
     pub fn set(&mut self, name: &str, value: ParamValue) -> Result<(), Error> {
         self.set_many(std::iter::once((name.to_string(), value)))
     }
 
     /// Sets several parameters at once: all or none.
+    ///
+    /// # Examples
+    /// ```
+    /// use arm8r::{Params, ParamValue};
+    /// let mut p = Params::new();
+    /// let bad = p.set_many([
+    ///     ("tprr.vmax".to_string(), ParamValue::Double(0.5)),
+    ///     ("tprr.vmin".to_string(), ParamValue::Double(0.6)),
+    /// ]);
+    /// assert!(bad.unwrap_err().to_string().contains("tprr.vmin"));
+    /// assert_eq!(p.get("tprr.vmax"), Some(&ParamValue::Double(0.05)));
+    /// ```
     pub fn set_many(
         &mut self,
         changes: impl IntoIterator<Item = (String, ParamValue)>,
@@ -113,7 +162,7 @@ impl Params {
             })?;
             values.insert(spec.name, value);
         }
-        let settings = Settings::from_values(&values)?;
+        let settings = Settings::from_values(Self::specs(), &values)?;
         self.values = values;
         self.settings = settings;
         Ok(())
@@ -121,6 +170,13 @@ impl Params {
 
     /// Reads a ROS 2 parameter file (`arm8r:` or `/**:` → `ros__parameters:`) on top of the
     /// defaults. Errors name the file and the key.
+    ///
+    /// # Examples
+    /// ```
+    /// let yaml = "arm8r:\n  ros__parameters:\n    tprr: {vmax: 0.5}\n";
+    /// let p = arm8r::Params::from_yaml_str(yaml, "mine.yaml").unwrap();
+    /// assert_eq!(p.get("tprr.vmax"), Some(&arm8r::ParamValue::Double(0.5)));
+    /// ```
     pub fn from_yaml_str(text: &str, source: &str) -> Result<Self, Error> {
         let mut params = Self::new();
         params.merge_yaml_str(text, source)?;
@@ -134,144 +190,24 @@ impl Params {
         Self::from_yaml_str(&text, &shown)
     }
 
-    /// Applies a ROS 2 parameter file's values on top of the current ones.
+    /// Applies a ROS 2 parameter file's values on top of the current ones: all or none.
     pub fn merge_yaml_str(&mut self, text: &str, source: &str) -> Result<(), Error> {
-        let doc: yaml_serde::Value =
-            yaml_serde::from_str(text).map_err(|e| Error::file(source, e))?;
-        let node = ["arm8r", "/arm8r", "/**"]
-            .iter()
-            .find_map(|k| doc.get(*k))
-            .ok_or_else(|| {
-                Error::file(
-                    source,
-                    "expected a top-level `arm8r:` (or `/**:`) node entry",
-                )
-            })?;
-        let params = node.get("ros__parameters").ok_or_else(|| {
-            Error::file(source, "expected `ros__parameters:` under the node entry")
-        })?;
-        let mut flat = Vec::new();
-        flatten("", params, &mut flat).map_err(|e| e.in_file(source))?;
+        let flat = yaml::parameters(text, source)?;
         self.set_many(flat).map_err(|e| e.in_file(source))
     }
-}
 
-fn flatten(
-    prefix: &str,
-    v: &yaml_serde::Value,
-    out: &mut Vec<(String, ParamValue)>,
-) -> Result<(), Error> {
-    use yaml_serde::Value as Y;
-    let Y::Mapping(map) = v else {
-        return Err(Error::config(prefix, "expected a mapping of parameters"));
-    };
-    for (k, v) in map {
-        let key = match k {
-            Y::String(s) => s.clone(),
-            other => return Err(Error::config(prefix, format!("non-string key {other:?}"))),
-        };
-        let name = if prefix.is_empty() {
-            key
-        } else {
-            format!("{prefix}.{key}")
-        };
-        let value = match v {
-            Y::Mapping(_) => {
-                flatten(&name, v, out)?;
-                continue;
-            }
-            Y::Bool(b) => ParamValue::Bool(*b),
-            Y::Number(n) if n.is_i64() => ParamValue::Integer(n.as_i64().unwrap_or_default()),
-            Y::Number(n) => ParamValue::Double(n.as_f64().unwrap_or(f64::NAN)),
-            Y::String(s) => ParamValue::String(s.clone()),
-            Y::Sequence(items) => {
-                let nums: Option<Vec<f64>> = items.iter().map(|i| i.as_f64()).collect();
-                ParamValue::DoubleArray(
-                    nums.ok_or_else(|| Error::config(name.as_str(), "expected a list of numbers"))?,
-                )
-            }
-            other => {
-                return Err(Error::config(
-                    name.as_str(),
-                    format!("unsupported value {other:?}"),
-                ))
-            }
-        };
-        out.push((name, value));
+    /// The parameter table in Markdown, as README.md has it: name, type, unit, check,
+    /// study default, node default and meaning.
+    ///
+    /// # Examples
+    /// ```
+    /// let table = arm8r::Params::markdown_table();
+    /// assert!(table.lines().any(|l| l.starts_with("| `eps` | double | m | > 0 | 0.01 | 0.001 |")));
+    /// ```
+    pub fn markdown_table() -> String {
+        markdown::table()
     }
-    Ok(())
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn unknown_key_and_wrong_type_name_the_key() {
-        let mut p = Params::new();
-        let e = p.set("tprr.alpha3", ParamValue::Double(1.0)).unwrap_err();
-        assert!(e.to_string().contains("tprr.alpha3"), "{e}");
-        let e = p.set("controller", ParamValue::Double(1.0)).unwrap_err();
-        assert!(
-            e.to_string().contains("controller") && e.to_string().contains("string"),
-            "{e}"
-        );
-        let e = p
-            .set("controller", ParamValue::String("pid".into()))
-            .unwrap_err();
-        assert!(e.to_string().contains("pid"), "{e}");
-        assert_eq!(p.settings().controller, "tprr");
-    }
-
-    #[test]
-    fn yaml_file_nests_and_reports_the_file_and_key() {
-        let y = "arm8r:\n  ros__parameters:\n    controller: apf\n    apf:\n      alpha: 0.01\n      eta: 2\n";
-        let p = Params::from_yaml_str(y, "x.yaml").unwrap();
-        assert_eq!(p.settings().controller, "apf");
-        assert_eq!(p.settings().apf.alpha, 0.01);
-        assert_eq!(p.settings().apf.eta, 2.0);
-        let bad = "arm8r:\n  ros__parameters:\n    goal: [1.0, .nan]\n";
-        let e = Params::from_yaml_str(bad, "bad.yaml")
-            .unwrap_err()
-            .to_string();
-        assert!(e.contains("bad.yaml") && e.contains("goal"), "{e}");
-        let bad = "arm8r:\n  ros__parameters:\n    apf: {alpah: 1}\n";
-        let e = Params::from_yaml_str(bad, "typo.yaml")
-            .unwrap_err()
-            .to_string();
-        assert!(e.contains("typo.yaml") && e.contains("apf.alpah"), "{e}");
-        let e = Params::from_yaml_str("arm8r: [", "broken.yaml")
-            .unwrap_err()
-            .to_string();
-        assert!(e.contains("broken.yaml"), "{e}");
-    }
-
-    #[test]
-    fn set_many_is_atomic() {
-        let mut p = Params::new();
-        let r = p.set_many([
-            ("apf.zeta".to_string(), ParamValue::Double(2.0)),
-            (
-                "obstacles".to_string(),
-                ParamValue::DoubleArray(vec![1.0, 2.0]),
-            ),
-        ]);
-        assert!(r.unwrap_err().to_string().contains("obstacles"));
-        assert_eq!(p.settings().apf.zeta, 1.0);
-    }
-
-    #[test]
-    fn embedded_node_default_is_valid_and_sized_for_the_default_arm() {
-        let p = Params::node_default();
-        assert_eq!(p.settings().initial_positions.len(), 8);
-        assert!(!p.settings().obstacles.is_empty());
-    }
-
-    #[test]
-    fn every_default_round_trips_through_set() {
-        let mut p = Params::new();
-        for s in Params::specs() {
-            p.set(s.name, s.default.clone()).unwrap();
-        }
-    }
-}
+mod tests;

@@ -4,8 +4,11 @@ use std::collections::BTreeMap;
 
 use nalgebra::Vector2;
 
-use super::value::ParamValue;
-use crate::controller::{Alpha1, ApfConfig, QpConfig, SpeedProfile, SrConfig, TprrConfig};
+use super::value::{ParamSpec, ParamValue};
+use crate::controller::{
+    Alpha1, ApfConfig, ControllerConfig, ControllerKind, PipelineConfig, QpConfig, SpeedProfile,
+    SrConfig, TprrConfig, VelocityLimits,
+};
 use crate::error::Error;
 use crate::geometry::{ClosestPointMethod, Obstacle};
 
@@ -18,7 +21,7 @@ pub enum Mode {
     External,
 }
 
-/// Node-only settings.
+/// Node-only settings: they never reach the pipeline.
 #[derive(Debug, Clone, PartialEq)]
 pub struct NodeSettings {
     /// sim or external.
@@ -33,15 +36,23 @@ pub struct NodeSettings {
     pub state_timeout: f64,
 }
 
-/// The typed, validated view of [`Params`].
+/// The typed, validated view of [`Params`](super::Params).
+///
+/// # Examples
+/// ```
+/// use arm8r::{ControllerKind, Mode, Params};
+/// let s = Params::new().settings().clone();
+/// assert_eq!(s.pipeline.controller.kind(), ControllerKind::Tprr);
+/// assert_eq!(s.pipeline.eps, 0.01);
+/// assert_eq!(s.initial_positions.len(), 8);
+/// assert_eq!(s.node.mode, Mode::Sim);
+/// ```
 #[derive(Debug, Clone, PartialEq)]
 pub struct Settings {
-    /// Controller name.
-    pub controller: String,
+    /// What the control pipeline is built from (controller, gains, ε, limit stages).
+    pub pipeline: PipelineConfig,
     /// Simulation step [s].
     pub dt: f64,
-    /// Goal tolerance [m].
-    pub eps: f64,
     /// Simulation step budget.
     pub max_steps: usize,
     /// Start configuration [rad].
@@ -52,238 +63,209 @@ pub struct Settings {
     pub obstacles: Vec<Obstacle>,
     /// ρ0 [m].
     pub influence_radius: f64,
-    /// Closest point search.
-    pub closest_point: ClosestPointMethod,
-    /// Velocity-limit stage on.
-    pub velocity_limits: bool,
-    /// Override of every joint's velocity limit.
-    pub velocity_limit: Option<f64>,
-    /// Joint position-limit stage on.
-    pub position_limits: bool,
-    /// Margin kept from the position limits [rad].
-    pub position_limit_margin: f64,
-    /// TPRR gains.
-    pub tprr: TprrConfig,
-    /// Singularity-robust damping of tprr_sr.
-    pub sr: SrConfig,
-    /// APF gains.
-    pub apf: ApfConfig,
-    /// QP gains.
-    pub qp: QpConfig,
     /// Node settings.
     pub node: NodeSettings,
 }
 
-/// Reads typed values out of the table, checking each as it goes.
-struct Reader<'a>(&'a BTreeMap<&'static str, ParamValue>);
+/// Typed reads of a table whose values already have their declared types.
+struct Values<'a>(&'a BTreeMap<&'static str, ParamValue>);
 
-impl Reader<'_> {
+impl Values<'_> {
+    fn get(&self, k: &'static str) -> Result<&ParamValue, Error> {
+        self.0.get(k).ok_or_else(|| Error::config(k, "missing"))
+    }
     fn double(&self, k: &'static str) -> Result<f64, Error> {
-        match self.0.get(k) {
-            Some(ParamValue::Double(v)) if v.is_finite() => Ok(*v),
-            Some(ParamValue::Double(v)) => {
-                Err(Error::config(k, format!("must be finite, got {v}")))
-            }
-            _ => Err(Error::config(k, "missing")),
-        }
-    }
-    fn positive(&self, k: &'static str) -> Result<f64, Error> {
-        let v = self.double(k)?;
-        if v > 0.0 {
-            Ok(v)
-        } else {
-            Err(Error::config(k, format!("must be > 0, got {v}")))
-        }
-    }
-    fn non_negative(&self, k: &'static str) -> Result<f64, Error> {
-        let v = self.double(k)?;
-        if v >= 0.0 {
-            Ok(v)
-        } else {
-            Err(Error::config(k, format!("must be ≥ 0, got {v}")))
-        }
-    }
-    fn string(&self, k: &'static str, allowed: &[&str]) -> Result<String, Error> {
-        match self.0.get(k) {
-            Some(ParamValue::String(s)) if allowed.is_empty() || allowed.contains(&s.as_str()) => {
-                Ok(s.clone())
-            }
-            Some(ParamValue::String(s)) => Err(Error::config(
-                k,
-                format!("'{s}' is not one of: {}", allowed.join(", ")),
-            )),
-            _ => Err(Error::config(k, "missing")),
-        }
-    }
-    fn boolean(&self, k: &'static str) -> Result<bool, Error> {
-        match self.0.get(k) {
-            Some(ParamValue::Bool(b)) => Ok(*b),
-            _ => Err(Error::config(k, "missing")),
+        match self.get(k)? {
+            ParamValue::Double(v) => Ok(*v),
+            _ => Err(Error::config(k, "expected a double")),
         }
     }
     fn integer(&self, k: &'static str) -> Result<i64, Error> {
-        match self.0.get(k) {
-            Some(ParamValue::Integer(i)) => Ok(*i),
-            _ => Err(Error::config(k, "missing")),
+        match self.get(k)? {
+            ParamValue::Integer(i) => Ok(*i),
+            _ => Err(Error::config(k, "expected an integer")),
         }
     }
-    fn array(&self, k: &'static str) -> Result<Vec<f64>, Error> {
-        match self.0.get(k) {
-            Some(ParamValue::DoubleArray(a)) => {
-                if let Some((i, v)) = a.iter().enumerate().find(|(_, v)| !v.is_finite()) {
-                    return Err(Error::config(
-                        k,
-                        format!("element {i} must be finite, got {v}"),
-                    ));
-                }
-                Ok(a.clone())
-            }
-            _ => Err(Error::config(k, "missing")),
+    fn boolean(&self, k: &'static str) -> Result<bool, Error> {
+        match self.get(k)? {
+            ParamValue::Bool(b) => Ok(*b),
+            _ => Err(Error::config(k, "expected a bool")),
+        }
+    }
+    fn string(&self, k: &'static str) -> Result<&str, Error> {
+        match self.get(k)? {
+            ParamValue::String(s) => Ok(s),
+            _ => Err(Error::config(k, "expected a string")),
+        }
+    }
+    fn array(&self, k: &'static str) -> Result<&[f64], Error> {
+        match self.get(k)? {
+            ParamValue::DoubleArray(a) => Ok(a),
+            _ => Err(Error::config(k, "expected a double_array")),
         }
     }
 }
 
-/// The controller names the pipeline knows.
-pub const CONTROLLERS: &[&str] = &["tprr", "tprr_sr", "apf", "qp"];
-
-impl Settings {
-    pub(super) fn from_values(values: &BTreeMap<&'static str, ParamValue>) -> Result<Self, Error> {
-        let r = Reader(values);
-        let goal = r.array("goal")?;
-        if goal.len() != 2 {
-            return Err(Error::config(
-                "goal",
-                format!("expected [x, y], got {} numbers", goal.len()),
-            ));
-        }
-        let influence_radius = r.non_negative("influence_radius")?;
-        let flat = r.array("obstacles")?;
-        if flat.len() % 3 != 0 {
-            return Err(Error::config(
-                "obstacles",
-                format!(
-                    "expected triples [x, y, radius, ...], got {} numbers",
-                    flat.len()
-                ),
-            ));
-        }
-        let mut obstacles = Vec::with_capacity(flat.len() / 3);
-        for (i, t) in flat.chunks(3).enumerate() {
-            if t[2] < 0.0 {
-                return Err(Error::config(
-                    "obstacles",
-                    format!("obstacle {i}: radius must be ≥ 0, got {}", t[2]),
-                ));
+/// Every parameter's own rules, from its declaration.
+fn validate_each(specs: &[ParamSpec], v: &Values<'_>) -> Result<(), Error> {
+    for spec in specs {
+        if let Some((key, value)) = spec.checked_when {
+            if v.string(key)? != value {
+                continue;
             }
-            obstacles.push(Obstacle::disc(t[0], t[1], t[2], influence_radius));
         }
-        let closest_point = match r.string("closest_point", &["exact", "sampled"])?.as_str() {
-            "sampled" => ClosestPointMethod::Sampled {
-                dx: r.positive("closest_point_dx")?,
-            },
-            _ => ClosestPointMethod::Exact,
-        };
-        let alpha1 = match r
-            .string(
-                "tprr.alpha1_mode",
-                &["constant", "distance", "inverse_distance"],
-            )?
-            .as_str()
-        {
+        spec.validate(v.get(spec.name)?)?;
+    }
+    Ok(())
+}
+
+/// The rules that tie parameters together or look inside an array.
+fn validate_across(v: &Values<'_>) -> Result<(), Error> {
+    let goal = v.array("goal")?;
+    if goal.len() != 2 {
+        return Err(Error::config(
+            "goal",
+            format!("expected [x, y], got {} numbers", goal.len()),
+        ));
+    }
+    let flat = v.array("obstacles")?;
+    if flat.len() % 3 != 0 {
+        return Err(Error::config(
+            "obstacles",
+            format!(
+                "expected triples [x, y, radius, ...], got {} numbers",
+                flat.len()
+            ),
+        ));
+    }
+    if let Some((i, t)) = flat.chunks(3).enumerate().find(|(_, t)| t[2] < 0.0) {
+        return Err(Error::config(
+            "obstacles",
+            format!("obstacle {i}: radius must be ≥ 0, got {}", t[2]),
+        ));
+    }
+    let (vmin, vmax) = (v.double("tprr.vmin")?, v.double("tprr.vmax")?);
+    if vmin > vmax {
+        return Err(Error::config(
+            "tprr.vmin",
+            format!("must not exceed tprr.vmax ({vmax}), got {vmin}"),
+        ));
+    }
+    Ok(())
+}
+
+/// The controller the table selects, with its gains.
+fn controller(v: &Values<'_>) -> Result<ControllerConfig, Error> {
+    let tprr = TprrConfig {
+        alpha1: match v.string("tprr.alpha1_mode")? {
             "distance" => Alpha1::Distance,
             "inverse_distance" => Alpha1::InverseDistance,
-            _ => Alpha1::Constant(r.double("tprr.alpha1")?),
-        };
-        let speed = SpeedProfile {
-            eps_p: r.positive("tprr.eps_p")?,
-            vmin: r.non_negative("tprr.vmin")?,
-            vmax: r.positive("tprr.vmax")?,
-            lambda_p: r.double("tprr.lambda_p")?,
-        };
-        if speed.lambda_p <= 1.0 {
-            return Err(Error::config(
-                "tprr.lambda_p",
-                format!("must be > 1, got {}", speed.lambda_p),
-            ));
-        }
-        if speed.vmin > speed.vmax {
-            return Err(Error::config(
-                "tprr.vmin",
-                format!(
-                    "must not exceed tprr.vmax ({}), got {}",
-                    speed.vmax, speed.vmin
-                ),
-            ));
-        }
-        let max_steps = r.integer("max_steps")?;
-        if max_steps < 1 {
-            return Err(Error::config(
-                "max_steps",
-                format!("must be ≥ 1, got {max_steps}"),
-            ));
-        }
-        let velocity_limit = r.non_negative("velocity_limit")?;
-        let rate_hz = r.positive("rate_hz")?;
-        if rate_hz > 10_000.0 {
-            return Err(Error::config(
-                "rate_hz",
-                format!("must be ≤ 10000, got {rate_hz}"),
-            ));
-        }
+            _ => Alpha1::Constant(v.double("tprr.alpha1")?),
+        },
+        alpha2: v.double("tprr.alpha2")?,
+        speed: SpeedProfile {
+            eps_p: v.double("tprr.eps_p")?,
+            vmin: v.double("tprr.vmin")?,
+            vmax: v.double("tprr.vmax")?,
+            lambda_p: v.double("tprr.lambda_p")?,
+        },
+    };
+    Ok(match v.string("controller")?.parse::<ControllerKind>()? {
+        ControllerKind::Tprr => ControllerConfig::Tprr(tprr),
+        ControllerKind::TprrSr => ControllerConfig::TprrSr(
+            tprr,
+            SrConfig {
+                sigma_threshold: v.double("tprr_sr.sigma_threshold")?,
+                lambda_max: v.double("tprr_sr.lambda_max")?,
+                critical_clearance: v.double("tprr_sr.critical_clearance")?,
+            },
+        ),
+        ControllerKind::Apf => ControllerConfig::Apf(ApfConfig {
+            zeta: v.double("apf.zeta")?,
+            eta: v.double("apf.eta")?,
+            alpha: v.double("apf.alpha")?,
+            conic_distance: {
+                // 0 stands for the study's pure parabolic well.
+                let d = v.double("apf.conic_distance")?;
+                if d == 0.0 {
+                    f64::INFINITY
+                } else {
+                    d
+                }
+            },
+            settle_distance: v.double("apf.settle_distance")?,
+        }),
+        ControllerKind::Qp => ControllerConfig::Qp(QpConfig {
+            gain: v.double("qp.gain")?,
+            max_speed: v.double("qp.max_speed")?,
+            slack_weight: v.double("qp.slack_weight")?,
+            damper_gain: v.double("qp.damper_gain")?,
+            safety_distance: v.double("qp.safety_distance")?,
+        }),
+    })
+}
+
+/// The pipeline the table describes.
+fn pipeline(v: &Values<'_>) -> Result<PipelineConfig, Error> {
+    let velocity_limit = v.double("velocity_limit")?;
+    Ok(PipelineConfig {
+        controller: controller(v)?,
+        closest_point: match v.string("closest_point")? {
+            "sampled" => ClosestPointMethod::Sampled {
+                dx: v.double("closest_point_dx")?,
+            },
+            _ => ClosestPointMethod::Exact,
+        },
+        eps: v.double("eps")?,
+        velocity_limits: if !v.boolean("velocity_limits")? {
+            VelocityLimits::Off
+        } else if velocity_limit > 0.0 {
+            VelocityLimits::Uniform(velocity_limit)
+        } else {
+            VelocityLimits::Arm
+        },
+        position_limit_margin: v
+            .boolean("position_limits")?
+            .then_some(v.double("position_limit_margin")?),
+        singular_threshold: v.double("tprr_sr.sigma_threshold")?,
+        hold_at_goal: false,
+    })
+}
+
+impl Settings {
+    /// Validates `values` (each parameter by its declaration, then the cross-parameter
+    /// rules) and reads them typed.
+    pub(super) fn from_values(
+        specs: &[ParamSpec],
+        values: &BTreeMap<&'static str, ParamValue>,
+    ) -> Result<Self, Error> {
+        let v = Values(values);
+        validate_each(specs, &v)?;
+        validate_across(&v)?;
+        let goal = v.array("goal")?;
+        let influence_radius = v.double("influence_radius")?;
+        let obstacles = v
+            .array("obstacles")?
+            .chunks(3)
+            .map(|t| Obstacle::disc(t[0], t[1], t[2], influence_radius))
+            .collect();
         Ok(Settings {
-            controller: r.string("controller", CONTROLLERS)?,
-            dt: r.positive("dt")?,
-            eps: r.positive("eps")?,
-            max_steps: max_steps as usize,
-            initial_positions: r.array("initial_positions")?,
+            pipeline: pipeline(&v)?,
+            dt: v.double("dt")?,
+            max_steps: v.integer("max_steps")? as usize,
+            initial_positions: v.array("initial_positions")?.to_vec(),
             goal: Vector2::new(goal[0], goal[1]),
             obstacles,
             influence_radius,
-            closest_point,
-            velocity_limits: r.boolean("velocity_limits")?,
-            velocity_limit: (velocity_limit > 0.0).then_some(velocity_limit),
-            position_limits: r.boolean("position_limits")?,
-            position_limit_margin: r.non_negative("position_limit_margin")?,
-            tprr: TprrConfig {
-                alpha1,
-                alpha2: r.double("tprr.alpha2")?,
-                speed,
-            },
-            sr: SrConfig {
-                sigma_threshold: r.non_negative("tprr_sr.sigma_threshold")?,
-                lambda_max: r.non_negative("tprr_sr.lambda_max")?,
-                critical_clearance: r.non_negative("tprr_sr.critical_clearance")?,
-            },
-            apf: ApfConfig {
-                zeta: r.non_negative("apf.zeta")?,
-                eta: r.non_negative("apf.eta")?,
-                alpha: r.positive("apf.alpha")?,
-                conic_distance: {
-                    let d = r.non_negative("apf.conic_distance")?;
-                    if d == 0.0 {
-                        f64::INFINITY
-                    } else {
-                        d
-                    }
-                },
-                settle_distance: r.non_negative("apf.settle_distance")?,
-            },
-            qp: QpConfig {
-                gain: r.positive("qp.gain")?,
-                max_speed: r.positive("qp.max_speed")?,
-                slack_weight: r.positive("qp.slack_weight")?,
-                damper_gain: r.positive("qp.damper_gain")?,
-                safety_distance: r.non_negative("qp.safety_distance")?,
-            },
             node: NodeSettings {
-                mode: match r.string("mode", &["sim", "external"])?.as_str() {
+                mode: match v.string("mode")? {
                     "external" => Mode::External,
                     _ => Mode::Sim,
                 },
-                rate_hz,
-                urdf: r.string("urdf", &[])?,
-                command_topic: r.string("command_topic", &[])?,
-                state_timeout: r.positive("state_timeout")?,
+                rate_hz: v.double("rate_hz")?,
+                urdf: v.string("urdf")?.to_string(),
+                command_topic: v.string("command_topic")?.to_string(),
+                state_timeout: v.double("state_timeout")?,
             },
         })
     }

@@ -1,210 +1,306 @@
-//! The declared parameters: names, types, the study's defaults and what they mean.
+//! The declared parameters, one entry each: name, the study's default (which fixes the
+//! type), unit, rules, meaning and whether it is fixed after start-up. Everything else
+//! (validation, the typed settings, the README table, the node's parameters) reads this.
 
-use super::value::{ParamSpec, ParamValue};
+use super::value::{Check, ParamSpec, ParamValue};
+use crate::controller::ControllerKind;
+use crate::study::study_start_pose;
 
-fn spec(name: &'static str, default: ParamValue, description: &'static str) -> ParamSpec {
+use Check::{AtLeast, AtMost, GreaterThan, NonNegative, OneOf, Positive};
+
+/// A run-time settable parameter.
+fn p(
+    name: &'static str,
+    default: ParamValue,
+    unit: &'static str,
+    checks: &'static [Check],
+    description: &'static str,
+) -> ParamSpec {
     ParamSpec {
         name,
         default,
+        unit,
+        checks,
+        checked_when: None,
         description,
         read_only: false,
     }
 }
 
-fn read_only(name: &'static str, default: ParamValue, description: &'static str) -> ParamSpec {
-    ParamSpec {
-        read_only: true,
-        ..spec(name, default, description)
+impl ParamSpec {
+    fn read_only(self) -> Self {
+        Self {
+            read_only: true,
+            ..self
+        }
+    }
+
+    fn checked_when(self, key: &'static str, value: &'static str) -> Self {
+        Self {
+            checked_when: Some((key, value)),
+            ..self
+        }
     }
 }
 
-/// The study's start pose q0 = [90 90 −90 90 −90 90 −90 0]°, in radians.
-pub fn study_start_pose() -> Vec<f64> {
-    [90.0f64, 90.0, -90.0, 90.0, -90.0, 90.0, -90.0, 0.0]
-        .iter()
-        .map(|d| d.to_radians())
-        .collect()
-}
-
 pub(super) fn build_specs() -> Vec<ParamSpec> {
-    use ParamValue::{Bool, DoubleArray, Integer, String as Str};
+    use ParamValue::{Bool, DoubleArray, Integer};
     let d = ParamValue::Double;
-    let s = |v: &str| Str(v.to_string());
+    let s = |v: &str| ParamValue::String(v.to_string());
     vec![
-        spec(
+        p(
             "controller",
-            s("tprr"),
-            "controller: tprr, tprr_sr, apf or qp",
+            s(ControllerKind::Tprr.name()),
+            "",
+            &[OneOf(&ControllerKind::NAMES)],
+            "the controller",
         ),
-        read_only("urdf", s("urdf/arm8r.urdf"), "path of the arm's URDF"),
-        read_only(
+        p("urdf", s("urdf/arm8r.urdf"), "", &[], "path of the arm's URDF").read_only(),
+        p(
             "mode",
             s("sim"),
+            "",
+            &[OneOf(&["sim", "external"])],
             "sim: integrate q itself; external: command a real arm",
+        )
+        .read_only(),
+        p(
+            "rate_hz",
+            d(100.0),
+            "Hz",
+            &[Positive, AtMost(10_000.0)],
+            "control rate of the node",
         ),
-        spec("rate_hz", d(100.0), "control rate of the node [Hz]"),
-        read_only(
+        p(
             "command_topic",
             s("/forward_velocity_controller/commands"),
+            "",
+            &[],
             "external mode: Float64MultiArray joint velocity command topic",
-        ),
-        spec(
+        )
+        .read_only(),
+        p(
             "state_timeout",
             d(0.5),
-            "external mode: joint state older than this is stale [s]",
+            "s",
+            &[Positive],
+            "external mode: joint state older than this is stale",
         ),
-        spec(
+        p(
             "dt",
             d(1.0),
-            "simulation time step [s] (the node uses 1/rate_hz)",
+            "s",
+            &[Positive],
+            "simulation time step (the node uses 1/rate_hz)",
         ),
-        spec(
+        p(
             "eps",
             d(0.01),
-            "goal tolerance on the end-effector error [m]",
+            "m",
+            &[Positive],
+            "goal tolerance on the end-effector error",
         ),
-        spec(
+        p(
             "max_steps",
             Integer(5000),
+            "",
+            &[AtLeast(1.0)],
             "simulation: steps before giving up",
         ),
-        read_only(
+        p(
             "initial_positions",
             DoubleArray(study_start_pose()),
-            "start configuration [rad]",
-        ),
-        spec(
+            "rad",
+            &[],
+            "start configuration",
+        )
+        .read_only(),
+        p(
             "goal",
             DoubleArray(vec![3.0, 1.0]),
-            "end-effector goal [x, y] in base_link [m]",
+            "m",
+            &[],
+            "end-effector goal [x, y] in base_link",
         ),
-        spec(
+        p(
             "obstacles",
             DoubleArray(vec![0.9, 1.8, 0.0]),
-            "obstacles as flat triples [x, y, radius, ...]; radius 0 is a point [m]",
+            "m",
+            &[],
+            "obstacles as flat triples [x, y, radius, ...], radius ≥ 0; radius 0 is a point",
         ),
-        spec(
+        p(
             "influence_radius",
             d(0.3),
-            "avoidance acts within this distance of an obstacle's surface [m]",
+            "m",
+            &[NonNegative],
+            "avoidance acts within this distance of an obstacle's surface",
         ),
-        spec(
+        p(
             "closest_point",
             s("exact"),
+            "",
+            &[OneOf(&["exact", "sampled"])],
             "closest point search: exact, or sampled (the study's sense.m)",
         ),
-        spec(
+        p(
             "closest_point_dx",
             d(0.01),
-            "sample spacing of the sampled search [m]",
-        ),
-        spec(
+            "m",
+            &[Positive],
+            "sample spacing of the sampled search",
+        )
+        .checked_when("closest_point", "sampled"),
+        p(
             "velocity_limits",
             Bool(true),
+            "",
+            &[],
             "scale q̇ uniformly so no joint exceeds its velocity limit",
         ),
-        spec(
+        p(
             "velocity_limit",
             d(0.0),
-            "velocity limit of every joint [rad/s]; 0 takes the URDF's",
+            "rad/s",
+            &[NonNegative],
+            "velocity limit of every joint; 0 takes the URDF's",
         ),
-        spec(
+        p(
             "position_limits",
             Bool(true),
+            "",
+            &[],
             "keep joints inside their URDF position limits (less the margin)",
         ),
-        spec(
+        p(
             "position_limit_margin",
             d(0.05),
-            "distance kept from a joint's position limit [rad]",
+            "rad",
+            &[NonNegative],
+            "distance kept from a joint's position limit",
         ),
-        spec(
+        p(
             "tprr.alpha1_mode",
             s("constant"),
+            "",
+            &[OneOf(&["constant", "distance", "inverse_distance"])],
             "α1: constant, distance (‖x2 − x_obs‖) or inverse_distance",
         ),
-        spec(
+        p(
             "tprr.alpha1",
             d(10.0),
+            "",
+            &[],
             "constant α1: gain of the homogeneous (avoidance) part",
-        ),
-        spec(
+        )
+        .checked_when("tprr.alpha1_mode", "constant"),
+        p(
             "tprr.alpha2",
             d(1.0),
+            "",
+            &[],
             "α2: gain of the closest point's escape velocity",
         ),
-        spec(
+        p(
             "tprr.eps_p",
             d(0.001),
-            "resolved-rate profile: error scale eps_p [m]",
+            "m",
+            &[Positive],
+            "resolved-rate profile: error scale eps_p",
         ),
-        spec(
+        p(
             "tprr.vmin",
             d(0.001),
-            "resolved-rate profile: minimum speed [m/s]",
+            "m/s",
+            &[NonNegative],
+            "resolved-rate profile: minimum speed (at most tprr.vmax)",
         ),
-        spec(
+        p(
             "tprr.vmax",
             d(0.05),
-            "resolved-rate profile: maximum speed [m/s]",
+            "m/s",
+            &[Positive],
+            "resolved-rate profile: maximum speed",
         ),
-        spec(
+        p(
             "tprr.lambda_p",
             d(50.0),
+            "",
+            &[GreaterThan(1.0)],
             "resolved-rate profile: full speed while error/eps_p > lambda_p",
         ),
-        spec(
+        p(
             "tprr_sr.sigma_threshold",
             d(0.05),
-            "tprr_sr: damping starts below this singular value",
+            "",
+            &[NonNegative],
+            "tprr_sr: damping starts below this singular value; every controller reports being near a singularity below it",
         ),
-        spec(
+        p(
             "tprr_sr.lambda_max",
             d(0.05),
+            "",
+            &[NonNegative],
             "tprr_sr: damping factor at a singularity",
         ),
-        spec(
+        p(
             "tprr_sr.critical_clearance",
             d(0.1),
-            "tprr_sr: below this clearance avoidance takes priority over the goal [m]; 0 never",
+            "m",
+            &[NonNegative],
+            "tprr_sr: below this clearance avoidance takes priority over the goal; 0 never",
         ),
-        spec("apf.zeta", d(1.0), "ζ: attractive gain"),
-        spec("apf.eta", d(1.0), "η: repulsive gain"),
-        spec("apf.alpha", d(0.005), "α: joint speed ‖q̇‖ [rad/s]"),
-        spec(
+        p("apf.zeta", d(1.0), "", &[NonNegative], "ζ: attractive gain"),
+        p("apf.eta", d(1.0), "", &[NonNegative], "η: repulsive gain"),
+        p("apf.alpha", d(0.005), "rad/s", &[Positive], "α: joint speed ‖q̇‖"),
+        p(
             "apf.conic_distance",
             d(0.0),
-            "d: parabolic well inside, conic outside [m]; 0 is d = ∞ (the study)",
+            "m",
+            &[NonNegative],
+            "d: parabolic well inside, conic outside; 0 is d = ∞ (the study)",
         ),
-        spec(
+        p(
             "apf.settle_distance",
             d(0.0),
-            "slow down linearly within this goal error [m]; 0 is off (the study)",
+            "m",
+            &[NonNegative],
+            "slow down linearly within this goal error; 0 is off (the study)",
         ),
-        spec(
+        p(
             "qp.gain",
             d(1.0),
-            "qp: end-effector velocity per metre of error [1/s]",
+            "1/s",
+            &[Positive],
+            "qp: end-effector velocity per metre of error",
         ),
-        spec(
+        p(
             "qp.max_speed",
             d(0.5),
-            "qp: cap of the end-effector speed [m/s]",
+            "m/s",
+            &[Positive],
+            "qp: cap of the end-effector speed",
         ),
-        spec(
+        p(
             "qp.slack_weight",
             d(1000.0),
+            "",
+            &[Positive],
             "qp: cost of end-effector task slack relative to joint speed",
         ),
-        spec(
+        p(
             "qp.damper_gain",
             d(1.0),
-            "qp: approach speed per metre of clearance above the safety distance [1/s]",
+            "1/s",
+            &[Positive],
+            "qp: approach speed per metre of clearance above the safety distance",
         ),
-        spec(
+        p(
             "qp.safety_distance",
             d(0.05),
-            "qp: clearance the velocity damper keeps [m]",
+            "m",
+            &[NonNegative],
+            "qp: clearance the velocity damper keeps",
         ),
     ]
 }

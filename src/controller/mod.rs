@@ -10,12 +10,15 @@ mod apf;
 mod dense_qp;
 mod pipeline;
 mod qp;
+mod setup;
+mod stages;
 mod status;
 mod tprr;
 
 pub use apf::{Apf, ApfConfig};
 pub use pipeline::{limit_velocity, Pipeline};
 pub use qp::{Qp, QpConfig};
+pub use setup::{ControllerConfig, ControllerKind, PipelineConfig, VelocityLimits};
 pub use status::{StatusCode, StepReport};
 pub use tprr::{Alpha1, SpeedProfile, SrConfig, Tprr, TprrConfig};
 

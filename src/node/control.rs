@@ -54,7 +54,7 @@ impl ControlLoop {
                 ),
             ));
         }
-        let mut pipeline = Pipeline::new(&arm, &settings)?;
+        let mut pipeline = Pipeline::new(&arm, &settings.pipeline)?;
         pipeline.set_hold_at_goal(true);
         let mut pose = ArmPose::new(n);
         forward_kinematics(&arm, &settings.initial_positions, &mut pose);
@@ -102,7 +102,7 @@ impl ControlLoop {
         if s.params_generation != self.params_generation {
             self.params_generation = s.params_generation;
             let new = s.params.settings().clone();
-            match Pipeline::new(&self.arm, &new) {
+            match Pipeline::new(&self.arm, &new.pipeline) {
                 Ok(mut p) => {
                     p.set_hold_at_goal(true);
                     if new.goal != self.settings.goal {

@@ -17,10 +17,6 @@ use crate::{ArmModel, ParamValue, Params, Pipeline};
 /// What ros2-client calls to validate or apply a parameter set.
 pub type ParamCallback = Box<dyn Fn(&str, &ParameterValue) -> Result<(), String> + Send + Sync>;
 
-/// Parameters that shape the node's graph or its initial state: fixed after start-up,
-/// whatever the core's table says.
-pub const NODE_READ_ONLY: &[&str] = &["mode", "urdf", "command_topic", "initial_positions"];
-
 /// A core value as a ROS 2 parameter value.
 pub fn to_ros(value: &ParamValue) -> ParameterValue {
     match value {
@@ -49,12 +45,9 @@ pub fn from_ros(value: &ParameterValue) -> Result<ParamValue, String> {
     })
 }
 
-/// Whether `name` may be changed while the node runs.
+/// Whether `name` is fixed after start-up (its declaration says so).
 pub fn is_read_only(name: &str) -> bool {
-    NODE_READ_ONLY.contains(&name)
-        || Params::specs()
-            .iter()
-            .any(|spec| spec.name == name && spec.read_only)
+    Params::spec(name).is_some_and(|spec| spec.read_only)
 }
 
 /// Checks a set of `name` to `value` against `current` without changing it; returns the
@@ -78,7 +71,7 @@ pub fn check_set(
             "parameter '{name}' is read-only while the node runs (restart with a params file)"
         ));
     }
-    Pipeline::new(arm, trial.settings()).map_err(|e| e.to_string())?;
+    Pipeline::new(arm, &trial.settings().pipeline).map_err(|e| e.to_string())?;
     Ok(trial)
 }
 

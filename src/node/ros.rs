@@ -461,7 +461,7 @@ pub async fn serve(params: Params) -> Result<(), Error> {
                 mode: mode_name,
                 goal: control.goal,
                 report: &control.report,
-                eps: control.settings.eps,
+                eps: control.settings.pipeline.eps,
                 rate_target_hz: control.settings.node.rate_hz,
                 obstacles: control.obstacles.len(),
                 rejected_inputs: control.rejected_inputs,

@@ -27,7 +27,7 @@ pub fn run(params: &Params, record: bool) -> SimRun {
     let arm = default_arm();
     let s = params.settings();
     let scenario = Scenario::from_settings(&arm, s).expect("valid scenario");
-    let mut pipeline = Pipeline::new(&arm, s).expect("pipeline builds");
+    let mut pipeline = Pipeline::new(&arm, &s.pipeline).expect("pipeline builds");
     simulate(
         &arm,
         &mut pipeline,

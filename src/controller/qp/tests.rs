@@ -2,12 +2,9 @@
 
 use super::*;
 use crate::arm::ArmModel;
-use crate::config::{ParamValue, Params};
-use crate::controller::Pipeline;
 use crate::geometry::{ClosestPointMethod, Obstacle};
 use crate::kinematics::forward_kinematics;
 use crate::kinematics::point_jacobian;
-use crate::sim::{simulate, Scenario, SimOptions};
 use proptest::prelude::*;
 
 const N: usize = 8;
@@ -195,7 +192,7 @@ proptest! {
 #[test]
 fn fast_path_matches_the_solver() {
     let arm = ArmModel::uniform(N, 1.0, 1.5).unwrap();
-    let q = crate::config::study_start_pose();
+    let q = crate::study::study_start_pose();
     let goal = Vector2::new(3.0, 1.0);
     let sensed = sense(&arm, &q, goal, &[]);
     let input = ControlInput {
@@ -221,7 +218,7 @@ fn fast_path_matches_the_solver() {
 fn infeasible_problem_is_a_zero_velocity_failure() {
     // An obstacle rushing at the arm faster than the joints can escape.
     let arm = ArmModel::uniform(N, 1.0, 0.01).unwrap();
-    let q = crate::config::study_start_pose();
+    let q = crate::study::study_start_pose();
     let mut o = Obstacle::disc(0.3, 1.0, 0.1, 0.3);
     let goal = Vector2::new(3.0, 1.0);
     let sensed = sense(&arm, &q, goal, &[o]);
@@ -238,30 +235,4 @@ fn infeasible_problem_is_a_zero_velocity_failure() {
     let report = ctrl.compute(&input, &sensed, &mut qdot);
     assert!(report.failed);
     assert!(qdot.iter().all(|v| *v == 0.0));
-}
-
-#[test]
-fn reaches_the_appendix_goal_without_collision() {
-    let mut p =
-        Params::from_yaml_str(include_str!("../../../config/seed_tprr.yaml"), "seed_tprr").unwrap();
-    p.set_many([
-        ("controller".to_string(), ParamValue::String("qp".into())),
-        ("velocity_limits".to_string(), ParamValue::Bool(true)),
-    ])
-    .unwrap();
-    let arm = ArmModel::uniform(N, 1.0, 1.5).unwrap();
-    let s = p.settings();
-    let mut pipeline = Pipeline::new(&arm, s).unwrap();
-    let scenario = Scenario::from_settings(&arm, s).unwrap();
-    let run = simulate(
-        &arm,
-        &mut pipeline,
-        &scenario,
-        SimOptions::from_settings(s, false),
-    );
-    let r = &run.summary;
-    assert_eq!(r.controller, "qp");
-    assert!(r.converged, "{r:?}");
-    assert!(r.min_clearance >= 0.0, "{r:?}");
-    assert!(r.final_error <= s.eps);
 }

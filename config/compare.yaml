@@ -1,0 +1,38 @@
+# The comparison's tuning (`arm8r compare`), on top of the study's defaults: physical
+# units (dt = 0.05 s, eps = 1 cm, 600 steps = 30 s), the URDF's 1.5 rad/s velocity limits
+# and its position limits less 0.05 rad, and one task speed for every controller (0.5 m/s
+# far from the goal, then 1/s). How each controller's gains were picked: docs/compare.md.
+arm8r:
+  ros__parameters:
+    dt: 0.05
+    eps: 0.01
+    max_steps: 600
+    influence_radius: 0.3
+    closest_point: exact
+    velocity_limits: true
+    velocity_limit: 0.0
+    position_limits: true
+    position_limit_margin: 0.05
+    tprr:
+      alpha1_mode: constant
+      alpha1: 5.0
+      alpha2: 1.0
+      eps_p: 0.01
+      vmin: 0.01
+      vmax: 0.5
+      lambda_p: 50.0
+    tprr_sr:
+      sigma_threshold: 0.05
+      lambda_max: 0.05
+    apf:
+      zeta: 1.0
+      eta: 0.01
+      alpha: 0.3
+      conic_distance: 1.0
+      settle_distance: 0.5
+    qp:
+      gain: 1.0
+      max_speed: 0.5
+      slack_weight: 1000.0
+      damper_gain: 1.0
+      safety_distance: 0.05

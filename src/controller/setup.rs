@@ -1,0 +1,168 @@
+//! What a [`Pipeline`](super::Pipeline) is built from: the controller with its gains and
+//! the options of the sensing and guarding stages, typed. The parameter table (`config/`)
+//! builds one from its values; a library user may write one directly.
+
+use std::fmt;
+use std::str::FromStr;
+
+use super::{ApfConfig, QpConfig, SrConfig, TprrConfig};
+use crate::error::Error;
+use crate::geometry::ClosestPointMethod;
+
+/// The controllers, by the name each is selected by.
+///
+/// # Examples
+/// ```
+/// use arm8r::ControllerKind;
+/// let kind: ControllerKind = "tprr_sr".parse().unwrap();
+/// assert_eq!(kind, ControllerKind::TprrSr);
+/// assert_eq!(kind.name(), "tprr_sr");
+/// assert_eq!(ControllerKind::NAMES, ["tprr", "tprr_sr", "apf", "qp"]);
+/// let err = "pid".parse::<ControllerKind>().unwrap_err().to_string();
+/// assert!(err.contains("pid") && err.contains("tprr_sr"));
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum ControllerKind {
+    /// Task-priority redundancy resolution, as the study.
+    Tprr,
+    /// TPRR with singularity-robust damping and an avoidance-first margin.
+    TprrSr,
+    /// Artificial potential field.
+    Apf,
+    /// Reactive quadratic program.
+    Qp,
+}
+
+impl ControllerKind {
+    /// Every controller, in the order the names are listed.
+    pub const ALL: [ControllerKind; 4] = [Self::Tprr, Self::TprrSr, Self::Apf, Self::Qp];
+
+    /// Every controller's name, in the order of [`ControllerKind::ALL`].
+    pub const NAMES: [&'static str; 4] = [
+        Self::Tprr.name(),
+        Self::TprrSr.name(),
+        Self::Apf.name(),
+        Self::Qp.name(),
+    ];
+
+    /// The name it is selected by (the `controller` parameter).
+    pub const fn name(self) -> &'static str {
+        match self {
+            Self::Tprr => "tprr",
+            Self::TprrSr => "tprr_sr",
+            Self::Apf => "apf",
+            Self::Qp => "qp",
+        }
+    }
+}
+
+impl fmt::Display for ControllerKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for ControllerKind {
+    type Err = Error;
+
+    /// Parses a name; an unknown one is an error for the `controller` parameter that
+    /// lists the known ones.
+    fn from_str(s: &str) -> Result<Self, Error> {
+        Self::ALL
+            .into_iter()
+            .find(|k| k.name() == s)
+            .ok_or_else(|| {
+                Error::config(
+                    "controller",
+                    format!("'{s}' is not one of: {}", Self::NAMES.join(", ")),
+                )
+            })
+    }
+}
+
+impl serde::Serialize for ControllerKind {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(self.name())
+    }
+}
+
+/// The controller to run, with its gains.
+///
+/// # Examples
+/// ```
+/// use arm8r::{ApfConfig, ControllerConfig, ControllerKind};
+/// let c = ControllerConfig::Apf(ApfConfig::default());
+/// assert_eq!(c.kind(), ControllerKind::Apf);
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ControllerConfig {
+    /// `tprr`.
+    Tprr(TprrConfig),
+    /// `tprr_sr`: TPRR's gains and the damping.
+    TprrSr(TprrConfig, SrConfig),
+    /// `apf`.
+    Apf(ApfConfig),
+    /// `qp`.
+    Qp(QpConfig),
+}
+
+impl ControllerConfig {
+    /// Which controller this configures.
+    pub fn kind(&self) -> ControllerKind {
+        match self {
+            Self::Tprr(_) => ControllerKind::Tprr,
+            Self::TprrSr(..) => ControllerKind::TprrSr,
+            Self::Apf(_) => ControllerKind::Apf,
+            Self::Qp(_) => ControllerKind::Qp,
+        }
+    }
+}
+
+/// Where each joint's velocity limit comes from.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum VelocityLimits {
+    /// No velocity-limit stage.
+    Off,
+    /// The arm model's (the URDF's) limit of each joint.
+    Arm,
+    /// The same limit for every joint [rad/s], > 0.
+    Uniform(f64),
+}
+
+/// Everything a [`Pipeline`](super::Pipeline) is built from.
+///
+/// # Examples
+/// ```
+/// use arm8r::{ClosestPointMethod, ControllerConfig, PipelineConfig, QpConfig, VelocityLimits};
+/// let config = PipelineConfig {
+///     controller: ControllerConfig::Qp(QpConfig::default()),
+///     closest_point: ClosestPointMethod::Exact,
+///     eps: 0.01,
+///     velocity_limits: VelocityLimits::Arm,
+///     position_limit_margin: Some(0.05),
+///     singular_threshold: 0.05,
+///     hold_at_goal: false,
+/// };
+/// assert_eq!(config.controller.kind().name(), "qp");
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PipelineConfig {
+    /// The controller and its gains.
+    pub controller: ControllerConfig,
+    /// How the closest point of the arm to each obstacle is found.
+    pub closest_point: ClosestPointMethod,
+    /// Goal tolerance on the end-effector error [m]: within it the step reports
+    /// `GoalReached` (and holds still if `hold_at_goal`).
+    pub eps: f64,
+    /// The velocity-limit stage: q̇ is scaled uniformly so no joint exceeds its limit.
+    pub velocity_limits: VelocityLimits,
+    /// The position-limit stage: `Some(margin)` keeps every joint `margin` [rad] inside
+    /// the arm's position limits; `None` turns the stage off.
+    pub position_limit_margin: Option<f64>,
+    /// σ_min below which a step reports `NearSingularity`.
+    pub singular_threshold: f64,
+    /// Command zero velocity while the goal is within ε and no obstacle is in range,
+    /// instead of letting the controller keep correcting (the node holds the arm this way;
+    /// the simulator stops instead).
+    pub hold_at_goal: bool,
+}

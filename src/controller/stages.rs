@@ -1,0 +1,410 @@
+//! The stages of one pipeline step, each a free function that does one thing to q̇ and
+//! says what it did, in the manner of MoveIt Servo's `utils/common.cpp`. The order and
+//! the floating-point operations are the pipeline's contract: change them and every
+//! recorded figure changes.
+
+use nalgebra::Vector2;
+
+use super::{ControlInput, Controller, ControllerReport, Sensed, StatusCode};
+use crate::arm::ArmModel;
+use crate::geometry::ClosestPointMethod;
+
+/// What a limiting stage did to q̇: the uniform factor it scaled q̇ by (1: none) and the
+/// condition it reports, if any.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) struct Effect {
+    pub scale: f64,
+    pub status: Option<StatusCode>,
+}
+
+impl Effect {
+    const NONE: Effect = Effect {
+        scale: 1.0,
+        status: None,
+    };
+}
+
+/// The joint limits the guarding stages keep, derived from the arm once.
+#[derive(Debug, Clone, Default)]
+pub(super) struct Limits {
+    /// Each joint's velocity limit, if the velocity-limit stage is on.
+    pub velocity: Option<Vec<f64>>,
+    /// Each joint's position limits less the margin, if the position-limit stage is on.
+    pub position: Option<Vec<(f64, f64)>>,
+}
+
+/// Input the pipeline refuses: wrong sizes, NaN or infinity, a non-positive period.
+pub(super) fn check_input(
+    input: &ControlInput<'_>,
+    dof: usize,
+    qdot: &[f64],
+) -> Result<(), StatusCode> {
+    let finite2 = |v: &Vector2<f64>| v.x.is_finite() && v.y.is_finite();
+    let valid = input.q.len() == dof
+        && input.q.iter().all(|v| v.is_finite())
+        && finite2(&input.goal)
+        && input.dt.is_finite()
+        && input.dt > 0.0
+        && input.obstacles.iter().all(|o| o.is_valid())
+        && qdot.len() == dof;
+    if valid {
+        Ok(())
+    } else {
+        Err(StatusCode::InvalidInput)
+    }
+}
+
+/// What sensing found that the report and the later stages need.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) struct Sight {
+    /// End-effector distance from the goal [m].
+    pub goal_error: f64,
+    /// Smallest clearance to any obstacle (∞ without obstacles) [m].
+    pub min_clearance: f64,
+    /// The obstacle of that clearance (the first one on ties).
+    pub nearest: Option<usize>,
+    /// Whether the arm is inside some obstacle's influence region.
+    pub any_active: bool,
+}
+
+/// Senses the arm at `input.q` into `sensed` (see [`Sensed::update`]).
+pub(super) fn sense(
+    sensed: &mut Sensed,
+    arm: &ArmModel,
+    input: &ControlInput<'_>,
+    method: ClosestPointMethod,
+) -> Sight {
+    sensed.update(arm, input.q, input.goal, input.obstacles, method);
+    let mut sight = Sight {
+        goal_error: sensed.goal_error(),
+        min_clearance: f64::INFINITY,
+        nearest: None,
+        any_active: sensed.nearest_active(input.obstacles).is_some(),
+    };
+    for (k, cp) in sensed.closest.iter().enumerate() {
+        if cp.clearance < sight.min_clearance {
+            sight.min_clearance = cp.clearance;
+            sight.nearest = Some(k);
+        }
+    }
+    sight
+}
+
+/// Runs the controller into `qdot` (or holds still if `hold`). A joint the step would
+/// carry past its position limit is then locked and the controller solves again with the
+/// others (saturation in the null space, in the manner of Flacco et al. 2012), so the
+/// tasks, avoidance first of all, are kept by the joints that can still move instead of
+/// being bent by a clamp.
+pub(super) fn solve(
+    controller: &mut dyn Controller,
+    sensed: &mut Sensed,
+    input: &ControlInput<'_>,
+    hold: bool,
+    limits: &Limits,
+    qdot: &mut [f64],
+) -> ControllerReport {
+    let mut out = if hold {
+        qdot.iter_mut().for_each(|v| *v = 0.0);
+        ControllerReport {
+            avoidance_active: false,
+            sigma_min: sensed.j1_svd.sigma_min(),
+            failed: false,
+        }
+    } else {
+        controller.compute(input, sensed, qdot)
+    };
+    let Some(position) = &limits.position else {
+        return out;
+    };
+    for _ in 0..qdot.len() {
+        let newly = lock_violators(qdot, input, position, limits.velocity.as_deref(), sensed);
+        if !newly || sensed.locked.iter().all(|l| *l) {
+            break;
+        }
+        for (c, _) in sensed.locked.iter().enumerate().filter(|(_, l)| **l) {
+            sensed.j1[(0, c)] = 0.0;
+            sensed.j1[(1, c)] = 0.0;
+        }
+        sensed.j1_svd.factor(&sensed.j1);
+        out = controller.compute(input, sensed, qdot);
+        for (v, _) in qdot.iter_mut().zip(&sensed.locked).filter(|(_, l)| **l) {
+            *v = 0.0;
+        }
+    }
+    out
+}
+
+/// Locks every joint whose step would leave its position limits; true if any was newly
+/// locked. It judges the step the velocity-limit stage will let through, not the raw one:
+/// a huge q̇ that is about to be scaled down locks nothing.
+fn lock_violators(
+    qdot: &[f64],
+    input: &ControlInput<'_>,
+    position: &[(f64, f64)],
+    velocity: Option<&[f64]>,
+    sensed: &mut Sensed,
+) -> bool {
+    let scale = match velocity {
+        Some(vl) => velocity_scale(qdot, vl),
+        None => 1.0,
+    };
+    let mut newly = false;
+    for (i, (&v, (&q, &(lo, hi)))) in qdot.iter().zip(input.q.iter().zip(position)).enumerate() {
+        let (lo_rate, hi_rate) = limit_rates(q, lo, hi, input.dt);
+        let v = v * scale;
+        if !sensed.locked[i] && (v < lo_rate || v > hi_rate) {
+            sensed.locked[i] = true;
+            newly = true;
+        }
+    }
+    newly
+}
+
+/// A failed solve or a non-finite q̇ never leaves the pipeline.
+pub(super) fn guard_non_finite(out: &ControllerReport, qdot: &[f64]) -> Result<(), StatusCode> {
+    if out.failed || qdot.iter().any(|v| !v.is_finite()) {
+        Err(StatusCode::SolverFailure)
+    } else {
+        Ok(())
+    }
+}
+
+/// Never lets a step carry a joint past its (margin-reduced) limit: a joint already
+/// outside may only move back in. Reports `JointLimit` if it clamped any joint.
+pub(super) fn limit_positions(
+    qdot: &mut [f64],
+    input: &ControlInput<'_>,
+    position: Option<&[(f64, f64)]>,
+) -> Effect {
+    let Some(position) = position else {
+        return Effect::NONE;
+    };
+    let mut held = false;
+    for ((v, &q), &(lo, hi)) in qdot.iter_mut().zip(input.q).zip(position) {
+        // Both bounds include 0, so the clamp is well defined and a later uniform
+        // scaling for the velocity limits keeps it.
+        let (lo_rate, hi_rate) = limit_rates(q, lo, hi, input.dt);
+        let clamped = v.clamp(lo_rate, hi_rate);
+        if clamped != *v {
+            held = true;
+            *v = clamped;
+        }
+    }
+    Effect {
+        scale: 1.0,
+        status: held.then_some(StatusCode::JointLimit),
+    }
+}
+
+/// Scales q̇ uniformly into the velocity limits, if there are any; reports
+/// `VelocityLimited` if it scaled.
+pub(super) fn limit_velocities(qdot: &mut [f64], velocity: Option<&[f64]>) -> Effect {
+    let Some(limits) = velocity else {
+        return Effect::NONE;
+    };
+    let scale = limit_velocity(qdot, limits);
+    Effect {
+        scale,
+        status: (scale < 1.0).then_some(StatusCode::VelocityLimited),
+    }
+}
+
+/// Scales `qdot` uniformly so no joint exceeds its limit; returns the factor (≤ 1).
+///
+/// # Examples
+/// ```
+/// let mut qdot = [2.0, -0.5];
+/// let scale = arm8r::limit_velocity(&mut qdot, &[1.0, 1.0]);
+/// assert_eq!(scale, 0.5);
+/// assert_eq!(qdot, [1.0, -0.25]);
+/// ```
+pub fn limit_velocity(qdot: &mut [f64], limits: &[f64]) -> f64 {
+    let s = velocity_scale(qdot, limits);
+    if s < 1.0 {
+        qdot.iter_mut().for_each(|v| *v *= s);
+    }
+    s
+}
+
+/// The factor (≤ 1) that brings every joint of `qdot` within its limit.
+fn velocity_scale(qdot: &[f64], limits: &[f64]) -> f64 {
+    let worst = qdot
+        .iter()
+        .zip(limits)
+        .map(|(v, l)| v.abs() / l)
+        .fold(0.0, f64::max);
+    if worst > 1.0 {
+        1.0 / worst
+    } else {
+        1.0
+    }
+}
+
+/// The joint velocities that keep `q` inside `[lo, hi]` over one step: both bounds include
+/// 0, so a joint outside may only move back in.
+fn limit_rates(q: f64, lo: f64, hi: f64, dt: f64) -> (f64, f64) {
+    (((lo - q) / dt).min(0.0), ((hi - q) / dt).max(0.0))
+}
+
+/// What the status of a step is decided from.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) struct Facts {
+    /// A joint was locked or clamped at its position limit.
+    pub joint_limit: bool,
+    /// The smallest singular value the controller inverted.
+    pub sigma_min: f64,
+    /// Below it the step is near a singularity.
+    pub singular_threshold: f64,
+    /// The goal error is within ε.
+    pub at_goal: bool,
+    /// The goal lies in the arm's reach annulus.
+    pub reachable: bool,
+    /// The avoidance acted.
+    pub avoiding: bool,
+    /// The velocity-limit stage scaled q̇ down.
+    pub velocity_limited: bool,
+}
+
+/// The most important condition of a step, most important first.
+pub(super) fn classify(f: &Facts) -> StatusCode {
+    if f.joint_limit {
+        StatusCode::JointLimit
+    } else if f.sigma_min < f.singular_threshold && !f.at_goal {
+        StatusCode::NearSingularity
+    } else if !f.reachable {
+        StatusCode::UnreachableGoal
+    } else if f.avoiding {
+        StatusCode::AvoidingObstacle
+    } else if f.velocity_limited {
+        StatusCode::VelocityLimited
+    } else if f.at_goal {
+        StatusCode::GoalReached
+    } else {
+        StatusCode::Ok
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn facts() -> Facts {
+        Facts {
+            joint_limit: false,
+            sigma_min: 1.0,
+            singular_threshold: 0.05,
+            at_goal: false,
+            reachable: true,
+            avoiding: false,
+            velocity_limited: false,
+        }
+    }
+
+    #[test]
+    fn classification_keeps_its_priority_order() {
+        let all = Facts {
+            joint_limit: true,
+            sigma_min: 0.0,
+            at_goal: false,
+            reachable: false,
+            avoiding: true,
+            velocity_limited: true,
+            ..facts()
+        };
+        assert_eq!(classify(&all), StatusCode::JointLimit);
+        let f = Facts {
+            joint_limit: false,
+            ..all
+        };
+        assert_eq!(classify(&f), StatusCode::NearSingularity);
+        // At the goal a small σ is no news.
+        let f = Facts { at_goal: true, ..f };
+        assert_eq!(classify(&f), StatusCode::UnreachableGoal);
+        let f = Facts {
+            reachable: true,
+            ..f
+        };
+        assert_eq!(classify(&f), StatusCode::AvoidingObstacle);
+        let f = Facts {
+            avoiding: false,
+            ..f
+        };
+        assert_eq!(classify(&f), StatusCode::VelocityLimited);
+        let f = Facts {
+            velocity_limited: false,
+            ..f
+        };
+        assert_eq!(classify(&f), StatusCode::GoalReached);
+        assert_eq!(classify(&facts()), StatusCode::Ok);
+    }
+
+    #[test]
+    fn position_stage_clamps_only_what_would_leave_the_limits() {
+        let input = ControlInput {
+            q: &[0.9, 0.0],
+            goal: Vector2::zeros(),
+            obstacles: &[],
+            dt: 0.5,
+        };
+        let limits = [(-1.0, 1.0), (-1.0, 1.0)];
+        let mut qdot = [1.0, -1.0];
+        let e = limit_positions(&mut qdot, &input, Some(&limits));
+        assert_eq!(e.status, Some(StatusCode::JointLimit));
+        assert!((qdot[0] - 0.2).abs() < 1e-12, "{qdot:?}");
+        assert_eq!(qdot[1], -1.0);
+        let mut free = [0.1, -0.1];
+        assert_eq!(
+            limit_positions(&mut free, &input, Some(&limits)),
+            Effect::NONE
+        );
+        assert_eq!(limit_positions(&mut qdot, &input, None), Effect::NONE);
+    }
+
+    #[test]
+    fn velocity_stage_reports_its_scale() {
+        let mut qdot = [3.0, 0.0];
+        let e = limit_velocities(&mut qdot, Some(&[1.5, 1.5]));
+        assert_eq!(e.scale, 0.5);
+        assert_eq!(e.status, Some(StatusCode::VelocityLimited));
+        assert_eq!(qdot, [1.5, 0.0]);
+        assert_eq!(limit_velocities(&mut qdot, None), Effect::NONE);
+    }
+
+    #[test]
+    fn bad_input_and_non_finite_output_halt() {
+        let ok = ControlInput {
+            q: &[0.0, 0.0],
+            goal: Vector2::zeros(),
+            obstacles: &[],
+            dt: 0.1,
+        };
+        assert_eq!(check_input(&ok, 2, &[0.0; 2]), Ok(()));
+        assert_eq!(
+            check_input(&ok, 2, &[0.0; 3]),
+            Err(StatusCode::InvalidInput)
+        );
+        let nan = ControlInput { dt: f64::NAN, ..ok };
+        assert_eq!(
+            check_input(&nan, 2, &[0.0; 2]),
+            Err(StatusCode::InvalidInput)
+        );
+        let report = ControllerReport {
+            avoidance_active: false,
+            sigma_min: 1.0,
+            failed: false,
+        };
+        assert_eq!(guard_non_finite(&report, &[0.0, 1.0]), Ok(()));
+        assert_eq!(
+            guard_non_finite(&report, &[0.0, f64::INFINITY]),
+            Err(StatusCode::SolverFailure)
+        );
+        let failed = ControllerReport {
+            failed: true,
+            ..report
+        };
+        assert_eq!(
+            guard_non_finite(&failed, &[0.0, 0.0]),
+            Err(StatusCode::SolverFailure)
+        );
+    }
+}
