@@ -99,6 +99,13 @@ fn trial(
 
 /// Table 2 (TPRR). Blank cells repeat trial 1; trials 5 and 6 set α1 to 0.5 and 10 with α2 = 1,
 /// as the paper's discussion says.
+///
+/// # Examples
+/// ```
+/// let t = arm8r::study::table2();
+/// assert_eq!(t.len(), 6);
+/// assert_eq!((t[0].paper.steps, t[0].paper.converged), (Some(145), true));
+/// ```
 pub fn table2() -> Vec<Trial> {
     // α1 is a constant, or None for the table's ‖x2 − x_obs‖.
     let t = |n, tuning, eps: f64, a1: Option<f64>, a2: f64, paper| {
@@ -169,6 +176,13 @@ pub fn table2() -> Vec<Trial> {
 }
 
 /// Table 3 (APF). Blank cells repeat trial 1; trial 6 is η = 10.
+///
+/// # Examples
+/// ```
+/// let t = arm8r::study::table3();
+/// assert_eq!(t.len(), 8);
+/// assert!(t.iter().filter(|t| !t.paper.converged).count() == 4);
+/// ```
 pub fn table3() -> Vec<Trial> {
     let t = |n, eps: f64, zeta: f64, eta: f64, alpha: f64, paper| {
         trial(

@@ -68,6 +68,12 @@ impl Default for CompareOptions {
 }
 
 /// The arm of the comparison: 8 joints, 1 m links, 1.5 rad/s, ±π.
+///
+/// # Examples
+/// ```
+/// let arm = arm8r::compare::compare_arm();
+/// assert_eq!((arm.dof(), arm.reach()), (8, 8.0));
+/// ```
 pub fn compare_arm() -> ArmModel {
     ArmModel::uniform(8, 1.0, 1.5).expect("valid arm")
 }
@@ -121,6 +127,16 @@ pub struct CompareReport {
 
 /// Runs every controller of `opts` on every scene, in parallel over the scenes;
 /// `on_scene` is called once per finished scene (for a progress bar).
+///
+/// # Examples
+/// ```
+/// use arm8r::compare::{compare, CompareOptions};
+/// use arm8r::ControllerKind;
+/// let opts = CompareOptions { scenes: 2, controllers: vec![ControllerKind::Qp], ..Default::default() };
+/// let report = compare(&opts, &|| {}).unwrap();
+/// assert_eq!(report.controllers[0].controller, "qp");
+/// assert_eq!(report.runs.len(), 2);
+/// ```
 pub fn compare(
     opts: &CompareOptions,
     on_scene: &(dyn Fn() + Sync),

@@ -101,6 +101,13 @@ impl Params {
     }
 
     /// The current value of `name`.
+    ///
+    /// # Examples
+    /// ```
+    /// use arm8r::{ParamValue, Params};
+    /// assert_eq!(Params::new().get("max_steps"), Some(&ParamValue::Integer(5000)));
+    /// assert_eq!(Params::new().get("nope"), None);
+    /// ```
     pub fn get(&self, name: &str) -> Option<&ParamValue> {
         self.values.get(name)
     }
@@ -184,6 +191,15 @@ impl Params {
     }
 
     /// Reads a ROS 2 parameter file from disk on top of the defaults.
+    ///
+    /// # Examples
+    /// ```
+    /// let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("config/seed_apf.yaml");
+    /// let p = arm8r::Params::from_yaml_file(&path).unwrap();
+    /// assert_eq!(p.settings().pipeline.controller.kind(), arm8r::ControllerKind::Apf);
+    /// let e = arm8r::Params::from_yaml_file("no/such.yaml".as_ref()).unwrap_err();
+    /// assert!(e.to_string().contains("no/such.yaml"));
+    /// ```
     pub fn from_yaml_file(path: &Path) -> Result<Self, Error> {
         let shown = path.display().to_string();
         let text = std::fs::read_to_string(path).map_err(|e| Error::file(&shown, e))?;
@@ -191,6 +207,15 @@ impl Params {
     }
 
     /// Applies a ROS 2 parameter file's values on top of the current ones: all or none.
+    ///
+    /// # Examples
+    /// ```
+    /// let mut p = arm8r::Params::node_default();
+    /// let e = p.merge_yaml_str("/**:\n  ros__parameters:\n    dt: -1.0\n", "mine.yaml");
+    /// assert!(e.unwrap_err().to_string().starts_with("mine.yaml: parameter 'dt'"));
+    /// p.merge_yaml_str("/**:\n  ros__parameters:\n    dt: 0.1\n", "mine.yaml").unwrap();
+    /// assert_eq!(p.settings().dt, 0.1);
+    /// ```
     pub fn merge_yaml_str(&mut self, text: &str, source: &str) -> Result<(), Error> {
         let flat = yaml::parameters(text, source)?;
         self.set_many(flat).map_err(|e| e.in_file(source))

@@ -121,11 +121,37 @@ impl Pipeline {
     }
 
     /// Turns holding at the goal on or off (see [`PipelineConfig::hold_at_goal`]).
+    ///
+    /// # Examples
+    /// ```
+    /// use arm8r::{ArmModel, ControlInput, Obstacle, Params, Pipeline, StatusCode};
+    /// let arm = ArmModel::uniform(2, 1.0, 1.5).unwrap();
+    /// let p = Params::new();
+    /// let mut pipeline = Pipeline::new(&arm, &p.settings().pipeline).unwrap();
+    /// pipeline.set_hold_at_goal(true);
+    /// // The tool of the stretched arm is at (2, 0), the goal too.
+    /// let input = ControlInput { q: &[0.0, 0.0], goal: [2.0, 0.0].into(), obstacles: &[], dt: 0.1 };
+    /// let mut qdot = [1.0, 1.0];
+    /// let report = pipeline.step(&input, &mut qdot);
+    /// assert_eq!(report.status, StatusCode::GoalReached);
+    /// assert_eq!(qdot, [0.0, 0.0]);
+    /// ```
     pub fn set_hold_at_goal(&mut self, on: bool) {
         self.hold_at_goal = on;
     }
 
     /// The running controller.
+    ///
+    /// # Examples
+    /// ```
+    /// use arm8r::{ArmModel, ControllerKind, ParamValue, Params, Pipeline};
+    /// let mut p = Params::new();
+    /// p.set("controller", ParamValue::String("apf".into())).unwrap();
+    /// let arm = ArmModel::uniform(8, 1.0, 1.5).unwrap();
+    /// let pipeline = Pipeline::new(&arm, &p.settings().pipeline).unwrap();
+    /// assert_eq!(pipeline.controller(), ControllerKind::Apf);
+    /// assert_eq!(pipeline.controller_name(), "apf");
+    /// ```
     pub fn controller(&self) -> ControllerKind {
         self.kind
     }
@@ -136,6 +162,18 @@ impl Pipeline {
     }
 
     /// Closest point of the arm to each obstacle at the last step, in input order.
+    ///
+    /// # Examples
+    /// ```
+    /// use arm8r::{ArmModel, ControlInput, Obstacle, Params, Pipeline};
+    /// let arm = ArmModel::uniform(2, 1.0, 1.5).unwrap();
+    /// let mut pipeline = Pipeline::new(&arm, &Params::new().settings().pipeline).unwrap();
+    /// let obstacles = [Obstacle::point(1.0, 0.5, 0.3)];
+    /// let input = ControlInput { q: &[0.0, 0.0], goal: [0.0, 2.0].into(), obstacles: &obstacles, dt: 0.1 };
+    /// pipeline.step(&input, &mut [0.0; 2]);
+    /// let cp = pipeline.closest_points()[0];
+    /// assert!((cp.clearance - 0.5).abs() < 1e-12);
+    /// ```
     pub fn closest_points(&self) -> &[ClosestPoint] {
         &self.sensed.closest
     }

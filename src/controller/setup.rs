@@ -108,6 +108,14 @@ pub enum ControllerConfig {
 
 impl ControllerConfig {
     /// Which controller this configures.
+    ///
+    /// # Examples
+    /// ```
+    /// use arm8r::{ControllerConfig, ControllerKind, SrConfig, TprrConfig};
+    /// let sr = SrConfig { sigma_threshold: 0.05, lambda_max: 0.05, critical_clearance: 0.1 };
+    /// let c = ControllerConfig::TprrSr(TprrConfig::default(), sr);
+    /// assert_eq!(c.kind(), ControllerKind::TprrSr);
+    /// ```
     pub fn kind(&self) -> ControllerKind {
         match self {
             Self::Tprr(_) => ControllerKind::Tprr,
@@ -119,6 +127,15 @@ impl ControllerConfig {
 }
 
 /// Where each joint's velocity limit comes from.
+///
+/// # Examples
+/// ```
+/// use arm8r::{ParamValue, Params, VelocityLimits};
+/// let mut p = Params::new();
+/// assert_eq!(p.settings().pipeline.velocity_limits, VelocityLimits::Arm);
+/// p.set("velocity_limit", ParamValue::Double(0.5)).unwrap();
+/// assert_eq!(p.settings().pipeline.velocity_limits, VelocityLimits::Uniform(0.5));
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum VelocityLimits {
     /// No velocity-limit stage.

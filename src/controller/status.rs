@@ -2,6 +2,15 @@
 //! programs and a sentence for people.
 
 /// The most important condition of a control step.
+///
+/// # Examples
+/// ```
+/// use arm8r::StatusCode;
+/// let s = StatusCode::VelocityLimited;
+/// assert_eq!((s.code(), s.level()), (6, 1));
+/// assert_eq!(s.text(), "slowed to respect joint velocity limits");
+/// assert_eq!(StatusCode::SolverFailure.level(), 2);
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum StatusCode {
     /// Moving toward the goal, nothing in the way.
@@ -73,6 +82,19 @@ impl StatusCode {
 }
 
 /// What one pipeline step did.
+///
+/// # Examples
+/// ```
+/// use arm8r::{ArmModel, ControlInput, Params, Pipeline, StatusCode};
+/// let arm = ArmModel::uniform(8, 1.0, 1.5).unwrap();
+/// let s = Params::new().settings().clone();
+/// let mut pipeline = Pipeline::new(&arm, &s.pipeline).unwrap();
+/// let mut qdot = vec![0.0; 8];
+/// let input = ControlInput { q: &s.initial_positions, goal: s.goal, obstacles: &s.obstacles, dt: 1.0 };
+/// let report = pipeline.step(&input, &mut qdot);
+/// assert!(report.goal_error.is_finite() && report.velocity_scale <= 1.0);
+/// assert_eq!(report.nearest_obstacle, Some(0));
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StepReport {
     /// End-effector distance from the goal before the step [m].
@@ -94,6 +116,13 @@ pub struct StepReport {
 
 impl StepReport {
     /// A report before anything is known: no goal error (NaN), no obstacle, at rest.
+    ///
+    /// # Examples
+    /// ```
+    /// let r = arm8r::StepReport::unknown();
+    /// assert!(r.goal_error.is_nan() && r.min_clearance.is_infinite());
+    /// assert_eq!(r.status, arm8r::StatusCode::Ok);
+    /// ```
     pub fn unknown() -> Self {
         Self {
             goal_error: f64::NAN,
