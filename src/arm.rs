@@ -1,7 +1,8 @@
 //! The planar serial arm: link lengths, joint names and limits.
 //!
-//! This is plain data. It is built from a URDF (see [`crate::load_urdf`]) or directly
-//! with [`ArmModel::uniform`] for tests and the study's arm.
+//! This is plain data. It is built from a URDF (see [`crate::load_urdf`]), is the built-in
+//! default arm ([`ArmModel::default_arm`], the committed `urdf/arm8r.urdf`), or is made
+//! directly with [`ArmModel::uniform`] / [`ArmModel::new`].
 
 use crate::error::Error;
 
@@ -45,6 +46,20 @@ pub struct ArmModel {
 }
 
 impl ArmModel {
+    /// The default arm: the committed `urdf/arm8r.urdf` ([`crate::DEFAULT_URDF`], built in),
+    /// 8 joints, 1 m links, ±π, 1.5 rad/s. The simulator, the comparison and the tests use
+    /// it; the node reads whatever its `urdf` parameter names.
+    ///
+    /// # Examples
+    /// ```
+    /// let arm = arm8r::ArmModel::default_arm();
+    /// assert_eq!(arm, arm8r::ArmModel::uniform(8, 1.0, 1.5).unwrap());
+    /// ```
+    pub fn default_arm() -> Self {
+        crate::urdf::parse_urdf(crate::urdf::DEFAULT_URDF, crate::urdf::DEFAULT_URDF_PATH)
+            .expect("the committed urdf/arm8r.urdf is a valid arm (tests/urdf.rs checks it)")
+    }
+
     /// An arm of `dof` joints with links of equal `length` and the given velocity limit.
     ///
     /// # Examples

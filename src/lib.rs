@@ -3,11 +3,14 @@
 //! Drives a kinematically redundant planar arm (8 revolute joints by default) to a goal
 //! while keeping every link away from obstacles, as a ROS 2 node.
 //!
-//! The math core (arm model, kinematics, geometry, controllers, simulation) is pure Rust
-//! over plain data with no ROS or tokio dependency; the `node` module is the thin ROS 2
-//! shell around it.
+//! The math core (arm model, URDF, kinematics, geometry, controllers, configuration,
+//! simulation, obstacle tracking, SVG pictures) is pure Rust over plain data with no ROS or
+//! tokio dependency and builds with `--no-default-features`. The `node` feature adds the
+//! thin ROS 2 shell around it ([`node`]); the `cli` feature adds what the `arm8r` command
+//! needs besides (the parallel comparison runner [`compare`], GIF output).
 
 mod arm;
+#[cfg(feature = "cli")]
 pub mod compare;
 mod config;
 mod controller;
@@ -15,10 +18,12 @@ mod error;
 mod geometry;
 mod kinematics;
 mod linalg;
+#[cfg(feature = "node")]
 pub mod node;
 mod render;
 mod sim;
 pub mod study;
+mod tracking;
 mod urdf;
 mod xml;
 
@@ -35,6 +40,13 @@ pub use error::Error;
 pub use geometry::{closest_point, min_clearance, ClosestPoint, ClosestPointMethod, Obstacle};
 pub use kinematics::{forward_kinematics, point_jacobian, tool_jacobian, ArmPose};
 pub use linalg::{svd2, Damping, RowSvd};
-pub use render::{svg_string, write_gif, write_svg, RunPicture};
-pub use sim::{simulate, Scenario, SimOptions, SimRun, SimSummary, StepRecord};
-pub use urdf::{generate_urdf, load_urdf, parse_urdf};
+#[cfg(feature = "cli")]
+pub use render::write_gif;
+pub use render::{svg_string, write_svg, RunPicture};
+pub use sim::{integrate, simulate, Scenario, SimOptions, SimRun, SimSummary, StepRecord};
+pub use tracking::{
+    estimate_velocity, ObstacleSet, TrackedObstacle, CONFIG_NS, MAX_OBSTACLES, POINT_NS,
+};
+pub use urdf::{
+    generate_urdf, load_urdf, parse_urdf, resolve_urdf, UrdfSource, DEFAULT_URDF, DEFAULT_URDF_PATH,
+};

@@ -1,11 +1,12 @@
-//! Kinematic simulation: q ← q + q̇·dt, as the study's driver.m runs it.
+//! Kinematic simulation: q ← q + q̇·dt, as the study's driver.m runs it. [`integrate`] is
+//! the one joint integrator, used by [`simulate`] and by the node's sim mode.
 
 use std::time::Instant;
 
 use nalgebra::Vector2;
 use serde::Serialize;
 
-use crate::arm::ArmModel;
+use crate::arm::{ArmModel, JointLimits};
 use crate::config::Settings;
 use crate::controller::{ControlInput, Pipeline};
 use crate::error::Error;
@@ -92,6 +93,9 @@ pub struct SimOptions {
     pub max_steps: usize,
     /// Keep every configuration and a row per step.
     pub record: bool,
+    /// Clamp q to the URDF position limits after each step (see [`integrate`]): set when
+    /// the pipeline's position-limit stage is on.
+    pub clamp_to_limits: bool,
 }
 
 impl SimOptions {
@@ -102,6 +106,41 @@ impl SimOptions {
             eps: s.eps,
             max_steps: s.max_steps,
             record,
+            clamp_to_limits: s.position_limits,
+        }
+    }
+}
+
+/// One integration step: q ← q + q̇·dt, then, when `limits` is given, each joint clamped
+/// into its URDF position limits.
+///
+/// Pass the limits exactly when the pipeline's position-limit stage is on: that stage
+/// already keeps every step inside the limits less a margin, so the clamp only removes
+/// rounding and can never bend a step; with the stage off (the study's presets) q runs
+/// free, as the study's driver lets it.
+///
+/// # Examples
+/// ```
+/// use arm8r::{integrate, ArmModel};
+/// let arm = ArmModel::uniform(2, 1.0, 1.5).unwrap(); // limits ±π
+/// let mut q = [3.0, 0.0];
+/// integrate(&mut q, &[1.0, 0.5], 0.5, Some(&arm.limits));
+/// assert_eq!(q, [std::f64::consts::PI, 0.25]);
+/// let mut q = [3.0, 0.0];
+/// integrate(&mut q, &[1.0, 0.5], 0.5, None);
+/// assert_eq!(q, [3.5, 0.25]);
+/// ```
+pub fn integrate(q: &mut [f64], qdot: &[f64], dt: f64, limits: Option<&[JointLimits]>) {
+    match limits {
+        Some(limits) => {
+            for ((q, v), lim) in q.iter_mut().zip(qdot).zip(limits) {
+                *q = (*q + v * dt).clamp(lim.lower, lim.upper);
+            }
+        }
+        None => {
+            for (q, v) in q.iter_mut().zip(qdot) {
+                *q += v * dt;
+            }
         }
     }
 }
@@ -203,6 +242,7 @@ pub fn simulate(
     let mut step_time = 0.0;
     let mut obstacles = scenario.obstacles.clone();
     let moving = obstacles.iter().any(|o| o.velocity != Vector2::zeros());
+    let limits = opts.clamp_to_limits.then_some(&arm.limits[..]);
     while steps < opts.max_steps {
         let input = ControlInput {
             q: &q,
@@ -235,13 +275,13 @@ pub fn simulate(
             });
         }
         let mut norm2 = 0.0;
-        for (qi, v) in q.iter_mut().zip(&qdot) {
+        for v in &qdot {
             let dq = v * opts.dt;
-            *qi += dq;
             norm2 += dq * dq;
             max_joint_step = max_joint_step.max(dq.abs());
         }
         max_dq_norm = max_dq_norm.max(norm2.sqrt());
+        integrate(&mut q, &qdot, opts.dt, limits);
         if moving {
             for o in &mut obstacles {
                 o.center += o.velocity * opts.dt;
@@ -304,6 +344,7 @@ mod tests {
             eps: 0.01,
             max_steps: 10,
             record: false,
+            clamp_to_limits: false,
         };
         let run = simulate(&arm, &mut pipeline, &scenario, opts);
         assert_eq!(run.summary.steps, 1);

@@ -1,4 +1,5 @@
-//! The one XML text escaper, shared by the URDF writer and the SVG pictures.
+//! XML text rules in one place: the escaper of the hand-written SVG pictures, and the
+//! character filter the URDF writer applies before urdf-rs escapes the rest.
 
 use std::borrow::Cow;
 
@@ -26,9 +27,32 @@ pub(crate) fn escape(s: &str) -> Cow<'_, str> {
     Cow::Owned(out)
 }
 
+/// Turns control characters (which XML 1.0 text cannot hold, and which attribute values
+/// would turn into spaces anyway) into spaces; borrows when there is nothing to change.
+pub(crate) fn printable(s: &str) -> Cow<'_, str> {
+    if s.chars().any(char::is_control) {
+        Cow::Owned(
+            s.chars()
+                .map(|c| if c.is_control() { ' ' } else { c })
+                .collect(),
+        )
+    } else {
+        Cow::Borrowed(s)
+    }
+}
+
 #[cfg(test)]
 mod tests {
-    use super::escape;
+    use super::{escape, printable};
+
+    #[test]
+    fn printable_replaces_only_control_characters() {
+        assert!(matches!(
+            printable("a<b"),
+            std::borrow::Cow::Borrowed("a<b")
+        ));
+        assert_eq!(printable("a\u{7}b\tc\n"), "a b c ");
+    }
 
     #[test]
     fn escapes_specials_and_control_characters() {

@@ -165,3 +165,36 @@ fn reproduce_prints_both_tables_with_the_papers_figures() {
     // The paper's figures are printed beside ours (e.g. Table 3 trial 1's 258 steps).
     assert!(s.contains("258 |"), "{s}");
 }
+
+#[test]
+fn the_default_arm_is_built_in_and_other_urdfs_must_exist() {
+    // From a directory without urdf/arm8r.urdf the default arm still loads (built in).
+    let elsewhere = tmp("cwd");
+    std::fs::create_dir_all(&elsewhere).unwrap();
+    let run = |args: &[&str]| {
+        Command::new(env!("CARGO_BIN_EXE_arm8r"))
+            .args(args)
+            .current_dir(&elsewhere)
+            .output()
+            .expect("arm8r runs")
+    };
+    let out = run(&["simulate", "--max-steps", "5"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let missing = elsewhere.join("other.yaml");
+    std::fs::write(
+        &missing,
+        "arm8r:\n  ros__parameters:\n    urdf: urdf/other.urdf\n",
+    )
+    .unwrap();
+    let out = run(&["simulate", "--config", missing.to_str().unwrap()]);
+    let err = String::from_utf8(out.stderr).unwrap();
+    assert!(!out.status.success(), "{err}");
+    assert!(
+        err.contains("parameter 'urdf'") && err.contains("urdf/other.urdf"),
+        "{err}"
+    );
+}

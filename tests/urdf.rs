@@ -259,9 +259,16 @@ fn rejects_too_few_joints_and_a_missing_tool_joint() {
             "link 'l1'",
         ],
     );
-    let text = three();
-    let text =
-        text[..text.find("\n  <joint name=\"tool0_joint\"").unwrap()].to_owned() + "\n</robot>\n";
+    // Without the tool joint (and the tool link it led to).
+    let mut text = three();
+    for (start, end) in [
+        (r#"<joint name="tool0_joint""#, "</joint>"),
+        (r#"<link name="tool0""#, "</link>"),
+    ] {
+        let from = text.find(start).unwrap();
+        let to = from + text[from..].find(end).unwrap() + end.len();
+        text.replace_range(from..to, "");
+    }
     rejects(&text, &["'joint3'", "no fixed tool joint", "'link3'"]);
 }
 

@@ -4,15 +4,11 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use arm8r::{
-    load_urdf, parse_urdf, simulate, write_gif, write_svg, ArmModel, Error, ParamValue, Params,
-    Pipeline, RunPicture, Scenario, SimOptions, SimRun,
+    resolve_urdf, simulate, write_gif, write_svg, ArmModel, Error, ParamValue, Params, Pipeline,
+    RunPicture, Scenario, SimOptions, SimRun,
 };
 
 use super::{parse_list, List};
-
-/// The committed default URDF, used when `urdf/arm8r.urdf` is not found from the working
-/// directory (so the command works from anywhere).
-const DEFAULT_URDF: &str = include_str!("../../urdf/arm8r.urdf");
 
 #[derive(clap::Args, Debug)]
 pub struct SimulateArgs {
@@ -51,16 +47,9 @@ pub struct SimulateArgs {
     gif: Option<PathBuf>,
 }
 
-/// Loads the URDF a parameter table names, falling back to the embedded default arm.
+/// The arm of the URDF a parameter table names (see [`resolve_urdf`]).
 pub fn arm_for(params: &Params) -> Result<ArmModel, Error> {
-    let path = &params.settings().node.urdf;
-    if Path::new(path).exists() {
-        load_urdf(path)
-    } else if path == "urdf/arm8r.urdf" {
-        parse_urdf(DEFAULT_URDF, "urdf/arm8r.urdf (embedded)")
-    } else {
-        Err(Error::file(path, "URDF file not found"))
-    }
+    resolve_urdf(&params.settings().node.urdf)?.arm()
 }
 
 fn overrides(a: &SimulateArgs) -> Vec<(String, ParamValue)> {

@@ -110,9 +110,9 @@ impl Default for CompareOptions {
     }
 }
 
-/// The arm of the comparison: 8 joints, 1 m links, 1.5 rad/s, ±π.
+/// The arm of the comparison: the default arm (8 joints, 1 m links, 1.5 rad/s, ±π).
 pub fn compare_arm() -> ArmModel {
-    ArmModel::uniform(8, 1.0, 1.5).expect("valid arm")
+    ArmModel::default_arm()
 }
 
 /// The comparison's parameter table for `controller`.

@@ -6,12 +6,19 @@ use std::time::{Duration, Instant};
 
 use nalgebra::Vector2;
 
-use super::inputs::ObstacleSet;
-use super::shared::Shared;
+use super::shared::{Reconfigure, Shared};
 use crate::{
-    forward_kinematics, ArmModel, ArmPose, ControlInput, Error, Mode, Obstacle, Params, Pipeline,
-    Settings, StatusCode, StepReport,
+    forward_kinematics, integrate, ArmModel, ArmPose, ClosestPoint, ControlInput, Error, Mode,
+    Obstacle, ObstacleSet, Params, Pipeline, Settings, StatusCode, StepReport,
 };
+
+/// The node's pipeline for `settings`: the simulator's, holding the arm still at the goal
+/// (the node runs on after reaching it; the simulator stops).
+pub fn build_pipeline(arm: &ArmModel, settings: &Settings) -> Result<Pipeline, Error> {
+    let mut pipeline = Pipeline::new(arm, settings)?;
+    pipeline.set_hold_at_goal(true);
+    Ok(pipeline)
+}
 
 /// The control loop's state between ticks.
 pub struct ControlLoop {
@@ -29,7 +36,6 @@ pub struct ControlLoop {
     pub obstacles: Vec<(i32, Obstacle)>,
     obstacle_list: Vec<Obstacle>,
     pub report: StepReport,
-    params_generation: u64,
     goal_generation: u64,
     obstacles_generation: u64,
     influence: f64,
@@ -54,8 +60,7 @@ impl ControlLoop {
                 ),
             ));
         }
-        let mut pipeline = Pipeline::new(&arm, &settings)?;
-        pipeline.set_hold_at_goal(true);
+        let pipeline = build_pipeline(&arm, &settings)?;
         let mut pose = ArmPose::new(n);
         forward_kinematics(&arm, &settings.initial_positions, &mut pose);
         Ok(Self {
@@ -66,7 +71,6 @@ impl ControlLoop {
             obstacles: Vec::new(),
             obstacle_list: Vec::new(),
             report: StepReport::unknown(),
-            params_generation: 0,
             goal_generation: 0,
             obstacles_generation: u64::MAX,
             influence: settings.influence_radius,
@@ -90,50 +94,24 @@ impl ControlLoop {
     }
 
     /// The closest points of the last step, one per obstacle.
-    pub fn closest_points(&self) -> &[crate::ClosestPoint] {
+    pub fn closest_points(&self) -> &[ClosestPoint] {
         self.pipeline.closest_points()
     }
 
-    /// Copies the inputs in force, rebuilding the pipeline if parameters changed.
-    /// Returns the external state's positions and age, if any.
+    /// Copies the inputs in force and takes a pending parameter change. Returns the
+    /// external state's age, if any. Holds the lock only to copy and swap.
     fn sync(&mut self, shared: &Mutex<Shared>, now: Instant) -> Option<Duration> {
         let mut s = shared.lock().expect("shared state");
-        self.rate_changed = false;
-        if s.params_generation != self.params_generation {
-            self.params_generation = s.params_generation;
-            let new = s.params.settings().clone();
-            match Pipeline::new(&self.arm, &new) {
-                Ok(mut p) => {
-                    p.set_hold_at_goal(true);
-                    if new.goal != self.settings.goal {
-                        s.goal = new.goal;
-                        s.goal_generation += 1;
-                    }
-                    if new.obstacles != self.settings.obstacles {
-                        s.obstacles.set_config(&new.obstacles);
-                    }
-                    self.rate_changed = new.node.rate_hz != self.settings.node.rate_hz;
-                    if p.controller_name() != self.pipeline.controller_name() {
-                        tracing::info!(
-                            "controller switched from {} to {} at the current pose",
-                            self.pipeline.controller_name(),
-                            p.controller_name()
-                        );
-                    }
-                    self.pipeline = p;
-                    self.settings = new;
-                }
-                Err(e) => tracing::warn!("parameters not applied: {e}"),
-            }
-        }
+        let pending = s.pending.take();
+        let old = pending.map(|r| self.reconfigure(*r));
         if s.goal_generation != self.goal_generation {
             self.goal_generation = s.goal_generation;
             self.goal = s.goal;
         }
-        if s.obstacles.generation != self.obstacles_generation
+        if s.obstacles.generation() != self.obstacles_generation
             || self.influence != self.settings.influence_radius
         {
-            self.obstacles_generation = s.obstacles.generation;
+            self.obstacles_generation = s.obstacles.generation();
             self.influence = self.settings.influence_radius;
             materialize(
                 &s.obstacles,
@@ -143,17 +121,35 @@ impl ControlLoop {
             );
         }
         self.rejected_inputs = s.rejected_inputs;
-        match &s.joint_state {
+        let age = match &s.joint_state {
             Some((q, at)) if self.settings.node.mode == Mode::External => {
                 self.q.copy_from_slice(q);
                 Some(now.saturating_duration_since(*at))
             }
             _ => None,
+        };
+        drop(s);
+        drop(old); // the replaced pipeline is freed outside the lock
+        age
+    }
+
+    /// Swaps in a new pipeline and its settings at the current pose; returns the old pipeline.
+    fn reconfigure(&mut self, r: Reconfigure) -> Pipeline {
+        self.rate_changed = r.settings.node.rate_hz != self.settings.node.rate_hz;
+        if r.pipeline.controller_name() != self.pipeline.controller_name() {
+            tracing::info!(
+                "controller switched from {} to {} at the current pose",
+                self.pipeline.controller_name(),
+                r.pipeline.controller_name()
+            );
         }
+        self.settings = r.settings;
+        std::mem::replace(&mut self.pipeline, r.pipeline)
     }
 
     /// One tick at `now`.
     pub fn tick(&mut self, shared: &Mutex<Shared>, now: Instant) {
+        self.rate_changed = false;
         let state_age = self.sync(shared, now);
         let dt = 1.0 / self.settings.node.rate_hz;
         let external = self.settings.node.mode == Mode::External;
@@ -185,9 +181,11 @@ impl ControlLoop {
             self.report.status = StatusCode::SolverFailure;
         }
         if !external {
-            for ((q, v), lim) in self.q.iter_mut().zip(&self.qdot).zip(&self.arm.limits) {
-                *q = (*q + v * dt).clamp(lim.lower, lim.upper);
-            }
+            let limits = self
+                .settings
+                .position_limits
+                .then_some(&self.arm.limits[..]);
+            integrate(&mut self.q, &self.qdot, dt, limits);
         }
     }
 }
@@ -202,3 +200,6 @@ fn materialize(
     list.clear();
     list.extend(with_slots.iter().map(|(_, o)| *o));
 }
+
+#[cfg(test)]
+mod tests;

@@ -1,4 +1,5 @@
-//! The ROS 2 node: a thin shell around the core's [`Pipeline`].
+//! The ROS 2 node: a thin shell around the core's [`Pipeline`](crate::Pipeline) and
+//! [`ObstacleSet`](crate::ObstacleSet): messages in and out, DDS, timing.
 //!
 //! One tokio runtime; the ros2-client spinner (parameter services, graph), one task per
 //! subscription, and the fixed-rate control loop in the main task. Inputs land in a small
@@ -8,13 +9,10 @@
 //! full send window or a full channel drops that one sample (counted in `/diagnostics` as
 //! `publish_dropped`) instead of blocking the loop.
 //!
-//! The loop's interval uses `MissedTickBehavior::Burst`, bounded: a tick that is late
-//! (tokio's timer has a 1 ms grain, and this VM stalls the whole guest for up to ~70 ms a
-//! few times a minute) is caught up at once, so the average rate is exactly `rate_hz` and
-//! sim time keeps pace with the wall clock; a loop more than 100 ms behind (a real stall)
-//! gives those ticks up (`missed_ticks` in `/diagnostics`) and restarts its grid, so a
-//! stall never turns into a long burst of commands. Measured: Skip loses ~8 % of the ticks
-//! at 1 kHz here (see README.md, "The loop and its timing").
+//! The loop's interval catches late ticks up (bounded), so the average rate is exactly
+//! `rate_hz` and sim time keeps pace with the wall clock; a loop far behind gives those
+//! ticks up (`missed_ticks` in `/diagnostics`) rather than bursting. Why, and the figures
+//! behind it: docs/node-timing.md.
 
 pub mod diagnostics;
 pub mod inputs;
@@ -27,7 +25,7 @@ pub mod shared;
 mod control;
 mod ros;
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use crate::{Error, Params};
 
@@ -76,20 +74,4 @@ fn init_tracing() {
         .with_ansi(std::io::stderr().is_terminal())
         .with_writer(std::io::stderr)
         .try_init();
-}
-
-/// Finds the URDF: `path` as given, or, if relative and missing, relative to the crate's
-/// source directory (so the default works from any working directory of a dev build).
-pub fn resolve_urdf(path: &str) -> Result<PathBuf, Error> {
-    let p = Path::new(path);
-    if p.exists() {
-        return Ok(p.to_path_buf());
-    }
-    if p.is_relative() {
-        let q = Path::new(env!("CARGO_MANIFEST_DIR")).join(p);
-        if q.exists() {
-            return Ok(q);
-        }
-    }
-    Err(Error::config("urdf", format!("file '{path}' not found")))
 }

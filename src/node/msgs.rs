@@ -4,26 +4,23 @@
 //! with exactly the types of the Jazzy `.msg` definition (checked against rclpy's
 //! `get_fields_and_field_types()`). Do not reorder.
 
+use std::time::SystemTime;
+
 use serde::{Deserialize, Serialize};
 
-/// builtin_interfaces/msg/Time.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
-pub struct Time {
-    pub sec: i32,
-    pub nanosec: u32,
+/// builtin_interfaces/msg/Time: ros2-client's, which counts nanoseconds in an `i64` and
+/// saturates (instead of wrapping) the wire's `int32` seconds after 2038.
+pub use ros2_client::builtin_interfaces::Time;
+
+/// The stamp of wall-clock time `at` (ROS time without a simulated clock); the epoch for a
+/// time out of range (more than ~292 years from 1970).
+pub fn stamp(at: SystemTime) -> Time {
+    Time::try_from(at).unwrap_or(Time::ZERO)
 }
 
-impl Time {
-    /// Wall-clock time now (ROS time without a simulated clock).
-    pub fn now() -> Self {
-        let d = std::time::SystemTime::now()
-            .duration_since(std::time::UNIX_EPOCH)
-            .unwrap_or_default();
-        Self {
-            sec: d.as_secs() as i32,
-            nanosec: d.subsec_nanos(),
-        }
-    }
+/// The stamp of now.
+pub fn stamp_now() -> Time {
+    stamp(SystemTime::now())
 }
 
 /// builtin_interfaces/msg/Duration.
@@ -34,10 +31,16 @@ pub struct Duration {
 }
 
 /// std_msgs/msg/Header.
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Header {
     pub stamp: Time,
     pub frame_id: String,
+}
+
+impl Default for Header {
+    fn default() -> Self {
+        Self::new(Time::ZERO, "")
+    }
 }
 
 impl Header {
@@ -92,6 +95,30 @@ pub struct MultiArrayLayout {
 pub struct Float64MultiArray {
     pub layout: MultiArrayLayout,
     pub data: Vec<f64>,
+}
+
+impl Float64MultiArray {
+    /// A joint velocity command: `qdot` in URDF joint order, laid out as one dimension
+    /// `joints` (every command the node sends, the final zero one included, is built here).
+    pub fn joint_velocities(qdot: &[f64]) -> Self {
+        let n = qdot.len() as u32;
+        Self {
+            layout: MultiArrayLayout {
+                dim: vec![MultiArrayDimension {
+                    label: "joints".into(),
+                    size: n,
+                    stride: n,
+                }],
+                data_offset: 0,
+            },
+            data: qdot.to_vec(),
+        }
+    }
+
+    /// The command that leaves `dof` joints standing still (sent at shutdown).
+    pub fn stop(dof: usize) -> Self {
+        Self::joint_velocities(&vec![0.0; dof])
+    }
 }
 
 /// geometry_msgs/msg/Point.
@@ -248,4 +275,48 @@ pub struct DiagnosticStatus {
 pub struct DiagnosticArray {
     pub header: Header,
     pub status: Vec<DiagnosticStatus>,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::time::Duration;
+
+    /// The wire form of a stamp: (sec, nanosec).
+    fn wire(t: Time) -> (i64, u64) {
+        let v = serde_json::to_value(t).unwrap();
+        (v["sec"].as_i64().unwrap(), v["nanosec"].as_u64().unwrap())
+    }
+
+    #[test]
+    fn stamps_after_2038_do_not_wrap() {
+        let at = SystemTime::UNIX_EPOCH + Duration::new(i32::MAX as u64 + 10, 5);
+        let t = stamp(at);
+        assert_eq!(t.to_nanos(), (i32::MAX as i64 + 10) * 1_000_000_000 + 5);
+        // On the wire the int32 seconds saturate: never a stamp in 1901.
+        assert_eq!(wire(t).0, i32::MAX as i64);
+        let now = stamp_now();
+        assert!(wire(now).0 > 1_700_000_000, "{now:?}");
+        let t = stamp(SystemTime::UNIX_EPOCH + Duration::new(1_800_000_000, 250));
+        assert_eq!(wire(t), (1_800_000_000, 250));
+    }
+
+    #[test]
+    fn every_command_has_a_joints_dimension() {
+        for cmd in [
+            Float64MultiArray::joint_velocities(&[0.5, -1.0, 0.0]),
+            Float64MultiArray::stop(3),
+        ] {
+            assert_eq!(
+                cmd.layout.dim,
+                [MultiArrayDimension {
+                    label: "joints".into(),
+                    size: 3,
+                    stride: 3
+                }]
+            );
+            assert_eq!((cmd.layout.data_offset, cmd.data.len()), (0, 3));
+        }
+        assert_eq!(Float64MultiArray::stop(3).data, [0.0; 3]);
+    }
 }

@@ -4,13 +4,16 @@
 //!
 //! The core's [`Params`] table is the single source of truth. A remote set is validated
 //! by applying it to a copy of the current table (which checks key, type and range) and by
-//! building a [`Pipeline`] from the result; only if both succeed is it applied. The
-//! control loop notices the new generation and rebuilds its pipeline on its next tick.
+//! building a [`Pipeline`] from the result; only if both succeed is it applied. All of
+//! that happens outside the shared lock; the set action then hands the built pipeline over
+//! ([`Shared::apply`]) and the control loop swaps it in at its next tick, so a parameter
+//! set never stalls a tick.
 
 use std::sync::{Arc, Mutex};
 
 use ros2_client::ParameterValue;
 
+use super::control::build_pipeline;
 use super::shared::Shared;
 use crate::{ArmModel, ParamValue, Params, Pipeline};
 
@@ -57,35 +60,57 @@ pub fn is_read_only(name: &str) -> bool {
             .any(|spec| spec.name == name && spec.read_only)
 }
 
-/// Checks a set of `name` to `value` against `current` without changing it; returns the
-/// table as it would be after the set.
+/// A checked parameter set: the table after it and, if it changes anything, the pipeline
+/// built for it.
+#[derive(Debug)]
+pub struct Checked {
+    /// The table as it would be after the set.
+    pub params: Params,
+    /// The new pipeline, or `None` when the set changes nothing.
+    pub pipeline: Option<Pipeline>,
+}
+
+/// Checks a set of `name` to `value` against `current` without changing it, building the
+/// pipeline the result needs (the costly part: call it without holding the shared lock).
 pub fn check_set(
     arm: &ArmModel,
     current: &Params,
     name: &str,
     value: &ParameterValue,
-) -> Result<Params, String> {
+) -> Result<Checked, String> {
     let value = from_ros(value).map_err(|e| format!("parameter '{name}': {e}"))?;
     let mut trial = current.clone();
     trial.set(name, value.clone()).map_err(|e| e.to_string())?;
-    if trial.get(name) == current.get(name) {
+    if trial.iter().eq(current.iter()) {
         // Setting a value to what it is (also what ros2-client does for every declared
         // parameter at start-up) is always fine, read-only or not.
-        return Ok(trial);
+        return Ok(Checked {
+            params: trial,
+            pipeline: None,
+        });
     }
     if is_read_only(name) {
         return Err(format!(
             "parameter '{name}' is read-only while the node runs (restart with a params file)"
         ));
     }
-    Pipeline::new(arm, trial.settings()).map_err(|e| e.to_string())?;
-    Ok(trial)
+    let pipeline = build_pipeline(arm, trial.settings()).map_err(|e| e.to_string())?;
+    Ok(Checked {
+        params: trial,
+        pipeline: Some(pipeline),
+    })
+}
+
+/// The table in force and its generation.
+fn snapshot(shared: &Mutex<Shared>) -> (Params, u64) {
+    let s = shared.lock().expect("shared state");
+    (s.params.clone(), s.params_generation)
 }
 
 /// The validator for [`ros2_client::NodeOptions::parameter_validator`].
 pub fn validator(arm: Arc<ArmModel>, shared: Arc<Mutex<Shared>>) -> ParamCallback {
     Box::new(move |name, value| {
-        let current = shared.lock().expect("shared state").params.clone();
+        let (current, _) = snapshot(&shared);
         let result = check_set(&arm, &current, name, value).map(|_| ());
         if let Err(reason) = &result {
             tracing::warn!(parameter = name, value = ?value, "rejected parameter set: {reason}");
@@ -94,18 +119,22 @@ pub fn validator(arm: Arc<ArmModel>, shared: Arc<Mutex<Shared>>) -> ParamCallbac
     })
 }
 
-/// The set action for [`ros2_client::NodeOptions::parameter_set_action`]: applies an
-/// accepted value to the shared table and bumps its generation if it changed.
+/// The set action for [`ros2_client::NodeOptions::parameter_set_action`]: checks the set
+/// and builds its pipeline without the lock, then applies both ([`Shared::apply`]) if the
+/// table did not change meanwhile (else checks again against the newer table).
 pub fn set_action(arm: Arc<ArmModel>, shared: Arc<Mutex<Shared>>) -> ParamCallback {
-    Box::new(move |name, value| {
+    Box::new(move |name, value| loop {
+        let (current, generation) = snapshot(&shared);
+        let Checked { params, pipeline } = check_set(&arm, &current, name, value)?;
+        let Some(pipeline) = pipeline else {
+            return Ok(());
+        };
         let mut s = shared.lock().expect("shared state");
-        let trial = check_set(&arm, &s.params, name, value)?;
-        if !trial.iter().eq(s.params.iter()) {
+        if s.params_generation == generation {
             tracing::info!(parameter = name, value = ?value, "parameter set");
-            s.params = trial;
-            s.params_generation += 1;
+            s.apply(params, pipeline);
+            return Ok(());
         }
-        Ok(())
     })
 }
 
@@ -179,6 +208,15 @@ mod tests {
             &ParameterValue::String("apf".into()),
         )
         .unwrap();
-        assert_eq!(t.get("controller"), Some(&ParamValue::String("apf".into())));
+        assert_eq!(
+            t.params.get("controller"),
+            Some(&ParamValue::String("apf".into()))
+        );
+        assert_eq!(t.pipeline.unwrap().controller_name(), "apf");
+        let same = to_ros(p.get("eps").unwrap());
+        assert!(check_set(&arm(), &p, "eps", &same)
+            .unwrap()
+            .pipeline
+            .is_none());
     }
 }

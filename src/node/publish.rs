@@ -1,7 +1,6 @@
 //! The publishing thread: the control loop hands its messages over a bounded channel and
-//! never calls DDS itself. RustDDS's `publish` takes locks it shares with its own event
-//! loop; on a busy 2-core machine a call was measured to take up to 24 ms, which at 1 kHz
-//! is 24 lost ticks. Here the loop's cost is a `try_send`; if the thread falls behind, the
+//! never calls DDS itself, because RustDDS's `publish` can block for many loop periods
+//! (docs/node-timing.md). The loop's cost is a `try_send`; if the thread falls behind, the
 //! channel fills and the loop drops that message (counted), it never waits.
 
 use std::sync::atomic::{AtomicU64, Ordering};

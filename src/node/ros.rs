@@ -23,8 +23,8 @@ use super::msgs::*;
 use super::params;
 use super::publish::{Outgoing, PublishQueue, Publishers};
 use super::shared::{Shared, WarnLimiter};
-use super::{resolve_urdf, NODE_NAME};
-use crate::{Error, Mode, Params};
+use super::NODE_NAME;
+use crate::{resolve_urdf, Error, Mode, Params};
 
 /// Where DDS may talk, from the standard ROS 2 environment variables.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -189,7 +189,7 @@ fn spawn_inputs(
         IN_QOS,
         move |m: PointStamped| {
             let mut s = sh.lock().expect("shared state");
-            match s.obstacles.apply_point(&m, &b, Instant::now()) {
+            match inputs::apply_point(&mut s.obstacles, &m, &b, Instant::now()) {
                 Ok(empty) if empty => empty_frame_note(&mut warned, "/obstacle", &b),
                 Ok(_) => {}
                 Err(e) => {
@@ -210,7 +210,7 @@ fn spawn_inputs(
         IN_QOS,
         move |m: MarkerArray| {
             let mut s = sh.lock().expect("shared state");
-            let (errors, empty) = s.obstacles.apply_markers(&m, &b, Instant::now());
+            let (errors, empty) = inputs::apply_markers(&mut s.obstacles, &m, &b, Instant::now());
             if empty {
                 empty_frame_note(&mut warned, "/obstacles", &b);
             }
@@ -261,9 +261,8 @@ fn missed_tick_behavior() -> MissedTickBehavior {
 }
 
 /// A loop further behind than this gives the missed ticks up and restarts its grid from
-/// now, so a long stall never causes a long burst. Shorter stalls are caught up: this VM
-/// stalls the whole guest for up to ~70 ms a few times a minute (a plain 1 ms sleep loop
-/// sees the same), and catching those up is what keeps 1 kHz on average.
+/// now, so a long stall never causes a long burst; shorter ones are caught up, which keeps
+/// the average rate (docs/node-timing.md).
 const CATCH_UP: Duration = Duration::from_millis(100);
 
 fn new_interval(period: Duration) -> tokio::time::Interval {
@@ -275,10 +274,8 @@ fn new_interval(period: Duration) -> tokio::time::Interval {
 /// Builds the node and runs it until SIGINT/SIGTERM.
 pub async fn serve(params: Params) -> Result<(), Error> {
     let settings = params.settings().clone();
-    let urdf_path = resolve_urdf(&settings.node.urdf)?;
-    let urdf_text = std::fs::read_to_string(&urdf_path)
-        .map_err(|e| Error::file(urdf_path.display().to_string(), e))?;
-    let arm = crate::load_urdf(&urdf_path)?;
+    let urdf = resolve_urdf(&settings.node.urdf)?;
+    let arm = urdf.arm()?;
     let mut control = ControlLoop::new(arm.clone(), &params)?;
     let base = arm.base_frame.clone();
     let mode = settings.node.mode;
@@ -351,8 +348,10 @@ pub async fn serve(params: Params) -> Result<(), Error> {
             "String",
             LATCHED_QOS,
         )?;
-        p.publish(StringMsg { data: urdf_text })
-            .map_err(rt("/robot_description"))?;
+        p.publish(StringMsg {
+            data: urdf.text.clone().into_owned(),
+        })
+        .map_err(rt("/robot_description"))?;
         p
     };
     let queue = PublishQueue::start(publishers).map_err(rt("publishing thread"))?;
@@ -373,7 +372,7 @@ pub async fn serve(params: Params) -> Result<(), Error> {
         control.controller_name(),
         settings.node.rate_hz,
         arm.dof(),
-        urdf_path.display()
+        urdf.origin
     );
 
     let mode_name = match mode {
@@ -404,7 +403,7 @@ pub async fn serve(params: Params) -> Result<(), Error> {
         }
         let t0 = Instant::now();
         control.tick(&shared, t0);
-        let stamp = Time::now();
+        let stamp = stamp_now();
         if mode == Mode::Sim {
             let msg = JointState {
                 header: Header::new(stamp, ""),
@@ -415,18 +414,7 @@ pub async fn serve(params: Params) -> Result<(), Error> {
             };
             queue.send(Outgoing::JointState(msg));
         } else {
-            let n = control.qdot.len() as u32;
-            let msg = Float64MultiArray {
-                layout: MultiArrayLayout {
-                    dim: vec![MultiArrayDimension {
-                        label: "joints".into(),
-                        size: n,
-                        stride: n,
-                    }],
-                    data_offset: 0,
-                },
-                data: control.qdot.clone(),
-            };
+            let msg = Float64MultiArray::joint_velocities(&control.qdot);
             queue.send(Outgoing::Command(msg));
         }
         if t0 >= next_markers {
@@ -484,10 +472,7 @@ pub async fn serve(params: Params) -> Result<(), Error> {
     tracing::info!("{signal_name}: shutting down");
     if mode == Mode::External {
         // Leave the robot commanded to stand still.
-        queue.send_blocking(Outgoing::Command(Float64MultiArray {
-            layout: MultiArrayLayout::default(),
-            data: vec![0.0; arm.dof()],
-        }));
+        queue.send_blocking(Outgoing::Command(Float64MultiArray::stop(arm.dof())));
     }
     for t in &tasks {
         t.abort();

@@ -1,14 +1,22 @@
 //! State shared between the subscription tasks, the parameter services and the control
-//! loop: one small struct behind a `std::sync::Mutex`, held only to copy values in or out
-//! (never across an `.await` or a DDS call).
+//! loop: one small struct behind a `std::sync::Mutex`, held only to copy or swap values in
+//! or out (never across an `.await`, a DDS call or the building of a pipeline).
 
 use std::collections::HashMap;
 use std::time::{Duration, Instant};
 
 use nalgebra::Vector2;
 
-use super::inputs::ObstacleSet;
-use crate::Params;
+use crate::{ObstacleSet, Params, Pipeline, Settings};
+
+/// A parameter change, built and checked outside the lock, waiting for the loop to take it.
+#[derive(Debug)]
+pub struct Reconfigure {
+    /// The settings of the new table.
+    pub settings: Settings,
+    /// The pipeline for them, ready to run.
+    pub pipeline: Pipeline,
+}
 
 /// Everything the inputs change and the loop reads.
 #[derive(Debug)]
@@ -17,6 +25,8 @@ pub struct Shared {
     pub params: Params,
     /// Bumped on every accepted parameter change.
     pub params_generation: u64,
+    /// The latest accepted parameter change the loop has not taken yet.
+    pub pending: Option<Box<Reconfigure>>,
     /// The goal in force (last valid one).
     pub goal: Vector2<f64>,
     /// Bumped on every accepted goal.
@@ -32,18 +42,39 @@ pub struct Shared {
 impl Shared {
     /// State at start-up: the configured goal and obstacles.
     pub fn new(params: Params) -> Self {
-        let settings = params.settings().clone();
+        let settings = params.settings();
         let mut obstacles = ObstacleSet::default();
         obstacles.set_config(&settings.obstacles);
         Self {
+            goal: settings.goal,
             params,
             params_generation: 0,
-            goal: settings.goal,
+            pending: None,
             goal_generation: 0,
             obstacles,
             joint_state: None,
             rejected_inputs: 0,
         }
+    }
+
+    /// Puts an accepted parameter change in force: the new table, the goal and the
+    /// configured obstacles where they changed (so a goal or obstacle set through a
+    /// parameter replaces the one from the topics), and the built pipeline for the loop.
+    pub fn apply(&mut self, params: Params, pipeline: Pipeline) {
+        let (old, new) = (self.params.settings(), params.settings());
+        if new.goal != old.goal {
+            self.goal = new.goal;
+            self.goal_generation += 1;
+        }
+        if new.obstacles != old.obstacles {
+            self.obstacles.set_config(&new.obstacles);
+        }
+        self.pending = Some(Box::new(Reconfigure {
+            settings: new.clone(),
+            pipeline,
+        }));
+        self.params = params;
+        self.params_generation += 1;
     }
 }
 

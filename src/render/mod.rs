@@ -5,6 +5,7 @@
 //! controller produces: huge joint values still give poses inside the reach, and steps whose
 //! pose is not finite (NaN/∞ joint values) are left out of the picture.
 
+#[cfg(feature = "cli")]
 mod gif;
 mod svg;
 
@@ -15,6 +16,7 @@ use crate::error::Error;
 use crate::geometry::Obstacle;
 use crate::kinematics::{forward_kinematics, ArmPose};
 
+#[cfg(feature = "cli")]
 pub use self::gif::write_gif;
 pub use self::svg::{svg_string, write_svg};
 
@@ -141,6 +143,7 @@ impl Bounds {
         self.max.y - self.min.y
     }
 
+    #[cfg(feature = "cli")] // only the GIF frames use it
     pub fn center(&self) -> Vector2<f64> {
         0.5 * (self.min + self.max)
     }
@@ -163,7 +166,10 @@ pub(crate) fn even_steps(len: usize, count: usize) -> Vec<usize> {
 }
 
 /// Error of creating or writing an output file.
-fn file_error(path: &std::path::Path, e: impl std::fmt::Display) -> Error {
+fn file_error(
+    path: &std::path::Path,
+    e: impl Into<Box<dyn std::error::Error + Send + Sync>>,
+) -> Error {
     Error::file(path.display().to_string(), e)
 }
 
