@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Installs what the tests need and runs every test: the Rust unit, property, integration
-# and doc tests, then the interop suite (the real node process against real ROS 2 Jazzy
+# and doc tests (default features, then the math core alone with --no-default-features),
+# then the interop suite (the real node process against real ROS 2 Jazzy
 # rclpy, each test on its own ROS_DOMAIN_ID, DDS confined to loopback).
 #
 #   ./launch_scripts/run_tests.sh
@@ -14,6 +15,10 @@ bash launch_scripts/setup_python.sh
 
 echo "== cargo test"
 cargo test --locked
+
+# The math core alone (no ROS, tokio or CLI crates), as a library user without ROS builds it.
+echo "== cargo test --no-default-features (math core)"
+cargo test --locked --no-default-features --lib --tests
 
 echo "== interop tests (node vs rclpy)"
 cargo build --locked --bin arm8r
