@@ -176,6 +176,15 @@ pub fn load_urdf(path: impl AsRef<Path>) -> Result<ArmModel, Error> {
 
 /// Reads the arm a parsed URDF describes (the checks of [`parse_urdf`]); errors name the
 /// robot.
+///
+/// # Examples
+/// ```
+/// use arm8r::ArmModel;
+/// let arm = ArmModel::uniform(3, 0.5, 1.0).unwrap();
+/// let robot = urdf_rs::Robot::from(&arm);
+/// assert_eq!(robot.joints.len(), 4); // three revolute, one fixed tool joint
+/// assert_eq!(ArmModel::try_from(&robot).unwrap(), arm);
+/// ```
 impl TryFrom<&Robot> for ArmModel {
     type Error = Error;
 

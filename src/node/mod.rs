@@ -54,7 +54,7 @@ pub fn run_with(params: Params) -> Result<(), Error> {
         .enable_all()
         .thread_name("arm8r-node")
         .build()
-        .map_err(|e| Error::runtime(format!("cannot start the tokio runtime: {e}")))?;
+        .map_err(|e| Error::runtime_caused("cannot start the tokio runtime", e))?;
     let result = runtime.block_on(ros::serve(params));
     runtime.shutdown_timeout(std::time::Duration::from_millis(200));
     result

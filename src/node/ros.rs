@@ -61,8 +61,9 @@ pub fn discovery_settings() -> Result<DiscoverySettings, Error> {
     })
 }
 
-fn rt<E: std::fmt::Debug>(what: &str) -> impl FnOnce(E) -> Error + '_ {
-    move |e| Error::runtime(format!("{what}: {e:?}"))
+/// A middleware error while doing `what`, kept as the source.
+fn rt<E: std::error::Error + Send + Sync + 'static>(what: &str) -> impl FnOnce(E) -> Error + '_ {
+    move |e| Error::runtime_caused(what, e)
 }
 
 /// Reliable, never blocking the caller: a full send window fails the write instead.
