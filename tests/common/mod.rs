@@ -1,16 +1,15 @@
 //! Helpers shared by the integration tests.
 #![allow(dead_code)]
 
-use arm8r::{
-    load_urdf, simulate, ArmModel, ParamValue, Params, Pipeline, Scenario, SimOptions, SimRun,
-};
+use arm8r::{simulate, ArmModel, ParamValue, Params, Pipeline, Scenario, SimOptions, SimRun};
 
 pub fn root() -> std::path::PathBuf {
     std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
 
+/// The built-in default arm (the committed urdf/arm8r.urdf).
 pub fn default_arm() -> ArmModel {
-    load_urdf(root().join("urdf/arm8r.urdf")).expect("committed URDF loads")
+    ArmModel::default_arm()
 }
 
 pub fn preset(name: &str) -> Params {
