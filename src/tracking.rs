@@ -24,15 +24,15 @@ pub const CONFIG_NS: &str = "config";
 pub const POINT_NS: &str = "obstacle";
 
 /// Updates closer together than this [s] say nothing reliable about speed (two messages
-/// sent in one burst); updates further apart than [`VELOCITY_MAX_GAP`] are a new start.
-pub const VELOCITY_MIN_GAP: f64 = 0.005;
-/// See [`VELOCITY_MIN_GAP`].
-pub const VELOCITY_MAX_GAP: f64 = 1.0;
+/// sent in one burst); updates further apart than `VELOCITY_MAX_GAP` are a new start.
+const VELOCITY_MIN_GAP: f64 = 0.005;
+/// See `VELOCITY_MIN_GAP`.
+const VELOCITY_MAX_GAP: f64 = 1.0;
 
 /// The velocity estimate of an obstacle that moved by `moved` [m] in `dt` [s], given the
 /// previous estimate: the mean of the previous estimate and the new finite difference
 /// (light smoothing against arrival jitter), or zero when `dt` is unknown or outside
-/// [[`VELOCITY_MIN_GAP`], [`VELOCITY_MAX_GAP`]).
+/// 5 ms ≤ dt < 1 s (closer updates come from one burst, further ones are a new start).
 ///
 /// # Examples
 /// ```
