@@ -67,7 +67,7 @@ impl Default for CompareOptions {
     }
 }
 
-/// The arm of the comparison: 8 joints, 1 m links, 1.5 rad/s, ±π.
+/// The arm of the comparison: the default arm (8 joints, 1 m links, 1.5 rad/s, ±π).
 ///
 /// # Examples
 /// ```
@@ -75,7 +75,7 @@ impl Default for CompareOptions {
 /// assert_eq!((arm.dof(), arm.reach()), (8, 8.0));
 /// ```
 pub fn compare_arm() -> ArmModel {
-    ArmModel::uniform(8, 1.0, 1.5).expect("valid arm")
+    ArmModel::default_arm()
 }
 
 /// The comparison's parameter table for `controller`.
