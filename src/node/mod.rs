@@ -20,8 +20,11 @@ pub mod diagnostics;
 pub mod inputs;
 pub mod markers;
 pub mod msgs;
+pub mod names;
+pub mod param_value;
 pub mod params;
 pub mod publish;
+pub mod ros_args;
 pub mod shared;
 
 mod control;
