@@ -23,6 +23,7 @@ pub mod msgs;
 pub mod names;
 pub mod param_value;
 pub mod params;
+pub mod params_layering;
 pub mod publish;
 pub mod ros_args;
 pub mod shared;
