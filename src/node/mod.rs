@@ -21,10 +21,13 @@ pub mod inputs;
 pub mod markers;
 pub mod msgs;
 pub mod names;
+pub mod param_server;
+pub mod param_services;
 pub mod param_value;
 pub mod params;
 pub mod params_layering;
 pub mod publish;
+pub mod rcl_interfaces;
 pub mod ros_args;
 pub mod shared;
 

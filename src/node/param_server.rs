@@ -1,0 +1,230 @@
+//! The parameter services of [`super::param_services`] on DDS (ros2-client 0.12), and
+//! `/parameter_events`.
+//!
+//! Use with `NodeOptions::start_parameter_services(false)` so ros2-client does not
+//! create servers of the same names: [`ParamServer::new`] creates the six
+//! `~/describe_parameters`, `~/get_parameters`, `~/get_parameter_types`,
+//! `~/list_parameters`, `~/set_parameters` and `~/set_parameters_atomically` servers
+//! (service types `rcl_interfaces/srv/...`, the request/reply mapping rmw_fastrtps uses)
+//! and a `/parameter_events` publisher; [`ParamServer::serve`] answers requests until
+//! its task is aborted.
+
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use futures::stream::{self, BoxStream, StreamExt};
+use ros2_client::qos::{History, QosProfile, WhenFull};
+use ros2_client::{
+    MessageTypeName, Name, Node, Publisher, RmwRequestId, Server, ServiceMapping, ServiceTypeName,
+};
+
+use super::msgs::Time;
+use super::names::{split_name, NodeNames};
+use super::param_services::{ParamBackend, ParamServices};
+use super::rcl_interfaces::*;
+use crate::Error;
+
+/// Service QoS: rclpy's `qos_profile_parameters` (reliable, volatile) with depth 64, the
+/// most RustDDS keeps per reader anyway, and ros2-client's own parameter servers' wait
+/// of 100 ms for a full send window.
+pub const SERVICE_QOS: QosProfile = QosProfile::publisher_default()
+    .reliability_reliable(WhenFull::DEFAULT)
+    .history(History::KeepLast { depth: 64 });
+
+/// `/parameter_events` QoS: rclpy's `qos_profile_parameter_events` (reliable, volatile)
+/// with depth 64; a full window drops the event rather than stalling the services.
+pub const EVENTS_QOS: QosProfile = QosProfile::publisher_default()
+    .reliability_reliable(WhenFull::Fail)
+    .history(History::KeepLast { depth: 64 });
+
+/// The six service names for `node`, in the order describe, get, get_types, list,
+/// set, set_atomically (remap rules for services apply).
+pub fn service_names(node: &NodeNames) -> Result<[String; 6], Error> {
+    let r = |base: &str| node.resolve_service(&format!("~/{base}"));
+    Ok([
+        r("describe_parameters")?,
+        r("get_parameters")?,
+        r("get_parameter_types")?,
+        r("list_parameters")?,
+        r("set_parameters")?,
+        r("set_parameters_atomically")?,
+    ])
+}
+
+/// The parameter servers and the event publisher of one node.
+pub struct ParamServer {
+    describe: Server<DescribeParametersRequest, DescribeParametersResponse>,
+    get: Server<GetParametersRequest, GetParametersResponse>,
+    types: Server<GetParameterTypesRequest, GetParameterTypesResponse>,
+    list: Server<ListParametersRequest, ListParametersResponse>,
+    set: Server<SetParametersRequest, SetParametersResponse>,
+    set_atomic: Server<SetParametersRequest, SetParametersAtomicallyResponse>,
+    events: Publisher<ParameterEvent>,
+}
+
+fn server<Req, Resp>(node: &mut Node, full: &str, ty: &str) -> Result<Server<Req, Resp>, Error>
+where
+    Req: ros2_client::Message + Clone + 'static,
+    Resp: ros2_client::Message + 'static,
+{
+    let (ns, base) = split_name(full);
+    let name =
+        Name::new(ns, base).map_err(|e| Error::config(full, format!("bad service name: {e}")))?;
+    node.create_server(
+        ServiceMapping::Enhanced,
+        &name,
+        &ServiceTypeName::new("rcl_interfaces", ty),
+        SERVICE_QOS,
+        SERVICE_QOS,
+    )
+    .map_err(|e| Error::runtime(format!("cannot create service {full}: {e:?}")))
+}
+
+enum Request {
+    Describe(RmwRequestId, DescribeParametersRequest),
+    Get(RmwRequestId, GetParametersRequest),
+    Types(RmwRequestId, GetParameterTypesRequest),
+    List(RmwRequestId, ListParametersRequest),
+    Set(RmwRequestId, SetParametersRequest),
+    SetAtomic(RmwRequestId, SetParametersRequest),
+}
+
+/// Logs at most one warning a second (a peer sending garbage must not flood stderr).
+struct Quiet {
+    last: Option<Instant>,
+    suppressed: u64,
+}
+
+impl Quiet {
+    fn warn(&mut self, what: &str) {
+        let now = Instant::now();
+        if self
+            .last
+            .is_some_and(|t| now.duration_since(t) < Duration::from_secs(1))
+        {
+            self.suppressed += 1;
+            return;
+        }
+        let more = std::mem::take(&mut self.suppressed);
+        self.last = Some(now);
+        let what: String = what.chars().take(200).collect();
+        tracing::warn!("parameter services: {what} ({more} similar suppressed)");
+    }
+}
+
+impl ParamServer {
+    /// Creates the six servers under the node's name and the `/parameter_events`
+    /// publisher on `node`.
+    pub fn new(node: &mut Node, names: &NodeNames) -> Result<Self, Error> {
+        let [d, g, t, l, s, sa] = service_names(names)?;
+        let topic = node
+            .create_topic(
+                &Name::new("/", "parameter_events").expect("valid name"),
+                MessageTypeName::new("rcl_interfaces", "ParameterEvent"),
+                &EVENTS_QOS,
+            )
+            .map_err(|e| Error::runtime(format!("/parameter_events: {e:?}")))?;
+        let events = node
+            .create_publisher(&topic, Some(EVENTS_QOS))
+            .map_err(|e| Error::runtime(format!("/parameter_events: {e:?}")))?;
+        Ok(Self {
+            describe: server(node, &d, "DescribeParameters")?,
+            get: server(node, &g, "GetParameters")?,
+            types: server(node, &t, "GetParameterTypes")?,
+            list: server(node, &l, "ListParameters")?,
+            set: server(node, &s, "SetParameters")?,
+            set_atomic: server(node, &sa, "SetParametersAtomically")?,
+            events,
+        })
+    }
+
+    /// Publishes `event` on `/parameter_events` (dropped with a warning if the send
+    /// window is full).
+    pub async fn publish_event(&self, event: ParameterEvent) {
+        if let Err(e) = self.events.async_publish(event).await {
+            tracing::warn!("/parameter_events: event dropped: {e:?}");
+        }
+    }
+
+    /// Answers requests from `services`, stamping events with `now()`, until the task is
+    /// aborted (the request streams never end).
+    pub async fn serve<B: ParamBackend + 'static>(
+        self,
+        services: Arc<ParamServices<B>>,
+        now: impl Fn() -> Time + Send,
+    ) {
+        type Item = ros2_client::ReadResult<Request>;
+        let streams: Vec<BoxStream<'_, Item>> = vec![
+            self.describe
+                .receive_request_stream()
+                .map(|r| r.map(|(id, q)| Request::Describe(id, q)))
+                .boxed(),
+            self.get
+                .receive_request_stream()
+                .map(|r| r.map(|(id, q)| Request::Get(id, q)))
+                .boxed(),
+            self.types
+                .receive_request_stream()
+                .map(|r| r.map(|(id, q)| Request::Types(id, q)))
+                .boxed(),
+            self.list
+                .receive_request_stream()
+                .map(|r| r.map(|(id, q)| Request::List(id, q)))
+                .boxed(),
+            self.set
+                .receive_request_stream()
+                .map(|r| r.map(|(id, q)| Request::Set(id, q)))
+                .boxed(),
+            self.set_atomic
+                .receive_request_stream()
+                .map(|r| r.map(|(id, q)| Request::SetAtomic(id, q)))
+                .boxed(),
+        ];
+        let mut requests = stream::select_all(streams);
+        let mut quiet = Quiet {
+            last: None,
+            suppressed: 0,
+        };
+        while let Some(item) = requests.next().await {
+            let sent = match item {
+                Err(e) => {
+                    quiet.warn(&format!("bad request: {e:?}"));
+                    continue;
+                }
+                Ok(Request::Describe(id, q)) => {
+                    self.describe
+                        .async_send_response(id, services.describe(&q))
+                        .await
+                }
+                Ok(Request::Get(id, q)) => self.get.async_send_response(id, services.get(&q)).await,
+                Ok(Request::Types(id, q)) => {
+                    self.types
+                        .async_send_response(id, services.get_types(&q))
+                        .await
+                }
+                Ok(Request::List(id, q)) => {
+                    self.list.async_send_response(id, services.list(&q)).await
+                }
+                Ok(Request::Set(id, q)) => {
+                    let (resp, events) = services.set(&q, now());
+                    let sent = self.set.async_send_response(id, resp).await;
+                    for ev in events {
+                        self.publish_event(ev).await;
+                    }
+                    sent
+                }
+                Ok(Request::SetAtomic(id, q)) => {
+                    let (resp, event) = services.set_atomically(&q, now());
+                    let sent = self.set_atomic.async_send_response(id, resp).await;
+                    if let Some(ev) = event {
+                        self.publish_event(ev).await;
+                    }
+                    sent
+                }
+            };
+            if let Err(e) = sent {
+                quiet.warn(&format!("reply not sent: {e:?}"));
+            }
+        }
+    }
+}
