@@ -19,6 +19,7 @@ use arm8r::node::names::NodeNames;
 use arm8r::node::param_server::ParamServer;
 use arm8r::node::param_services::{Descriptor, NumericRange, ParamBackend, ParamServices};
 use arm8r::node::param_value::RosValue;
+use arm8r::node::rosout::{self, RosoutLayer};
 use arm8r::node::{discovery_settings, params_layering, ros_args};
 use arm8r::Error;
 use ros2_client::{Context, NodeName, NodeOptions};
@@ -92,6 +93,16 @@ impl ParamBackend for Table {
         descriptor(name)
     }
     fn set_atomically(&self, changes: &[(String, RosValue)]) -> Result<(), String> {
+        let result = self.try_set(changes);
+        if let Err(reason) = &result {
+            tracing::warn!("parameter set refused: {reason}");
+        }
+        result
+    }
+}
+
+impl Table {
+    fn try_set(&self, changes: &[(String, RosValue)]) -> Result<(), String> {
         let started = *self.started.lock().expect("table");
         let mut values = self.values.lock().expect("table");
         let mut trial = values.clone();
@@ -150,15 +161,21 @@ fn rt<E: std::fmt::Debug>(what: &'static str) -> impl FnOnce(E) -> Error {
 }
 
 fn main() -> Result<(), Error> {
-    tracing_subscriber::fmt()
-        .with_writer(std::io::stderr)
-        .with_env_filter(tracing_subscriber::EnvFilter::new(
-            "info,rustdds=error,rustdds::network::udp_listener=off,ros2_client=error",
-        ))
-        .init();
     let parsed = ros_args::parse(std::env::args())?;
     let names = NodeNames::new("param_demo", "/", &parsed.ros.remaps)?;
     let fqn = names.fully_qualified_name();
+
+    // stderr as usual, and the demo's own records on /rosout.
+    use tracing_subscriber::layer::SubscriberExt;
+    use tracing_subscriber::util::SubscriberInitExt;
+    let (rosout_layer, rosout_rx) = RosoutLayer::new(names.logger_name(), rosout::DEFAULT_CAPACITY);
+    tracing_subscriber::registry()
+        .with(tracing_subscriber::fmt::layer().with_writer(std::io::stderr))
+        .with(tracing_subscriber::EnvFilter::new(
+            "info,rustdds=error,rustdds::network::udp_listener=off,ros2_client=error",
+        ))
+        .with(rosout_layer.targets(["param_services_demo"]))
+        .init();
 
     let defaults = params_layering::defaults_from_yaml(DEFAULTS, "defaults")?;
     let cmd =
@@ -199,6 +216,15 @@ fn main() -> Result<(), Error> {
             )
             .map_err(rt("node"))?;
         let server = ParamServer::new(&mut node, &names)?;
+        let rosout_pub = rosout::publisher(&mut node)?;
+        // ROSOUT_QOS fails rather than waits on a full window, so a plain publish
+        // never blocks the task.
+        let rosout_task = tokio::spawn(rosout::forward(rosout_rx, move |log| {
+            if rosout_pub.publish(log).is_err() {
+                eprintln!("rosout: record dropped");
+            }
+            std::future::ready(())
+        }));
         let services = Arc::new(ParamServices::new(table, fqn.clone()));
         server
             .publish_event(services.declared_event(Time::now()))
@@ -216,6 +242,7 @@ fn main() -> Result<(), Error> {
         }
         serving.abort();
         let _ = serving.await;
+        rosout_task.abort();
         drop(node);
         let _ = tokio::time::timeout(std::time::Duration::from_millis(300), spinner).await;
         drop(context);

@@ -29,6 +29,7 @@ pub mod params_layering;
 pub mod publish;
 pub mod rcl_interfaces;
 pub mod ros_args;
+pub mod rosout;
 pub mod shared;
 
 mod control;

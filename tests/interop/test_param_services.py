@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 import rclpy
 from conftest import REPO, DomainLease, Ros
-from rcl_interfaces.msg import ParameterEvent, ParameterType
+from rcl_interfaces.msg import Log, ParameterEvent, ParameterType
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 
@@ -45,6 +45,7 @@ def demo(demo_bin, tmp_path_factory):
     )
     ros = Ros(lease.id, name="param_probe")
     events = ros.subscribe(ParameterEvent, "/parameter_events")
+    ros.rosout = ros.subscribe(Log, "/rosout")
     client = AsyncParameterClient(ros.node, NODE)
     ready = False
     end = time.monotonic() + 15
@@ -146,6 +147,13 @@ def test_set_reports_each_parameter(demo):
         "sim",
         "demo",
     ]
+    # The refusals were logged, and the log records reached /rosout (src/node/rosout.rs).
+    warned = lambda: [m for m in ros.rosout.msgs if "read-only" in m.msg]  # noqa: E731
+    ros.wait_until(warned, 5, "the read-only refusal on /rosout")
+    log = warned()[0]
+    assert (log.level, log.name) == (30, "demo.param_demo")
+    assert log.function == "param_services_demo" and log.file.endswith("param_services_demo.rs")
+    assert log.line > 0 and log.stamp.sec > 0
     ros.wait_until(lambda: events.items, 5, "a parameter event")
     ev = events.last()
     assert ev.node == NODE
