@@ -8,7 +8,8 @@
 //! ```
 //!
 //! Parameters: `gain` (double, 0..10), `vmin` ≤ `vmax` (doubles, checked together),
-//! `rate_hz` (integer, 1..1000), `mode` (read-only string), `label` (string, any).
+//! `rate_hz` (integer, 1..1000), `mode` (read-only string), `label` (string, any),
+//! `use_sim_time` (bool, as every ROS 2 node has).
 
 use std::collections::BTreeMap;
 use std::net::Ipv4Addr;
@@ -33,6 +34,7 @@ param_demo:
     rate_hz: 100
     mode: sim
     label: demo
+    use_sim_time: false
 ";
 
 fn descriptor(name: &str) -> Option<Descriptor> {
@@ -73,6 +75,7 @@ fn descriptor(name: &str) -> Option<Descriptor> {
             ..d("where joint states come from", None)
         },
         "label" => d("free text", None),
+        "use_sim_time" => d("stamp from /clock (every ROS 2 node has it)", None),
         _ => return None,
     })
 }

@@ -287,7 +287,11 @@ fn split_flow(inner: &str) -> Result<Vec<&str>, String> {
 /// assert!(parse_param_value("[1, true]").is_err());
 /// ```
 pub fn parse_param_value(text: &str) -> Result<RosValue, String> {
+    // launch_ros writes `-p name:={yaml.dump(value)}`, which ends in a document-end
+    // marker ("true\n...\n"); libyaml reads past it, so do we.
     let t = text.trim();
+    let t = t.strip_suffix("\n...").unwrap_or(t).trim();
+    let t = t.strip_prefix("--- ").unwrap_or(t).trim();
     if let Some(inner) = t.strip_prefix('[') {
         let inner = inner
             .strip_suffix(']')
@@ -375,6 +379,10 @@ mod tests {
         assert_eq!(v("\"true\""), String("true".into()));
         assert_eq!(v("'it''s'"), String("it's".into()));
         assert_eq!(v("!!str 12"), String("12".into()));
+        // What launch_ros's yaml.dump gives.
+        assert_eq!(v("true\n...\n"), Bool(true));
+        assert_eq!(v("0.5\n...\n"), Double(0.5));
+        assert_eq!(v("--- 3"), Integer(3));
     }
 
     #[test]

@@ -96,7 +96,7 @@ def test_services_live_under_the_remapped_node_name(demo):
 def test_list_get_and_types(demo):
     _, client, call, _ = demo
     listed = call(client.list_parameters()).result.names
-    assert sorted(listed) == ["gain", "label", "mode", "rate_hz", "vmax", "vmin"]
+    assert sorted(listed) == ["gain", "label", "mode", "rate_hz", "use_sim_time", "vmax", "vmin"]
     # -p gain:=2.5 layered over the demo's default 1.0
     assert values(call(client.get_parameters(["gain", "rate_hz", "mode"])).values) == [
         2.5,
