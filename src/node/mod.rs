@@ -30,6 +30,7 @@ pub mod publish;
 pub mod rcl_interfaces;
 pub mod ros_args;
 pub mod rosout;
+pub mod share;
 pub mod shared;
 
 mod control;
