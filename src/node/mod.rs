@@ -18,8 +18,17 @@ pub mod diagnostics;
 pub mod inputs;
 pub mod markers;
 pub mod msgs;
+pub mod names;
+pub mod param_server;
+pub mod param_services;
+pub mod param_value;
 pub mod params;
+pub mod params_layering;
 pub mod publish;
+pub mod rcl_interfaces;
+pub mod ros_args;
+pub mod rosout;
+pub mod share;
 pub mod shared;
 
 mod control;
