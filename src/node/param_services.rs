@@ -546,7 +546,7 @@ pub(crate) mod tests {
     #[test]
     fn set_is_per_parameter_with_reasons_and_events() {
         let s = svc();
-        let t = Time { sec: 5, nanosec: 6 };
+        let t = Time::new(5, 6);
         let req = SetParametersRequest {
             parameters: vec![
                 param("gain", RosValue::Double(2.0)),
@@ -583,7 +583,7 @@ pub(crate) mod tests {
     #[test]
     fn atomic_sets_are_all_or_nothing() {
         let s = svc();
-        let t = Time::default();
+        let t = Time::ZERO;
         // Valid together, invalid one at a time (lo 0.8 > hi 0.5 before hi moves).
         let together = SetParametersRequest {
             parameters: vec![
@@ -628,7 +628,7 @@ pub(crate) mod tests {
             &SetParametersRequest {
                 parameters: vec![param("gain", RosValue::String(huge.clone()))],
             },
-            Time::default(),
+            Time::ZERO,
         );
         assert!(!r.results[0].successful);
         assert!(
@@ -640,7 +640,7 @@ pub(crate) mod tests {
             &SetParametersRequest {
                 parameters: vec![param(&huge, RosValue::Bool(true))],
             },
-            Time::default(),
+            Time::ZERO,
         );
         assert!(r.results[0].reason.len() <= REASON_MAX);
         assert_eq!(cap_reason(&"a".repeat(REASON_MAX)).len(), REASON_MAX);
@@ -649,7 +649,7 @@ pub(crate) mod tests {
 
     #[test]
     fn declared_event_lists_everything_as_new() {
-        let ev = svc().declared_event(Time::default());
+        let ev = svc().declared_event(Time::ZERO);
         assert_eq!(ev.new_parameters.len(), 7);
         assert_eq!(ev.new_parameters[0].name, "gain");
         assert!(ev.changed_parameters.is_empty());

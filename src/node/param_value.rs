@@ -10,12 +10,12 @@
 //! integers among doubles are taken as doubles (arm8r has no integer arrays, and
 //! `[3, 1.5]` should not need to be written `[3.0, 1.5]`).
 //!
-//! Parameter files are read with serde_yaml, whose plain scalars follow YAML 1.2's core
+//! Parameter files are read with yaml_serde, whose plain scalars follow YAML 1.2's core
 //! schema; [`from_yaml`] applies the same sequence rules. Two differences from rcl remain
 //! there, both loud rather than silent: an unquoted `yes`/`on`/`no`/`off` is a string
 //! (the parameter's type check then refuses it, naming the parameter), and `010` is ten.
 
-use serde_yaml::Value as Y;
+use yaml_serde::Value as Y;
 
 /// A parameter value with the types a ROS 2 parameter can have (byte arrays aside).
 #[derive(Debug, Clone, PartialEq)]
@@ -39,13 +39,13 @@ pub enum RosValue {
 }
 
 impl RosValue {
-    /// The value as a `serde_yaml::Value` (for a YAML-based parameter table).
+    /// The value as a `yaml_serde::Value` (for a YAML-based parameter table).
     ///
     /// # Examples
     /// ```
     /// use arm8r::node::param_value::RosValue;
     /// let y = RosValue::DoubleArray(vec![3.0, 1.5]).to_yaml();
-    /// assert_eq!(y, serde_yaml::from_str::<serde_yaml::Value>("[3.0, 1.5]").unwrap());
+    /// assert_eq!(y, yaml_serde::from_str::<yaml_serde::Value>("[3.0, 1.5]").unwrap());
     /// ```
     pub fn to_yaml(&self) -> Y {
         fn seq<T: Clone + Into<Y>>(v: &[T]) -> Y {
@@ -214,7 +214,7 @@ fn cli_scalar(text: &str) -> Result<Elem, String> {
         return Err("no value".into());
     }
     if t.starts_with('\'') || t.starts_with('"') {
-        return serde_yaml::from_str::<String>(t)
+        return yaml_serde::from_str::<String>(t)
             .map(Elem::Str)
             .map_err(|e| format!("bad quoted string {t}: {e}"));
     }
@@ -329,7 +329,7 @@ fn yaml_elem(v: &Y, name: &str) -> Result<Elem, String> {
 /// # Examples
 /// ```
 /// use arm8r::node::param_value::{from_yaml, RosValue};
-/// let v: serde_yaml::Value = serde_yaml::from_str("[a, b]").unwrap();
+/// let v: yaml_serde::Value = yaml_serde::from_str("[a, b]").unwrap();
 /// assert_eq!(from_yaml(&v, "names").unwrap(), RosValue::StringArray(vec!["a".into(), "b".into()]));
 /// ```
 pub fn from_yaml(v: &Y, name: &str) -> Result<RosValue, String> {
@@ -407,7 +407,7 @@ mod tests {
 
     #[test]
     fn file_values() {
-        let y = |s: &str| serde_yaml::from_str::<Y>(s).unwrap();
+        let y = |s: &str| yaml_serde::from_str::<Y>(s).unwrap();
         assert_eq!(from_yaml(&y("0.25"), "a").unwrap(), Double(0.25));
         assert_eq!(
             from_yaml(&y("[0, 0.5]"), "a").unwrap(),

@@ -24,7 +24,7 @@
 use std::path::Path;
 
 use serde::de::{self, Deserialize, Deserializer, MapAccess, SeqAccess, Visitor};
-use serde_yaml::Value as Y;
+use yaml_serde::Value as Y;
 
 use super::param_value::{from_yaml, RosValue};
 use super::ros_args::ParamSource;
@@ -57,7 +57,7 @@ pub struct RclParams {
 }
 
 /// A YAML node with mapping entries in order and duplicate keys kept (libyaml, which
-/// rcl reads files with, allows them; serde_yaml's own `Mapping` refuses them).
+/// rcl reads files with, allows them; yaml_serde's own `Mapping` refuses them).
 enum Tree {
     Value(Y),
     Map(Vec<(Y, Tree)>),
@@ -260,7 +260,7 @@ impl RclParams {
     /// assert!(p.add_file("arm8r:\n  rate_hz: 5\n", "g.yaml").unwrap_err().to_string().contains("g.yaml"));
     /// ```
     pub fn add_file(&mut self, text: &str, source: &str) -> Result<(), Error> {
-        for doc in serde_yaml::Deserializer::from_str(text) {
+        for doc in yaml_serde::Deserializer::from_str(text) {
             let tree = Tree::deserialize(doc).map_err(|e| Error::file(source, e))?;
             match tree {
                 Tree::Value(Y::Null) => {}

@@ -138,7 +138,7 @@ pub struct ParameterDescriptor {
 }
 
 /// rcl_interfaces/msg/ParameterEvent.
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ParameterEvent {
     pub stamp: Time,
     /// The node's fully-qualified name.
@@ -163,7 +163,7 @@ pub struct ListParametersResult {
 }
 
 /// rcl_interfaces/msg/Log (`/rosout`).
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Log {
     pub stamp: Time,
     /// 10 debug, 20 info, 30 warn, 40 error, 50 fatal.
@@ -267,6 +267,32 @@ messages!(
     DescribeParametersRequest,
     DescribeParametersResponse,
 );
+
+impl Default for ParameterEvent {
+    fn default() -> Self {
+        Self {
+            stamp: Time::ZERO,
+            node: String::new(),
+            new_parameters: Vec::new(),
+            changed_parameters: Vec::new(),
+            deleted_parameters: Vec::new(),
+        }
+    }
+}
+
+impl Default for Log {
+    fn default() -> Self {
+        Self {
+            stamp: Time::ZERO,
+            level: 0,
+            name: String::new(),
+            msg: String::new(),
+            file: String::new(),
+            function: String::new(),
+            line: 0,
+        }
+    }
+}
 
 #[cfg(test)]
 mod tests {

@@ -256,10 +256,7 @@ mod tests {
     use super::*;
     use tracing_subscriber::layer::SubscriberExt;
 
-    const T: Time = Time {
-        sec: 12,
-        nanosec: 34,
-    };
+    const T: Time = Time::ZERO;
 
     fn with_layer(layer: RosoutLayer, f: impl FnOnce()) {
         let sub = tracing_subscriber::registry().with(layer);
