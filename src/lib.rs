@@ -19,6 +19,7 @@ pub mod node;
 mod render;
 mod sim;
 pub mod study;
+mod swept;
 mod urdf;
 mod xml;
 
@@ -37,4 +38,5 @@ pub use kinematics::{forward_kinematics, point_jacobian, tool_jacobian, ArmPose}
 pub use linalg::{svd2, Damping, RowSvd};
 pub use render::{svg_string, write_gif, write_svg, RunPicture};
 pub use sim::{simulate, Scenario, SimOptions, SimRun, SimSummary, StepRecord};
+pub use swept::{Contact, PairClearance, SweptClearance, SweptOptions, SweptReport};
 pub use urdf::{generate_urdf, load_urdf, parse_urdf};
