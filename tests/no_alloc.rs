@@ -6,7 +6,10 @@ mod common;
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
-use arm8r::{ControlInput, Obstacle, ParamValue, Params, Pipeline};
+use arm8r::{
+    forward_kinematics, Contact, ControlInput, Obstacle, ParamValue, Params, Pipeline,
+    SweptClearance, SweptOptions,
+};
 use common::{default_arm, with};
 use nalgebra::Vector2;
 
@@ -76,4 +79,47 @@ fn pipeline_step_does_not_allocate() {
             );
         }
     }
+}
+
+#[test]
+fn swept_check_does_not_allocate() {
+    let arm = default_arm();
+    let mut swept = SweptClearance::new(8);
+    let q0 = [1.2, 0.15, 0.15, 0.15, 0.15, 0.15, 0.15, 0.15];
+    let qdot = [0.3, -0.4, 0.5, -0.2, 0.6, -0.5, 0.4, -0.3];
+    let mut pose = arm8r::ArmPose::new(8);
+    forward_kinematics(&arm, &q0, &mut pose);
+    // A point on link 4 halfway through the step (crossed), a disc beside link 2, a
+    // moving point far away: the search, the crossing proof and the early out all run.
+    let q_mid: Vec<f64> = q0.iter().zip(&qdot).map(|(q, v)| q + v * 0.025).collect();
+    let mut mid = arm8r::ArmPose::new(8);
+    forward_kinematics(&arm, &q_mid, &mut mid);
+    let on_link = mid.point_on_link(4, 0.3);
+    let beside = pose.point_on_link(2, 0.2) + Vector2::new(0.05, 0.05);
+    let mut far = Obstacle::point(-3.0, -3.0, 0.3);
+    far.velocity = Vector2::new(0.5, 0.0);
+    let obstacles = [
+        Obstacle::point(on_link.x, on_link.y, 0.3),
+        Obstacle::disc(beside.x, beside.y, 0.02, 0.3),
+        far,
+    ];
+    let opts = SweptOptions {
+        link_radius: 0.025,
+        cutoff: 0.3,
+        ..SweptOptions::default()
+    };
+    let mut q = q0;
+    let mut touching = 0;
+    let before = ALLOCATIONS.with(|c| c.get());
+    for k in 0..50 {
+        q[0] = q0[0] + 1e-4 * k as f64;
+        let r = swept
+            .check(&arm, &q, &qdot, 0.05, &obstacles, &opts)
+            .unwrap();
+        touching += usize::from(r.contact == Contact::Touching);
+        assert!(r.samples > 8 * obstacles.len(), "the search ran");
+    }
+    let after = ALLOCATIONS.with(|c| c.get());
+    assert_eq!(after - before, 0, "the swept check allocated");
+    assert!(touching > 0, "the crossing proof was exercised");
 }
