@@ -34,7 +34,7 @@ use crate::arm::ArmModel;
 use crate::error::Error;
 use crate::geometry::Obstacle;
 use crate::kinematics::ArmPose;
-use search::{Interval, PairSpec, Sample, Slot, Step};
+use search::{closest_on_segment, Interval, PairSpec, Sample, Slot, Step};
 
 /// Poses kept per call besides the step's start and end (reused round robin).
 const CACHED_POSES: usize = 32;
@@ -241,29 +241,49 @@ impl SweptClearance {
         }
         self.fill_slot(0, 0, &step);
         self.pairs.clear();
+        let mut report = SweptReport::empty();
         let reach = arm.reach();
         for (k, o) in obstacles.iter().enumerate() {
             let v = o.velocity.norm();
             let margin = ROUNDING * (1.0 + reach + o.center.norm() + v * dt);
+            let offset = o.radius + opts.link_radius;
             for link in 0..self.dof {
-                let spec = PairSpec {
-                    obstacle: o,
+                // The cheapest test first, on most pairs the only one: the distance at the
+                // start (slot 0) less the most the link can close in.
+                let (a, b) = self.slots[0].pose.link(link);
+                let d0 = closest_on_segment(o.center, a, b).1;
+                let speed_bound = self.lead[link + 1] + v;
+                let mut pair = PairClearance {
+                    obstacle: k,
                     link,
-                    length: arm.link_lengths[link],
-                    offset: o.radius + opts.link_radius,
-                    omega: self.omega[link].abs(),
-                    joint_speed: self.lead[link] + v,
-                    joint_accel: self.lead_accel[link],
-                    speed_bound: self.lead[link + 1] + v,
-                    accel_bound: self.lead_accel[link + 1],
-                    margin,
+                    lower: d0 - speed_bound * dt - margin - offset,
+                    sampled: d0 - offset,
+                    t: 0.0,
+                    contact: Contact::Clear,
+                    skipped: true,
+                    converged: false,
+                    samples: 1,
                 };
-                let mut pair = self.pair(&step, &spec, opts);
-                pair.obstacle = k;
+                if pair.lower <= opts.cutoff {
+                    let spec = PairSpec {
+                        obstacle: o,
+                        link,
+                        length: arm.link_lengths[link],
+                        offset,
+                        omega: self.omega[link].abs(),
+                        joint_speed: self.lead[link] + v,
+                        joint_accel: self.lead_accel[link],
+                        speed_bound,
+                        accel_bound: self.lead_accel[link + 1],
+                        margin,
+                    };
+                    self.refine(&step, &spec, opts, &mut pair);
+                }
+                report.add(&pair);
                 self.pairs.push(pair);
             }
         }
-        Ok(self.summary())
+        Ok(report)
     }
 
     fn validate(
@@ -365,31 +385,34 @@ impl SweptClearance {
             self.heap.reserve(need + 2);
         }
     }
+}
 
-    /// The report of the pairs just computed.
-    fn summary(&self) -> SweptReport {
-        let mut report = SweptReport {
+impl SweptReport {
+    /// The report of no pairs.
+    fn empty() -> Self {
+        Self {
             lower: f64::INFINITY,
             sampled: f64::INFINITY,
             worst: None,
             contact: Contact::Clear,
             converged: true,
             samples: 0,
-        };
-        for p in &self.pairs {
-            report.lower = report.lower.min(p.lower);
-            report.sampled = report.sampled.min(p.sampled);
-            report.contact = report.contact.max(p.contact);
-            report.converged &= p.skipped || p.converged;
-            report.samples += p.samples;
-            let worse = match &report.worst {
-                None => true,
-                Some(w) => (p.contact, -p.lower) > (w.contact, -w.lower),
-            };
-            if worse {
-                report.worst = Some(*p);
-            }
         }
-        report
+    }
+
+    /// Takes pair `p` into the report.
+    fn add(&mut self, p: &PairClearance) {
+        self.lower = self.lower.min(p.lower);
+        self.sampled = self.sampled.min(p.sampled);
+        self.contact = self.contact.max(p.contact);
+        self.converged &= p.skipped || p.converged;
+        self.samples += p.samples;
+        let worse = match &self.worst {
+            None => true,
+            Some(w) => (p.contact, -p.lower) > (w.contact, -w.lower),
+        };
+        if worse {
+            self.worst = Some(*p);
+        }
     }
 }

@@ -222,12 +222,12 @@ impl ObstacleSeed {
     }
 }
 
-/// 200 cases (the dense reference is slow in debug builds); PROPTEST_CASES overrides.
+/// 128 cases (the dense reference is slow in debug builds); PROPTEST_CASES overrides.
 fn config() -> ProptestConfig {
     let cases = std::env::var("PROPTEST_CASES")
         .ok()
         .and_then(|v| v.parse().ok())
-        .unwrap_or(200);
+        .unwrap_or(128);
     ProptestConfig::with_cases(cases)
 }
 

@@ -173,37 +173,21 @@ impl SweptClearance {
         }
     }
 
-    /// One pair: the early outs (from the start alone, then with the end), then the search.
-    pub(super) fn pair(
+    /// One pair that the start-only early out (in `check`) did not settle: `out` holds that
+    /// bound. Then the early outs with the start's tangent and with the end, then the search.
+    pub(super) fn refine(
         &mut self,
         step: &Step<'_>,
         spec: &PairSpec<'_>,
         opts: &SweptOptions,
-    ) -> PairClearance {
+        out: &mut PairClearance,
+    ) {
         let dt = step.dt;
-        // The cheapest test first: the distance now (slot 0 holds the start) less the most
-        // the link can close in.
-        let (a, b) = self.slots[0].pose.link(spec.link);
-        let d0 = closest_on_segment(spec.obstacle.center, a, b).1;
-        let mut out = PairClearance {
-            obstacle: 0,
-            link: spec.link,
-            lower: d0 - spec.speed_bound * dt - spec.margin - spec.offset,
-            sampled: d0 - spec.offset,
-            t: 0.0,
-            contact: Contact::Clear,
-            skipped: true,
-            converged: false,
-            samples: 1,
-        };
-        if out.lower > opts.cutoff {
-            return out;
-        }
         let s0 = self.sample(0, spec, step);
         let ahead = tangent_bound(s0.d, s0.slope, accel_in_frame(&s0, spec, dt), dt);
         out.lower = out.lower.max(ahead - spec.margin - spec.offset);
         if out.lower > opts.cutoff {
-            return out;
+            return;
         }
         let s1 = self.sample(FULL, spec, step);
         out.samples = 2;
@@ -214,10 +198,9 @@ impl SweptClearance {
         let whole = interval_bound(&s0, &s1, spec, dt) - spec.offset;
         out.lower = out.lower.max(whole);
         if out.lower > opts.cutoff {
-            return out;
+            return;
         }
-        self.search(s0, s1, spec, opts, step, &mut out);
-        out
+        self.search(s0, s1, spec, opts, step, out);
     }
 
     /// Best-first branch and bound over the step for one pair.
@@ -441,7 +424,7 @@ fn proves_crossing(lo: &Sample, hi: &Sample, spec: &PairSpec<'_>, dt: f64) -> bo
 ///
 /// A private copy of the segment closest point until geometry.rs owns the one routine
 /// (helper B); the integrator merges them.
-fn closest_on_segment(c: Vector2<f64>, a: Vector2<f64>, b: Vector2<f64>) -> (f64, f64) {
+pub(super) fn closest_on_segment(c: Vector2<f64>, a: Vector2<f64>, b: Vector2<f64>) -> (f64, f64) {
     let ab = b - a;
     let len2 = ab.norm_squared();
     let u = if len2 > 0.0 {
@@ -450,4 +433,92 @@ fn closest_on_segment(c: Vector2<f64>, a: Vector2<f64>, b: Vector2<f64>) -> (f64
         0.0
     };
     (u, (a + u * ab - c).norm())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn sample(tick: u64, d: f64, slope: f64) -> Sample {
+        Sample {
+            tick,
+            d,
+            slope,
+            s: 0.0,
+            speed: 0.0,
+            ea: Vector2::zeros(),
+            eb: Vector2::zeros(),
+        }
+    }
+
+    fn spec(o: &Obstacle) -> PairSpec<'_> {
+        PairSpec {
+            obstacle: o,
+            link: 0,
+            length: 1.0,
+            offset: 0.0,
+            omega: 0.0,
+            joint_speed: 1.0,
+            joint_accel: 0.0,
+            speed_bound: 1.0,
+            accel_bound: 0.0,
+            margin: 1e-12,
+        }
+    }
+
+    proptest! {
+        #[test]
+        fn two_tangent_bound_is_the_envelope_minimum(
+            d0 in 0.0f64..1.0, d1 in 0.0f64..1.0,
+            k0 in -3.0f64..3.0, k1 in -3.0f64..3.0,
+            accel in 0.0f64..20.0, h in 0.001f64..1.0,
+        ) {
+            let (a, b) = (sample(0, d0, k0), sample(FULL, d1, k1));
+            let bound = two_tangent_bound(&a, &b, accel, h);
+            let envelope = |tau: f64| {
+                let back = h - tau;
+                (d0 + k0 * tau - 0.5 * accel * tau * tau)
+                    .max(d1 - k1 * back - 0.5 * accel * back * back)
+            };
+            let grid = (0..=4000)
+                .map(|j| envelope(h * j as f64 / 4000.0))
+                .fold(f64::INFINITY, f64::min);
+            // Exact: never above the envelope, and the grid gets within its spacing.
+            prop_assert!(bound <= grid + 1e-12);
+            prop_assert!(grid - bound <= (3.0 + accel * h) * h / 4000.0 + 1e-12);
+        }
+    }
+
+    #[test]
+    fn a_crossing_is_proven_only_with_both_ends_clear_of_the_centre() {
+        let o = Obstacle::point(0.0, 0.0, 0.3);
+        let spec = spec(&o);
+        // A unit link from (−0.5, y) to (0.5, y) moving from y = 0.1 down to y = −0.1.
+        let at = |tick, y: f64| Sample {
+            ea: Vector2::new(-0.5, y),
+            eb: Vector2::new(0.5, y),
+            speed: 1.0,
+            ..sample(tick, y.abs(), 0.0)
+        };
+        let dt = 0.2; // speed 1 m/s: each end moves 0.2 m, less than its 0.5 m distance.
+        assert!(proves_crossing(&at(0, 0.1), &at(FULL, -0.1), &spec, dt));
+        // Both on the same side: no crossing.
+        assert!(!proves_crossing(&at(0, 0.1), &at(FULL, 0.05), &spec, dt));
+        // Ends could have swung round the centre: not proven.
+        assert!(!proves_crossing(&at(0, 0.1), &at(FULL, -0.1), &spec, 0.6));
+        // Passing beside the segment's end (the centre beyond it) winds nothing.
+        let beside = |tick, y: f64| Sample {
+            ea: Vector2::new(0.5, y),
+            eb: Vector2::new(1.5, y),
+            speed: 1.0,
+            ..sample(tick, 0.5, 0.0)
+        };
+        assert!(!proves_crossing(
+            &beside(0, 0.1),
+            &beside(FULL, -0.1),
+            &spec,
+            dt
+        ));
+    }
 }
