@@ -224,6 +224,24 @@ impl SweptClearance {
     ///
     /// Errors name the offending input: a length that does not match the arm, a number that
     /// is not finite, a negative `dt`, an invalid obstacle or option.
+    ///
+    /// # Examples
+    /// A disc closing in on a still arm: the minimum is at the end of the step, 0.05 m.
+    /// With a cutoff, pairs that cannot come that close are settled by one distance.
+    /// ```
+    /// use arm8r::{ArmModel, Contact, Obstacle, SweptClearance, SweptOptions};
+    /// let arm = ArmModel::uniform(3, 1.0, 1.5).unwrap();
+    /// let mut swept = SweptClearance::new(3);
+    /// let mut disc = Obstacle::disc(2.5, 0.3, 0.1, 0.3); // 0.2 m above link 3
+    /// disc.velocity = nalgebra::Vector2::new(0.0, -1.5);
+    /// let opts = SweptOptions { cutoff: 0.3, ..SweptOptions::default() };
+    /// let r = swept.check(&arm, &[0.0; 3], &[0.0; 3], 0.1, &[disc], &opts).unwrap();
+    /// assert_eq!(r.contact, Contact::Clear);
+    /// assert!(r.lower <= 0.05 && r.lower > 0.05 - opts.tolerance);
+    /// assert!((r.worst.unwrap().t - 0.1).abs() < 1e-12);
+    /// // Link 1 (x from 0 to 1) is 1.5 m away: skipped; link 3 was refined.
+    /// assert!(swept.pairs()[0].skipped && !swept.pairs()[2].skipped);
+    /// ```
     pub fn check(
         &mut self,
         arm: &ArmModel,
