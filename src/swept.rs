@@ -9,7 +9,7 @@
 //! clearance over the whole step which is never optimistic (a certificate) and, wherever
 //! the clearance can come within the caller's cutoff, within a tolerance of the true
 //! minimum. The argument is in `docs/swept-clearance.md` and the search in
-//! [`search`](self::search); in short:
+//! `src/swept/search.rs`; in short:
 //!
 //! - every point of link i moves at most `Σ_{m≤i} l_m·|ω_m|` fast (ω_m the absolute angular
 //!   rate of link m, the sum of q̇ up to it), so on an interval the distance is at least
@@ -114,9 +114,9 @@ pub struct PairClearance {
     /// The smallest clearance found at a sampled instant: an upper bound on the true
     /// minimum [m]. For a proven crossing, `−(radius + link_radius)`, its exact value.
     pub sampled: f64,
-    /// When `sampled` occurs, from the start of the step [s]. For a proven crossing, an
-    /// instant within which every link point is at most `tolerance` from where it is at the
-    /// crossing (relative to the obstacle).
+    /// When `sampled` occurs, from the start of the step [s]. For a proven crossing, the
+    /// middle of a bracket that holds the crossing and is short enough that no link point
+    /// moves more than `tolerance` relative to the obstacle within it.
     pub t: f64,
     /// Whether they touch.
     pub contact: Contact,
