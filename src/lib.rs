@@ -23,6 +23,7 @@ pub mod node;
 mod render;
 mod sim;
 pub mod study;
+mod swept;
 mod tracking;
 mod urdf;
 mod xml;
@@ -45,6 +46,7 @@ pub use render::write_gif;
 pub use render::{svg_string, write_svg, RunPicture};
 pub use sim::{integrate, simulate, Scenario, SimOptions, SimRun, SimSummary, StepRecord};
 pub use study::study_start_pose;
+pub use swept::{Contact, PairClearance, SweptClearance, SweptOptions, SweptReport};
 pub use tracking::{
     estimate_velocity, ObstacleSet, TrackedObstacle, CONFIG_NS, MAX_OBSTACLES, POINT_NS,
 };
