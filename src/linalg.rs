@@ -2,8 +2,8 @@
 //!
 //! A 2×N matrix J is factored as J = L·Q (Gram–Schmidt on its two rows, L lower-triangular
 //! 2×2, Q with orthonormal rows), then L = U·Σ·Vᵀ in closed form. So J = U·Σ·W with
-//! W = Vᵀ·Q, and every product a controller needs (J⁺x, J⁺J z, J2·J1⁺, J2·(I − J1⁺J1)) costs
-//! O(N). Orthogonalising the rows directly, rather than eigen-decomposing J·Jᵀ, keeps the
+//! W = Vᵀ·Q, and what a controller needs (J⁺x, and the rows of W spanning J's row space for
+//! its null-space projections) costs O(N). Orthogonalising the rows directly, rather than eigen-decomposing J·Jᵀ, keeps the
 //! small singular value accurate to about ε·σ_max instead of √ε·σ_max.
 
 use nalgebra::{Matrix2, Matrix2xX, Vector2};
@@ -14,8 +14,6 @@ pub enum Damping {
     /// The Moore–Penrose pseudo-inverse: singular values below MATLAB's `pinv` tolerance
     /// count as zero, all others are inverted exactly (the study's behaviour).
     None,
-    /// Damped least squares with a fixed factor λ: σ/(σ² + λ²).
-    Constant(f64),
     /// Damping that rises as the smallest singular value falls below `threshold`
     /// (Nakamura & Hanafusa; Chiaverini 1997): λ² = (1 − (σ_min/threshold)²)·λ_max².
     Adaptive {
@@ -31,7 +29,6 @@ impl Damping {
     pub fn lambda(&self, sigma_min: f64) -> f64 {
         match *self {
             Damping::None => 0.0,
-            Damping::Constant(l) => l,
             Damping::Adaptive {
                 threshold,
                 lambda_max,
@@ -199,46 +196,6 @@ impl RowSvd {
         }
     }
 
-    /// `out += scale · J⁺·x`.
-    pub fn solve_add(&self, x: &Vector2<f64>, lambda: f64, scale: f64, out: &mut [f64]) {
-        let c0 = scale * self.gain(0, lambda) * self.u.column(0).dot(x);
-        let c1 = scale * self.gain(1, lambda) * self.u.column(1).dot(x);
-        for (i, o) in out.iter_mut().enumerate() {
-            *o += c0 * self.w[(0, i)] + c1 * self.w[(1, i)];
-        }
-    }
-
-    /// `other · J⁺` (2×2) for another 2×N matrix `other` (e.g. J2·J1⁺).
-    pub fn right_multiply_inverse(&self, other: &Matrix2xX<f64>, lambda: f64) -> Matrix2<f64> {
-        let mut m = Matrix2::zeros();
-        for k in 0..2 {
-            let g = self.gain(k, lambda);
-            if g == 0.0 {
-                continue;
-            }
-            let ow = other * self.w.row(k).transpose();
-            m += g * ow * self.u.column(k).transpose();
-        }
-        m
-    }
-
-    /// `out = other · (I − J⁺J)`: `other` with the row space of J projected out.
-    pub fn project_rows_into_null_space(&self, other: &Matrix2xX<f64>, out: &mut Matrix2xX<f64>) {
-        out.copy_from(other);
-        let n = other.ncols();
-        for k in 0..2 {
-            if !self.in_rank(k) {
-                continue;
-            }
-            for r in 0..2 {
-                let d: f64 = (0..n).map(|c| other[(r, c)] * self.w[(k, c)]).sum();
-                for c in 0..n {
-                    out[(r, c)] -= d * self.w[(k, c)];
-                }
-            }
-        }
-    }
-
     /// Number of singular values above the pseudo-inverse tolerance (0, 1 or 2).
     pub fn rank(&self) -> usize {
         (0..2).filter(|&k| self.in_rank(k)).count()
@@ -248,19 +205,6 @@ impl RowSvd {
     pub fn right_singular_vector(&self, k: usize, out: &mut [f64]) {
         for (c, o) in out.iter_mut().enumerate() {
             *o = self.w[(k, c)];
-        }
-    }
-
-    /// `z ← (I − J⁺J)·z`: removes from `z` every component J can see.
-    pub fn project_into_null_space(&self, z: &mut [f64]) {
-        for k in 0..2 {
-            if !self.in_rank(k) {
-                continue;
-            }
-            let d: f64 = z.iter().enumerate().map(|(c, v)| v * self.w[(k, c)]).sum();
-            for (c, v) in z.iter_mut().enumerate() {
-                *v -= d * self.w[(k, c)];
-            }
         }
     }
 }
@@ -311,13 +255,18 @@ mod tests {
 
         #[test]
         fn null_space_projection_is_invisible_to_the_task(n in 2usize..12, vals in prop::collection::vec(-3.0f64..3.0, 24), z in prop::collection::vec(-3.0f64..3.0, 12)) {
-            // J·(I − J⁺J)·z ≈ 0
+            // J·(I − Σ w_k w_kᵀ)·z ≈ 0 over the in-rank right singular vectors w_k.
             let j = mat(n, &vals);
             let mut svd = RowSvd::new(n);
             svd.factor(&j);
-            let mut zz = z[..n].to_vec();
-            svd.project_into_null_space(&mut zz);
-            let jz = &j * DVector::from_column_slice(&zz);
+            let mut zz = DVector::from_column_slice(&z[..n]);
+            let mut w = vec![0.0; n];
+            for k in 0..svd.rank() {
+                svd.right_singular_vector(k, &mut w);
+                let w = DVector::from_column_slice(&w);
+                zz -= &w * w.dot(&zz);
+            }
+            let jz = &j * zz;
             prop_assert!(jz.amax() < 1e-9);
         }
 
@@ -353,21 +302,22 @@ mod tests {
     }
 
     #[test]
-    fn null_space_products_agree_with_dense_algebra() {
+    fn right_singular_vectors_give_the_dense_null_space_projector() {
+        // I − Σ w_k w_kᵀ over the in-rank directions is I − J⁺J.
         let j1 = mat(4, &[1.0, 2.0, 0.5, -1.0, 0.0, 1.0, 3.0, 2.0]);
-        let j2 = mat(4, &[0.5, -1.0, 2.0, 1.0, 1.0, 1.0, 0.0, -2.0]);
         let mut svd = RowSvd::new(4);
         svd.factor(&j1);
+        assert_eq!(svd.rank(), 2);
         let d1 = DMatrix::from_fn(2, 4, |r, c| j1[(r, c)]);
-        let d2 = DMatrix::from_fn(2, 4, |r, c| j2[(r, c)]);
-        let p = DMatrix::identity(4, 4) - dense_pinv(&j1) * &d1;
-        let mut out = Matrix2xX::zeros(4);
-        svd.project_rows_into_null_space(&j2, &mut out);
-        let want = &d2 * p;
-        assert!((DMatrix::from_fn(2, 4, |r, c| out[(r, c)]) - want).amax() < 1e-10);
-        let m = svd.right_multiply_inverse(&j2, 0.0);
-        let want = &d2 * dense_pinv(&j1);
-        assert!((DMatrix::from_fn(2, 2, |r, c| m[(r, c)]) - want).amax() < 1e-10);
+        let want = DMatrix::identity(4, 4) - dense_pinv(&j1) * &d1;
+        let mut p = DMatrix::identity(4, 4);
+        let mut w = vec![0.0; 4];
+        for k in 0..svd.rank() {
+            svd.right_singular_vector(k, &mut w);
+            let w = DVector::from_column_slice(&w);
+            p -= &w * w.transpose();
+        }
+        assert!((p - want).amax() < 1e-10);
     }
 
     #[test]

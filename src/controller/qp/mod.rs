@@ -122,7 +122,6 @@ pub struct Qp {
     next: ArmPose,
     shortfall: Vec<f64>,
     saved: Vec<f64>,
-    refinements: u64,
     // Problem data, reused between steps.
     p: CscMatrix<f64>,
     q: Vec<f64>,
@@ -197,7 +196,6 @@ impl Qp {
             next: ArmPose::new(n),
             shortfall: Vec::with_capacity(16 * n),
             saved: vec![0.0; n],
-            refinements: 0,
             p: CscMatrix::identity(n + 2),
             q: vec![0.0; n + 2],
             colptr: Vec::with_capacity(n + 3),
@@ -246,11 +244,6 @@ impl Qp {
     /// How many steps were solved by clarabel (the dense solver failed, or clarabel only).
     pub fn clarabel_calls(&self) -> u64 {
         self.clarabel_calls
-    }
-
-    /// How many re-solves with tightened dampers the one-step check asked for so far.
-    pub fn refinements(&self) -> u64 {
-        self.refinements
     }
 
     /// The bounds of q̇ used at the last step.

@@ -120,7 +120,6 @@ impl Qp {
                 let tightened = approach - (1.0 + REFINE_MARGIN) * e / dt;
                 self.damper_b[row] = self.damper_b[row].min(tightened);
             }
-            self.refinements += 1;
             if self.solve_dense(&sensed.j1, xdot, qdot).is_err() {
                 qdot.copy_from_slice(&self.saved);
                 break;
