@@ -85,6 +85,108 @@ pub struct ClosestPoint {
     pub direction: Vector2<f64>,
 }
 
+/// The point of a segment closest to a given point, from [`segment_closest_point`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SegmentPoint {
+    /// Where it lies on the segment: 0 at its start, 1 at its end.
+    pub t: f64,
+    /// Its distance along the segment from the start [m].
+    pub s: f64,
+    /// The point itself.
+    pub point: Vector2<f64>,
+    /// From the given point to the closest one (`point − c`).
+    pub offset: Vector2<f64>,
+    /// The segment, end minus start.
+    segment: Vector2<f64>,
+}
+
+impl SegmentPoint {
+    /// The squared distance from the given point [m²].
+    pub fn distance_squared(&self) -> f64 {
+        self.offset.norm_squared()
+    }
+
+    /// The distance from the given point [m].
+    pub fn distance(&self) -> f64 {
+        self.offset.norm()
+    }
+
+    /// The unit vector from the given point to the closest one: the direction that
+    /// increases the distance. Where the two coincide it is the segment's left normal
+    /// (+x for a segment of zero length), so it is always finite.
+    ///
+    /// # Examples
+    /// ```
+    /// use arm8r::segment_closest_point;
+    /// use nalgebra::Vector2;
+    /// let (a, b) = (Vector2::new(0.0, 0.0), Vector2::new(2.0, 0.0));
+    /// let below = segment_closest_point(a, b, Vector2::new(1.0, -0.5));
+    /// assert_eq!(below.direction(), Vector2::new(0.0, 1.0));
+    /// let on = segment_closest_point(a, b, Vector2::new(1.0, 0.0));
+    /// assert_eq!(on.direction(), Vector2::new(0.0, 1.0));
+    /// ```
+    pub fn direction(&self) -> Vector2<f64> {
+        let d = self.distance();
+        let len2 = self.segment.norm_squared();
+        if d > 1e-12 {
+            self.offset / d
+        } else if len2 > 0.0 {
+            Vector2::new(-self.segment.y, self.segment.x) / len2.sqrt()
+        } else {
+            Vector2::new(1.0, 0.0)
+        }
+    }
+}
+
+/// The point of segment `a`–`b` closest to `c` (exact projection, clamped to the segment).
+///
+/// Every distance from the arm to an obstacle is measured with this one routine.
+///
+/// # Examples
+/// ```
+/// use arm8r::segment_closest_point;
+/// use nalgebra::Vector2;
+/// let sp = segment_closest_point(Vector2::new(0.0, 0.0), Vector2::new(2.0, 0.0), Vector2::new(3.0, 1.0));
+/// assert_eq!((sp.t, sp.s), (1.0, 2.0)); // beyond the end: the end
+/// assert_eq!(sp.distance_squared(), 2.0);
+/// ```
+pub fn segment_closest_point(a: Vector2<f64>, b: Vector2<f64>, c: Vector2<f64>) -> SegmentPoint {
+    let ab = b - a;
+    let len2 = ab.norm_squared();
+    let t = if len2 > 0.0 {
+        ((c - a).dot(&ab) / len2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    let point = a + t * ab;
+    SegmentPoint {
+        t,
+        s: t * len2.sqrt(),
+        point,
+        offset: point - c,
+        segment: ab,
+    }
+}
+
+/// The clearance of link `link` (0-based) of `pose` to `obstacle` (distance from its
+/// surface, negative inside) and the link's point closest to it (exact).
+///
+/// # Examples
+/// ```
+/// use arm8r::{forward_kinematics, link_clearance, ArmModel, ArmPose, Obstacle};
+/// let arm = ArmModel::uniform(2, 1.0, 1.0).unwrap();
+/// let mut pose = ArmPose::new(2);
+/// forward_kinematics(&arm, &[0.0, 0.0], &mut pose); // along +x
+/// let (clearance, sp) = link_clearance(&pose, 1, &Obstacle::disc(1.5, 1.0, 0.25, 0.3));
+/// assert_eq!(clearance, 0.75);
+/// assert_eq!(sp.s, 0.5);
+/// ```
+pub fn link_clearance(pose: &ArmPose, link: usize, obstacle: &Obstacle) -> (f64, SegmentPoint) {
+    let (a, b) = pose.link(link);
+    let sp = segment_closest_point(a, b, obstacle.center);
+    (sp.distance() - obstacle.radius, sp)
+}
+
 /// The arm's closest point to `obstacle` in `pose`.
 ///
 /// # Examples
@@ -108,24 +210,19 @@ pub fn closest_point(
     let mut best_d2 = f64::INFINITY;
     for i in 0..pose.dof() {
         let (a, b) = pose.link(i);
-        let ab = b - a;
-        let len2 = ab.norm_squared();
-        let len = len2.sqrt();
         match method {
             ClosestPointMethod::Exact => {
-                let t = if len2 > 0.0 {
-                    ((c - a).dot(&ab) / len2).clamp(0.0, 1.0)
-                } else {
-                    0.0
-                };
-                let d2 = (a + t * ab - c).norm_squared();
+                let sp = segment_closest_point(a, b, c);
+                let d2 = sp.distance_squared();
                 if d2 < best_d2 {
                     best_d2 = d2;
                     best_link = i;
-                    best_s = t * len;
+                    best_s = sp.s;
                 }
             }
             ClosestPointMethod::Sampled { dx } => {
+                let ab = b - a;
+                let len = ab.norm();
                 let count = (len / dx + 1e-9).floor() as usize;
                 // sense.m samples link 1 from its joint (s = 0), the others from s = dx.
                 let first = usize::from(i > 0);
@@ -210,6 +307,17 @@ mod tests {
         );
         assert_eq!(cp.distance, 0.0);
         assert!((cp.direction - Vector2::new(0.0, 1.0)).norm() < 1e-12);
+    }
+
+    #[test]
+    fn zero_length_segment_is_its_start_with_a_finite_direction() {
+        let a = Vector2::new(1.0, 2.0);
+        let sp = segment_closest_point(a, a, Vector2::new(4.0, 6.0));
+        assert_eq!((sp.t, sp.s, sp.point), (0.0, 0.0, a));
+        assert_eq!(sp.distance(), 5.0);
+        assert_eq!(sp.direction(), Vector2::new(-0.6, -0.8));
+        let on = segment_closest_point(a, a, a);
+        assert_eq!(on.direction(), Vector2::new(1.0, 0.0));
     }
 
     #[test]

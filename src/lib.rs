@@ -32,7 +32,10 @@ pub use controller::{
     Qp, QpConfig, Sensed, SpeedProfile, SrConfig, StatusCode, StepReport, Tprr, TprrConfig,
 };
 pub use error::Error;
-pub use geometry::{closest_point, min_clearance, ClosestPoint, ClosestPointMethod, Obstacle};
+pub use geometry::{
+    closest_point, link_clearance, min_clearance, segment_closest_point, ClosestPoint,
+    ClosestPointMethod, Obstacle, SegmentPoint,
+};
 pub use kinematics::{forward_kinematics, point_jacobian, tool_jacobian, ArmPose};
 pub use linalg::{svd2, Damping, RowSvd};
 pub use render::{svg_string, write_gif, write_svg, RunPicture};

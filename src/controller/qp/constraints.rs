@@ -1,9 +1,8 @@
 //! The constraints of the QP: the bounds of q̇ and the velocity dampers.
 
-use nalgebra::Vector2;
-
 use super::Qp;
 use crate::controller::{ControlInput, Sensed};
+use crate::geometry::link_clearance;
 use crate::kinematics::point_jacobian;
 
 impl Qp {
@@ -36,8 +35,7 @@ impl Qp {
             // point: otherwise a second link may close in unconstrained while the first
             // holds the closest point.
             for link in 0..n {
-                let (_, _, clearance) = segment_clearance(sensed.pose.link(link), o);
-                if clearance <= o.influence {
+                if link_clearance(&sensed.pose, link, o).0 <= o.influence {
                     self.push_damper(input, sensed, k, link);
                 }
             }
@@ -55,9 +53,9 @@ impl Qp {
         let n = self.lo.len();
         let o = &input.obstacles[k];
         let pose = &sensed.pose;
-        let (a, b) = pose.link(link);
-        let (s, nh, clearance) = segment_clearance((a, b), o);
-        point_jacobian(pose, link, s, &mut self.j2);
+        let (clearance, sp) = link_clearance(pose, link, o);
+        let nh = sp.direction();
+        point_jacobian(pose, link, sp.s, &mut self.j2);
         for c in 0..n {
             self.damper_a
                 .push(-(nh.x * self.j2[(0, c)] + nh.y * self.j2[(1, c)]));
@@ -79,29 +77,4 @@ impl Qp {
                 .dampers()
                 .all(|(row, rhs)| row.iter().zip(qdot).map(|(a, v)| a * v).sum::<f64>() <= rhs)
     }
-}
-
-/// Closest point of segment (a, b) to obstacle `o`: its distance from a, the unit normal
-/// from the obstacle to it, and the clearance.
-pub(super) fn segment_clearance(
-    (a, b): (Vector2<f64>, Vector2<f64>),
-    o: &crate::geometry::Obstacle,
-) -> (f64, Vector2<f64>, f64) {
-    let ab = b - a;
-    let len2 = ab.norm_squared();
-    let t = if len2 > 0.0 {
-        ((o.center - a).dot(&ab) / len2).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    let d = a + ab * t - o.center;
-    let dist = d.norm();
-    let nh = if dist > 1e-12 {
-        d / dist
-    } else if len2 > 0.0 {
-        Vector2::new(-ab.y, ab.x) / len2.sqrt()
-    } else {
-        Vector2::new(1.0, 0.0)
-    };
-    (t * len2.sqrt(), nh, dist - o.radius)
 }

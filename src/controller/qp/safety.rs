@@ -2,9 +2,9 @@
 
 use nalgebra::Vector2;
 
-use super::constraints::segment_clearance;
 use super::Qp;
 use crate::controller::{ControlInput, Sensed};
+use crate::geometry::{link_clearance, Obstacle};
 use crate::kinematics::ArmPose;
 
 /// A predicted clearance this far below the damper's allowance counts as short [m].
@@ -31,13 +31,13 @@ impl Qp {
         self.shortfall.clear();
         let mut any = false;
         for o in input.obstacles {
-            let moved = crate::geometry::Obstacle {
+            let moved = Obstacle {
                 center: o.center + o.velocity * dt,
                 ..*o
             };
             for link in 0..n {
-                let now = segment_clearance(sensed.pose.link(link), o).2;
-                let next = segment_clearance(self.next.link(link), &moved).2;
+                let now = link_clearance(&sensed.pose, link, o).0;
+                let next = link_clearance(&self.next, link, &moved).0;
                 let target = ds + keep * (now.min(o.influence) - ds);
                 let e = target - next;
                 any |= e > SHORTFALL_TOL;
