@@ -42,6 +42,11 @@ impl ArmPose {
         (self.points[i], self.points[i + 1])
     }
 
+    /// The length of link `i` (0-based) as placed in this pose [m].
+    pub fn link_length(&self, i: usize) -> f64 {
+        (self.points[i + 1] - self.points[i]).norm()
+    }
+
     /// The point at distance `s` along link `i` from its joint.
     pub fn point_on_link(&self, i: usize, s: f64) -> Vector2<f64> {
         let a = self.angles[i];
@@ -60,14 +65,44 @@ impl ArmPose {
 /// assert!((pose.tool() - nalgebra::Vector2::new(0.0, 2.0)).norm() < 1e-12);
 /// ```
 pub fn forward_kinematics(arm: &ArmModel, q: &[f64], pose: &mut ArmPose) {
-    let n = arm.dof();
-    debug_assert_eq!(q.len(), n);
-    debug_assert_eq!(pose.dof(), n);
-    let mut angle = 0.0;
+    debug_assert_eq!(q.len(), arm.dof());
+    let absolute = q.iter().scan(0.0, |angle, &qi| {
+        *angle += qi;
+        Some(*angle)
+    });
+    place_links(absolute.zip(arm.link_lengths.iter().copied()), pose);
+}
+
+/// Fills `out` with the pose after the joints of `pose` have moved at `qdot` for `dt`:
+/// every link keeps its length and turns by the sum of the joint steps up to it (forward
+/// kinematics of q + q̇·dt, needing no arm model).
+///
+/// # Examples
+/// ```
+/// use arm8r::{forward_kinematics, forward_kinematics_step, ArmModel, ArmPose};
+/// let arm = ArmModel::uniform(2, 1.0, 1.0).unwrap();
+/// let (mut now, mut next) = (ArmPose::new(2), ArmPose::new(2));
+/// forward_kinematics(&arm, &[0.0, 0.0], &mut now);
+/// forward_kinematics_step(&now, &[0.5, 0.0], std::f64::consts::PI, &mut next);
+/// assert!((next.tool() - nalgebra::Vector2::new(0.0, 2.0)).norm() < 1e-12);
+/// ```
+pub fn forward_kinematics_step(pose: &ArmPose, qdot: &[f64], dt: f64, out: &mut ArmPose) {
+    debug_assert_eq!(qdot.len(), pose.dof());
+    let turned = qdot.iter().zip(&pose.angles).scan(0.0, |turn, (v, a)| {
+        *turn += v * dt;
+        Some(a + *turn)
+    });
+    let lengths = (0..pose.dof()).map(|i| pose.link_length(i));
+    place_links(turned.zip(lengths), out);
+}
+
+/// The one chain of forward kinematics: the links laid end to end from the base at the
+/// origin, each `(absolute angle, length)`.
+fn place_links(links: impl Iterator<Item = (f64, f64)>, pose: &mut ArmPose) {
     let mut p = Vector2::zeros();
     pose.points[0] = p;
-    for (i, (&qi, &len)) in q.iter().zip(&arm.link_lengths).enumerate() {
-        angle += qi;
+    for (i, (angle, len)) in links.enumerate() {
+        debug_assert!(i < pose.dof());
         pose.angles[i] = angle;
         p += len * Vector2::new(angle.cos(), angle.sin());
         pose.points[i + 1] = p;
@@ -180,6 +215,26 @@ mod tests {
             point_jacobian(&pose, link, s, &mut j);
             let num = numeric_jacobian(&a, q, link, s);
             prop_assert!((j - num).amax() < 1e-6);
+        }
+
+        #[test]
+        fn a_step_is_forward_kinematics_of_the_moved_joints(
+            q in prop::collection::vec(-3.2f64..3.2, 6),
+            qdot in prop::collection::vec(-2.0f64..2.0, 6),
+            dt in 0.001f64..1.0,
+        ) {
+            let a = arm(vec![0.5, 1.0, 0.7, 1.3, 0.9, 1.1]);
+            let (mut now, mut stepped, mut direct) = (ArmPose::new(6), ArmPose::new(6), ArmPose::new(6));
+            forward_kinematics(&a, &q, &mut now);
+            forward_kinematics_step(&now, &qdot, dt, &mut stepped);
+            let moved: Vec<f64> = q.iter().zip(&qdot).map(|(q, v)| q + v * dt).collect();
+            forward_kinematics(&a, &moved, &mut direct);
+            for (p, r) in stepped.points.iter().zip(&direct.points) {
+                prop_assert!((p - r).norm() < 1e-12, "{p} vs {r}");
+            }
+            for (x, y) in stepped.angles.iter().zip(&direct.angles) {
+                prop_assert!((x - y).abs() < 1e-12);
+            }
         }
 
         #[test]

@@ -36,7 +36,9 @@ pub use geometry::{
     closest_point, link_clearance, min_clearance, segment_closest_point, ClosestPoint,
     ClosestPointMethod, Obstacle, SegmentPoint,
 };
-pub use kinematics::{forward_kinematics, point_jacobian, tool_jacobian, ArmPose};
+pub use kinematics::{
+    forward_kinematics, forward_kinematics_step, point_jacobian, tool_jacobian, ArmPose,
+};
 pub use linalg::{svd2, Damping, RowSvd};
 pub use render::{svg_string, write_gif, write_svg, RunPicture};
 pub use sim::{simulate, Scenario, SimOptions, SimRun, SimSummary, StepRecord};

@@ -5,7 +5,7 @@ use nalgebra::Vector2;
 use super::Qp;
 use crate::controller::{ControlInput, Sensed};
 use crate::geometry::{link_clearance, Obstacle};
-use crate::kinematics::ArmPose;
+use crate::kinematics::forward_kinematics_step;
 
 /// A predicted clearance this far below the damper's allowance counts as short [m].
 const SHORTFALL_TOL: f64 = 1e-9;
@@ -25,7 +25,7 @@ impl Qp {
     fn step_shortfalls(&mut self, input: &ControlInput<'_>, sensed: &Sensed, qdot: &[f64]) -> bool {
         let n = self.lo.len();
         let dt = input.dt;
-        advance(&sensed.pose, qdot, dt, &mut self.next);
+        forward_kinematics_step(&sensed.pose, qdot, dt, &mut self.next);
         let keep = 1.0 - self.gain(dt) * dt;
         let ds = self.config.safety_distance;
         self.shortfall.clear();
@@ -62,7 +62,7 @@ impl Qp {
         let mut beyond = 0.0;
         let mut reach = 0.0;
         for i in (0..n).rev() {
-            beyond += (pose.points[i + 1] - pose.points[i]).norm();
+            beyond += pose.link_length(i);
             reach += qdot[i].abs() * beyond;
         }
         let dt = input.dt;
@@ -143,19 +143,5 @@ impl Qp {
             }
         }
         qdot.copy_from_slice(&self.saved);
-    }
-}
-
-/// `out` = the pose after joint velocities `qdot` for `dt`, exactly (every link keeps its
-/// length and turns by the sum of the joint steps up to it).
-fn advance(pose: &ArmPose, qdot: &[f64], dt: f64, out: &mut ArmPose) {
-    let mut turn = 0.0;
-    out.points[0] = pose.points[0];
-    for (i, v) in qdot.iter().enumerate() {
-        turn += v * dt;
-        let len = (pose.points[i + 1] - pose.points[i]).norm();
-        let a = pose.angles[i] + turn;
-        out.angles[i] = a;
-        out.points[i + 1] = out.points[i] + len * Vector2::new(a.cos(), a.sin());
     }
 }
