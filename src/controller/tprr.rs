@@ -151,7 +151,8 @@ impl TaskStack {
     }
 
     /// `q̇ += gain · [J·P]^# (ẋ − J·q̇)`, P the null-space projector of the tasks above;
-    /// then J's projected row space joins the stack. Returns σ_min of J·P.
+    /// then J's projected row space joins the stack. Returns σ_min of J·P, or +∞ when the
+    /// tasks above leave no freedom (nothing is inverted, so nothing can be near singular).
     fn push(
         &mut self,
         j: &Matrix2xX<f64>,
@@ -162,7 +163,7 @@ impl TaskStack {
     ) -> f64 {
         let n = qdot.len();
         if self.rank >= n {
-            return 0.0;
+            return f64::INFINITY;
         }
         self.projected.copy_from(j);
         for b in self.basis[..self.rank * n].chunks_exact(n) {
@@ -318,9 +319,7 @@ impl Controller for Tprr {
         for i in 0..self.order.len() {
             let gain = self.config.alpha1.gain(closest[self.order[i]].distance);
             let s = stack.push(&self.j2[i], &self.x2dot[i], gain, self.damping, qdot);
-            if !matches!(self.damping, Damping::None) {
-                sigma_min = sigma_min.min(s);
-            }
+            sigma_min = sigma_min.min(s);
         }
 
         // Inside the critical clearance the robust variant puts avoidance first and the
@@ -421,6 +420,91 @@ mod tests {
             prop_assert!((j1q[0] - x1dot.x).abs() < 1e-9 * scale, "{} vs {} (scale {scale})", j1q[0], x1dot.x);
             prop_assert!((j1q[1] - x1dot.y).abs() < 1e-9 * scale);
         }
+    }
+
+    /// σ_min of J2·(I − J1⁺J1) by a dense SVD.
+    fn projected_sigma_min(j1: &Matrix2xX<f64>, j2: &Matrix2xX<f64>) -> f64 {
+        let n = j1.ncols();
+        let d1 = nalgebra::DMatrix::from_fn(2, n, |r, c| j1[(r, c)]);
+        let d2 = nalgebra::DMatrix::from_fn(2, n, |r, c| j2[(r, c)]);
+        let p = nalgebra::DMatrix::identity(n, n) - d1.clone().pseudo_inverse(1e-12).unwrap() * d1;
+        (d2 * p).singular_values().min()
+    }
+
+    proptest! {
+        #[test]
+        fn both_variants_report_the_projected_avoidance_sigma(
+            q in prop::collection::vec(-2.5f64..2.5, 8),
+            link in 1usize..8, s in 0.2f64..0.8, off in -0.2f64..0.2,
+            robust in proptest::bool::ANY,
+        ) {
+            // One obstacle next to a link: J1's σ and the projected J2's are both inverted,
+            // so the smaller is what "near a singularity" must be judged by.
+            let arm = ArmModel::uniform(8, 1.0, 1.5).unwrap();
+            let mut pose = crate::kinematics::ArmPose::new(8);
+            forward_kinematics(&arm, &q, &mut pose);
+            let p = pose.point_on_link(link, s) + Vector2::new(off, -off);
+            let obstacles = [Obstacle::point(p.x, p.y, 0.3)];
+            let goal = Vector2::new(3.0, 1.0);
+            let sensed = sense(&arm, &q, goal, &obstacles);
+            let cp = sensed.closest[0];
+            prop_assume!(cp.clearance <= 0.3);
+            let mut tprr = if robust {
+                Tprr::singularity_robust(8, TprrConfig::default(), SrConfig { sigma_threshold: 0.05, lambda_max: 0.05, critical_clearance: 0.0 })
+            } else {
+                Tprr::new(8, TprrConfig::default())
+            };
+            let mut qdot = vec![0.0; 8];
+            let input = ControlInput { q: &q, goal, obstacles: &obstacles, dt: 1.0 };
+            let report = tprr.compute(&input, &sensed, &mut qdot);
+            let mut j2 = Matrix2xX::zeros(8);
+            point_jacobian(&sensed.pose, cp.link, cp.s, &mut j2);
+            let want = sensed.j1_svd.sigma_min().min(projected_sigma_min(&sensed.j1, &j2));
+            prop_assert!((report.sigma_min - want).abs() <= 1e-9, "{} vs {want}", report.sigma_min);
+        }
+    }
+
+    #[test]
+    fn a_task_beyond_a_full_stack_changes_neither_the_step_nor_sigma() {
+        // Goal and three obstacles take all 8 degrees of freedom; a fourth, farther
+        // obstacle has no freedom left to act in, which is no singularity.
+        let arm = ArmModel::uniform(8, 1.0, 1.5).unwrap();
+        let q = [0.3, 0.5, -0.4, 0.6, -0.2, 0.7, -0.5, 0.4];
+        let mut pose = crate::kinematics::ArmPose::new(8);
+        forward_kinematics(&arm, &q, &mut pose);
+        let near = |link: usize, off: f64| {
+            let p = pose.point_on_link(link, 0.5) + Vector2::new(off, -off);
+            Obstacle::point(p.x, p.y, 0.3)
+        };
+        let three = [near(1, 0.05), near(3, 0.08), near(5, 0.11)];
+        let mut four = three.to_vec();
+        four.push(near(7, 0.2));
+        let goal = Vector2::new(3.0, 1.0);
+        let sr = SrConfig {
+            sigma_threshold: 0.05,
+            lambda_max: 0.05,
+            critical_clearance: 0.0,
+        };
+        let run = |obstacles: &[Obstacle]| {
+            let sensed = sense(&arm, &q, goal, obstacles);
+            assert_eq!(sensed.active(obstacles).count(), obstacles.len());
+            let mut tprr = Tprr::singularity_robust(8, TprrConfig::default(), sr);
+            let mut qdot = vec![0.0; 8];
+            let input = ControlInput {
+                q: &q,
+                goal,
+                obstacles,
+                dt: 1.0,
+            };
+            let report = tprr.compute(&input, &sensed, &mut qdot);
+            (report, qdot, tprr.goal_first.rank)
+        };
+        let (r3, q3, rank3) = run(&three);
+        let (r4, q4, _) = run(&four);
+        assert_eq!(rank3, 8, "three obstacles fill the stack");
+        assert!(r3.sigma_min > sr.sigma_threshold, "{r3:?}");
+        assert_eq!(q4, q3);
+        assert_eq!(r4.sigma_min, r3.sigma_min);
     }
 
     #[test]
