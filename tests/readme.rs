@@ -42,6 +42,7 @@ fn every_status_code_is_documented() {
         StatusCode::StaleState,
         StatusCode::InvalidInput,
         StatusCode::SolverFailure,
+        StatusCode::ClearanceAtRisk,
     ] {
         let row = format!("| {} | {} |", code.code(), code.text());
         assert!(text.contains(&row), "README lacks the status row {row}");

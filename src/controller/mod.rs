@@ -132,6 +132,9 @@ pub struct ControllerReport {
     pub sigma_min: f64,
     /// The controller could not solve this step and returned zero velocity.
     pub failed: bool,
+    /// The step may bring a link closer to an obstacle than the controller's own clearance
+    /// rule allows: no safer step was found, so this one is sent and reported.
+    pub clearance_at_risk: bool,
 }
 
 /// A velocity-level controller.

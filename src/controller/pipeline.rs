@@ -166,6 +166,7 @@ impl Pipeline {
                 avoidance_active: false,
                 sigma_min: self.sensed.j1_svd.sigma_min(),
                 failed: false,
+                clearance_at_risk: false,
             }
         } else {
             self.controller.compute(input, &self.sensed, qdot)
@@ -239,7 +240,9 @@ impl Pipeline {
             report.velocity_scale = limit_velocity(qdot, limits);
         }
         let goal_norm = input.goal.norm();
-        report.status = if held {
+        report.status = if out.clearance_at_risk {
+            StatusCode::ClearanceAtRisk
+        } else if held {
             StatusCode::JointLimit
         } else if report.sigma_min < self.singular_threshold && !at_goal {
             StatusCode::NearSingularity

@@ -24,6 +24,9 @@ pub enum StatusCode {
     InvalidInput,
     /// The controller's solver failed: zero velocity is commanded.
     SolverFailure,
+    /// No step was found that keeps the clearance the controller allows; the closest one
+    /// is commanded.
+    ClearanceAtRisk,
 }
 
 impl StatusCode {
@@ -40,6 +43,7 @@ impl StatusCode {
             StatusCode::StaleState => 7,
             StatusCode::InvalidInput => 8,
             StatusCode::SolverFailure => 9,
+            StatusCode::ClearanceAtRisk => 10,
         }
     }
 
@@ -50,7 +54,8 @@ impl StatusCode {
             StatusCode::UnreachableGoal
             | StatusCode::NearSingularity
             | StatusCode::JointLimit
-            | StatusCode::VelocityLimited => 1,
+            | StatusCode::VelocityLimited
+            | StatusCode::ClearanceAtRisk => 1,
             StatusCode::StaleState | StatusCode::InvalidInput | StatusCode::SolverFailure => 2,
         }
     }
@@ -68,6 +73,9 @@ impl StatusCode {
             StatusCode::StaleState => "joint state is stale: commanding zero velocity",
             StatusCode::InvalidInput => "invalid input (NaN or infinity): commanding zero velocity",
             StatusCode::SolverFailure => "controller failed: commanding zero velocity",
+            StatusCode::ClearanceAtRisk => {
+                "clearance at risk: no step keeps the allowed obstacle distance"
+            }
         }
     }
 }

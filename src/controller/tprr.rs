@@ -357,6 +357,7 @@ impl Controller for Tprr {
             avoidance_active: !self.order.is_empty(),
             sigma_min,
             failed: false,
+            clearance_at_risk: false,
         }
     }
 }

@@ -3,7 +3,6 @@
 use super::Qp;
 use crate::controller::{ControlInput, Sensed};
 use crate::geometry::link_clearance;
-use crate::kinematics::point_jacobian;
 
 impl Qp {
     pub(super) fn build_bounds(&mut self, q: &[f64], dt: f64) {
@@ -52,10 +51,10 @@ impl Qp {
     ) {
         let n = self.lo.len();
         let o = &input.obstacles[k];
-        let pose = &sensed.pose;
-        let (clearance, sp) = link_clearance(pose, link, o);
+        let (clearance, sp) = link_clearance(&sensed.pose, link, o);
         let nh = sp.direction();
-        point_jacobian(pose, link, sp.s, &mut self.j2);
+        // Without the joints the pipeline holds still, as J1 is.
+        sensed.point_jacobian(link, sp.s, &mut self.j2);
         for c in 0..n {
             self.damper_a
                 .push(-(nh.x * self.j2[(0, c)] + nh.y * self.j2[(1, c)]));

@@ -136,6 +136,7 @@ pub struct Qp {
     /// Use clarabel only (no dense solver; tests and benches).
     clarabel_only: bool,
     solver_calls: u64,
+    dense_calls: u64,
     clarabel_calls: u64,
 }
 
@@ -207,6 +208,7 @@ impl Qp {
             g: vec![0.0; n],
             clarabel_only: false,
             solver_calls: 0,
+            dense_calls: 0,
             clarabel_calls: 0,
         };
         qp.set_weights();
@@ -290,29 +292,12 @@ impl Controller for Qp {
             !self.always_solve && self.unconstrained(&sensed.j1, xdot, qdot) && self.feasible(qdot);
         if !ok {
             self.solver_calls += 1;
-            let dense = if self.clarabel_only {
-                Err(DenseQpError::MaxIterations)
-            } else {
-                self.solve_dense(&sensed.j1, xdot, qdot)
-            };
-            ok = match dense {
-                Ok(()) => true,
-                // A certificate (no primal or dual step left): no point asking clarabel.
-                Err(DenseQpError::Infeasible) => false,
-                // Out of budget, degenerate or numerically troubled: clarabel decides.
-                Err(_) => self.solve(&sensed.j1, xdot, qdot),
-            };
-            if ok {
-                // Interior-point solutions sit within the solver's tolerance of the box
-                // (the active-set one within rounding): put them inside it exactly.
-                for ((v, lo), hi) in qdot.iter_mut().zip(&self.lo).zip(&self.hi) {
-                    *v = v.clamp(*lo, *hi);
-                }
-            }
+            ok = self.solve_constrained(&sensed.j1, xdot, qdot);
         }
-        if ok && !input.obstacles.is_empty() {
-            self.make_step_safe(input, sensed, xdot, qdot);
-        }
+        // A step that no re-solve or shortening makes safe is still sent, since stopping
+        // is no safer against a moving obstacle, but it is reported.
+        let clearance_at_risk =
+            ok && !input.obstacles.is_empty() && !self.make_step_safe(input, sensed, xdot, qdot);
         if !ok {
             qdot.iter_mut().for_each(|v| *v = 0.0);
         }
@@ -320,6 +305,7 @@ impl Controller for Qp {
             avoidance_active,
             sigma_min,
             failed: !ok,
+            clearance_at_risk,
         }
     }
 }

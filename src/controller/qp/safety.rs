@@ -80,26 +80,26 @@ impl Qp {
     /// one falls short of what the damper allows, tightens that link's damper (adding one
     /// for a link out of range) by the shortfall and solves again; if rounds run out or
     /// the tightened problem is infeasible, scales the step down (by halves; only if that
-    /// keeps every damper) until none falls short, or keeps the last answer if even that
-    /// fails.
+    /// keeps every damper) until none falls short. Returns false if no step it tried is
+    /// safe: the caller must not send one.
     pub(super) fn make_step_safe(
         &mut self,
         input: &ControlInput<'_>,
         sensed: &Sensed,
         xdot: Vector2<f64>,
         qdot: &mut [f64],
-    ) {
+    ) -> bool {
         let n = self.lo.len();
         let dt = input.dt;
         if self.step_is_clearly_safe(input, sensed, qdot) {
-            return;
+            return true;
         }
         // Scaling the step down keeps a damper only if its right-hand side is ≥ 0 (no
         // link inside the safety distance, no obstacle approaching).
         let scalable = self.damper_b.iter().all(|b| *b >= 0.0);
         for _ in 0..REFINE_ROUNDS {
             if !self.step_shortfalls(input, sensed, qdot) {
-                return;
+                return true;
             }
             self.saved.copy_from_slice(qdot);
             for idx in 0..self.shortfall.len() {
@@ -120,16 +120,16 @@ impl Qp {
                 let tightened = approach - (1.0 + REFINE_MARGIN) * e / dt;
                 self.damper_b[row] = self.damper_b[row].min(tightened);
             }
-            if self.solve_dense(&sensed.j1, xdot, qdot).is_err() {
+            if !self.solve_constrained(&sensed.j1, xdot, qdot) {
                 qdot.copy_from_slice(&self.saved);
                 break;
             }
-            for ((v, lo), hi) in qdot.iter_mut().zip(&self.lo).zip(&self.hi) {
-                *v = v.clamp(*lo, *hi);
-            }
         }
-        if !scalable || !self.step_shortfalls(input, sensed, qdot) {
-            return;
+        if !self.step_shortfalls(input, sensed, qdot) {
+            return true;
+        }
+        if !scalable {
+            return false;
         }
         self.saved.copy_from_slice(qdot);
         let mut scale = 1.0;
@@ -139,9 +139,9 @@ impl Qp {
                 *v = s * scale;
             }
             if !self.step_shortfalls(input, sensed, qdot) {
-                return;
+                return true;
             }
         }
-        qdot.copy_from_slice(&self.saved);
+        false
     }
 }

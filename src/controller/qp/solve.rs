@@ -39,6 +39,37 @@ impl Qp {
         qdot.iter().all(|v| v.is_finite())
     }
 
+    /// Solves the constrained QP into `qdot`: by the dense solver (unless clarabel only),
+    /// by clarabel where that gives up short of a verdict; the answer put inside the box
+    /// exactly. False if neither found one.
+    pub(super) fn solve_constrained(
+        &mut self,
+        j1: &Matrix2xX<f64>,
+        xdot: Vector2<f64>,
+        qdot: &mut [f64],
+    ) -> bool {
+        let dense = if self.clarabel_only {
+            Err(DenseQpError::MaxIterations)
+        } else {
+            self.solve_dense(j1, xdot, qdot)
+        };
+        let ok = match dense {
+            Ok(()) => true,
+            // A certificate (no primal or dual step left): no point asking clarabel.
+            Err(DenseQpError::Infeasible) => false,
+            // Out of budget, degenerate or numerically troubled: clarabel decides.
+            Err(_) => self.solve(j1, xdot, qdot),
+        };
+        if ok {
+            // Interior-point solutions sit within the solver's tolerance of the box (the
+            // active-set one within rounding): put them inside it exactly.
+            for ((v, lo), hi) in qdot.iter_mut().zip(&self.lo).zip(&self.hi) {
+                *v = v.clamp(*lo, *hi);
+            }
+        }
+        ok
+    }
+
     /// The QP with δ eliminated (δ = ẋ1* − J1q̇): min ½q̇ᵀHq̇ + gᵀq̇ over the box and the
     /// dampers, by the dense dual active-set solver.
     pub(super) fn solve_dense(
@@ -47,6 +78,7 @@ impl Qp {
         xdot: Vector2<f64>,
         qdot: &mut [f64],
     ) -> Result<(), DenseQpError> {
+        self.dense_calls += 1;
         let n = self.lo.len();
         let wq = JOINT_WEIGHT + REGULARISATION;
         let ws = self.config.slack_weight + REGULARISATION;
