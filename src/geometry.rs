@@ -4,6 +4,10 @@ use nalgebra::Vector2;
 
 use crate::kinematics::ArmPose;
 
+/// The most obstacles a control step handles without allocating: every buffer that holds
+/// something per obstacle is reserved for this many (the node accepts no more).
+pub const MAX_OBSTACLES: usize = 64;
+
 /// An obstacle in the arm's plane: a point (`radius = 0`, the study's model) or a disc.
 ///
 /// Clearance is measured to the obstacle's surface; the avoidance task is active while the

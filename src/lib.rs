@@ -34,7 +34,7 @@ pub use controller::{
 pub use error::Error;
 pub use geometry::{
     closest_point, link_clearance, min_clearance, segment_closest_point, ClosestPoint,
-    ClosestPointMethod, Obstacle, SegmentPoint,
+    ClosestPointMethod, Obstacle, SegmentPoint, MAX_OBSTACLES,
 };
 pub use kinematics::{
     forward_kinematics, forward_kinematics_step, point_jacobian, tool_jacobian, ArmPose,

@@ -6,7 +6,10 @@ mod common;
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
-use arm8r::{ControlInput, Obstacle, ParamValue, Params, Pipeline};
+use arm8r::{
+    forward_kinematics, ArmPose, ControlInput, Obstacle, ParamValue, Params, Pipeline,
+    MAX_OBSTACLES,
+};
 use common::{default_arm, with};
 use nalgebra::Vector2;
 
@@ -33,47 +36,75 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static GLOBAL: Counting = Counting;
 
+/// Two obstacles near the start pose, and 64 (`MAX_OBSTACLES`, the node's limit) along
+/// both sides of every link, most of them in range.
+fn obstacle_sets() -> [Vec<Obstacle>; 2] {
+    let arm = default_arm();
+    let q = Params::new().settings().initial_positions.clone();
+    let mut pose = ArmPose::new(arm.dof());
+    forward_kinematics(&arm, &q, &mut pose);
+    let mut many = Vec::with_capacity(MAX_OBSTACLES);
+    for k in 0..MAX_OBSTACLES {
+        let link = k % arm.dof();
+        let s = 0.1 + 0.8 * ((k / arm.dof()) as f64 / 8.0);
+        let a = pose.angles[link];
+        let side = if k % 2 == 0 { 1.0 } else { -1.0 };
+        let normal = Vector2::new(-a.sin(), a.cos()) * side;
+        let c = pose.point_on_link(link, s) + normal * (0.2 + 0.01 * (k % 7) as f64);
+        many.push(Obstacle::disc(c.x, c.y, 0.02, 0.3));
+    }
+    [
+        vec![
+            Obstacle::point(-0.8, 1.5, 0.3),
+            Obstacle::disc(0.2, 1.2, 0.1, 0.3),
+        ],
+        many,
+    ]
+}
+
 #[test]
 fn pipeline_step_does_not_allocate() {
     let arm = default_arm();
-    // Obstacles in range of the start pose, so the avoidance path runs too.
-    let obstacles = [
-        Obstacle::point(-0.8, 1.5, 0.3),
-        Obstacle::disc(0.2, 1.2, 0.1, 0.3),
-    ];
-    for controller in ["tprr", "tprr_sr", "apf", "qp"] {
-        for method in ["exact", "sampled"] {
-            let p = with(
-                Params::new(),
-                &[
-                    ("controller", ParamValue::String(controller.into())),
-                    ("closest_point", ParamValue::String(method.into())),
-                ],
-            );
-            let mut pipeline = Pipeline::new(&arm, p.settings()).unwrap();
-            let mut q = p.settings().initial_positions.clone();
-            let mut qdot = vec![0.0; 8];
-            let before = ALLOCATIONS.with(|c| c.get());
-            let mut active = 0;
-            for _ in 0..50 {
-                let input = ControlInput {
-                    q: &q,
-                    goal: Vector2::new(3.0, 1.0),
-                    obstacles: &obstacles,
-                    dt: 0.05,
-                };
-                let r = pipeline.step(&input, &mut qdot);
-                active += usize::from(r.avoidance_active);
-                for (qi, v) in q.iter_mut().zip(&qdot) {
-                    *qi += v * 0.05;
+    for obstacles in obstacle_sets() {
+        for controller in ["tprr", "tprr_sr", "apf", "qp"] {
+            for method in ["exact", "sampled"] {
+                let p = with(
+                    Params::new(),
+                    &[
+                        ("controller", ParamValue::String(controller.into())),
+                        ("closest_point", ParamValue::String(method.into())),
+                    ],
+                );
+                let mut pipeline = Pipeline::new(&arm, p.settings()).unwrap();
+                let mut q = p.settings().initial_positions.clone();
+                let mut qdot = vec![0.0; 8];
+                let before = ALLOCATIONS.with(|c| c.get());
+                let mut active = 0;
+                for _ in 0..50 {
+                    let input = ControlInput {
+                        q: &q,
+                        goal: Vector2::new(3.0, 1.0),
+                        obstacles: &obstacles,
+                        dt: 0.05,
+                    };
+                    let r = pipeline.step(&input, &mut qdot);
+                    active += usize::from(r.avoidance_active);
+                    for (qi, v) in q.iter_mut().zip(&qdot) {
+                        *qi += v * 0.05;
+                    }
                 }
+                let after = ALLOCATIONS.with(|c| c.get());
+                let k = obstacles.len();
+                assert_eq!(
+                    after - before,
+                    0,
+                    "{controller}/{method} with {k} obstacles allocated"
+                );
+                assert!(
+                    active > 0,
+                    "{controller}/{method} with {k} obstacles: the avoidance path was exercised"
+                );
             }
-            let after = ALLOCATIONS.with(|c| c.get());
-            assert_eq!(after - before, 0, "{controller}/{method} allocated");
-            assert!(
-                active > 0,
-                "{controller}/{method}: the avoidance path was exercised"
-            );
         }
     }
 }

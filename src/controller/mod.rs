@@ -22,7 +22,7 @@ pub use tprr::{Alpha1, SpeedProfile, SrConfig, Tprr, TprrConfig};
 use nalgebra::{Matrix2xX, Vector2};
 
 use crate::arm::ArmModel;
-use crate::geometry::{closest_point, ClosestPoint, ClosestPointMethod, Obstacle};
+use crate::geometry::{closest_point, ClosestPoint, ClosestPointMethod, Obstacle, MAX_OBSTACLES};
 use crate::kinematics::{forward_kinematics, tool_jacobian, ArmPose};
 use crate::linalg::RowSvd;
 
@@ -64,7 +64,7 @@ impl Sensed {
             pose: ArmPose::new(dof),
             j1: Matrix2xX::zeros(dof),
             j1_svd: RowSvd::new(dof),
-            closest: Vec::with_capacity(16),
+            closest: Vec::with_capacity(MAX_OBSTACLES),
             goal_offset: Vector2::zeros(),
             locked: vec![false; dof],
         }
@@ -72,7 +72,7 @@ impl Sensed {
 
     /// Senses the arm at `q`: pose, end-effector Jacobian and its SVD, the goal offset and
     /// the closest point to each obstacle (by `method`); no joint locked. Allocates nothing
-    /// while the obstacles fit the buffer's capacity.
+    /// for up to [`MAX_OBSTACLES`] obstacles.
     pub fn update(
         &mut self,
         arm: &ArmModel,

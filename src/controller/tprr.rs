@@ -11,7 +11,7 @@
 use nalgebra::{Matrix2xX, Vector2};
 
 use super::{ControlInput, Controller, ControllerReport, Sensed};
-use crate::geometry::Obstacle;
+use crate::geometry::{Obstacle, MAX_OBSTACLES};
 use crate::linalg::{Damping, RowSvd};
 
 /// The resolved-rate speed profile of the study's RRA_TaskPrio.m.
@@ -247,9 +247,9 @@ impl Tprr {
             critical_clearance,
             goal_first: TaskStack::new(dof),
             avoid_first: TaskStack::new(dof),
-            order: Vec::with_capacity(16),
-            j2: vec![Matrix2xX::zeros(dof); 4],
-            x2dot: Vec::with_capacity(16),
+            order: Vec::with_capacity(MAX_OBSTACLES),
+            j2: vec![Matrix2xX::zeros(dof); MAX_OBSTACLES],
+            x2dot: Vec::with_capacity(MAX_OBSTACLES),
             qdot_avoid_first: vec![0.0; dof],
         }
     }
@@ -289,7 +289,7 @@ impl Controller for Tprr {
         self.order
             .sort_unstable_by(|&a, &b| closest[a].clearance.total_cmp(&closest[b].clearance));
         if self.j2.len() < self.order.len() {
-            // Grows only when more obstacles are in range than ever before.
+            // Grows only past MAX_OBSTACLES obstacles in range.
             self.j2.resize(self.order.len(), Matrix2xX::zeros(n));
         }
         self.x2dot.clear();

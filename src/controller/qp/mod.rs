@@ -59,6 +59,7 @@ use nalgebra::{Matrix2xX, Vector2};
 
 use super::dense_qp::{DenseQp, DenseQpError};
 use super::{ControlInput, Controller, ControllerReport, Sensed};
+use crate::geometry::MAX_OBSTACLES;
 use crate::kinematics::ArmPose;
 
 mod constraints;
@@ -176,6 +177,8 @@ impl Qp {
         if let Some(p) = &position {
             assert_eq!(p.len(), n, "one position limit pair per joint");
         }
+        // At most one damper per obstacle and link.
+        let rows = MAX_OBSTACLES * n;
         let settings = DefaultSettingsBuilder::default()
             .verbose(false)
             .max_iter(100)
@@ -191,11 +194,11 @@ impl Qp {
             j2: Matrix2xX::zeros(n),
             lo: vec![0.0; n],
             hi: vec![0.0; n],
-            damper_a: Vec::with_capacity(16 * n),
-            damper_b: Vec::with_capacity(16),
-            damper_of: Vec::with_capacity(16),
+            damper_a: Vec::with_capacity(rows * n),
+            damper_b: Vec::with_capacity(rows),
+            damper_of: Vec::with_capacity(rows),
             next: ArmPose::new(n),
-            shortfall: Vec::with_capacity(16 * n),
+            shortfall: Vec::with_capacity(rows),
             saved: vec![0.0; n],
             p: CscMatrix::identity(n + 2),
             q: vec![0.0; n + 2],
@@ -203,7 +206,7 @@ impl Qp {
             rowval: Vec::with_capacity((n + 2) * 24),
             nzval: Vec::with_capacity((n + 2) * 24),
             b: Vec::with_capacity(2 + 16 + 2 * n),
-            dense: DenseQp::new(n, 16),
+            dense: DenseQp::new(n, rows),
             h: vec![0.0; n * n],
             g: vec![0.0; n],
             clarabel_only: false,
