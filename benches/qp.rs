@@ -4,15 +4,7 @@
 //! velocity limits (the dense active-set solver with all 8 bounds active); then the
 //! controller alone with a solver forced, two dampers active: the dense solver, clarabel.
 //!
-//! On the 2-core development machine (shared, `--warm-up-time 1 --measurement-time 3`):
-//!
-//! | bench                                          | time    |
-//! |------------------------------------------------|---------|
-//! | qp_step_free                                   | 0.39 µs |
-//! | qp_step_near_obstacles_unconstrained_optimum   | 0.79 µs |
-//! | qp_step_velocity_bound                         | 3.1 µs  |
-//! | qp_dense_solve_2_obstacles                     | 0.82 µs |
-//! | qp_clarabel_solve_2_obstacles                  | 39 µs   |
+//! Figures: docs/qp.md.
 
 use std::hint::black_box;
 

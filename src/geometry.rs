@@ -144,7 +144,7 @@ impl SegmentPoint {
 
 /// The point of segment `a`–`b` closest to `c` (exact projection, clamped to the segment).
 ///
-/// Every distance from the arm to an obstacle is measured with this one routine.
+/// Every exact distance from a link to an obstacle is measured with this one routine.
 ///
 /// # Examples
 /// ```

@@ -9,49 +9,17 @@
 //!            lo ≤ q̇ ≤ hi                                     (joint position and velocity limits)
 //! ```
 //!
-//! ẋ1* = gain·(goal − tool), its norm capped at `max_speed`; λ_q = 1, w = `slack_weight`.
-//! For every obstacle and every link whose clearance to it is within the obstacle's
-//! influence (the arm's closest point is always one of them), J2 is the Jacobian of the
-//! link's point closest to the obstacle,
-//! n̂ is the unit vector from the obstacle to that point, c its clearance, ξ the
-//! damper gain and d_s the safety distance: the closest point may approach at a speed
-//! proportional to the clearance left above d_s, less the speed at which the obstacle
-//! itself approaches. The bounds are lo = max(−v, min(0, (lower − q)/dt)),
-//! hi = min(v, max(0, (upper − q)/dt)) with the margin-reduced position limits, so a joint
-//! never steps past its limit, one already outside may only move back in, and q̇ = 0 is
-//! always inside the box. With static obstacles at clearance ≥ d_s, q̇ = 0 is therefore
-//! feasible and the QP always has a solution.
+//! ẋ1* = gain·(goal − tool) capped at `max_speed`; λ_q = 1, w = `slack_weight`; for each
+//! link within an obstacle's influence, J2 is the Jacobian of its point closest to the
+//! obstacle, n̂ the unit vector from the obstacle to it, c its clearance, ξ the damper gain
+//! (at most 1/(2·dt)) and d_s the safety distance. The box keeps q̇ = 0 feasible.
 //!
-//! Discrete time: a damper with ξ·dt ≥ 1 would let one step close the whole distance to
-//! d_s (and overshoot through the linearisation error), so the gain used is
-//! min(ξ, 1/(2·dt)): one step closes at most half of what is left.
-//!
-//! When the QP's unconstrained optimum — the damped least-squares step
-//! q̇ = J1ᵀ(J1J1ᵀ + λ_q/w·I)⁻¹ẋ1* — already satisfies every inequality, it is the QP's
-//! optimum (the problem is convex) and costs a 2×2 solve. Otherwise δ = ẋ1* − J1q̇ is
-//! eliminated, leaving min ½q̇ᵀ(λ_q·I + w·J1ᵀJ1)q̇ − w·ẋ1*ᵀJ1q̇ over the box and the dampers,
-//! which a dense Goldfarb–Idnani dual active-set solver ([`super::dense_qp`]) solves exactly
-//! in a few active-set changes (about 1 µs for 8 joints). Only when it runs out of its
-//! iteration budget or meets a degenerate or non-finite step is clarabel (interior point;
-//! ZeroCone for the task equality, NonnegativeCone for every inequality) asked instead;
-//! an infeasibility found by the dense solver is final. Every buffer of the dense path is
-//! allocated in [`Qp::new`]; clarabel allocates its workspace on every call it is given.
-//!
-//! One step, exactly: the dampers are a linearisation, and over a period of 0.05 s at
-//! 1.5 rad/s per joint the second-order motion of a link (and a link out of range, which has
-//! no damper) can carry it well past what the damper allows. After solving, every link's
-//! clearance after the step is therefore predicted exactly (forward kinematics of
-//! q + q̇·dt, each obstacle moved by its velocity) and compared with what one damper step
-//! allows, d_s + (1 − ξ·dt)·(c − d_s) (c capped at the influence distance for links out of
-//! range). A link falling short has its damper tightened by the shortfall (plus 10 %) —
-//! one is added for a link out of range — and the QP is solved again, up to 3 rounds; if
-//! that does not do it, the step is halved (up to 8 times) while every damper's right-hand
-//! side is ≥ 0, so scaling keeps the dampers. A step whose every obstacle is farther than
-//! any point can move skips the check. With static obstacles and a start at clearance ≥ d_s
-//! the arm then never comes closer than d_s (compare: 0 collisions at dt = 0.05 and 0.01).
-//!
-//! A solver failure or a non-finite result returns zero velocity with `failed: true` (the
-//! pipeline turns it into a safe stop, status SolverFailure) — never NaN.
+//! Solved by the exact unconstrained optimum where that is feasible, else by the dense
+//! active-set solver ([`super::dense_qp`]), with clarabel as the fallback. Each step's
+//! clearance is then predicted exactly and the step re-solved or shortened where a link
+//! would fall short; a step nothing makes safe is sent with `clearance_at_risk`. A failed
+//! solve is zero velocity with `failed: true`, never NaN. Derivations, the measured
+//! trade-offs and the costs are in `docs/qp.md`.
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSettingsBuilder};
