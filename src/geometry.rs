@@ -6,12 +6,26 @@ use crate::kinematics::ArmPose;
 
 /// The most obstacles a control step handles without allocating: every buffer that holds
 /// something per obstacle is reserved for this many (the node accepts no more).
+///
+/// # Examples
+/// ```
+/// // A controller's buffers are reserved for this many obstacles in range.
+/// assert!(arm8r::MAX_OBSTACLES >= 64);
+/// ```
 pub const MAX_OBSTACLES: usize = 64;
 
 /// An obstacle in the arm's plane: a point (`radius = 0`, the study's model) or a disc.
 ///
 /// Clearance is measured to the obstacle's surface; the avoidance task is active while the
 /// clearance is at most `influence` (the study's region of influence, ρ0).
+///
+/// # Examples
+/// ```
+/// use arm8r::Obstacle;
+/// let mut o = Obstacle::disc(1.0, 2.0, 0.1, 0.3);
+/// o.velocity = nalgebra::Vector2::new(0.0, -0.2); // drifting down at 0.2 m/s
+/// assert!(o.is_valid());
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Obstacle {
     /// Centre [m].
@@ -37,6 +51,13 @@ impl Obstacle {
     }
 
     /// A disc obstacle of body `radius`, repelling within `influence` of its surface.
+    ///
+    /// # Examples
+    /// ```
+    /// let o = arm8r::Obstacle::disc(1.0, 2.0, 0.1, 0.3);
+    /// assert_eq!((o.radius, o.influence), (0.1, 0.3));
+    /// assert_eq!(o.velocity, nalgebra::Vector2::zeros());
+    /// ```
     pub fn disc(x: f64, y: f64, radius: f64, influence: f64) -> Self {
         Self {
             center: Vector2::new(x, y),
@@ -47,6 +68,14 @@ impl Obstacle {
     }
 
     /// Whether every number is finite and the radii are not negative.
+    ///
+    /// # Examples
+    /// ```
+    /// use arm8r::Obstacle;
+    /// assert!(Obstacle::point(1.0, 2.0, 0.3).is_valid());
+    /// assert!(!Obstacle::disc(1.0, f64::NAN, 0.1, 0.3).is_valid());
+    /// assert!(!Obstacle::disc(1.0, 2.0, -0.1, 0.3).is_valid());
+    /// ```
     pub fn is_valid(&self) -> bool {
         self.center.iter().all(|v| v.is_finite())
             && self.velocity.iter().all(|v| v.is_finite())
@@ -58,6 +87,19 @@ impl Obstacle {
 }
 
 /// How the closest point on the arm is found.
+///
+/// # Examples
+/// ```
+/// use arm8r::{closest_point, forward_kinematics, ArmModel, ArmPose, ClosestPointMethod, Obstacle};
+/// let arm = ArmModel::uniform(2, 1.0, 1.0).unwrap();
+/// let mut pose = ArmPose::new(2);
+/// forward_kinematics(&arm, &[0.0, 0.0], &mut pose);
+/// let o = Obstacle::point(0.55, 0.5, 0.3);
+/// let exact = closest_point(&pose, &o, ClosestPointMethod::Exact);
+/// let sampled = closest_point(&pose, &o, ClosestPointMethod::Sampled { dx: 0.1 });
+/// assert!((exact.s - 0.55).abs() < 1e-12);
+/// assert!((sampled.s - 0.5).abs() < 1e-12 || (sampled.s - 0.6).abs() < 1e-12);
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum ClosestPointMethod {
     /// Exact projection of the obstacle centre onto every link segment.
@@ -71,6 +113,18 @@ pub enum ClosestPointMethod {
 }
 
 /// The point of the arm closest to one obstacle.
+///
+/// # Examples
+/// ```
+/// use arm8r::{closest_point, forward_kinematics, ArmModel, ArmPose, ClosestPointMethod, Obstacle};
+/// let arm = ArmModel::uniform(2, 1.0, 1.0).unwrap();
+/// let mut pose = ArmPose::new(2);
+/// forward_kinematics(&arm, &[0.0, 0.0], &mut pose);
+/// let cp = closest_point(&pose, &Obstacle::disc(1.5, -0.5, 0.1, 0.3), ClosestPointMethod::Exact);
+/// assert_eq!(cp.link, 1);
+/// assert!((cp.clearance - 0.4).abs() < 1e-12);
+/// assert!((cp.direction - nalgebra::Vector2::new(0.0, 1.0)).norm() < 1e-12); // away from it
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ClosestPoint {
     /// Link it lies on (0-based).
@@ -90,6 +144,15 @@ pub struct ClosestPoint {
 }
 
 /// The point of a segment closest to a given point, from [`segment_closest_point`].
+///
+/// # Examples
+/// ```
+/// use arm8r::segment_closest_point;
+/// use nalgebra::Vector2;
+/// let sp = segment_closest_point(Vector2::new(0.0, 0.0), Vector2::new(2.0, 0.0), Vector2::new(0.5, 1.0));
+/// assert_eq!((sp.t, sp.s, sp.point), (0.25, 0.5, Vector2::new(0.5, 0.0)));
+/// assert_eq!(sp.offset, Vector2::new(0.0, -1.0));
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SegmentPoint {
     /// Where it lies on the segment: 0 at its start, 1 at its end.
@@ -106,11 +169,25 @@ pub struct SegmentPoint {
 
 impl SegmentPoint {
     /// The squared distance from the given point [m²].
+    ///
+    /// # Examples
+    /// ```
+    /// use nalgebra::Vector2;
+    /// let sp = arm8r::segment_closest_point(Vector2::zeros(), Vector2::new(1.0, 0.0), Vector2::new(4.0, 4.0));
+    /// assert_eq!(sp.distance_squared(), 25.0);
+    /// ```
     pub fn distance_squared(&self) -> f64 {
         self.offset.norm_squared()
     }
 
     /// The distance from the given point [m].
+    ///
+    /// # Examples
+    /// ```
+    /// use nalgebra::Vector2;
+    /// let sp = arm8r::segment_closest_point(Vector2::zeros(), Vector2::new(1.0, 0.0), Vector2::new(4.0, 4.0));
+    /// assert_eq!(sp.distance(), 5.0);
+    /// ```
     pub fn distance(&self) -> f64 {
         self.offset.norm()
     }
@@ -263,6 +340,17 @@ pub fn closest_point(
 }
 
 /// The smallest clearance of the arm to any of `obstacles` (exact), `+∞` with none.
+///
+/// # Examples
+/// ```
+/// use arm8r::{forward_kinematics, min_clearance, ArmModel, ArmPose, Obstacle};
+/// let arm = ArmModel::uniform(2, 1.0, 1.0).unwrap();
+/// let mut pose = ArmPose::new(2);
+/// forward_kinematics(&arm, &[0.0, 0.0], &mut pose);
+/// let obstacles = [Obstacle::disc(1.0, 0.5, 0.1, 0.3), Obstacle::point(1.0, -2.0, 0.3)];
+/// assert!((min_clearance(&pose, &obstacles) - 0.4).abs() < 1e-12);
+/// assert_eq!(min_clearance(&pose, &[]), f64::INFINITY);
+/// ```
 pub fn min_clearance(pose: &ArmPose, obstacles: &[Obstacle]) -> f64 {
     obstacles
         .iter()

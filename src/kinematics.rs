@@ -10,6 +10,18 @@ use crate::arm::ArmModel;
 ///
 /// `points[i]` is joint i+1 (`points[0]` the base joint at the origin), `points[N]` the tool.
 /// `angles[i]` is the absolute angle of link i (sum of q[0..=i]).
+///
+/// # Examples
+/// ```
+/// use arm8r::{forward_kinematics, ArmModel, ArmPose};
+/// let arm = ArmModel::uniform(2, 1.0, 1.0).unwrap();
+/// let mut pose = ArmPose::new(2);
+/// forward_kinematics(&arm, &[std::f64::consts::FRAC_PI_2, -std::f64::consts::FRAC_PI_2], &mut pose);
+/// // Up one metre, then right one metre.
+/// assert_eq!(pose.points.len(), 3);
+/// assert!((pose.points[1] - nalgebra::Vector2::new(0.0, 1.0)).norm() < 1e-12);
+/// assert!((pose.angles[1] - 0.0).abs() < 1e-12);
+/// ```
 #[derive(Debug, Clone, PartialEq)]
 pub struct ArmPose {
     /// N+1 points: joint 1 (origin) .. joint N, then the tool.
@@ -20,6 +32,12 @@ pub struct ArmPose {
 
 impl ArmPose {
     /// A pose buffer for an arm of `dof` joints (all zero until [`forward_kinematics`] fills it).
+    ///
+    /// # Examples
+    /// ```
+    /// let pose = arm8r::ArmPose::new(3);
+    /// assert_eq!((pose.points.len(), pose.angles.len()), (4, 3));
+    /// ```
     pub fn new(dof: usize) -> Self {
         Self {
             points: vec![Vector2::zeros(); dof + 1],
@@ -28,26 +46,73 @@ impl ArmPose {
     }
 
     /// Number of joints this pose describes.
+    ///
+    /// # Examples
+    /// ```
+    /// assert_eq!(arm8r::ArmPose::new(5).dof(), 5);
+    /// ```
     pub fn dof(&self) -> usize {
         self.angles.len()
     }
 
     /// The tool (end-effector) position.
+    ///
+    /// # Examples
+    /// ```
+    /// use arm8r::{forward_kinematics, ArmModel, ArmPose};
+    /// let arm = ArmModel::uniform(2, 1.0, 1.0).unwrap();
+    /// let mut pose = ArmPose::new(2);
+    /// forward_kinematics(&arm, &[std::f64::consts::FRAC_PI_2, -std::f64::consts::FRAC_PI_2], &mut pose);
+    /// // Up one metre, then right one metre.
+    /// assert!((pose.tool() - nalgebra::Vector2::new(1.0, 1.0)).norm() < 1e-12);
+    /// ```
     pub fn tool(&self) -> Vector2<f64> {
         self.points[self.angles.len()]
     }
 
     /// Start and end of link `i` (0-based).
+    ///
+    /// # Examples
+    /// ```
+    /// use arm8r::{forward_kinematics, ArmModel, ArmPose};
+    /// let arm = ArmModel::uniform(2, 1.0, 1.0).unwrap();
+    /// let mut pose = ArmPose::new(2);
+    /// forward_kinematics(&arm, &[std::f64::consts::FRAC_PI_2, -std::f64::consts::FRAC_PI_2], &mut pose);
+    /// // Up one metre, then right one metre.
+    /// let (a, b) = pose.link(1);
+    /// assert!((a - nalgebra::Vector2::new(0.0, 1.0)).norm() < 1e-12);
+    /// assert!((b - nalgebra::Vector2::new(1.0, 1.0)).norm() < 1e-12);
+    /// ```
     pub fn link(&self, i: usize) -> (Vector2<f64>, Vector2<f64>) {
         (self.points[i], self.points[i + 1])
     }
 
     /// The length of link `i` (0-based) as placed in this pose [m].
+    ///
+    /// # Examples
+    /// ```
+    /// use arm8r::{forward_kinematics, ArmModel, ArmPose};
+    /// let arm = ArmModel::uniform(2, 1.0, 1.0).unwrap();
+    /// let mut pose = ArmPose::new(2);
+    /// forward_kinematics(&arm, &[std::f64::consts::FRAC_PI_2, -std::f64::consts::FRAC_PI_2], &mut pose);
+    /// // Up one metre, then right one metre.
+    /// assert!((pose.link_length(1) - 1.0).abs() < 1e-15);
+    /// ```
     pub fn link_length(&self, i: usize) -> f64 {
         (self.points[i + 1] - self.points[i]).norm()
     }
 
     /// The point at distance `s` along link `i` from its joint.
+    ///
+    /// # Examples
+    /// ```
+    /// use arm8r::{forward_kinematics, ArmModel, ArmPose};
+    /// let arm = ArmModel::uniform(2, 1.0, 1.0).unwrap();
+    /// let mut pose = ArmPose::new(2);
+    /// forward_kinematics(&arm, &[std::f64::consts::FRAC_PI_2, -std::f64::consts::FRAC_PI_2], &mut pose);
+    /// // Up one metre, then right one metre.
+    /// assert!((pose.point_on_link(1, 0.25) - nalgebra::Vector2::new(0.25, 1.0)).norm() < 1e-12);
+    /// ```
     pub fn point_on_link(&self, i: usize, s: f64) -> Vector2<f64> {
         let a = self.angles[i];
         self.points[i] + s * Vector2::new(a.cos(), a.sin())
@@ -130,6 +195,18 @@ pub fn point_jacobian(pose: &ArmPose, link: usize, s: f64, jac: &mut Matrix2xX<f
 }
 
 /// The end-effector (tool) position Jacobian, 2×N.
+///
+/// # Examples
+/// ```
+/// use arm8r::{forward_kinematics, tool_jacobian, ArmModel, ArmPose};
+/// let arm = ArmModel::uniform(2, 1.0, 1.0).unwrap();
+/// let mut pose = ArmPose::new(2);
+/// forward_kinematics(&arm, &[0.0, 0.0], &mut pose);
+/// let mut j = nalgebra::Matrix2xX::zeros(2);
+/// tool_jacobian(&pose, &mut j);
+/// // Stretched along x: both joints move the tool straight up, by their lever arms.
+/// assert_eq!(j, nalgebra::Matrix2xX::from_column_slice(&[0.0, 2.0, 0.0, 1.0]));
+/// ```
 pub fn tool_jacobian(pose: &ArmPose, jac: &mut Matrix2xX<f64>) {
     let n = pose.dof();
     jacobian_of_point(pose, n - 1, pose.tool(), jac);

@@ -9,6 +9,15 @@
 use nalgebra::{Matrix2, Matrix2xX, Vector2};
 
 /// How a task inverse is regularised.
+///
+/// # Examples
+/// ```
+/// use arm8r::Damping;
+/// let adaptive = Damping::Adaptive { threshold: 0.1, lambda_max: 0.05 };
+/// assert_eq!(adaptive.lambda(0.5), 0.0); // well conditioned: no damping
+/// assert_eq!(adaptive.lambda(0.0), 0.05); // singular: full damping
+/// assert_eq!(Damping::None.lambda(0.0), 0.0);
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Damping {
     /// The Moore–Penrose pseudo-inverse: singular values below MATLAB's `pinv` tolerance
@@ -26,6 +35,12 @@ pub enum Damping {
 
 impl Damping {
     /// The damping factor λ to use when the smallest singular value is `sigma_min`.
+    ///
+    /// # Examples
+    /// ```
+    /// let d = arm8r::Damping::Adaptive { threshold: 0.1, lambda_max: 0.05 };
+    /// assert!(d.lambda(0.05) > 0.0 && d.lambda(0.05) < d.lambda(0.01));
+    /// ```
     pub fn lambda(&self, sigma_min: f64) -> f64 {
         match *self {
             Damping::None => 0.0,
@@ -79,6 +94,18 @@ pub fn svd2(m: &Matrix2<f64>) -> (Matrix2<f64>, Vector2<f64>, Matrix2<f64>) {
 }
 
 /// The singular value decomposition of a 2×N matrix, held in reusable buffers.
+///
+/// # Examples
+/// ```
+/// use arm8r::RowSvd;
+/// // Rows (3, 0, 0) and (0, 0, 2): singular values 3 and 2.
+/// let j = nalgebra::Matrix2xX::from_row_slice(&[3.0, 0.0, 0.0, 0.0, 0.0, 2.0]);
+/// let mut svd = RowSvd::new(3);
+/// svd.factor(&j);
+/// let mut x = [0.0; 3];
+/// svd.solve(&nalgebra::Vector2::new(3.0, 2.0), 0.0, &mut x); // J⁺·(3, 2)
+/// assert!((x[0] - 1.0).abs() < 1e-12 && x[1].abs() < 1e-12 && (x[2] - 1.0).abs() < 1e-12);
+/// ```
 #[derive(Debug, Clone)]
 pub struct RowSvd {
     u: Matrix2<f64>,
@@ -90,6 +117,12 @@ pub struct RowSvd {
 
 impl RowSvd {
     /// Buffers for 2×`n` matrices.
+    ///
+    /// # Examples
+    /// ```
+    /// let svd = arm8r::RowSvd::new(8);
+    /// assert_eq!(svd.rank(), 0); // nothing factored yet
+    /// ```
     pub fn new(n: usize) -> Self {
         Self {
             u: Matrix2::identity(),
@@ -100,6 +133,16 @@ impl RowSvd {
     }
 
     /// Decomposes `j` (2×N, N as given to [`RowSvd::new`]). Allocates nothing.
+    ///
+    /// # Examples
+    /// ```
+    /// use arm8r::RowSvd;
+    /// // Rows (3, 0, 0) and (0, 0, 2): singular values 3 and 2.
+    /// let j = nalgebra::Matrix2xX::from_row_slice(&[3.0, 0.0, 0.0, 0.0, 0.0, 2.0]);
+    /// let mut svd = RowSvd::new(3);
+    /// svd.factor(&j);
+    /// assert_eq!(svd.rank(), 2);
+    /// ```
     pub fn factor(&mut self, j: &Matrix2xX<f64>) {
         let n = j.ncols();
         debug_assert_eq!(n, self.w.ncols());
@@ -161,11 +204,32 @@ impl RowSvd {
     }
 
     /// The singular values, largest first.
+    ///
+    /// # Examples
+    /// ```
+    /// use arm8r::RowSvd;
+    /// // Rows (3, 0, 0) and (0, 0, 2): singular values 3 and 2.
+    /// let j = nalgebra::Matrix2xX::from_row_slice(&[3.0, 0.0, 0.0, 0.0, 0.0, 2.0]);
+    /// let mut svd = RowSvd::new(3);
+    /// svd.factor(&j);
+    /// let s = svd.singular_values();
+    /// assert!((s[0] - 3.0).abs() < 1e-12 && (s[1] - 2.0).abs() < 1e-12);
+    /// ```
     pub fn singular_values(&self) -> Vector2<f64> {
         self.s
     }
 
     /// The smallest singular value.
+    ///
+    /// # Examples
+    /// ```
+    /// use arm8r::RowSvd;
+    /// // Rows (3, 0, 0) and (0, 0, 2): singular values 3 and 2.
+    /// let j = nalgebra::Matrix2xX::from_row_slice(&[3.0, 0.0, 0.0, 0.0, 0.0, 2.0]);
+    /// let mut svd = RowSvd::new(3);
+    /// svd.factor(&j);
+    /// assert!((svd.sigma_min() - 2.0).abs() < 1e-12);
+    /// ```
     pub fn sigma_min(&self) -> f64 {
         self.s[1]
     }
@@ -188,6 +252,20 @@ impl RowSvd {
     }
 
     /// `out = J⁺·x` (or the damped inverse with factor `lambda`).
+    ///
+    /// # Examples
+    /// ```
+    /// use arm8r::RowSvd;
+    /// // Rows (3, 0, 0) and (0, 0, 2): singular values 3 and 2.
+    /// let j = nalgebra::Matrix2xX::from_row_slice(&[3.0, 0.0, 0.0, 0.0, 0.0, 2.0]);
+    /// let mut svd = RowSvd::new(3);
+    /// svd.factor(&j);
+    /// let mut x = [0.0; 3];
+    /// svd.solve(&nalgebra::Vector2::new(3.0, 0.0), 0.0, &mut x);
+    /// assert!((x[0] - 1.0).abs() < 1e-12);
+    /// svd.solve(&nalgebra::Vector2::new(3.0, 0.0), 3.0, &mut x); // damped: σ/(σ² + λ²)
+    /// assert!((x[0] - 0.5).abs() < 1e-12);
+    /// ```
     pub fn solve(&self, x: &Vector2<f64>, lambda: f64, out: &mut [f64]) {
         let c0 = self.gain(0, lambda) * self.u.column(0).dot(x);
         let c1 = self.gain(1, lambda) * self.u.column(1).dot(x);
@@ -197,11 +275,32 @@ impl RowSvd {
     }
 
     /// Number of singular values above the pseudo-inverse tolerance (0, 1 or 2).
+    ///
+    /// # Examples
+    /// ```
+    /// use arm8r::RowSvd;
+    /// let parallel = nalgebra::Matrix2xX::from_row_slice(&[1.0, 2.0, 2.0, 4.0]);
+    /// let mut svd = RowSvd::new(2);
+    /// svd.factor(&parallel);
+    /// assert_eq!(svd.rank(), 1);
+    /// ```
     pub fn rank(&self) -> usize {
         (0..2).filter(|&k| self.in_rank(k)).count()
     }
 
     /// Writes the k-th right singular vector (a unit row-space direction of J) into `out`.
+    ///
+    /// # Examples
+    /// ```
+    /// use arm8r::RowSvd;
+    /// // Rows (3, 0, 0) and (0, 0, 2): singular values 3 and 2.
+    /// let j = nalgebra::Matrix2xX::from_row_slice(&[3.0, 0.0, 0.0, 0.0, 0.0, 2.0]);
+    /// let mut svd = RowSvd::new(3);
+    /// svd.factor(&j);
+    /// let mut w = [0.0; 3];
+    /// svd.right_singular_vector(0, &mut w); // the direction of the larger singular value
+    /// assert!((w[0].abs() - 1.0).abs() < 1e-12 && w[2].abs() < 1e-12);
+    /// ```
     pub fn right_singular_vector(&self, k: usize, out: &mut [f64]) {
         for (c, o) in out.iter_mut().enumerate() {
             *o = self.w[(k, c)];

@@ -11,6 +11,12 @@ use nalgebra::{Matrix2xX, Vector2};
 use super::{ControlInput, Controller, ControllerReport, Sensed};
 
 /// APF gains.
+///
+/// # Examples
+/// ```
+/// let c = arm8r::ApfConfig { settle_distance: 0.2, ..Default::default() };
+/// assert_eq!((c.zeta, c.eta, c.alpha), (1.0, 1.0, 0.005));
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ApfConfig {
     /// ζ: attractive gain.
@@ -41,6 +47,26 @@ impl Default for ApfConfig {
 const MIN_RHO: f64 = 1e-6;
 
 /// The APF controller.
+///
+/// # Examples
+/// ```
+/// use arm8r::{ArmModel, ClosestPointMethod, ControlInput, Controller, Obstacle, Sensed};
+/// let arm = ArmModel::uniform(8, 1.0, 1.5).unwrap();
+/// let q = [0.3, 0.5, -0.4, 0.6, -0.2, 0.7, -0.5, 0.4];
+/// let goal = nalgebra::Vector2::new(3.0, 1.0);
+/// let obstacles = [Obstacle::point(0.0, 0.2, 0.3)];
+/// let mut sensed = Sensed::new(8);
+/// sensed.update(&arm, &q, goal, &obstacles, ClosestPointMethod::Exact);
+/// let input = ControlInput { q: &q, goal, obstacles: &obstacles, dt: 1.0 };
+/// let mut qdot = [0.0; 8];
+/// use arm8r::{Apf, ApfConfig};
+/// let mut apf = Apf::new(8, ApfConfig::default());
+/// let report = apf.compute(&input, &sensed, &mut qdot);
+/// assert!(report.avoidance_active);
+/// // A fixed step length α.
+/// let norm = qdot.iter().map(|v| v * v).sum::<f64>().sqrt();
+/// assert!((norm - apf.config.alpha).abs() < 1e-12);
+/// ```
 #[derive(Debug, Clone)]
 pub struct Apf {
     /// Gains (public so a caller can retune between steps).
@@ -50,6 +76,13 @@ pub struct Apf {
 
 impl Apf {
     /// An APF controller for `dof` joints.
+    ///
+    /// # Examples
+    /// ```
+    /// use arm8r::{Apf, ApfConfig, Controller};
+    /// let apf = Apf::new(8, ApfConfig::default());
+    /// assert_eq!(apf.name(), "apf");
+    /// ```
     pub fn new(dof: usize, config: ApfConfig) -> Self {
         Self {
             config,
@@ -58,6 +91,15 @@ impl Apf {
     }
 
     /// F_att of Eq. 4 for the offset `goal − p`.
+    ///
+    /// # Examples
+    /// ```
+    /// use arm8r::{Apf, ApfConfig};
+    /// use nalgebra::Vector2;
+    /// let apf = Apf::new(2, ApfConfig { zeta: 2.0, conic_distance: 1.0, ..Default::default() });
+    /// assert_eq!(apf.attraction(Vector2::new(0.5, 0.0)), Vector2::new(1.0, 0.0)); // parabolic
+    /// assert_eq!(apf.attraction(Vector2::new(4.0, 0.0)), Vector2::new(2.0, 0.0)); // conic: capped
+    /// ```
     pub fn attraction(&self, goal_offset: Vector2<f64>) -> Vector2<f64> {
         let e = goal_offset.norm();
         let c = &self.config;
@@ -69,6 +111,13 @@ impl Apf {
     }
 
     /// |F_rep| of Eq. 6 at clearance ρ with influence ρ0 (0 outside).
+    ///
+    /// # Examples
+    /// ```
+    /// let apf = arm8r::Apf::new(2, arm8r::ApfConfig::default());
+    /// assert_eq!(apf.repulsion_magnitude(0.5, 0.3), 0.0); // outside the influence
+    /// assert!(apf.repulsion_magnitude(0.1, 0.3) > apf.repulsion_magnitude(0.2, 0.3));
+    /// ```
     pub fn repulsion_magnitude(&self, rho: f64, rho0: f64) -> f64 {
         if rho > rho0 || rho0 <= 0.0 {
             return 0.0;

@@ -27,6 +27,15 @@ use crate::kinematics::{forward_kinematics, tool_jacobian, ArmPose};
 use crate::linalg::RowSvd;
 
 /// What a controller is asked about at one step.
+///
+/// # Examples
+/// ```
+/// use arm8r::{ControlInput, Obstacle};
+/// let q = [0.0; 8];
+/// let obstacles = [Obstacle::point(1.0, 1.0, 0.3)];
+/// let input = ControlInput { q: &q, goal: nalgebra::Vector2::new(3.0, 1.0), obstacles: &obstacles, dt: 0.01 };
+/// assert_eq!(input.obstacles.len(), 1);
+/// ```
 #[derive(Debug, Clone, Copy)]
 pub struct ControlInput<'a> {
     /// Joint positions [rad].
@@ -40,6 +49,20 @@ pub struct ControlInput<'a> {
 }
 
 /// What the pipeline has sensed of the arm at this step, shared by every controller.
+///
+/// # Examples
+/// ```
+/// use arm8r::{ArmModel, ClosestPointMethod, Obstacle, Sensed};
+/// let arm = ArmModel::uniform(8, 1.0, 1.5).unwrap();
+/// let q = [0.3, 0.5, -0.4, 0.6, -0.2, 0.7, -0.5, 0.4];
+/// let goal = nalgebra::Vector2::new(3.0, 1.0);
+/// let obstacles = [Obstacle::point(-4.0, -4.0, 0.3), Obstacle::point(0.0, 0.2, 0.3)];
+/// let mut sensed = Sensed::new(8);
+/// sensed.update(&arm, &q, goal, &obstacles, ClosestPointMethod::Exact);
+/// assert_eq!(sensed.closest.len(), 2);
+/// assert!((sensed.goal_offset - (goal - sensed.pose.tool())).norm() < 1e-15);
+/// assert!(sensed.locked.iter().all(|l| !l));
+/// ```
 #[derive(Debug, Clone)]
 pub struct Sensed {
     /// Joint and tool positions.
@@ -59,6 +82,12 @@ pub struct Sensed {
 
 impl Sensed {
     /// Buffers for an arm of `dof` joints.
+    ///
+    /// # Examples
+    /// ```
+    /// let sensed = arm8r::Sensed::new(8);
+    /// assert_eq!((sensed.pose.dof(), sensed.j1.ncols(), sensed.locked.len()), (8, 8, 8));
+    /// ```
     pub fn new(dof: usize) -> Self {
         Self {
             pose: ArmPose::new(dof),
@@ -73,6 +102,19 @@ impl Sensed {
     /// Senses the arm at `q`: pose, end-effector Jacobian and its SVD, the goal offset and
     /// the closest point to each obstacle (by `method`); no joint locked. Allocates nothing
     /// for up to [`MAX_OBSTACLES`] obstacles.
+    ///
+    /// # Examples
+    /// ```
+    /// use arm8r::{ArmModel, ClosestPointMethod, Obstacle, Sensed};
+    /// let arm = ArmModel::uniform(8, 1.0, 1.5).unwrap();
+    /// let q = [0.3, 0.5, -0.4, 0.6, -0.2, 0.7, -0.5, 0.4];
+    /// let goal = nalgebra::Vector2::new(3.0, 1.0);
+    /// let obstacles = [Obstacle::point(-4.0, -4.0, 0.3), Obstacle::point(0.0, 0.2, 0.3)];
+    /// let mut sensed = Sensed::new(8);
+    /// sensed.update(&arm, &q, goal, &obstacles, ClosestPointMethod::Exact);
+    /// assert!(sensed.j1_svd.sigma_min() > 0.0);
+    /// assert_eq!(sensed.j1_svd.rank(), 2);
+    /// ```
     pub fn update(
         &mut self,
         arm: &ArmModel,
@@ -93,6 +135,22 @@ impl Sensed {
     }
 
     /// The Jacobian of the point at `s` along `link`, with the locked joints' columns zero.
+    ///
+    /// # Examples
+    /// ```
+    /// use arm8r::{ArmModel, ClosestPointMethod, Obstacle, Sensed};
+    /// let arm = ArmModel::uniform(8, 1.0, 1.5).unwrap();
+    /// let q = [0.3, 0.5, -0.4, 0.6, -0.2, 0.7, -0.5, 0.4];
+    /// let goal = nalgebra::Vector2::new(3.0, 1.0);
+    /// let obstacles = [Obstacle::point(-4.0, -4.0, 0.3), Obstacle::point(0.0, 0.2, 0.3)];
+    /// let mut sensed = Sensed::new(8);
+    /// sensed.update(&arm, &q, goal, &obstacles, ClosestPointMethod::Exact);
+    /// sensed.locked[0] = true;
+    /// let mut j = nalgebra::Matrix2xX::zeros(8);
+    /// sensed.point_jacobian(3, 0.5, &mut j);
+    /// assert_eq!((j[(0, 0)], j[(1, 0)]), (0.0, 0.0)); // the locked joint is left out
+    /// assert!(j[(0, 1)] != 0.0 && j[(0, 4)] == 0.0);  // joints beyond link 3 do not move it
+    /// ```
     pub fn point_jacobian(&self, link: usize, s: f64, out: &mut Matrix2xX<f64>) {
         crate::kinematics::point_jacobian(&self.pose, link, s, out);
         for (c, _) in self.locked.iter().enumerate().filter(|(_, l)| **l) {
@@ -102,17 +160,57 @@ impl Sensed {
     }
 
     /// The end-effector's distance from the goal [m].
+    ///
+    /// # Examples
+    /// ```
+    /// use arm8r::{ArmModel, ClosestPointMethod, Obstacle, Sensed};
+    /// let arm = ArmModel::uniform(8, 1.0, 1.5).unwrap();
+    /// let q = [0.3, 0.5, -0.4, 0.6, -0.2, 0.7, -0.5, 0.4];
+    /// let goal = nalgebra::Vector2::new(3.0, 1.0);
+    /// let obstacles = [Obstacle::point(-4.0, -4.0, 0.3), Obstacle::point(0.0, 0.2, 0.3)];
+    /// let mut sensed = Sensed::new(8);
+    /// sensed.update(&arm, &q, goal, &obstacles, ClosestPointMethod::Exact);
+    /// assert!((sensed.goal_error() - (goal - sensed.pose.tool()).norm()).abs() < 1e-15);
+    /// ```
     pub fn goal_error(&self) -> f64 {
         self.goal_offset.norm()
     }
 
     /// The obstacles whose influence region the arm is in, as indices.
+    ///
+    /// # Examples
+    /// ```
+    /// use arm8r::{ArmModel, ClosestPointMethod, Obstacle, Sensed};
+    /// let arm = ArmModel::uniform(8, 1.0, 1.5).unwrap();
+    /// let q = [0.3, 0.5, -0.4, 0.6, -0.2, 0.7, -0.5, 0.4];
+    /// let goal = nalgebra::Vector2::new(3.0, 1.0);
+    /// let obstacles = [Obstacle::point(-4.0, -4.0, 0.3), Obstacle::point(0.0, 0.2, 0.3)];
+    /// let mut sensed = Sensed::new(8);
+    /// sensed.update(&arm, &q, goal, &obstacles, ClosestPointMethod::Exact);
+    /// // Only the obstacle by the base is within its influence.
+    /// assert_eq!(sensed.active(&obstacles).collect::<Vec<_>>(), vec![1]);
+    /// ```
     pub fn active<'a>(&'a self, obstacles: &'a [Obstacle]) -> impl Iterator<Item = usize> + 'a {
         (0..self.closest.len())
             .filter(move |&k| self.closest[k].clearance <= obstacles[k].influence)
     }
 
     /// The active obstacle with the smallest clearance.
+    ///
+    /// # Examples
+    /// ```
+    /// use arm8r::{ArmModel, ClosestPointMethod, Obstacle, Sensed};
+    /// let arm = ArmModel::uniform(8, 1.0, 1.5).unwrap();
+    /// let q = [0.3, 0.5, -0.4, 0.6, -0.2, 0.7, -0.5, 0.4];
+    /// let goal = nalgebra::Vector2::new(3.0, 1.0);
+    /// let obstacles = [Obstacle::point(-4.0, -4.0, 0.3), Obstacle::point(0.0, 0.2, 0.3)];
+    /// let mut sensed = Sensed::new(8);
+    /// sensed.update(&arm, &q, goal, &obstacles, ClosestPointMethod::Exact);
+    /// assert_eq!(sensed.nearest_active(&obstacles), Some(1));
+    /// let far = &obstacles[..1];
+    /// sensed.update(&arm, &q, goal, far, ClosestPointMethod::Exact);
+    /// assert_eq!(sensed.nearest_active(far), None);
+    /// ```
     pub fn nearest_active(&self, obstacles: &[Obstacle]) -> Option<usize> {
         self.active(obstacles).min_by(|&a, &b| {
             self.closest[a]
@@ -123,6 +221,24 @@ impl Sensed {
 }
 
 /// What a controller says about its own step.
+///
+/// # Examples
+/// ```
+/// use arm8r::{ArmModel, ClosestPointMethod, Obstacle, Sensed};
+/// let arm = ArmModel::uniform(8, 1.0, 1.5).unwrap();
+/// let q = [0.3, 0.5, -0.4, 0.6, -0.2, 0.7, -0.5, 0.4];
+/// let goal = nalgebra::Vector2::new(3.0, 1.0);
+/// let obstacles = [Obstacle::point(-4.0, -4.0, 0.3), Obstacle::point(0.0, 0.2, 0.3)];
+/// let mut sensed = Sensed::new(8);
+/// sensed.update(&arm, &q, goal, &obstacles, ClosestPointMethod::Exact);
+/// use arm8r::{ControlInput, Controller, Tprr, TprrConfig};
+/// let mut tprr = Tprr::new(8, TprrConfig::default());
+/// let mut qdot = [0.0; 8];
+/// let input = ControlInput { q: &q, goal, obstacles: &obstacles, dt: 1.0 };
+/// let report = tprr.compute(&input, &sensed, &mut qdot);
+/// assert!(report.avoidance_active && !report.failed && !report.clearance_at_risk);
+/// assert!(report.sigma_min <= sensed.j1_svd.sigma_min());
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ControllerReport {
     /// Whether an avoidance task or repulsion acted.
@@ -138,6 +254,32 @@ pub struct ControllerReport {
 }
 
 /// A velocity-level controller.
+///
+/// # Examples
+/// ```
+/// use arm8r::{ControlInput, Controller, ControllerReport, Sensed};
+/// /// Stands still: the smallest controller there is.
+/// struct Hold;
+/// impl Controller for Hold {
+///     fn name(&self) -> &'static str {
+///         "hold"
+///     }
+///     fn compute(&mut self, _: &ControlInput<'_>, sensed: &Sensed, qdot: &mut [f64]) -> ControllerReport {
+///         qdot.iter_mut().for_each(|v| *v = 0.0);
+///         ControllerReport {
+///             avoidance_active: false,
+///             sigma_min: sensed.j1_svd.sigma_min(),
+///             failed: false,
+///             clearance_at_risk: false,
+///         }
+///     }
+/// }
+/// let q = [0.1; 3];
+/// let mut qdot = [1.0; 3];
+/// let input = ControlInput { q: &q, goal: nalgebra::Vector2::new(1.0, 1.0), obstacles: &[], dt: 0.01 };
+/// Hold.compute(&input, &Sensed::new(3), &mut qdot);
+/// assert_eq!(qdot, [0.0; 3]);
+/// ```
 pub trait Controller: Send {
     /// The name it is selected by.
     fn name(&self) -> &'static str;

@@ -15,6 +15,13 @@ use crate::geometry::{Obstacle, MAX_OBSTACLES};
 use crate::linalg::{Damping, RowSvd};
 
 /// The resolved-rate speed profile of the study's RRA_TaskPrio.m.
+///
+/// # Examples
+/// ```
+/// let p = arm8r::SpeedProfile { vmax: 0.5, ..Default::default() };
+/// assert_eq!(p.speed(10.0), 0.5);
+/// assert!(p.speed(0.01) < p.speed(0.03));
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SpeedProfile {
     /// Error scale [m].
@@ -62,6 +69,13 @@ impl SpeedProfile {
 }
 
 /// How α1 is chosen.
+///
+/// # Examples
+/// ```
+/// use arm8r::{Alpha1, TprrConfig};
+/// let config = TprrConfig { alpha1: Alpha1::InverseDistance, ..TprrConfig::default() };
+/// assert_eq!(config.alpha1.gain(0.25), 4.0);
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Alpha1 {
     /// A fixed gain.
@@ -74,6 +88,14 @@ pub enum Alpha1 {
 
 impl Alpha1 {
     /// α1 for a closest point at `distance` from the obstacle's centre.
+    ///
+    /// # Examples
+    /// ```
+    /// use arm8r::Alpha1;
+    /// assert_eq!(Alpha1::Constant(10.0).gain(0.2), 10.0);
+    /// assert_eq!(Alpha1::Distance.gain(0.2), 0.2);
+    /// assert_eq!(Alpha1::InverseDistance.gain(0.2), 5.0);
+    /// ```
     pub fn gain(&self, distance: f64) -> f64 {
         match *self {
             Alpha1::Constant(a) => a,
@@ -84,6 +106,13 @@ impl Alpha1 {
 }
 
 /// TPRR gains.
+///
+/// # Examples
+/// ```
+/// use arm8r::{Alpha1, TprrConfig};
+/// let c = TprrConfig::default(); // the study's Table 2, row 6
+/// assert_eq!((c.alpha1, c.alpha2, c.speed.vmax), (Alpha1::Constant(10.0), 1.0, 0.05));
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TprrConfig {
     /// Gain of the homogeneous (avoidance) part.
@@ -105,6 +134,14 @@ impl Default for TprrConfig {
 }
 
 /// The singularity-robust variant's damping and safety margin.
+///
+/// # Examples
+/// ```
+/// use arm8r::{Controller, SrConfig, Tprr, TprrConfig};
+/// let sr = SrConfig { sigma_threshold: 0.05, lambda_max: 0.05, critical_clearance: 0.1 };
+/// let tprr = Tprr::singularity_robust(8, TprrConfig::default(), sr);
+/// assert_eq!(tprr.name(), "tprr_sr");
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SrConfig {
     /// Singular value below which damping starts.
@@ -213,6 +250,28 @@ impl TaskStack {
 }
 
 /// The TPRR controller (`tprr`, or `tprr_sr` with damping and a safety margin).
+///
+/// # Examples
+/// ```
+/// use arm8r::{ArmModel, ClosestPointMethod, ControlInput, Controller, Obstacle, Sensed};
+/// let arm = ArmModel::uniform(8, 1.0, 1.5).unwrap();
+/// let q = [0.3, 0.5, -0.4, 0.6, -0.2, 0.7, -0.5, 0.4];
+/// let goal = nalgebra::Vector2::new(3.0, 1.0);
+/// let obstacles = [Obstacle::point(0.0, 0.2, 0.3)];
+/// let mut sensed = Sensed::new(8);
+/// sensed.update(&arm, &q, goal, &obstacles, ClosestPointMethod::Exact);
+/// let input = ControlInput { q: &q, goal, obstacles: &obstacles, dt: 1.0 };
+/// let mut qdot = [0.0; 8];
+/// use arm8r::{Tprr, TprrConfig};
+/// let mut tprr = Tprr::new(8, TprrConfig::default());
+/// let report = tprr.compute(&input, &sensed, &mut qdot);
+/// assert!(report.avoidance_active);
+/// // The avoidance lives in the goal task's null space: the tool moves as asked.
+/// let e = sensed.goal_error();
+/// let want = sensed.goal_offset * (tprr.config.speed.speed(e) / e);
+/// let tool = &sensed.j1 * nalgebra::DVector::from_column_slice(&qdot);
+/// assert!((tool[0] - want.x).abs() < 1e-9 && (tool[1] - want.y).abs() < 1e-9);
+/// ```
 #[derive(Debug, Clone)]
 pub struct Tprr {
     /// Gains (public so a caller can retune between steps).
@@ -230,12 +289,37 @@ pub struct Tprr {
 
 impl Tprr {
     /// The study's controller: undamped pseudo-inverses, the goal always first.
+    ///
+    /// # Examples
+    /// ```
+    /// use arm8r::{Controller, Tprr, TprrConfig};
+    /// let tprr = Tprr::new(8, TprrConfig::default());
+    /// assert_eq!(tprr.name(), "tprr");
+    /// ```
     pub fn new(dof: usize, config: TprrConfig) -> Self {
         Self::with(dof, config, Damping::None, 0.0)
     }
 
     /// The singularity-robust variant: damped inverses, an escape speed that rises as the
     /// clearance falls, and avoidance first below the critical clearance.
+    ///
+    /// # Examples
+    /// ```
+    /// use arm8r::{ArmModel, ClosestPointMethod, ControlInput, Controller, Obstacle, Sensed};
+    /// let arm = ArmModel::uniform(8, 1.0, 1.5).unwrap();
+    /// let q = [0.3, 0.5, -0.4, 0.6, -0.2, 0.7, -0.5, 0.4];
+    /// let goal = nalgebra::Vector2::new(3.0, 1.0);
+    /// let obstacles = [Obstacle::point(0.0, 0.2, 0.3)];
+    /// let mut sensed = Sensed::new(8);
+    /// sensed.update(&arm, &q, goal, &obstacles, ClosestPointMethod::Exact);
+    /// let input = ControlInput { q: &q, goal, obstacles: &obstacles, dt: 1.0 };
+    /// let mut qdot = [0.0; 8];
+    /// use arm8r::{SrConfig, Tprr, TprrConfig};
+    /// let sr = SrConfig { sigma_threshold: 0.05, lambda_max: 0.05, critical_clearance: 0.1 };
+    /// let mut tprr = Tprr::singularity_robust(8, TprrConfig::default(), sr);
+    /// let report = tprr.compute(&input, &sensed, &mut qdot);
+    /// assert!(report.avoidance_active && qdot.iter().all(|v| v.is_finite()));
+    /// ```
     pub fn singularity_robust(dof: usize, config: TprrConfig, sr: SrConfig) -> Self {
         Self::with(dof, config, sr.damping(), sr.critical_clearance)
     }

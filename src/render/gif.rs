@@ -19,11 +19,11 @@ use crate::error::Error;
 use crate::kinematics::ArmPose;
 
 /// Most frames [`write_gif`] accepts.
-pub const MAX_FRAMES: usize = 300;
+const MAX_FRAMES: usize = 300;
 /// Largest image side [`write_gif`] accepts [px].
-pub const MAX_SIZE: u16 = 800;
+const MAX_SIZE: u16 = 800;
 /// Smallest image side [`write_gif`] accepts [px].
-pub const MIN_SIZE: u16 = 32;
+const MIN_SIZE: u16 = 32;
 /// Frame delay (1/100 s): 10 fps like the study's videos.
 const DELAY: u16 = 10;
 /// The last frame is held this long (1/100 s).
@@ -159,6 +159,21 @@ impl Canvas {
 ///
 /// Errors on an empty or ragged trajectory, `frames` outside 1..=300, `size_px` outside
 /// 32..=800, and on I/O or encoding failures.
+///
+/// # Examples
+/// ```
+/// use arm8r::{ArmModel, Obstacle, RunPicture};
+/// let arm = ArmModel::uniform(2, 1.0, 1.0).unwrap();
+/// let trajectory = vec![vec![0.0, 0.0], vec![0.3, 0.4], vec![0.6, 0.8]];
+/// let obstacles = [Obstacle::point(1.0, 1.2, 0.3)];
+/// let pic = RunPicture { arm: &arm, trajectory: &trajectory, goal: nalgebra::Vector2::new(1.0, 1.5),
+///                        obstacles: &obstacles, title: "a short run".into() };
+/// let path = std::env::temp_dir().join(format!("arm8r-doc-{}.gif", std::process::id()));
+/// arm8r::write_gif(&path, &pic, 3, 64).unwrap();
+/// assert!(std::fs::read(&path).unwrap().starts_with(b"GIF89a"));
+/// assert!(arm8r::write_gif(&path, &pic, 0, 64).is_err()); // no frames
+/// # std::fs::remove_file(&path).unwrap();
+/// ```
 pub fn write_gif(path: &Path, pic: &RunPicture, frames: usize, size_px: u16) -> Result<(), Error> {
     pic.validate()?;
     if frames == 0 || frames > MAX_FRAMES {

@@ -19,6 +19,17 @@ pub use self::gif::write_gif;
 pub use self::svg::{svg_string, write_svg};
 
 /// Everything needed to draw one run.
+///
+/// # Examples
+/// ```
+/// use arm8r::{ArmModel, Obstacle, RunPicture};
+/// let arm = ArmModel::uniform(2, 1.0, 1.0).unwrap();
+/// let trajectory = vec![vec![0.0, 0.0], vec![0.3, 0.4], vec![0.6, 0.8]];
+/// let obstacles = [Obstacle::point(1.0, 1.2, 0.3)];
+/// let pic = RunPicture { arm: &arm, trajectory: &trajectory, goal: nalgebra::Vector2::new(1.0, 1.5),
+///                        obstacles: &obstacles, title: "a short run".into() };
+/// assert!(arm8r::svg_string(&pic, 3).contains("a short run"));
+/// ```
 #[derive(Debug, Clone)]
 pub struct RunPicture<'a> {
     /// The arm that ran.

@@ -37,6 +37,12 @@ mod solve;
 mod tests;
 
 /// QP gains.
+///
+/// # Examples
+/// ```
+/// let c = arm8r::QpConfig { safety_distance: 0.1, ..Default::default() };
+/// assert_eq!((c.gain, c.max_speed, c.damper_gain), (1.0, 0.5, 1.0));
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct QpConfig {
     /// End-effector velocity per metre of error [1/s].
@@ -69,6 +75,26 @@ const JOINT_WEIGHT: f64 = 1.0;
 const REGULARISATION: f64 = 1e-9;
 
 /// The QP controller (`qp`).
+///
+/// # Examples
+/// ```
+/// use arm8r::{ArmModel, ClosestPointMethod, ControlInput, Controller, Obstacle, Qp, QpConfig, Sensed};
+/// let arm = ArmModel::uniform(8, 1.0, 1.5).unwrap();
+/// let q = [0.3, 0.5, -0.4, 0.6, -0.2, 0.7, -0.5, 0.4];
+/// let goal = nalgebra::Vector2::new(3.0, 1.0);
+/// let obstacles = [Obstacle::point(0.0, 0.2, 0.3)];
+/// let mut sensed = Sensed::new(8);
+/// sensed.update(&arm, &q, goal, &obstacles, ClosestPointMethod::Exact);
+/// let input = ControlInput { q: &q, goal, obstacles: &obstacles, dt: 0.05 };
+/// let mut qdot = [0.0; 8];
+/// let mut qp = Qp::new(8, QpConfig::default(), Some(vec![1.5; 8]), None);
+/// let report = qp.compute(&input, &sensed, &mut qdot);
+/// assert!(report.avoidance_active && !report.failed);
+/// // Every damper holds: −n̂ᵀJ2·q̇ ≤ right-hand side.
+/// for (row, rhs) in qp.dampers() {
+///     assert!(row.iter().zip(&qdot).map(|(a, v)| a * v).sum::<f64>() <= rhs + 1e-12);
+/// }
+/// ```
 pub struct Qp {
     /// Gains (public so a caller can retune between steps).
     pub config: QpConfig,
@@ -187,6 +213,14 @@ impl Qp {
     }
 
     /// Re-derives the cost matrix from the gains (call after changing `slack_weight`).
+    ///
+    /// # Examples
+    /// ```
+    /// use arm8r::{Qp, QpConfig};
+    /// let mut qp = Qp::new(8, QpConfig::default(), None, None);
+    /// qp.config.slack_weight = 10.0; // let the task slip more before a joint moves faster
+    /// qp.set_weights();
+    /// ```
     pub fn set_weights(&mut self) {
         let n = self.q.len() - 2;
         for (i, v) in self.p.nzval.iter_mut().enumerate() {
@@ -200,31 +234,136 @@ impl Qp {
     }
 
     /// Call clarabel on every step, even where the unconstrained optimum is feasible.
+    ///
+    /// # Examples
+    /// ```
+    /// use arm8r::{ArmModel, ClosestPointMethod, ControlInput, Controller, Obstacle, Qp, QpConfig, Sensed};
+    /// let arm = ArmModel::uniform(8, 1.0, 1.5).unwrap();
+    /// let q = [0.3, 0.5, -0.4, 0.6, -0.2, 0.7, -0.5, 0.4];
+    /// let goal = nalgebra::Vector2::new(3.0, 1.0);
+    /// let obstacles = [Obstacle::point(0.0, 0.2, 0.3)];
+    /// let mut sensed = Sensed::new(8);
+    /// sensed.update(&arm, &q, goal, &obstacles, ClosestPointMethod::Exact);
+    /// let input = ControlInput { q: &q, goal, obstacles: &obstacles, dt: 0.05 };
+    /// let mut qdot = [0.0; 8];
+    /// let mut qp = Qp::new(8, QpConfig::default(), Some(vec![1.5; 8]), None);
+    /// qp.set_always_solve(true);
+    /// qp.compute(&input, &sensed, &mut qdot);
+    /// assert_eq!(qp.solver_calls(), 1);
+    /// ```
     pub fn set_always_solve(&mut self, on: bool) {
         self.always_solve = on;
     }
 
     /// Solve every constrained step with clarabel instead of the dense solver.
+    ///
+    /// # Examples
+    /// ```
+    /// use arm8r::{ArmModel, ClosestPointMethod, ControlInput, Controller, Obstacle, Qp, QpConfig, Sensed};
+    /// let arm = ArmModel::uniform(8, 1.0, 1.5).unwrap();
+    /// let q = [0.3, 0.5, -0.4, 0.6, -0.2, 0.7, -0.5, 0.4];
+    /// let goal = nalgebra::Vector2::new(3.0, 1.0);
+    /// let obstacles = [Obstacle::point(0.0, 0.2, 0.3)];
+    /// let mut sensed = Sensed::new(8);
+    /// sensed.update(&arm, &q, goal, &obstacles, ClosestPointMethod::Exact);
+    /// let input = ControlInput { q: &q, goal, obstacles: &obstacles, dt: 0.05 };
+    /// let mut qdot = [0.0; 8];
+    /// let mut qp = Qp::new(8, QpConfig::default(), Some(vec![1.5; 8]), None);
+    /// qp.set_always_solve(true);
+    /// qp.set_clarabel_only(true);
+    /// qp.compute(&input, &sensed, &mut qdot);
+    /// assert!(qp.clarabel_calls() >= 1);
+    /// ```
     pub fn set_clarabel_only(&mut self, on: bool) {
         self.clarabel_only = on;
     }
 
     /// How many steps needed a QP solver (the dense one or clarabel) so far.
+    ///
+    /// # Examples
+    /// ```
+    /// use arm8r::{ArmModel, ClosestPointMethod, ControlInput, Controller, Obstacle, Qp, QpConfig, Sensed};
+    /// let arm = ArmModel::uniform(8, 1.0, 1.5).unwrap();
+    /// let q = [0.3, 0.5, -0.4, 0.6, -0.2, 0.7, -0.5, 0.4];
+    /// let goal = nalgebra::Vector2::new(3.0, 1.0);
+    /// let obstacles = [Obstacle::point(0.0, 0.2, 0.3)];
+    /// let mut sensed = Sensed::new(8);
+    /// sensed.update(&arm, &q, goal, &obstacles, ClosestPointMethod::Exact);
+    /// let input = ControlInput { q: &q, goal, obstacles: &obstacles, dt: 0.05 };
+    /// let mut qdot = [0.0; 8];
+    /// let mut qp = Qp::new(8, QpConfig::default(), Some(vec![1.5; 8]), None);
+    /// // Far from every limit and damper, the unconstrained optimum needs no solver.
+    /// let free = ControlInput { obstacles: &[], ..input };
+    /// sensed.update(&arm, &q, goal, &[], ClosestPointMethod::Exact);
+    /// qp.compute(&free, &sensed, &mut qdot);
+    /// assert_eq!(qp.solver_calls(), 0);
+    /// ```
     pub fn solver_calls(&self) -> u64 {
         self.solver_calls
     }
 
     /// How many steps were solved by clarabel (the dense solver failed, or clarabel only).
+    ///
+    /// # Examples
+    /// ```
+    /// use arm8r::{ArmModel, ClosestPointMethod, ControlInput, Controller, Obstacle, Qp, QpConfig, Sensed};
+    /// let arm = ArmModel::uniform(8, 1.0, 1.5).unwrap();
+    /// let q = [0.3, 0.5, -0.4, 0.6, -0.2, 0.7, -0.5, 0.4];
+    /// let goal = nalgebra::Vector2::new(3.0, 1.0);
+    /// let obstacles = [Obstacle::point(0.0, 0.2, 0.3)];
+    /// let mut sensed = Sensed::new(8);
+    /// sensed.update(&arm, &q, goal, &obstacles, ClosestPointMethod::Exact);
+    /// let input = ControlInput { q: &q, goal, obstacles: &obstacles, dt: 0.05 };
+    /// let mut qdot = [0.0; 8];
+    /// let mut qp = Qp::new(8, QpConfig::default(), Some(vec![1.5; 8]), None);
+    /// qp.set_always_solve(true);
+    /// qp.compute(&input, &sensed, &mut qdot);
+    /// assert_eq!(qp.clarabel_calls(), 0); // the dense solver sufficed
+    /// ```
     pub fn clarabel_calls(&self) -> u64 {
         self.clarabel_calls
     }
 
     /// The bounds of q̇ used at the last step.
+    ///
+    /// # Examples
+    /// ```
+    /// use arm8r::{ArmModel, ClosestPointMethod, ControlInput, Controller, Obstacle, Qp, QpConfig, Sensed};
+    /// let arm = ArmModel::uniform(8, 1.0, 1.5).unwrap();
+    /// let q = [0.3, 0.5, -0.4, 0.6, -0.2, 0.7, -0.5, 0.4];
+    /// let goal = nalgebra::Vector2::new(3.0, 1.0);
+    /// let obstacles = [Obstacle::point(0.0, 0.2, 0.3)];
+    /// let mut sensed = Sensed::new(8);
+    /// sensed.update(&arm, &q, goal, &obstacles, ClosestPointMethod::Exact);
+    /// let input = ControlInput { q: &q, goal, obstacles: &obstacles, dt: 0.05 };
+    /// let mut qdot = [0.0; 8];
+    /// let mut qp = Qp::new(8, QpConfig::default(), Some(vec![1.5; 8]), None);
+    /// qp.compute(&input, &sensed, &mut qdot);
+    /// let (lo, hi) = qp.bounds();
+    /// assert!(lo.iter().zip(hi).all(|(l, h)| *l == -1.5 && *h == 1.5));
+    /// ```
     pub fn bounds(&self) -> (&[f64], &[f64]) {
         (&self.lo, &self.hi)
     }
 
     /// The damper constraints of the last step, as (row −n̂ᵀJ2, right-hand side).
+    ///
+    /// # Examples
+    /// ```
+    /// use arm8r::{ArmModel, ClosestPointMethod, ControlInput, Controller, Obstacle, Qp, QpConfig, Sensed};
+    /// let arm = ArmModel::uniform(8, 1.0, 1.5).unwrap();
+    /// let q = [0.3, 0.5, -0.4, 0.6, -0.2, 0.7, -0.5, 0.4];
+    /// let goal = nalgebra::Vector2::new(3.0, 1.0);
+    /// let obstacles = [Obstacle::point(0.0, 0.2, 0.3)];
+    /// let mut sensed = Sensed::new(8);
+    /// sensed.update(&arm, &q, goal, &obstacles, ClosestPointMethod::Exact);
+    /// let input = ControlInput { q: &q, goal, obstacles: &obstacles, dt: 0.05 };
+    /// let mut qdot = [0.0; 8];
+    /// let mut qp = Qp::new(8, QpConfig::default(), Some(vec![1.5; 8]), None);
+    /// qp.compute(&input, &sensed, &mut qdot);
+    /// // One damper per link within the obstacle's influence.
+    /// assert!(qp.dampers().count() >= 1);
+    /// ```
     pub fn dampers(&self) -> impl Iterator<Item = (&[f64], f64)> {
         let n = self.lo.len();
         self.damper_a.chunks(n).zip(self.damper_b.iter().copied())

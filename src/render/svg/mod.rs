@@ -134,6 +134,22 @@ pub fn svg_string(pic: &RunPicture, poses: usize) -> String {
 }
 
 /// Writes [`svg_string`] to `path`. Errors on an empty or ragged trajectory and on I/O.
+///
+/// # Examples
+/// ```
+/// use arm8r::{ArmModel, Obstacle, RunPicture};
+/// let arm = ArmModel::uniform(2, 1.0, 1.0).unwrap();
+/// let trajectory = vec![vec![0.0, 0.0], vec![0.3, 0.4], vec![0.6, 0.8]];
+/// let obstacles = [Obstacle::point(1.0, 1.2, 0.3)];
+/// let pic = RunPicture { arm: &arm, trajectory: &trajectory, goal: nalgebra::Vector2::new(1.0, 1.5),
+///                        obstacles: &obstacles, title: "a short run".into() };
+/// let path = std::env::temp_dir().join(format!("arm8r-doc-{}.svg", std::process::id()));
+/// arm8r::write_svg(&path, &pic, 3).unwrap();
+/// assert!(std::fs::read_to_string(&path).unwrap().ends_with("</svg>\n"));
+/// let empty = RunPicture { trajectory: &[], ..pic };
+/// assert!(arm8r::write_svg(&path, &empty, 3).is_err());
+/// # std::fs::remove_file(&path).unwrap();
+/// ```
 pub fn write_svg(path: &Path, pic: &RunPicture, poses: usize) -> Result<(), Error> {
     pic.validate()?;
     std::fs::write(path, svg_string(pic, poses)).map_err(|e| file_error(path, e))
