@@ -461,6 +461,20 @@ mod tests {
         s
     }
 
+    /// The study's TPRR, or the robust one without the avoidance-first margin.
+    fn variant(robust: bool) -> Tprr {
+        if robust {
+            let sr = SrConfig {
+                sigma_threshold: 0.05,
+                lambda_max: 0.05,
+                critical_clearance: 0.0,
+            };
+            Tprr::singularity_robust(8, TprrConfig::default(), sr)
+        } else {
+            Tprr::new(8, TprrConfig::default())
+        }
+    }
+
     proptest! {
         #[test]
         fn avoidance_tasks_never_disturb_the_end_effector_task(
@@ -483,11 +497,7 @@ mod tests {
             let goal = Vector2::new(gx, gy);
             let sensed = sense(&arm, &q, goal, &obstacles);
             prop_assume!(sensed.j1_svd.sigma_min() > 0.2);
-            let mut tprr = if robust {
-                Tprr::singularity_robust(8, TprrConfig::default(), SrConfig { sigma_threshold: 0.05, lambda_max: 0.05, critical_clearance: 0.0 })
-            } else {
-                Tprr::new(8, TprrConfig::default())
-            };
+            let mut tprr = variant(robust);
             let mut qdot = vec![0.0; 8];
             let input = ControlInput { q: &q, goal, obstacles: &obstacles, dt: 1.0 };
             let report = tprr.compute(&input, &sensed, &mut qdot);
@@ -534,11 +544,7 @@ mod tests {
             let sensed = sense(&arm, &q, goal, &obstacles);
             let cp = sensed.closest[0];
             prop_assume!(cp.clearance <= 0.3);
-            let mut tprr = if robust {
-                Tprr::singularity_robust(8, TprrConfig::default(), SrConfig { sigma_threshold: 0.05, lambda_max: 0.05, critical_clearance: 0.0 })
-            } else {
-                Tprr::new(8, TprrConfig::default())
-            };
+            let mut tprr = variant(robust);
             let mut qdot = vec![0.0; 8];
             let input = ControlInput { q: &q, goal, obstacles: &obstacles, dt: 1.0 };
             let report = tprr.compute(&input, &sensed, &mut qdot);

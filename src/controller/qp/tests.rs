@@ -365,23 +365,35 @@ proptest! {
     }
 }
 
+/// A random pose (joints within ±`q_max`) and one disc of `radius` just beyond a random
+/// link, moving across the arm at up to `speed`.
+fn moving_scene(
+    arm: &ArmModel,
+    rng: &mut rand_chacha::ChaCha8Rng,
+    q_max: f64,
+    radius: f64,
+    speed: f64,
+) -> (Vec<f64>, [Obstacle; 1]) {
+    use rand::Rng;
+    let q: Vec<f64> = (0..N).map(|_| rng.gen_range(-q_max..q_max)).collect();
+    let mut pose = crate::kinematics::ArmPose::new(N);
+    forward_kinematics(arm, &q, &mut pose);
+    let p = pose.point_on_link(rng.gen_range(0..N), rng.gen_range(0.1..1.0));
+    let (angle, heading): (f64, f64) = (rng.gen_range(-3.2..3.2), rng.gen_range(-3.2..3.2));
+    let c = p + Vector2::new(angle.cos(), angle.sin()) * (radius + rng.gen_range(0.05..0.3));
+    let mut o = Obstacle::disc(c.x, c.y, radius, 0.3);
+    o.velocity = Vector2::new(heading.cos(), heading.sin()) * rng.gen_range(0.0..speed);
+    (q, [o])
+}
+
 #[test]
 fn clarabel_only_never_calls_the_dense_solver_even_when_re_solving() {
     use rand::{Rng, SeedableRng};
     let arm = ArmModel::uniform(N, 1.0, 1.5).unwrap();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
-    let mut pose = crate::kinematics::ArmPose::new(N);
     let mut re_solved = 0;
     for _ in 0..200 {
-        let q: Vec<f64> = (0..N).map(|_| rng.gen_range(-2.5..2.5)).collect();
-        forward_kinematics(&arm, &q, &mut pose);
-        // An obstacle just beyond a link, moving across the arm.
-        let p = pose.point_on_link(rng.gen_range(0..N), rng.gen_range(0.1..1.0));
-        let (angle, heading): (f64, f64) = (rng.gen_range(-3.2..3.2), rng.gen_range(-3.2..3.2));
-        let c = p + Vector2::new(angle.cos(), angle.sin()) * rng.gen_range(0.1..0.4);
-        let mut o = Obstacle::disc(c.x, c.y, 0.05, 0.3);
-        o.velocity = Vector2::new(heading.cos(), heading.sin()) * rng.gen_range(0.0..1.5);
-        let obstacles = [o];
+        let (q, obstacles) = moving_scene(&arm, &mut rng, 2.5, 0.05, 1.5);
         let goal = Vector2::new(rng.gen_range(-6.0..6.0), rng.gen_range(-6.0..6.0));
         let sensed = sense(&arm, &q, goal, &obstacles);
         let input = ControlInput {
@@ -414,24 +426,16 @@ fn a_step_at_risk_reaches_the_pipeline_status() {
     // Scenes with obstacles moving across the arm: some leave no step that keeps every
     // link's allowance; the pipeline must say so while still commanding that step.
     use crate::controller::StatusCode;
-    use rand::{Rng, SeedableRng};
+    use rand::SeedableRng;
     let arm = ArmModel::uniform(N, 1.0, 1.5).unwrap();
     let mut p = Params::new();
     p.set("controller", ParamValue::String("qp".into()))
         .unwrap();
     let mut pipeline = Pipeline::new(&arm, p.settings()).unwrap();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
-    let mut pose = crate::kinematics::ArmPose::new(N);
     let mut at_risk = 0;
     for _ in 0..300 {
-        let q: Vec<f64> = (0..N).map(|_| rng.gen_range(-1.5..1.5)).collect();
-        forward_kinematics(&arm, &q, &mut pose);
-        let p = pose.point_on_link(rng.gen_range(0..N), rng.gen_range(0.1..1.0));
-        let (angle, heading): (f64, f64) = (rng.gen_range(-3.2..3.2), rng.gen_range(-3.2..3.2));
-        let c = p + Vector2::new(angle.cos(), angle.sin()) * rng.gen_range(0.15..0.4);
-        let mut o = Obstacle::disc(c.x, c.y, 0.1, 0.3);
-        o.velocity = Vector2::new(heading.cos(), heading.sin()) * rng.gen_range(0.0..1.0);
-        let obstacles = [o];
+        let (q, obstacles) = moving_scene(&arm, &mut rng, 1.5, 0.1, 1.0);
         let goal = Vector2::new(3.0, 1.0);
         let input = ControlInput {
             q: &q,
