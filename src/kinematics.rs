@@ -10,6 +10,18 @@ use crate::arm::ArmModel;
 ///
 /// `points[i]` is joint i+1 (`points[0]` the base joint at the origin), `points[N]` the tool.
 /// `angles[i]` is the absolute angle of link i (sum of q[0..=i]).
+///
+/// # Examples
+/// ```
+/// use arm8r::{forward_kinematics, ArmModel, ArmPose};
+/// let arm = ArmModel::uniform(2, 1.0, 1.0).unwrap();
+/// let mut pose = ArmPose::new(2);
+/// forward_kinematics(&arm, &[std::f64::consts::FRAC_PI_2, -std::f64::consts::FRAC_PI_2], &mut pose);
+/// // Up one metre, then right one metre.
+/// assert_eq!(pose.points.len(), 3);
+/// assert!((pose.points[1] - nalgebra::Vector2::new(0.0, 1.0)).norm() < 1e-12);
+/// assert!((pose.angles[1] - 0.0).abs() < 1e-12);
+/// ```
 #[derive(Debug, Clone, PartialEq)]
 pub struct ArmPose {
     /// N+1 points: joint 1 (origin) .. joint N, then the tool.
@@ -20,6 +32,12 @@ pub struct ArmPose {
 
 impl ArmPose {
     /// A pose buffer for an arm of `dof` joints (all zero until [`forward_kinematics`] fills it).
+    ///
+    /// # Examples
+    /// ```
+    /// let pose = arm8r::ArmPose::new(3);
+    /// assert_eq!((pose.points.len(), pose.angles.len()), (4, 3));
+    /// ```
     pub fn new(dof: usize) -> Self {
         Self {
             points: vec![Vector2::zeros(); dof + 1],
@@ -28,21 +46,73 @@ impl ArmPose {
     }
 
     /// Number of joints this pose describes.
+    ///
+    /// # Examples
+    /// ```
+    /// assert_eq!(arm8r::ArmPose::new(5).dof(), 5);
+    /// ```
     pub fn dof(&self) -> usize {
         self.angles.len()
     }
 
     /// The tool (end-effector) position.
+    ///
+    /// # Examples
+    /// ```
+    /// use arm8r::{forward_kinematics, ArmModel, ArmPose};
+    /// let arm = ArmModel::uniform(2, 1.0, 1.0).unwrap();
+    /// let mut pose = ArmPose::new(2);
+    /// forward_kinematics(&arm, &[std::f64::consts::FRAC_PI_2, -std::f64::consts::FRAC_PI_2], &mut pose);
+    /// // Up one metre, then right one metre.
+    /// assert!((pose.tool() - nalgebra::Vector2::new(1.0, 1.0)).norm() < 1e-12);
+    /// ```
     pub fn tool(&self) -> Vector2<f64> {
         self.points[self.angles.len()]
     }
 
     /// Start and end of link `i` (0-based).
+    ///
+    /// # Examples
+    /// ```
+    /// use arm8r::{forward_kinematics, ArmModel, ArmPose};
+    /// let arm = ArmModel::uniform(2, 1.0, 1.0).unwrap();
+    /// let mut pose = ArmPose::new(2);
+    /// forward_kinematics(&arm, &[std::f64::consts::FRAC_PI_2, -std::f64::consts::FRAC_PI_2], &mut pose);
+    /// // Up one metre, then right one metre.
+    /// let (a, b) = pose.link(1);
+    /// assert!((a - nalgebra::Vector2::new(0.0, 1.0)).norm() < 1e-12);
+    /// assert!((b - nalgebra::Vector2::new(1.0, 1.0)).norm() < 1e-12);
+    /// ```
     pub fn link(&self, i: usize) -> (Vector2<f64>, Vector2<f64>) {
         (self.points[i], self.points[i + 1])
     }
 
+    /// The length of link `i` (0-based) as placed in this pose [m].
+    ///
+    /// # Examples
+    /// ```
+    /// use arm8r::{forward_kinematics, ArmModel, ArmPose};
+    /// let arm = ArmModel::uniform(2, 1.0, 1.0).unwrap();
+    /// let mut pose = ArmPose::new(2);
+    /// forward_kinematics(&arm, &[std::f64::consts::FRAC_PI_2, -std::f64::consts::FRAC_PI_2], &mut pose);
+    /// // Up one metre, then right one metre.
+    /// assert!((pose.link_length(1) - 1.0).abs() < 1e-15);
+    /// ```
+    pub fn link_length(&self, i: usize) -> f64 {
+        (self.points[i + 1] - self.points[i]).norm()
+    }
+
     /// The point at distance `s` along link `i` from its joint.
+    ///
+    /// # Examples
+    /// ```
+    /// use arm8r::{forward_kinematics, ArmModel, ArmPose};
+    /// let arm = ArmModel::uniform(2, 1.0, 1.0).unwrap();
+    /// let mut pose = ArmPose::new(2);
+    /// forward_kinematics(&arm, &[std::f64::consts::FRAC_PI_2, -std::f64::consts::FRAC_PI_2], &mut pose);
+    /// // Up one metre, then right one metre.
+    /// assert!((pose.point_on_link(1, 0.25) - nalgebra::Vector2::new(0.25, 1.0)).norm() < 1e-12);
+    /// ```
     pub fn point_on_link(&self, i: usize, s: f64) -> Vector2<f64> {
         let a = self.angles[i];
         self.points[i] + s * Vector2::new(a.cos(), a.sin())
@@ -60,14 +130,44 @@ impl ArmPose {
 /// assert!((pose.tool() - nalgebra::Vector2::new(0.0, 2.0)).norm() < 1e-12);
 /// ```
 pub fn forward_kinematics(arm: &ArmModel, q: &[f64], pose: &mut ArmPose) {
-    let n = arm.dof();
-    debug_assert_eq!(q.len(), n);
-    debug_assert_eq!(pose.dof(), n);
-    let mut angle = 0.0;
+    debug_assert_eq!(q.len(), arm.dof());
+    let absolute = q.iter().scan(0.0, |angle, &qi| {
+        *angle += qi;
+        Some(*angle)
+    });
+    place_links(absolute.zip(arm.link_lengths.iter().copied()), pose);
+}
+
+/// Fills `out` with the pose after the joints of `pose` have moved at `qdot` for `dt`:
+/// every link keeps its length and turns by the sum of the joint steps up to it (forward
+/// kinematics of q + q̇·dt, needing no arm model).
+///
+/// # Examples
+/// ```
+/// use arm8r::{forward_kinematics, forward_kinematics_step, ArmModel, ArmPose};
+/// let arm = ArmModel::uniform(2, 1.0, 1.0).unwrap();
+/// let (mut now, mut next) = (ArmPose::new(2), ArmPose::new(2));
+/// forward_kinematics(&arm, &[0.0, 0.0], &mut now);
+/// forward_kinematics_step(&now, &[0.5, 0.0], std::f64::consts::PI, &mut next);
+/// assert!((next.tool() - nalgebra::Vector2::new(0.0, 2.0)).norm() < 1e-12);
+/// ```
+pub fn forward_kinematics_step(pose: &ArmPose, qdot: &[f64], dt: f64, out: &mut ArmPose) {
+    debug_assert_eq!(qdot.len(), pose.dof());
+    let turned = qdot.iter().zip(&pose.angles).scan(0.0, |turn, (v, a)| {
+        *turn += v * dt;
+        Some(a + *turn)
+    });
+    let lengths = (0..pose.dof()).map(|i| pose.link_length(i));
+    place_links(turned.zip(lengths), out);
+}
+
+/// The one chain of forward kinematics: the links laid end to end from the base at the
+/// origin, each `(absolute angle, length)`.
+fn place_links(links: impl Iterator<Item = (f64, f64)>, pose: &mut ArmPose) {
     let mut p = Vector2::zeros();
     pose.points[0] = p;
-    for (i, (&qi, &len)) in q.iter().zip(&arm.link_lengths).enumerate() {
-        angle += qi;
+    for (i, (angle, len)) in links.enumerate() {
+        debug_assert!(i < pose.dof());
         pose.angles[i] = angle;
         p += len * Vector2::new(angle.cos(), angle.sin());
         pose.points[i + 1] = p;
@@ -95,6 +195,18 @@ pub fn point_jacobian(pose: &ArmPose, link: usize, s: f64, jac: &mut Matrix2xX<f
 }
 
 /// The end-effector (tool) position Jacobian, 2×N.
+///
+/// # Examples
+/// ```
+/// use arm8r::{forward_kinematics, tool_jacobian, ArmModel, ArmPose};
+/// let arm = ArmModel::uniform(2, 1.0, 1.0).unwrap();
+/// let mut pose = ArmPose::new(2);
+/// forward_kinematics(&arm, &[0.0, 0.0], &mut pose);
+/// let mut j = nalgebra::Matrix2xX::zeros(2);
+/// tool_jacobian(&pose, &mut j);
+/// // Stretched along x: both joints move the tool straight up, by their lever arms.
+/// assert_eq!(j, nalgebra::Matrix2xX::from_column_slice(&[0.0, 2.0, 0.0, 1.0]));
+/// ```
 pub fn tool_jacobian(pose: &ArmPose, jac: &mut Matrix2xX<f64>) {
     let n = pose.dof();
     jacobian_of_point(pose, n - 1, pose.tool(), jac);
@@ -180,6 +292,26 @@ mod tests {
             point_jacobian(&pose, link, s, &mut j);
             let num = numeric_jacobian(&a, q, link, s);
             prop_assert!((j - num).amax() < 1e-6);
+        }
+
+        #[test]
+        fn a_step_is_forward_kinematics_of_the_moved_joints(
+            q in prop::collection::vec(-3.2f64..3.2, 6),
+            qdot in prop::collection::vec(-2.0f64..2.0, 6),
+            dt in 0.001f64..1.0,
+        ) {
+            let a = arm(vec![0.5, 1.0, 0.7, 1.3, 0.9, 1.1]);
+            let (mut now, mut stepped, mut direct) = (ArmPose::new(6), ArmPose::new(6), ArmPose::new(6));
+            forward_kinematics(&a, &q, &mut now);
+            forward_kinematics_step(&now, &qdot, dt, &mut stepped);
+            let moved: Vec<f64> = q.iter().zip(&qdot).map(|(q, v)| q + v * dt).collect();
+            forward_kinematics(&a, &moved, &mut direct);
+            for (p, r) in stepped.points.iter().zip(&direct.points) {
+                prop_assert!((p - r).norm() < 1e-12, "{p} vs {r}");
+            }
+            for (x, y) in stepped.angles.iter().zip(&direct.angles) {
+                prop_assert!((x - y).abs() < 1e-12);
+            }
         }
 
         #[test]

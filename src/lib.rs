@@ -38,8 +38,13 @@ pub use controller::{
     SrConfig, StatusCode, StepReport, Tprr, TprrConfig, VelocityLimits,
 };
 pub use error::Error;
-pub use geometry::{closest_point, min_clearance, ClosestPoint, ClosestPointMethod, Obstacle};
-pub use kinematics::{forward_kinematics, point_jacobian, tool_jacobian, ArmPose};
+pub use geometry::{
+    closest_point, link_clearance, min_clearance, segment_closest_point, ClosestPoint,
+    ClosestPointMethod, Obstacle, SegmentPoint, MAX_OBSTACLES,
+};
+pub use kinematics::{
+    forward_kinematics, forward_kinematics_step, point_jacobian, tool_jacobian, ArmPose,
+};
 pub use linalg::{svd2, Damping, RowSvd};
 #[cfg(feature = "cli")]
 pub use render::write_gif;
@@ -47,9 +52,7 @@ pub use render::{svg_string, write_svg, RunPicture};
 pub use sim::{integrate, simulate, Scenario, SimOptions, SimRun, SimSummary, StepRecord};
 pub use study::study_start_pose;
 pub use swept::{Contact, PairClearance, SweptClearance, SweptOptions, SweptReport};
-pub use tracking::{
-    estimate_velocity, ObstacleSet, TrackedObstacle, CONFIG_NS, MAX_OBSTACLES, POINT_NS,
-};
+pub use tracking::{estimate_velocity, ObstacleSet, TrackedObstacle, CONFIG_NS, POINT_NS};
 pub use urdf::{
     generate_urdf, load_urdf, parse_urdf, resolve_urdf, UrdfSource, DEFAULT_URDF, DEFAULT_URDF_PATH,
 };

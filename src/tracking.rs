@@ -13,11 +13,8 @@ use std::time::Instant;
 use nalgebra::Vector2;
 
 use crate::error::Error;
-use crate::geometry::Obstacle;
+use crate::geometry::{Obstacle, MAX_OBSTACLES};
 
-/// At most this many obstacles are tracked: the controllers size their buffers for it, so
-/// the control step never allocates and its cost stays bounded.
-pub const MAX_OBSTACLES: usize = 64;
 /// Namespace of the obstacles that come from the parameters.
 pub const CONFIG_NS: &str = "config";
 /// Namespace (id 0) of the single point obstacle set through `/obstacle`.

@@ -202,6 +202,7 @@ impl Pipeline {
         let velocity = limit_velocities(qdot, self.limits.velocity.as_deref());
         report.velocity_scale = velocity.scale;
         report.status = classify(&Facts {
+            clearance_at_risk: out.clearance_at_risk,
             joint_limit: self.sensed.locked.iter().any(|l| *l) || position.status.is_some(),
             sigma_min: out.sigma_min,
             singular_threshold: self.singular_threshold,

@@ -109,6 +109,7 @@ pub(super) fn solve(
             avoidance_active: false,
             sigma_min: sensed.j1_svd.sigma_min(),
             failed: false,
+            clearance_at_risk: false,
         }
     } else {
         controller.compute(input, sensed, qdot)
@@ -249,6 +250,8 @@ fn limit_rates(q: f64, lo: f64, hi: f64, dt: f64) -> (f64, f64) {
 /// What the status of a step is decided from.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(super) struct Facts {
+    /// The controller sent a step it could not prove keeps every link's clearance.
+    pub clearance_at_risk: bool,
     /// A joint was locked or clamped at its position limit.
     pub joint_limit: bool,
     /// The smallest singular value the controller inverted.
@@ -267,7 +270,9 @@ pub(super) struct Facts {
 
 /// The most important condition of a step, most important first.
 pub(super) fn classify(f: &Facts) -> StatusCode {
-    if f.joint_limit {
+    if f.clearance_at_risk {
+        StatusCode::ClearanceAtRisk
+    } else if f.joint_limit {
         StatusCode::JointLimit
     } else if f.sigma_min < f.singular_threshold && !f.at_goal {
         StatusCode::NearSingularity
@@ -290,6 +295,7 @@ mod tests {
 
     fn facts() -> Facts {
         Facts {
+            clearance_at_risk: false,
             joint_limit: false,
             sigma_min: 1.0,
             singular_threshold: 0.05,
@@ -392,6 +398,7 @@ mod tests {
             avoidance_active: false,
             sigma_min: 1.0,
             failed: false,
+            clearance_at_risk: false,
         };
         assert_eq!(guard_non_finite(&report, &[0.0, 1.0]), Ok(()));
         assert_eq!(

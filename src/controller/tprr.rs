@@ -11,10 +11,17 @@
 use nalgebra::{Matrix2xX, Vector2};
 
 use super::{ControlInput, Controller, ControllerReport, Sensed};
-use crate::geometry::Obstacle;
+use crate::geometry::{Obstacle, MAX_OBSTACLES};
 use crate::linalg::{Damping, RowSvd};
 
 /// The resolved-rate speed profile of the study's RRA_TaskPrio.m.
+///
+/// # Examples
+/// ```
+/// let p = arm8r::SpeedProfile { vmax: 0.5, ..Default::default() };
+/// assert_eq!(p.speed(10.0), 0.5);
+/// assert!(p.speed(0.01) < p.speed(0.03));
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SpeedProfile {
     /// Error scale [m].
@@ -62,6 +69,13 @@ impl SpeedProfile {
 }
 
 /// How α1 is chosen.
+///
+/// # Examples
+/// ```
+/// use arm8r::{Alpha1, TprrConfig};
+/// let config = TprrConfig { alpha1: Alpha1::InverseDistance, ..TprrConfig::default() };
+/// assert_eq!(config.alpha1.gain(0.25), 4.0);
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Alpha1 {
     /// A fixed gain.
@@ -74,6 +88,14 @@ pub enum Alpha1 {
 
 impl Alpha1 {
     /// α1 for a closest point at `distance` from the obstacle's centre.
+    ///
+    /// # Examples
+    /// ```
+    /// use arm8r::Alpha1;
+    /// assert_eq!(Alpha1::Constant(10.0).gain(0.2), 10.0);
+    /// assert_eq!(Alpha1::Distance.gain(0.2), 0.2);
+    /// assert_eq!(Alpha1::InverseDistance.gain(0.2), 5.0);
+    /// ```
     pub fn gain(&self, distance: f64) -> f64 {
         match *self {
             Alpha1::Constant(a) => a,
@@ -84,6 +106,13 @@ impl Alpha1 {
 }
 
 /// TPRR gains.
+///
+/// # Examples
+/// ```
+/// use arm8r::{Alpha1, TprrConfig};
+/// let c = TprrConfig::default(); // the study's Table 2, row 6
+/// assert_eq!((c.alpha1, c.alpha2, c.speed.vmax), (Alpha1::Constant(10.0), 1.0, 0.05));
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TprrConfig {
     /// Gain of the homogeneous (avoidance) part.
@@ -105,6 +134,14 @@ impl Default for TprrConfig {
 }
 
 /// The singularity-robust variant's damping and safety margin.
+///
+/// # Examples
+/// ```
+/// use arm8r::{Controller, SrConfig, Tprr, TprrConfig};
+/// let sr = SrConfig { sigma_threshold: 0.05, lambda_max: 0.05, critical_clearance: 0.1 };
+/// let tprr = Tprr::singularity_robust(8, TprrConfig::default(), sr);
+/// assert_eq!(tprr.name(), "tprr_sr");
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SrConfig {
     /// Singular value below which damping starts.
@@ -151,7 +188,8 @@ impl TaskStack {
     }
 
     /// `q̇ += gain · [J·P]^# (ẋ − J·q̇)`, P the null-space projector of the tasks above;
-    /// then J's projected row space joins the stack. Returns σ_min of J·P.
+    /// then J's projected row space joins the stack. Returns σ_min of J·P, or +∞ when the
+    /// tasks above leave no freedom (nothing is inverted, so nothing can be near singular).
     fn push(
         &mut self,
         j: &Matrix2xX<f64>,
@@ -162,7 +200,7 @@ impl TaskStack {
     ) -> f64 {
         let n = qdot.len();
         if self.rank >= n {
-            return 0.0;
+            return f64::INFINITY;
         }
         self.projected.copy_from(j);
         for b in self.basis[..self.rank * n].chunks_exact(n) {
@@ -212,6 +250,28 @@ impl TaskStack {
 }
 
 /// The TPRR controller (`tprr`, or `tprr_sr` with damping and a safety margin).
+///
+/// # Examples
+/// ```
+/// use arm8r::{ArmModel, ClosestPointMethod, ControlInput, Controller, Obstacle, Sensed};
+/// let arm = ArmModel::uniform(8, 1.0, 1.5).unwrap();
+/// let q = [0.3, 0.5, -0.4, 0.6, -0.2, 0.7, -0.5, 0.4];
+/// let goal = nalgebra::Vector2::new(3.0, 1.0);
+/// let obstacles = [Obstacle::point(0.0, 0.2, 0.3)];
+/// let mut sensed = Sensed::new(8);
+/// sensed.update(&arm, &q, goal, &obstacles, ClosestPointMethod::Exact);
+/// let input = ControlInput { q: &q, goal, obstacles: &obstacles, dt: 1.0 };
+/// let mut qdot = [0.0; 8];
+/// use arm8r::{Tprr, TprrConfig};
+/// let mut tprr = Tprr::new(8, TprrConfig::default());
+/// let report = tprr.compute(&input, &sensed, &mut qdot);
+/// assert!(report.avoidance_active);
+/// // The avoidance lives in the goal task's null space: the tool moves as asked.
+/// let e = sensed.goal_error();
+/// let want = sensed.goal_offset * (tprr.config.speed.speed(e) / e);
+/// let tool = &sensed.j1 * nalgebra::DVector::from_column_slice(&qdot);
+/// assert!((tool[0] - want.x).abs() < 1e-9 && (tool[1] - want.y).abs() < 1e-9);
+/// ```
 #[derive(Debug, Clone)]
 pub struct Tprr {
     /// Gains (public so a caller can retune between steps).
@@ -229,12 +289,37 @@ pub struct Tprr {
 
 impl Tprr {
     /// The study's controller: undamped pseudo-inverses, the goal always first.
+    ///
+    /// # Examples
+    /// ```
+    /// use arm8r::{Controller, Tprr, TprrConfig};
+    /// let tprr = Tprr::new(8, TprrConfig::default());
+    /// assert_eq!(tprr.name(), "tprr");
+    /// ```
     pub fn new(dof: usize, config: TprrConfig) -> Self {
         Self::with(dof, config, Damping::None, 0.0)
     }
 
     /// The singularity-robust variant: damped inverses, an escape speed that rises as the
     /// clearance falls, and avoidance first below the critical clearance.
+    ///
+    /// # Examples
+    /// ```
+    /// use arm8r::{ArmModel, ClosestPointMethod, ControlInput, Controller, Obstacle, Sensed};
+    /// let arm = ArmModel::uniform(8, 1.0, 1.5).unwrap();
+    /// let q = [0.3, 0.5, -0.4, 0.6, -0.2, 0.7, -0.5, 0.4];
+    /// let goal = nalgebra::Vector2::new(3.0, 1.0);
+    /// let obstacles = [Obstacle::point(0.0, 0.2, 0.3)];
+    /// let mut sensed = Sensed::new(8);
+    /// sensed.update(&arm, &q, goal, &obstacles, ClosestPointMethod::Exact);
+    /// let input = ControlInput { q: &q, goal, obstacles: &obstacles, dt: 1.0 };
+    /// let mut qdot = [0.0; 8];
+    /// use arm8r::{SrConfig, Tprr, TprrConfig};
+    /// let sr = SrConfig { sigma_threshold: 0.05, lambda_max: 0.05, critical_clearance: 0.1 };
+    /// let mut tprr = Tprr::singularity_robust(8, TprrConfig::default(), sr);
+    /// let report = tprr.compute(&input, &sensed, &mut qdot);
+    /// assert!(report.avoidance_active && qdot.iter().all(|v| v.is_finite()));
+    /// ```
     pub fn singularity_robust(dof: usize, config: TprrConfig, sr: SrConfig) -> Self {
         Self::with(dof, config, sr.damping(), sr.critical_clearance)
     }
@@ -246,9 +331,9 @@ impl Tprr {
             critical_clearance,
             goal_first: TaskStack::new(dof),
             avoid_first: TaskStack::new(dof),
-            order: Vec::with_capacity(16),
-            j2: vec![Matrix2xX::zeros(dof); 4],
-            x2dot: Vec::with_capacity(16),
+            order: Vec::with_capacity(MAX_OBSTACLES),
+            j2: vec![Matrix2xX::zeros(dof); MAX_OBSTACLES],
+            x2dot: Vec::with_capacity(MAX_OBSTACLES),
             qdot_avoid_first: vec![0.0; dof],
         }
     }
@@ -288,7 +373,7 @@ impl Controller for Tprr {
         self.order
             .sort_unstable_by(|&a, &b| closest[a].clearance.total_cmp(&closest[b].clearance));
         if self.j2.len() < self.order.len() {
-            // Grows only when more obstacles are in range than ever before.
+            // Grows only past MAX_OBSTACLES obstacles in range.
             self.j2.resize(self.order.len(), Matrix2xX::zeros(n));
         }
         self.x2dot.clear();
@@ -318,9 +403,7 @@ impl Controller for Tprr {
         for i in 0..self.order.len() {
             let gain = self.config.alpha1.gain(closest[self.order[i]].distance);
             let s = stack.push(&self.j2[i], &self.x2dot[i], gain, self.damping, qdot);
-            if !matches!(self.damping, Damping::None) {
-                sigma_min = sigma_min.min(s);
-            }
+            sigma_min = sigma_min.min(s);
         }
 
         // Inside the critical clearance the robust variant puts avoidance first and the
@@ -358,6 +441,7 @@ impl Controller for Tprr {
             avoidance_active: !self.order.is_empty(),
             sigma_min,
             failed: false,
+            clearance_at_risk: false,
         }
     }
 }
@@ -375,6 +459,20 @@ mod tests {
         let mut s = Sensed::new(arm.dof());
         s.update(arm, q, goal, obstacles, ClosestPointMethod::Exact);
         s
+    }
+
+    /// The study's TPRR, or the robust one without the avoidance-first margin.
+    fn variant(robust: bool) -> Tprr {
+        if robust {
+            let sr = SrConfig {
+                sigma_threshold: 0.05,
+                lambda_max: 0.05,
+                critical_clearance: 0.0,
+            };
+            Tprr::singularity_robust(8, TprrConfig::default(), sr)
+        } else {
+            Tprr::new(8, TprrConfig::default())
+        }
     }
 
     proptest! {
@@ -399,11 +497,7 @@ mod tests {
             let goal = Vector2::new(gx, gy);
             let sensed = sense(&arm, &q, goal, &obstacles);
             prop_assume!(sensed.j1_svd.sigma_min() > 0.2);
-            let mut tprr = if robust {
-                Tprr::singularity_robust(8, TprrConfig::default(), SrConfig { sigma_threshold: 0.05, lambda_max: 0.05, critical_clearance: 0.0 })
-            } else {
-                Tprr::new(8, TprrConfig::default())
-            };
+            let mut tprr = variant(robust);
             let mut qdot = vec![0.0; 8];
             let input = ControlInput { q: &q, goal, obstacles: &obstacles, dt: 1.0 };
             let report = tprr.compute(&input, &sensed, &mut qdot);
@@ -421,6 +515,87 @@ mod tests {
             prop_assert!((j1q[0] - x1dot.x).abs() < 1e-9 * scale, "{} vs {} (scale {scale})", j1q[0], x1dot.x);
             prop_assert!((j1q[1] - x1dot.y).abs() < 1e-9 * scale);
         }
+    }
+
+    /// σ_min of J2·(I − J1⁺J1) by a dense SVD.
+    fn projected_sigma_min(j1: &Matrix2xX<f64>, j2: &Matrix2xX<f64>) -> f64 {
+        let n = j1.ncols();
+        let d1 = nalgebra::DMatrix::from_fn(2, n, |r, c| j1[(r, c)]);
+        let d2 = nalgebra::DMatrix::from_fn(2, n, |r, c| j2[(r, c)]);
+        let p = nalgebra::DMatrix::identity(n, n) - d1.clone().pseudo_inverse(1e-12).unwrap() * d1;
+        (d2 * p).singular_values().min()
+    }
+
+    proptest! {
+        #[test]
+        fn both_variants_report_the_projected_avoidance_sigma(
+            q in prop::collection::vec(-2.5f64..2.5, 8),
+            link in 1usize..8, s in 0.2f64..0.8, off in -0.2f64..0.2,
+            robust in proptest::bool::ANY,
+        ) {
+            // One obstacle next to a link: J1's σ and the projected J2's are both inverted,
+            // so the smaller is what "near a singularity" must be judged by.
+            let arm = ArmModel::uniform(8, 1.0, 1.5).unwrap();
+            let mut pose = crate::kinematics::ArmPose::new(8);
+            forward_kinematics(&arm, &q, &mut pose);
+            let p = pose.point_on_link(link, s) + Vector2::new(off, -off);
+            let obstacles = [Obstacle::point(p.x, p.y, 0.3)];
+            let goal = Vector2::new(3.0, 1.0);
+            let sensed = sense(&arm, &q, goal, &obstacles);
+            let cp = sensed.closest[0];
+            prop_assume!(cp.clearance <= 0.3);
+            let mut tprr = variant(robust);
+            let mut qdot = vec![0.0; 8];
+            let input = ControlInput { q: &q, goal, obstacles: &obstacles, dt: 1.0 };
+            let report = tprr.compute(&input, &sensed, &mut qdot);
+            let mut j2 = Matrix2xX::zeros(8);
+            point_jacobian(&sensed.pose, cp.link, cp.s, &mut j2);
+            let want = sensed.j1_svd.sigma_min().min(projected_sigma_min(&sensed.j1, &j2));
+            prop_assert!((report.sigma_min - want).abs() <= 1e-9, "{} vs {want}", report.sigma_min);
+        }
+    }
+
+    #[test]
+    fn a_task_beyond_a_full_stack_changes_neither_the_step_nor_sigma() {
+        // Goal and three obstacles take all 8 degrees of freedom; a fourth, farther
+        // obstacle has no freedom left to act in, which is no singularity.
+        let arm = ArmModel::uniform(8, 1.0, 1.5).unwrap();
+        let q = [0.3, 0.5, -0.4, 0.6, -0.2, 0.7, -0.5, 0.4];
+        let mut pose = crate::kinematics::ArmPose::new(8);
+        forward_kinematics(&arm, &q, &mut pose);
+        let near = |link: usize, off: f64| {
+            let p = pose.point_on_link(link, 0.5) + Vector2::new(off, -off);
+            Obstacle::point(p.x, p.y, 0.3)
+        };
+        let three = [near(1, 0.05), near(3, 0.08), near(5, 0.11)];
+        let mut four = three.to_vec();
+        four.push(near(7, 0.2));
+        let goal = Vector2::new(3.0, 1.0);
+        let sr = SrConfig {
+            sigma_threshold: 0.05,
+            lambda_max: 0.05,
+            critical_clearance: 0.0,
+        };
+        let run = |obstacles: &[Obstacle]| {
+            let sensed = sense(&arm, &q, goal, obstacles);
+            assert_eq!(sensed.active(obstacles).count(), obstacles.len());
+            let mut tprr = Tprr::singularity_robust(8, TprrConfig::default(), sr);
+            let mut qdot = vec![0.0; 8];
+            let input = ControlInput {
+                q: &q,
+                goal,
+                obstacles,
+                dt: 1.0,
+            };
+            let report = tprr.compute(&input, &sensed, &mut qdot);
+            (report, qdot, tprr.goal_first.rank)
+        };
+        let (r3, q3, rank3) = run(&three);
+        let (r4, q4, _) = run(&four);
+        assert_eq!(rank3, 8, "three obstacles fill the stack");
+        assert!(r3.sigma_min > sr.sigma_threshold, "{r3:?}");
+        assert_eq!(q4, q3);
+        assert_eq!(r4.sigma_min, r3.sigma_min);
     }
 
     #[test]

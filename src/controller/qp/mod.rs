@@ -9,49 +9,17 @@
 //!            lo ≤ q̇ ≤ hi                                     (joint position and velocity limits)
 //! ```
 //!
-//! ẋ1* = gain·(goal − tool), its norm capped at `max_speed`; λ_q = 1, w = `slack_weight`.
-//! For every obstacle and every link whose clearance to it is within the obstacle's
-//! influence (the arm's closest point is always one of them), J2 is the Jacobian of the
-//! link's point closest to the obstacle,
-//! n̂ is the unit vector from the obstacle to that point, c its clearance, ξ the
-//! damper gain and d_s the safety distance: the closest point may approach at a speed
-//! proportional to the clearance left above d_s, less the speed at which the obstacle
-//! itself approaches. The bounds are lo = max(−v, min(0, (lower − q)/dt)),
-//! hi = min(v, max(0, (upper − q)/dt)) with the margin-reduced position limits, so a joint
-//! never steps past its limit, one already outside may only move back in, and q̇ = 0 is
-//! always inside the box. With static obstacles at clearance ≥ d_s, q̇ = 0 is therefore
-//! feasible and the QP always has a solution.
+//! ẋ1* = gain·(goal − tool) capped at `max_speed`; λ_q = 1, w = `slack_weight`; for each
+//! link within an obstacle's influence, J2 is the Jacobian of its point closest to the
+//! obstacle, n̂ the unit vector from the obstacle to it, c its clearance, ξ the damper gain
+//! (at most 1/(2·dt)) and d_s the safety distance. The box keeps q̇ = 0 feasible.
 //!
-//! Discrete time: a damper with ξ·dt ≥ 1 would let one step close the whole distance to
-//! d_s (and overshoot through the linearisation error), so the gain used is
-//! min(ξ, 1/(2·dt)): one step closes at most half of what is left.
-//!
-//! When the QP's unconstrained optimum — the damped least-squares step
-//! q̇ = J1ᵀ(J1J1ᵀ + λ_q/w·I)⁻¹ẋ1* — already satisfies every inequality, it is the QP's
-//! optimum (the problem is convex) and costs a 2×2 solve. Otherwise δ = ẋ1* − J1q̇ is
-//! eliminated, leaving min ½q̇ᵀ(λ_q·I + w·J1ᵀJ1)q̇ − w·ẋ1*ᵀJ1q̇ over the box and the dampers,
-//! which a dense Goldfarb–Idnani dual active-set solver ([`super::dense_qp`]) solves exactly
-//! in a few active-set changes (about 1 µs for 8 joints). Only when it runs out of its
-//! iteration budget or meets a degenerate or non-finite step is clarabel (interior point;
-//! ZeroCone for the task equality, NonnegativeCone for every inequality) asked instead;
-//! an infeasibility found by the dense solver is final. Every buffer of the dense path is
-//! allocated in [`Qp::new`]; clarabel allocates its workspace on every call it is given.
-//!
-//! One step, exactly: the dampers are a linearisation, and over a period of 0.05 s at
-//! 1.5 rad/s per joint the second-order motion of a link (and a link out of range, which has
-//! no damper) can carry it well past what the damper allows. After solving, every link's
-//! clearance after the step is therefore predicted exactly (forward kinematics of
-//! q + q̇·dt, each obstacle moved by its velocity) and compared with what one damper step
-//! allows, d_s + (1 − ξ·dt)·(c − d_s) (c capped at the influence distance for links out of
-//! range). A link falling short has its damper tightened by the shortfall (plus 10 %) —
-//! one is added for a link out of range — and the QP is solved again, up to 3 rounds; if
-//! that does not do it, the step is halved (up to 8 times) while every damper's right-hand
-//! side is ≥ 0, so scaling keeps the dampers. A step whose every obstacle is farther than
-//! any point can move skips the check. With static obstacles and a start at clearance ≥ d_s
-//! the arm then never comes closer than d_s (compare: 0 collisions at dt = 0.05 and 0.01).
-//!
-//! A solver failure or a non-finite result returns zero velocity with `failed: true` (the
-//! pipeline turns it into a safe stop, status SolverFailure) — never NaN.
+//! Solved by the exact unconstrained optimum where that is feasible, else by the dense
+//! active-set solver ([`super::dense_qp`]), with clarabel as the fallback. Each step's
+//! clearance is then predicted exactly and the step re-solved or shortened where a link
+//! would fall short; a step nothing makes safe is sent with `clearance_at_risk`. A failed
+//! solve is zero velocity with `failed: true`, never NaN. Derivations, the measured
+//! trade-offs and the costs are in `docs/qp.md`.
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSettingsBuilder};
@@ -59,6 +27,7 @@ use nalgebra::{Matrix2xX, Vector2};
 
 use super::dense_qp::{DenseQp, DenseQpError};
 use super::{ControlInput, Controller, ControllerReport, Sensed};
+use crate::geometry::MAX_OBSTACLES;
 use crate::kinematics::ArmPose;
 
 mod constraints;
@@ -68,6 +37,12 @@ mod solve;
 mod tests;
 
 /// QP gains.
+///
+/// # Examples
+/// ```
+/// let c = arm8r::QpConfig { safety_distance: 0.1, ..Default::default() };
+/// assert_eq!((c.gain, c.max_speed, c.damper_gain), (1.0, 0.5, 1.0));
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct QpConfig {
     /// End-effector velocity per metre of error [1/s].
@@ -100,6 +75,26 @@ const JOINT_WEIGHT: f64 = 1.0;
 const REGULARISATION: f64 = 1e-9;
 
 /// The QP controller (`qp`).
+///
+/// # Examples
+/// ```
+/// use arm8r::{ArmModel, ClosestPointMethod, ControlInput, Controller, Obstacle, Qp, QpConfig, Sensed};
+/// let arm = ArmModel::uniform(8, 1.0, 1.5).unwrap();
+/// let q = [0.3, 0.5, -0.4, 0.6, -0.2, 0.7, -0.5, 0.4];
+/// let goal = nalgebra::Vector2::new(3.0, 1.0);
+/// let obstacles = [Obstacle::point(0.0, 0.2, 0.3)];
+/// let mut sensed = Sensed::new(8);
+/// sensed.update(&arm, &q, goal, &obstacles, ClosestPointMethod::Exact);
+/// let input = ControlInput { q: &q, goal, obstacles: &obstacles, dt: 0.05 };
+/// let mut qdot = [0.0; 8];
+/// let mut qp = Qp::new(8, QpConfig::default(), Some(vec![1.5; 8]), None);
+/// let report = qp.compute(&input, &sensed, &mut qdot);
+/// assert!(report.avoidance_active && !report.failed);
+/// // Every damper holds: −n̂ᵀJ2·q̇ ≤ right-hand side.
+/// for (row, rhs) in qp.dampers() {
+///     assert!(row.iter().zip(&qdot).map(|(a, v)| a * v).sum::<f64>() <= rhs + 1e-12);
+/// }
+/// ```
 pub struct Qp {
     /// Gains (public so a caller can retune between steps).
     pub config: QpConfig,
@@ -122,7 +117,6 @@ pub struct Qp {
     next: ArmPose,
     shortfall: Vec<f64>,
     saved: Vec<f64>,
-    refinements: u64,
     // Problem data, reused between steps.
     p: CscMatrix<f64>,
     q: Vec<f64>,
@@ -137,6 +131,7 @@ pub struct Qp {
     /// Use clarabel only (no dense solver; tests and benches).
     clarabel_only: bool,
     solver_calls: u64,
+    dense_calls: u64,
     clarabel_calls: u64,
 }
 
@@ -176,6 +171,8 @@ impl Qp {
         if let Some(p) = &position {
             assert_eq!(p.len(), n, "one position limit pair per joint");
         }
+        // At most one damper per obstacle and link.
+        let rows = MAX_OBSTACLES * n;
         let settings = DefaultSettingsBuilder::default()
             .verbose(false)
             .max_iter(100)
@@ -191,24 +188,24 @@ impl Qp {
             j2: Matrix2xX::zeros(n),
             lo: vec![0.0; n],
             hi: vec![0.0; n],
-            damper_a: Vec::with_capacity(16 * n),
-            damper_b: Vec::with_capacity(16),
-            damper_of: Vec::with_capacity(16),
+            damper_a: Vec::with_capacity(rows * n),
+            damper_b: Vec::with_capacity(rows),
+            damper_of: Vec::with_capacity(rows),
             next: ArmPose::new(n),
-            shortfall: Vec::with_capacity(16 * n),
+            shortfall: Vec::with_capacity(rows),
             saved: vec![0.0; n],
-            refinements: 0,
             p: CscMatrix::identity(n + 2),
             q: vec![0.0; n + 2],
             colptr: Vec::with_capacity(n + 3),
             rowval: Vec::with_capacity((n + 2) * 24),
             nzval: Vec::with_capacity((n + 2) * 24),
             b: Vec::with_capacity(2 + 16 + 2 * n),
-            dense: DenseQp::new(n, 16),
+            dense: DenseQp::new(n, rows),
             h: vec![0.0; n * n],
             g: vec![0.0; n],
             clarabel_only: false,
             solver_calls: 0,
+            dense_calls: 0,
             clarabel_calls: 0,
         };
         qp.set_weights();
@@ -216,6 +213,14 @@ impl Qp {
     }
 
     /// Re-derives the cost matrix from the gains (call after changing `slack_weight`).
+    ///
+    /// # Examples
+    /// ```
+    /// use arm8r::{Qp, QpConfig};
+    /// let mut qp = Qp::new(8, QpConfig::default(), None, None);
+    /// qp.config.slack_weight = 10.0; // let the task slip more before a joint moves faster
+    /// qp.set_weights();
+    /// ```
     pub fn set_weights(&mut self) {
         let n = self.q.len() - 2;
         for (i, v) in self.p.nzval.iter_mut().enumerate() {
@@ -229,36 +234,136 @@ impl Qp {
     }
 
     /// Call clarabel on every step, even where the unconstrained optimum is feasible.
+    ///
+    /// # Examples
+    /// ```
+    /// use arm8r::{ArmModel, ClosestPointMethod, ControlInput, Controller, Obstacle, Qp, QpConfig, Sensed};
+    /// let arm = ArmModel::uniform(8, 1.0, 1.5).unwrap();
+    /// let q = [0.3, 0.5, -0.4, 0.6, -0.2, 0.7, -0.5, 0.4];
+    /// let goal = nalgebra::Vector2::new(3.0, 1.0);
+    /// let obstacles = [Obstacle::point(0.0, 0.2, 0.3)];
+    /// let mut sensed = Sensed::new(8);
+    /// sensed.update(&arm, &q, goal, &obstacles, ClosestPointMethod::Exact);
+    /// let input = ControlInput { q: &q, goal, obstacles: &obstacles, dt: 0.05 };
+    /// let mut qdot = [0.0; 8];
+    /// let mut qp = Qp::new(8, QpConfig::default(), Some(vec![1.5; 8]), None);
+    /// qp.set_always_solve(true);
+    /// qp.compute(&input, &sensed, &mut qdot);
+    /// assert_eq!(qp.solver_calls(), 1);
+    /// ```
     pub fn set_always_solve(&mut self, on: bool) {
         self.always_solve = on;
     }
 
     /// Solve every constrained step with clarabel instead of the dense solver.
+    ///
+    /// # Examples
+    /// ```
+    /// use arm8r::{ArmModel, ClosestPointMethod, ControlInput, Controller, Obstacle, Qp, QpConfig, Sensed};
+    /// let arm = ArmModel::uniform(8, 1.0, 1.5).unwrap();
+    /// let q = [0.3, 0.5, -0.4, 0.6, -0.2, 0.7, -0.5, 0.4];
+    /// let goal = nalgebra::Vector2::new(3.0, 1.0);
+    /// let obstacles = [Obstacle::point(0.0, 0.2, 0.3)];
+    /// let mut sensed = Sensed::new(8);
+    /// sensed.update(&arm, &q, goal, &obstacles, ClosestPointMethod::Exact);
+    /// let input = ControlInput { q: &q, goal, obstacles: &obstacles, dt: 0.05 };
+    /// let mut qdot = [0.0; 8];
+    /// let mut qp = Qp::new(8, QpConfig::default(), Some(vec![1.5; 8]), None);
+    /// qp.set_always_solve(true);
+    /// qp.set_clarabel_only(true);
+    /// qp.compute(&input, &sensed, &mut qdot);
+    /// assert!(qp.clarabel_calls() >= 1);
+    /// ```
     pub fn set_clarabel_only(&mut self, on: bool) {
         self.clarabel_only = on;
     }
 
     /// How many steps needed a QP solver (the dense one or clarabel) so far.
+    ///
+    /// # Examples
+    /// ```
+    /// use arm8r::{ArmModel, ClosestPointMethod, ControlInput, Controller, Obstacle, Qp, QpConfig, Sensed};
+    /// let arm = ArmModel::uniform(8, 1.0, 1.5).unwrap();
+    /// let q = [0.3, 0.5, -0.4, 0.6, -0.2, 0.7, -0.5, 0.4];
+    /// let goal = nalgebra::Vector2::new(3.0, 1.0);
+    /// let obstacles = [Obstacle::point(0.0, 0.2, 0.3)];
+    /// let mut sensed = Sensed::new(8);
+    /// sensed.update(&arm, &q, goal, &obstacles, ClosestPointMethod::Exact);
+    /// let input = ControlInput { q: &q, goal, obstacles: &obstacles, dt: 0.05 };
+    /// let mut qdot = [0.0; 8];
+    /// let mut qp = Qp::new(8, QpConfig::default(), Some(vec![1.5; 8]), None);
+    /// // Far from every limit and damper, the unconstrained optimum needs no solver.
+    /// let free = ControlInput { obstacles: &[], ..input };
+    /// sensed.update(&arm, &q, goal, &[], ClosestPointMethod::Exact);
+    /// qp.compute(&free, &sensed, &mut qdot);
+    /// assert_eq!(qp.solver_calls(), 0);
+    /// ```
     pub fn solver_calls(&self) -> u64 {
         self.solver_calls
     }
 
     /// How many steps were solved by clarabel (the dense solver failed, or clarabel only).
+    ///
+    /// # Examples
+    /// ```
+    /// use arm8r::{ArmModel, ClosestPointMethod, ControlInput, Controller, Obstacle, Qp, QpConfig, Sensed};
+    /// let arm = ArmModel::uniform(8, 1.0, 1.5).unwrap();
+    /// let q = [0.3, 0.5, -0.4, 0.6, -0.2, 0.7, -0.5, 0.4];
+    /// let goal = nalgebra::Vector2::new(3.0, 1.0);
+    /// let obstacles = [Obstacle::point(0.0, 0.2, 0.3)];
+    /// let mut sensed = Sensed::new(8);
+    /// sensed.update(&arm, &q, goal, &obstacles, ClosestPointMethod::Exact);
+    /// let input = ControlInput { q: &q, goal, obstacles: &obstacles, dt: 0.05 };
+    /// let mut qdot = [0.0; 8];
+    /// let mut qp = Qp::new(8, QpConfig::default(), Some(vec![1.5; 8]), None);
+    /// qp.set_always_solve(true);
+    /// qp.compute(&input, &sensed, &mut qdot);
+    /// assert_eq!(qp.clarabel_calls(), 0); // the dense solver sufficed
+    /// ```
     pub fn clarabel_calls(&self) -> u64 {
         self.clarabel_calls
     }
 
-    /// How many re-solves with tightened dampers the one-step check asked for so far.
-    pub fn refinements(&self) -> u64 {
-        self.refinements
-    }
-
     /// The bounds of q̇ used at the last step.
+    ///
+    /// # Examples
+    /// ```
+    /// use arm8r::{ArmModel, ClosestPointMethod, ControlInput, Controller, Obstacle, Qp, QpConfig, Sensed};
+    /// let arm = ArmModel::uniform(8, 1.0, 1.5).unwrap();
+    /// let q = [0.3, 0.5, -0.4, 0.6, -0.2, 0.7, -0.5, 0.4];
+    /// let goal = nalgebra::Vector2::new(3.0, 1.0);
+    /// let obstacles = [Obstacle::point(0.0, 0.2, 0.3)];
+    /// let mut sensed = Sensed::new(8);
+    /// sensed.update(&arm, &q, goal, &obstacles, ClosestPointMethod::Exact);
+    /// let input = ControlInput { q: &q, goal, obstacles: &obstacles, dt: 0.05 };
+    /// let mut qdot = [0.0; 8];
+    /// let mut qp = Qp::new(8, QpConfig::default(), Some(vec![1.5; 8]), None);
+    /// qp.compute(&input, &sensed, &mut qdot);
+    /// let (lo, hi) = qp.bounds();
+    /// assert!(lo.iter().zip(hi).all(|(l, h)| *l == -1.5 && *h == 1.5));
+    /// ```
     pub fn bounds(&self) -> (&[f64], &[f64]) {
         (&self.lo, &self.hi)
     }
 
     /// The damper constraints of the last step, as (row −n̂ᵀJ2, right-hand side).
+    ///
+    /// # Examples
+    /// ```
+    /// use arm8r::{ArmModel, ClosestPointMethod, ControlInput, Controller, Obstacle, Qp, QpConfig, Sensed};
+    /// let arm = ArmModel::uniform(8, 1.0, 1.5).unwrap();
+    /// let q = [0.3, 0.5, -0.4, 0.6, -0.2, 0.7, -0.5, 0.4];
+    /// let goal = nalgebra::Vector2::new(3.0, 1.0);
+    /// let obstacles = [Obstacle::point(0.0, 0.2, 0.3)];
+    /// let mut sensed = Sensed::new(8);
+    /// sensed.update(&arm, &q, goal, &obstacles, ClosestPointMethod::Exact);
+    /// let input = ControlInput { q: &q, goal, obstacles: &obstacles, dt: 0.05 };
+    /// let mut qdot = [0.0; 8];
+    /// let mut qp = Qp::new(8, QpConfig::default(), Some(vec![1.5; 8]), None);
+    /// qp.compute(&input, &sensed, &mut qdot);
+    /// // One damper per link within the obstacle's influence.
+    /// assert!(qp.dampers().count() >= 1);
+    /// ```
     pub fn dampers(&self) -> impl Iterator<Item = (&[f64], f64)> {
         let n = self.lo.len();
         self.damper_a.chunks(n).zip(self.damper_b.iter().copied())
@@ -297,29 +402,12 @@ impl Controller for Qp {
             !self.always_solve && self.unconstrained(&sensed.j1, xdot, qdot) && self.feasible(qdot);
         if !ok {
             self.solver_calls += 1;
-            let dense = if self.clarabel_only {
-                Err(DenseQpError::MaxIterations)
-            } else {
-                self.solve_dense(&sensed.j1, xdot, qdot)
-            };
-            ok = match dense {
-                Ok(()) => true,
-                // A certificate (no primal or dual step left): no point asking clarabel.
-                Err(DenseQpError::Infeasible) => false,
-                // Out of budget, degenerate or numerically troubled: clarabel decides.
-                Err(_) => self.solve(&sensed.j1, xdot, qdot),
-            };
-            if ok {
-                // Interior-point solutions sit within the solver's tolerance of the box
-                // (the active-set one within rounding): put them inside it exactly.
-                for ((v, lo), hi) in qdot.iter_mut().zip(&self.lo).zip(&self.hi) {
-                    *v = v.clamp(*lo, *hi);
-                }
-            }
+            ok = self.solve_constrained(&sensed.j1, xdot, qdot);
         }
-        if ok && !input.obstacles.is_empty() {
-            self.make_step_safe(input, sensed, xdot, qdot);
-        }
+        // A step that no re-solve or shortening makes safe is still sent, since stopping
+        // is no safer against a moving obstacle, but it is reported.
+        let clearance_at_risk =
+            ok && !input.obstacles.is_empty() && !self.make_step_safe(input, sensed, xdot, qdot);
         if !ok {
             qdot.iter_mut().for_each(|v| *v = 0.0);
         }
@@ -327,6 +415,7 @@ impl Controller for Qp {
             avoidance_active,
             sigma_min,
             failed: !ok,
+            clearance_at_risk,
         }
     }
 }

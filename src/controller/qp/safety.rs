@@ -2,10 +2,10 @@
 
 use nalgebra::Vector2;
 
-use super::constraints::segment_clearance;
 use super::Qp;
 use crate::controller::{ControlInput, Sensed};
-use crate::kinematics::ArmPose;
+use crate::geometry::{link_clearance, Obstacle};
+use crate::kinematics::forward_kinematics_step;
 
 /// A predicted clearance this far below the damper's allowance counts as short [m].
 const SHORTFALL_TOL: f64 = 1e-9;
@@ -25,19 +25,19 @@ impl Qp {
     fn step_shortfalls(&mut self, input: &ControlInput<'_>, sensed: &Sensed, qdot: &[f64]) -> bool {
         let n = self.lo.len();
         let dt = input.dt;
-        advance(&sensed.pose, qdot, dt, &mut self.next);
+        forward_kinematics_step(&sensed.pose, qdot, dt, &mut self.next);
         let keep = 1.0 - self.gain(dt) * dt;
         let ds = self.config.safety_distance;
         self.shortfall.clear();
         let mut any = false;
         for o in input.obstacles {
-            let moved = crate::geometry::Obstacle {
+            let moved = Obstacle {
                 center: o.center + o.velocity * dt,
                 ..*o
             };
             for link in 0..n {
-                let now = segment_clearance(sensed.pose.link(link), o).2;
-                let next = segment_clearance(self.next.link(link), &moved).2;
+                let now = link_clearance(&sensed.pose, link, o).0;
+                let next = link_clearance(&self.next, link, &moved).0;
                 let target = ds + keep * (now.min(o.influence) - ds);
                 let e = target - next;
                 any |= e > SHORTFALL_TOL;
@@ -62,7 +62,7 @@ impl Qp {
         let mut beyond = 0.0;
         let mut reach = 0.0;
         for i in (0..n).rev() {
-            beyond += (pose.points[i + 1] - pose.points[i]).norm();
+            beyond += pose.link_length(i);
             reach += qdot[i].abs() * beyond;
         }
         let dt = input.dt;
@@ -80,26 +80,26 @@ impl Qp {
     /// one falls short of what the damper allows, tightens that link's damper (adding one
     /// for a link out of range) by the shortfall and solves again; if rounds run out or
     /// the tightened problem is infeasible, scales the step down (by halves; only if that
-    /// keeps every damper) until none falls short, or keeps the last answer if even that
-    /// fails.
+    /// keeps every damper) until none falls short. Returns false if no step it tried is
+    /// safe: the caller must not send one.
     pub(super) fn make_step_safe(
         &mut self,
         input: &ControlInput<'_>,
         sensed: &Sensed,
         xdot: Vector2<f64>,
         qdot: &mut [f64],
-    ) {
+    ) -> bool {
         let n = self.lo.len();
         let dt = input.dt;
         if self.step_is_clearly_safe(input, sensed, qdot) {
-            return;
+            return true;
         }
         // Scaling the step down keeps a damper only if its right-hand side is ≥ 0 (no
         // link inside the safety distance, no obstacle approaching).
         let scalable = self.damper_b.iter().all(|b| *b >= 0.0);
         for _ in 0..REFINE_ROUNDS {
             if !self.step_shortfalls(input, sensed, qdot) {
-                return;
+                return true;
             }
             self.saved.copy_from_slice(qdot);
             for idx in 0..self.shortfall.len() {
@@ -120,17 +120,16 @@ impl Qp {
                 let tightened = approach - (1.0 + REFINE_MARGIN) * e / dt;
                 self.damper_b[row] = self.damper_b[row].min(tightened);
             }
-            self.refinements += 1;
-            if self.solve_dense(&sensed.j1, xdot, qdot).is_err() {
+            if !self.solve_constrained(&sensed.j1, xdot, qdot) {
                 qdot.copy_from_slice(&self.saved);
                 break;
             }
-            for ((v, lo), hi) in qdot.iter_mut().zip(&self.lo).zip(&self.hi) {
-                *v = v.clamp(*lo, *hi);
-            }
         }
-        if !scalable || !self.step_shortfalls(input, sensed, qdot) {
-            return;
+        if !self.step_shortfalls(input, sensed, qdot) {
+            return true;
+        }
+        if !scalable {
+            return false;
         }
         self.saved.copy_from_slice(qdot);
         let mut scale = 1.0;
@@ -140,23 +139,9 @@ impl Qp {
                 *v = s * scale;
             }
             if !self.step_shortfalls(input, sensed, qdot) {
-                return;
+                return true;
             }
         }
-        qdot.copy_from_slice(&self.saved);
-    }
-}
-
-/// `out` = the pose after joint velocities `qdot` for `dt`, exactly (every link keeps its
-/// length and turns by the sum of the joint steps up to it).
-fn advance(pose: &ArmPose, qdot: &[f64], dt: f64, out: &mut ArmPose) {
-    let mut turn = 0.0;
-    out.points[0] = pose.points[0];
-    for (i, v) in qdot.iter().enumerate() {
-        turn += v * dt;
-        let len = (pose.points[i + 1] - pose.points[i]).norm();
-        let a = pose.angles[i] + turn;
-        out.angles[i] = a;
-        out.points[i + 1] = out.points[i] + len * Vector2::new(a.cos(), a.sin());
+        false
     }
 }
