@@ -8,12 +8,14 @@
 
 mod apf;
 mod dense_qp;
+mod diag_qp;
 mod pipeline;
 mod qp;
 mod status;
 mod tprr;
 
 pub use apf::{Apf, ApfConfig};
+pub use diag_qp::{DiagQp, DiagQpError, DiagQpInfo, DiagQpProblem, DiagQpStart};
 pub use pipeline::{limit_velocity, Pipeline};
 pub use qp::{Qp, QpConfig};
 pub use status::{StatusCode, StepReport};
