@@ -40,50 +40,23 @@ pub(super) struct Stepped {
 
 impl DiagQp {
     /// The step on the working set as it is (every row has λ > 0 or is an equality).
-    pub(super) fn inner_direction(&mut self, p: &DiagQpProblem<'_>, dims: Dims) {
-        self.direction(p, dims, self.ws.len());
+    pub(super) fn inner_direction(&mut self, p: &DiagQpProblem<'_>) {
+        self.direction(p, self.ws.len());
         self.ensure_ascent();
     }
 
-    /// The working set's first `np` rows are solved; adds the violated candidates and
-    /// finds a step that raises each of their multipliers (they start at 0). If the joint
-    /// step would lower one, the rows it would lower are left out; if that still fails,
-    /// only the most violated row is added, whose multiplier the step then raises.
-    pub(super) fn add_direction(&mut self, p: &DiagQpProblem<'_>, dims: Dims, np: usize) {
-        for &(j, _) in &self.cand {
-            if self.ws.len() < self.w_max {
-                self.ws.push(j);
-            }
-        }
-        self.direction(p, dims, np);
-        if self.lowers_new(np) {
-            let mut keep = np;
-            for k in np..self.ws.len() {
-                if self.dw[k] >= 0.0 {
-                    self.ws[keep] = self.ws[k];
-                    keep += 1;
-                }
-            }
-            self.ws.truncate(keep);
-            if keep > np {
-                self.direction(p, dims, np);
-            }
-            if keep == np || self.lowers_new(np) {
-                self.ws.truncate(np);
-                self.ws.push(self.cand[0].0);
-                self.direction(p, dims, np);
-                if self.lowers_new(np) {
-                    self.dw[..np].iter_mut().for_each(|v| *v = 0.0);
-                    self.dw[np] = 1.0;
-                }
-            }
+    /// The working set's first `np` rows are solved; adds the most violated row `j` and
+    /// finds a step that raises its multiplier from 0. With the others' residuals at 0 the
+    /// Newton step does (Δⱼ = ∇θⱼ·(S⁻¹)ⱼⱼ > 0); should rounding say otherwise, the step is
+    /// eⱼ itself.
+    pub(super) fn add_direction(&mut self, p: &DiagQpProblem<'_>, np: usize, j: usize) {
+        self.ws.push(j);
+        self.direction(p, np);
+        if self.dw[np] < 0.0 {
+            self.dw[..np].iter_mut().for_each(|v| *v = 0.0);
+            self.dw[np] = 1.0;
         }
         self.ensure_ascent();
-    }
-
-    /// Whether the step lowers a multiplier that is 0 (positions `np..`).
-    fn lowers_new(&self, np: usize) -> bool {
-        self.dw[np..self.ws.len()].iter().any(|v| *v < 0.0)
     }
 
     /// If rounding made the step no ascent, the gradient itself (still raising every new
@@ -100,18 +73,17 @@ impl DiagQp {
 
     /// The Newton or null direction over the working set into `dw` (true: Newton);
     /// positions `np..` hold rows whose multiplier is 0 and may only rise.
-    pub(super) fn direction(&mut self, p: &DiagQpProblem<'_>, dims: Dims, np: usize) -> bool {
-        let n = dims.n;
+    pub(super) fn direction(&mut self, p: &DiagQpProblem<'_>, np: usize) -> bool {
         let nw = self.ws.len();
         let wm = self.w_max;
-        let dinv = &self.dinv[..n];
+        // Over the free variables only (the others contribute nothing).
         for k in 0..nw {
             let rk = p.row(self.ws[k]).0;
             for l in 0..=k {
                 let rl = p.row(self.ws[l]).0;
                 let mut v = 0.0;
-                for i in 0..n {
-                    v += rk[i] * rl[i] * dinv[i];
+                for &i in &self.free {
+                    v += rk[i] * rl[i] * self.dinv[i];
                 }
                 self.s[k * wm + l] = v;
             }

@@ -30,13 +30,15 @@ const SLOPE_TOL: f64 = 1e-12;
 
 impl Ray<'_> {
     /// The open interval of t on which variable i is strictly inside its box, and wᵢ²/dᵢ.
+    #[inline]
     fn interval(&self, i: usize) -> (f64, f64, f64) {
         let (w, d, u) = (self.w[i], self.d[i], self.u[i]);
-        let v = -w / d;
-        let (a, b) = if v > 0.0 {
-            ((self.lo[i] - u) / v, (self.hi[i] - u) / v)
+        // xᵢ(t) = uᵢ − t·wᵢ/dᵢ: it meets a bound at t = (uᵢ − bound)·dᵢ/wᵢ.
+        let k = d / w;
+        let (a, b) = if w < 0.0 {
+            ((u - self.lo[i]) * k, (u - self.hi[i]) * k)
         } else {
-            ((self.hi[i] - u) / v, (self.lo[i] - u) / v)
+            ((u - self.hi[i]) * k, (u - self.lo[i]) * k)
         };
         (a, b, w * w / d)
     }

@@ -35,9 +35,10 @@
 //!   bound, so its root is found exactly (the first piece in O(n); past breakpoints, by
 //!   sorting them). The step stops early where a multiplier reaches 0; that row leaves P.
 //! - When P's residuals are all within tolerance, the rows outside P are scanned. None
-//!   violated: optimal. Otherwise the most violated (up to [`ADD_MAX`]) join P, and the
-//!   next step raises their multipliers (if the joint Newton step would lower one, only
-//!   the single most violated row is added, as Goldfarb–Idnani does).
+//!   violated: optimal. Otherwise the most violated joins P, and the next step raises its
+//!   multiplier, as Goldfarb–Idnani adds one constraint at a time. (Adding every violated
+//!   row at once was tried: most are not active at the optimum, and the larger Newton
+//!   systems and the retries cost more than the scans they save.)
 //!
 //! # Termination and exactness
 //!
@@ -99,8 +100,6 @@ const POLISH_GAP: f64 = 1e-10;
 const STALL_TOL: f64 = 1e-6;
 /// Steps without halving the residual before [`LOOSE_TOL`] is accepted.
 const STALL_STEPS: usize = 3;
-/// Violated rows added to the working set at once, at most.
-pub const ADD_MAX: usize = 8;
 /// Working-set capacity beyond the number of variables (rows that are dependent but all
 /// carry a multiplier; more than that is rounding-level degeneracy).
 const EXTRA_ACTIVE: usize = 4;
@@ -257,9 +256,10 @@ pub struct DiagQpInfo {
     pub iterations: usize,
     /// Rows with a nonzero multiplier at the optimum (equality rows included).
     pub active_rows: usize,
-    /// The largest row residual (violation, for a row with λ = 0) relative to the row's
-    /// scale, |cⱼ| + Σᵢ|Cⱼᵢ|·(|xᵢ| + |gᵢ|/dᵢ) plus the terms its free variables cancel: about
-    /// 1e-12, at most 1e-9 (where Newton stalled on ill-conditioned rows).
+    /// The largest row residual (violation, for a row with λ = 0) relative to its
+    /// tolerance, 1e-12 of the row's natural scale |cⱼ| + Σᵢ|Cⱼᵢ|·(|xᵢ| + |gᵢ|/dᵢ) plus 1e-14
+    /// of the terms its free variables cancel: ≤ 1, or up to 1000 where Newton stalled at
+    /// rounding level on ill-conditioned rows and the answer was polished.
     pub residual: f64,
     /// The complementarity gap Σ|yⱼ·residualⱼ| relative to the Lagrangian's terms
     /// (≤ 1e-9).
@@ -292,10 +292,15 @@ pub struct DiagQp {
     /// −(g + Cᵀy)/d before clamping.
     u: Vec<f64>,
     x: Vec<f64>,
-    /// The natural size of each xᵢ (|xᵢ| + |gᵢ|/dᵢ) and the size of the terms it is
-    /// computed from (0 at a bound), for the tolerances.
+    /// 1/dᵢ.
+    inv_d: Vec<f64>,
+    /// The variables strictly inside their bounds.
+    free: Vec<usize>,
+    /// The natural size of each xᵢ (|xᵢ| + |gᵢ|/dᵢ), the size of the terms it is computed
+    /// from (0 at a bound), and TOL·xn + ROUNDING·xs (a row's tolerance is Σ|Cⱼᵢ|·xzᵢ).
     xn: Vec<f64>,
     xs: Vec<f64>,
+    xz: Vec<f64>,
     /// 1/dᵢ for the free variables, 0 for those at a bound.
     dinv: Vec<f64>,
     /// Cᵀy and the size of its terms.
@@ -307,10 +312,6 @@ pub struct DiagQp {
     /// Multipliers of [E; A], residuals C·x − c and their tolerances.
     y: Vec<f64>,
     grad: Vec<f64>,
-    /// Each row's natural scale |cⱼ| + Σᵢ|Cⱼᵢ|·(|xᵢ| + |gᵢ|/dᵢ), and the size of the terms
-    /// its free variables cancel (Σᵢ|Cⱼᵢ|·(|gᵢ| + Σₖ|Cₖᵢyₖ|)/dᵢ).
-    scale: Vec<f64>,
-    round: Vec<f64>,
     tol: Vec<f64>,
     /// Farkas ray of the last infeasible solve.
     cert: Vec<f64>,
@@ -323,8 +324,6 @@ pub struct DiagQp {
     f: Vec<f64>,
     resid: Vec<f64>,
     z: Vec<f64>,
-    /// Violated rows to add, most violated first, with their relative violation.
-    cand: Vec<(usize, f64)>,
     /// Breakpoints of the line search (t, change of slope).
     events: Vec<(f64, f64)>,
     /// Shape of the last solve (for warm starts and the dual accessors).
@@ -353,8 +352,11 @@ impl DiagQp {
             w_max,
             u: vec![0.0; n_max],
             x: vec![0.0; n_max],
+            inv_d: vec![0.0; n_max],
+            free: Vec::with_capacity(n_max),
             xn: vec![0.0; n_max],
             xs: vec![0.0; n_max],
+            xz: vec![0.0; n_max],
             dinv: vec![0.0; n_max],
             w: vec![0.0; n_max],
             w_abs: vec![0.0; n_max],
@@ -362,8 +364,6 @@ impl DiagQp {
             cty_abs: vec![0.0; n_max],
             y: vec![0.0; rows_max],
             grad: vec![0.0; rows_max],
-            scale: vec![0.0; rows_max],
-            round: vec![0.0; rows_max],
             tol: vec![0.0; rows_max],
             cert: vec![0.0; rows_max],
             ws: Vec::with_capacity(w_max),
@@ -374,7 +374,6 @@ impl DiagQp {
             f: vec![0.0; w_max],
             resid: vec![0.0; w_max],
             z: vec![0.0; w_max],
-            cand: Vec::with_capacity(ADD_MAX),
             events: Vec::with_capacity(2 * n_max),
             last_eq: 0,
             last_ineq: 0,
@@ -456,6 +455,9 @@ impl DiagQp {
         self.start(dims, start);
         self.last_eq = dims.pe;
         self.last_ineq = dims.r - dims.pe;
+        for (v, d) in self.inv_d.iter_mut().zip(problem.d) {
+            *v = 1.0 / d;
+        }
         let mut result = self.run(problem, dims);
         if start == DiagQpStart::Warm && matches!(result, Err(e) if e != DiagQpError::Infeasible) {
             // Multipliers carried over from a degenerate problem can be absurd for this one
@@ -540,8 +542,11 @@ impl DiagQp {
             ("ineq", p.ineq),
             ("ineq_rhs", p.ineq_rhs),
         ] {
-            // One multiply-add per entry: NaN out iff some entry is not finite.
-            if !v.iter().fold(0.0, |a, b| a + b * 0.0).is_finite() {
+            // An OR over the exponent bits, which vectorises; the culprit only on failure.
+            const EXP: u64 = 0x7ff0_0000_0000_0000;
+            if v.iter()
+                .fold(false, |bad, a| bad | (a.to_bits() & EXP == EXP))
+            {
                 let i = v.iter().position(|a| !a.is_finite()).unwrap_or(0);
                 return Err(value(field, i, v[i], finite));
             }
@@ -580,9 +585,8 @@ impl DiagQp {
                 return Err(DiagQpError::Infeasible);
             }
             self.ws.clear();
-            // Largest residual in the working set relative to its tolerance, and to its
-            // natural scale.
-            let (mut inner, mut inner_rel, mut inner_strict) = (0.0f64, 0.0f64, 0.0f64);
+            // Largest residual in the working set relative to its tolerance.
+            let mut inner = 0.0f64;
             for j in 0..r {
                 if j < pe || self.y[j] > 0.0 {
                     if self.ws.len() == self.w_max {
@@ -590,8 +594,6 @@ impl DiagQp {
                     }
                     self.ws.push(j);
                     inner = inner.max(self.residual_of(p, dims, j)?.abs());
-                    inner_rel = inner_rel.max(self.relative(j));
-                    inner_strict = inner_strict.max(self.strict(j));
                 }
             }
             // Stalled: on the same working set, the best residual has not halved for a few
@@ -606,7 +608,9 @@ impl DiagQp {
             // A stalled subproblem is as solved as it can be: the scan for violated rows
             // goes on (an infeasible problem still gets its verdict), but an answer must be
             // within LOOSE_TOL.
-            let stalled = inner > 1.0 && stall >= STALL_STEPS && inner_rel <= STALL_TOL;
+            let stalled = inner > 1.0
+                && stall >= STALL_STEPS
+                && self.working_relative(p, dims).0 <= STALL_TOL;
             let inner_done = inner <= 1.0 || stalled;
             if inner_done {
                 // Stalled at rounding level: x is first computed from the working set's
@@ -617,21 +621,21 @@ impl DiagQp {
                 } else {
                     None
                 };
-                let outside = self.scan(p, dims)?;
-                if self.cand.is_empty() {
+                let (most_violated, outside) = self.scan(p, dims)?;
+                let Some(j) = most_violated else {
                     let mut residual = match polished {
-                        Some((aware, _)) => aware,
-                        None => inner_rel.max(outside.0),
+                        Some((aware, _)) => aware / TOL,
+                        None => inner.max(outside),
                     };
                     let (mut gap, mut sane) = self.gap(p, dims);
                     // Residuals within the rounding of x(y) can still leave a gap where
                     // large multipliers cancel: polish then.
                     if gap > POLISH_GAP && polished.is_none() {
-                        residual = self.polish(p, dims)?.0;
+                        residual = residual.min(self.polish(p, dims)?.0 / TOL);
                         (gap, sane) = self.gap(p, dims);
                     }
-                    if residual > LOOSE_TOL || gap > GAP_TOL || !sane {
-                        return Err(DiagQpError::Inaccurate(residual.max(gap)));
+                    if residual > LOOSE_TOL / TOL || gap > GAP_TOL || !sane {
+                        return Err(DiagQpError::Inaccurate((residual * TOL).max(gap)));
                     }
                     return Ok(DiagQpInfo {
                         iterations: iteration,
@@ -639,13 +643,13 @@ impl DiagQp {
                         residual,
                         gap,
                     });
-                }
+                };
                 if np == self.w_max {
                     return Err(DiagQpError::TooManyActive(self.w_max));
                 }
-                self.add_direction(p, dims, np);
+                self.add_direction(p, np, j);
             } else {
-                self.inner_direction(p, dims);
+                self.inner_direction(p);
             }
             match self.line_step(p, dims)? {
                 None => {
@@ -657,7 +661,7 @@ impl DiagQp {
                 Some(step) if !step.moved => {
                     frozen += 1;
                     if frozen >= 2 {
-                        return Err(DiagQpError::Inaccurate(inner_rel));
+                        return Err(DiagQpError::Inaccurate(self.working_relative(p, dims).0));
                     }
                 }
                 // The working set changed: a new subproblem, whose residuals start afresh.

@@ -29,7 +29,7 @@ impl DiagQp {
         let Dims { n, pe, .. } = dims;
         let mut worst = self.all_residuals(p, dims)?;
         for _ in 0..POLISH_STEPS {
-            if worst.1 <= TOL || !self.direction(p, dims, self.ws.len()) {
+            if worst.1 <= TOL || !self.direction(p, self.ws.len()) {
                 break;
             }
             // The correction must keep every free variable inside its box, every variable at
@@ -88,8 +88,9 @@ impl DiagQp {
             self.residual_of(p, dims, j)?;
             let active = j < dims.pe || self.y[j] > 0.0;
             if active || self.grad[j] > 0.0 {
-                aware = aware.max(self.relative(j));
-                strict = strict.max(self.strict(j));
+                let (ra, rs) = self.relative(p, dims, j);
+                aware = aware.max(ra);
+                strict = strict.max(rs);
             }
         }
         Ok((aware, strict))
@@ -106,7 +107,7 @@ impl DiagQp {
         for i in 0..n {
             let (x, d, g) = (self.x[i], p.d[i], p.g[i]);
             cost += 0.5 * d * x * x + (g * x).abs();
-            unforced += g * g / d;
+            unforced += g * g * self.inv_d[i];
         }
         for &j in &self.ws {
             let y = self.y[j];
@@ -114,14 +115,14 @@ impl DiagQp {
                 continue;
             }
             let (row, c) = p.row(j);
-            let ax: f64 = row
-                .iter()
-                .zip(&self.x[..n])
-                .map(|(a, x)| (a * x).abs())
-                .sum();
+            let (mut ax, mut scale) = (0.0, 0.0);
+            for ((a, x), xn) in row.iter().zip(&self.x[..n]).zip(&self.xn[..n]) {
+                ax += (a * x).abs();
+                scale += a.abs() * xn;
+            }
             gap += (y * self.grad[j]).abs();
             terms += y.abs() * (c.abs() + ax);
-            rows += y.abs() * self.scale[j];
+            rows += y.abs() * (c.abs() + scale);
         }
         let sane = rows <= MULTIPLIER_RATIO * (cost + unforced);
         let gap = if gap == 0.0 {

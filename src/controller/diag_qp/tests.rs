@@ -213,8 +213,8 @@ pub(super) fn solve_checked(
     let mut x = vec![f64::NAN; p.n()];
     match qp.solve(&p.view(), start, &mut x) {
         Ok(info) => {
-            assert!(info.residual <= LOOSE_TOL, "{info:?}");
-            let tol = KKT_TOL.max(10.0 * info.residual);
+            assert!(info.residual <= LOOSE_TOL / TOL, "{info:?}");
+            let tol = KKT_TOL.max(10.0 * TOL * info.residual);
             let v = kkt_violation(p, &x, qp.dual_eq(), qp.dual_ineq(), tol);
             assert!(v.is_none(), "{}: {p:?}\nx = {x:?}", v.unwrap());
             Ok((x, info))
