@@ -228,7 +228,7 @@ fn bench(c: &mut Criterion) {
             qp.solve(&a.view(), DiagQpStart::Cold, &mut x).unwrap();
             let warm = qp.solve(&b.view(), DiagQpStart::Warm, &mut x).unwrap();
             eprintln!(
-                "{shape}/{dof}: {n} variables, {rows} rows, {} active; cold {} steps, warm {} steps",
+                "{shape}/{dof}: {n} variables, {rows} rows, {} active; steps: cold {}, warm {}",
                 info.active_rows, info.iterations, warm.iterations
             );
             group.bench_with_input(

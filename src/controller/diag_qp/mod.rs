@@ -40,7 +40,7 @@
 //!   row at once was tried: most are not active at the optimum, and the larger Newton
 //!   systems and the retries cost more than the scans they save.)
 //!
-//! # Termination and exactness
+//! # Termination
 //!
 //! Every step is an ascent direction with a positive exact step, so θ strictly increases.
 //! The value reached when P's residuals vanish is the maximum of θ over the multipliers of
@@ -48,38 +48,64 @@
 //! set recurs, and there are finitely many. Between them, each Newton step either drops a
 //! row, crosses into another piece, or lands on the piece's optimum; near the optimum every
 //! piece touching it has the optimum as its own maximiser (θ is C¹), so a Newton step lands
-//! on it exactly. Degenerate pieces (singular S) are covered by the dual-only steps; an
-//! iteration budget of 50 + 5·(n + rows) guards against rounding-level cycling.
+//! on it exactly. Degenerate pieces (singular S) are covered by the dual-only steps. What
+//! rounding can still do is guarded: a budget of 50 + 5·(n + rows) steps, and a stop when
+//! two steps in a row change no multiplier.
 //!
-//! At the answer the bounds hold exactly, the bound multipliers (d·x + g + Cᵀy at a bound)
-//! have the right sign by construction, λ ≥ 0 exactly, and every row's residual is within
-//! 1e-12 of its scale |cⱼ| + Σᵢ|Cⱼᵢ|·|xᵢ|, with |xᵢ| replaced by (|gᵢ| + Σⱼ|Cⱼᵢyⱼ|)/dᵢ for a
-//! free variable (the size of the terms its value cancels). [`DiagQpInfo::residual`] says
-//! what was reached.
+//! # Exactness
+//!
+//! At the answer the bounds hold exactly, the bound multipliers (−(d·x + g + Cᵀy) at a
+//! bound) have the right sign by construction and λ ≥ 0 exactly. Each row's residual is
+//! within its tolerance: 1e-12 of its natural scale |cⱼ| + Σᵢ|Cⱼᵢ|·(|xᵢ| + |gᵢ|/dᵢ), plus
+//! 1e-14 of the terms its free variables cancel, Σᵢ|Cⱼᵢ|·(|gᵢ| + Σₖ|Cₖᵢyₖ|)/dᵢ (x(y) cannot
+//! be computed more accurately than that). Two checks keep that allowance honest: the
+//! complementarity gap Σ|λⱼ·residualⱼ| must be within 1e-9 of the Lagrangian's terms, and
+//! the multipliers' terms within 1e10 of the cost's (at an optimum they are of one size
+//! unless rows nearly cancel). Where large multipliers cancel (D spanning many decades,
+//! rows nearly opposite), x is polished: the Newton correction of the working rows'
+//! residuals is applied to x itself, not through y (`polish.rs`). An answer that still
+//! misses by more than 1e-9 of the rows' scale is [`DiagQpError::Inaccurate`], never
+//! returned as a solution. [`DiagQpInfo`] reports the residual and the gap reached.
 //!
 //! # Infeasibility
 //!
 //! A primal-infeasible problem has an unbounded dual. The solver finds out when a line
-//! search meets a ray along which θ grows without limit: then for that ray r (r_λ ≥ 0),
+//! search meets a ray along which θ grows without limit, or when the multipliers
+//! themselves have run off along one: then for that ray r (r_λ ≥ 0),
 //! min over the box of rᵀ(C·x − c) > 0, a Farkas certificate that no x in the box
-//! satisfies the rows. [`DiagQp::solve`] returns [`DiagQpError::Infeasible`] and
-//! [`DiagQp::certificate`] gives r. An empty box (lo > hi) is [`DiagQpError::EmptyBox`].
+//! satisfies the rows (`infeasible.rs`). [`DiagQp::solve`] returns
+//! [`DiagQpError::Infeasible`] and [`DiagQp::certificate`] gives r. An empty box (lo > hi)
+//! is [`DiagQpError::EmptyBox`]. With every variable bounded the verdict is reliable (a ray
+//! is linear beyond its last breakpoint). With unbounded variables in the inequality
+//! rows, the certificate needs Cᵀr to vanish exactly on them, which the iterates may only
+//! approach: about one infeasible problem in 200 of the random ones in the tests then ends
+//! in [`DiagQpError::Inaccurate`] or [`DiagQpError::MaxIterations`] instead. (In this
+//! project's QPs every variable that a row touches is bounded; only the `qp` controller's
+//! slack is free, and it appears only in its equality rows.)
 //!
 //! # Cost
 //!
-//! Per step O(n·|P|²) to form S, O(|P|³) to factor it, O(n·|P|) for x(y) and the ray, and
-//! a scan O(n·rows) each time P's subproblem is solved. Every buffer is allocated in
-//! [`DiagQp::new`]; a solve allocates nothing. Consecutive control steps are similar, so a
-//! warm start ([`DiagQpStart::Warm`]) from the last multipliers usually needs one Newton
-//! step and one scan.
+//! Per step O(|F|·|P|²) to form S over the free variables, O(|P|³) to factor it, O(n·|P|)
+//! for x(y) and the ray, and a scan O(n·rows) each time P's subproblem is solved (one
+//! product per entry for a satisfied row). Every buffer is allocated in [`DiagQp::new`]; a
+//! solve allocates nothing. Consecutive control steps are similar, so a warm start
+//! ([`DiagQpStart::Warm`]) from the last multipliers usually needs one Newton step and one
+//! scan; a warm start that fails (other than infeasible) is retried cold, since
+//! multipliers carried over from a degenerate problem (whose dual optimum is not unique)
+//! can be absurd for the next one.
 
 mod direction;
 mod infeasible;
 mod line_search;
 mod polish;
 mod primal;
+mod run;
+mod setup;
 #[cfg(test)]
 mod tests;
+mod types;
+
+pub use types::{DiagQpError, DiagQpInfo, DiagQpProblem, DiagQpStart};
 
 /// Relative tolerance of a row's residual (see the module docs for the scale).
 const TOL: f64 = 1e-12;
@@ -98,173 +124,11 @@ const GAP_TOL: f64 = 1e-9;
 const POLISH_GAP: f64 = 1e-10;
 /// Residuals (relative to the rows' scale) below which a lack of progress is rounding.
 const STALL_TOL: f64 = 1e-6;
-/// Steps without halving the residual before [`LOOSE_TOL`] is accepted.
+/// Steps without halving the residual before a subproblem counts as stalled.
 const STALL_STEPS: usize = 3;
 /// Working-set capacity beyond the number of variables (rows that are dependent but all
 /// carry a multiplier; more than that is rounding-level degeneracy).
 const EXTRA_ACTIVE: usize = 4;
-
-/// One QP: the diagonal Hessian `d`, the linear term `g`, the bounds and the rows.
-/// Rows are stored one after another (row-major, n entries each).
-#[derive(Debug, Clone, Copy)]
-pub struct DiagQpProblem<'a> {
-    /// Diagonal of the Hessian (n entries, each > 0 and finite).
-    pub d: &'a [f64],
-    /// Linear term (n).
-    pub g: &'a [f64],
-    /// Lower bounds (n; −∞ for none).
-    pub lo: &'a [f64],
-    /// Upper bounds (n; +∞ for none).
-    pub hi: &'a [f64],
-    /// Equality rows E (p·n).
-    pub eq: &'a [f64],
-    /// Their right-hand sides e (p).
-    pub eq_rhs: &'a [f64],
-    /// Inequality rows A (m·n).
-    pub ineq: &'a [f64],
-    /// Their right-hand sides b (m).
-    pub ineq_rhs: &'a [f64],
-}
-
-impl<'a> DiagQpProblem<'a> {
-    /// A problem with bounds only; rows are added with [`Self::with_eq`] and
-    /// [`Self::with_ineq`].
-    pub fn new(d: &'a [f64], g: &'a [f64], lo: &'a [f64], hi: &'a [f64]) -> Self {
-        Self {
-            d,
-            g,
-            lo,
-            hi,
-            eq: &[],
-            eq_rhs: &[],
-            ineq: &[],
-            ineq_rhs: &[],
-        }
-    }
-
-    /// The same problem with equality rows E·x = e.
-    pub fn with_eq(self, eq: &'a [f64], eq_rhs: &'a [f64]) -> Self {
-        Self { eq, eq_rhs, ..self }
-    }
-
-    /// The same problem with inequality rows A·x ≤ b.
-    pub fn with_ineq(self, ineq: &'a [f64], ineq_rhs: &'a [f64]) -> Self {
-        Self {
-            ineq,
-            ineq_rhs,
-            ..self
-        }
-    }
-
-    fn n(&self) -> usize {
-        self.d.len()
-    }
-
-    /// Row `j` of C = [E; A] and its right-hand side.
-    fn row(&self, j: usize) -> (&'a [f64], f64) {
-        let n = self.n();
-        let pe = self.eq_rhs.len();
-        if j < pe {
-            (&self.eq[j * n..(j + 1) * n], self.eq_rhs[j])
-        } else {
-            let k = j - pe;
-            (&self.ineq[k * n..(k + 1) * n], self.ineq_rhs[k])
-        }
-    }
-}
-
-/// Where a solve starts.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum DiagQpStart {
-    /// From zero multipliers (the minimiser over the box alone).
-    Cold,
-    /// From the multipliers of the last successful solve (or of [`DiagQp::set_dual`]);
-    /// row j of this problem takes the multiplier of row j of that one, rows beyond it 0.
-    Warm,
-}
-
-/// Why [`DiagQp::solve`] gave no answer.
-#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
-pub enum DiagQpError {
-    /// An input slice has the wrong length.
-    #[error("diag QP: `{field}` has {len} entries, expected {expected}")]
-    Length {
-        /// The field of [`DiagQpProblem`] (or `x`).
-        field: &'static str,
-        /// Its length.
-        len: usize,
-        /// The length it should have.
-        expected: usize,
-    },
-    /// More variables or rows than the solver was built for.
-    #[error("diag QP: {len} {what}, more than the {max} this solver was built for")]
-    Capacity {
-        /// "variables" or "rows".
-        what: &'static str,
-        /// How many were given.
-        len: usize,
-        /// The capacity given to [`DiagQp::new`].
-        max: usize,
-    },
-    /// An input entry is not allowed (NaN, infinite where it must be finite, d ≤ 0, a lower
-    /// bound of +∞ or an upper bound of −∞).
-    #[error("diag QP: `{field}[{index}]` = {value} is not allowed: {reason}")]
-    Value {
-        /// The field of [`DiagQpProblem`].
-        field: &'static str,
-        /// The entry's index in that slice.
-        index: usize,
-        /// Its value.
-        value: f64,
-        /// What it must be.
-        reason: &'static str,
-    },
-    /// A variable's bounds leave it no value.
-    #[error("diag QP: bounds of x[{index}] are empty: lo = {lo} > hi = {hi}")]
-    EmptyBox {
-        /// The variable.
-        index: usize,
-        /// Its lower bound.
-        lo: f64,
-        /// Its upper bound.
-        hi: f64,
-    },
-    /// No x in the box satisfies the rows ([`DiagQp::certificate`] proves it).
-    #[error("diag QP: infeasible, no point of the box satisfies the rows")]
-    Infeasible,
-    /// More rows are active at once than the working set holds (n + 4, or the row
-    /// capacity): rows dependent at rounding level.
-    #[error("diag QP: more than {0} rows active at once (dependent rows)")]
-    TooManyActive(usize),
-    /// The multipliers cannot represent a point whose residuals are within 1e-9 of the
-    /// rows' scale (the value is the best reached): D spans too many decades, or active
-    /// rows nearly cancel, for double precision.
-    #[error("diag QP: ill-conditioned, residuals stall at {0:e} of the rows' scale")]
-    Inaccurate(f64),
-    /// A number overflowed (the inputs are finite but their products are not).
-    #[error("diag QP: a computed value overflowed")]
-    NotFinite,
-    /// The iteration budget ran out (rounding-level cycling).
-    #[error("diag QP: no optimum after {0} iterations")]
-    MaxIterations(usize),
-}
-
-/// What a successful solve did.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct DiagQpInfo {
-    /// Steps taken (each a direction and a line search).
-    pub iterations: usize,
-    /// Rows with a nonzero multiplier at the optimum (equality rows included).
-    pub active_rows: usize,
-    /// The largest row residual (violation, for a row with λ = 0) relative to its
-    /// tolerance, 1e-12 of the row's natural scale |cⱼ| + Σᵢ|Cⱼᵢ|·(|xᵢ| + |gᵢ|/dᵢ) plus 1e-14
-    /// of the terms its free variables cancel: ≤ 1, or up to 1000 where Newton stalled at
-    /// rounding level on ill-conditioned rows and the answer was polished.
-    pub residual: f64,
-    /// The complementarity gap Σ|yⱼ·residualⱼ| relative to the Lagrangian's terms
-    /// (≤ 1e-9).
-    pub gap: f64,
-}
 
 /// The solver's workspace for up to `n_max` variables and `rows_max` rows (E and A
 /// together).
@@ -403,6 +267,20 @@ impl DiagQp {
 
     /// Sets the multipliers a [`DiagQpStart::Warm`] solve starts from (e.g. remapped from
     /// the last step's rows by the caller); negative λ are taken as 0.
+    ///
+    /// # Examples
+    /// ```
+    /// use arm8r::{DiagQp, DiagQpProblem, DiagQpStart};
+    /// let (d, g, lo, hi) = ([1.0; 2], [-1.0; 2], [-5.0; 2], [5.0; 2]);
+    /// let p = DiagQpProblem::new(&d, &g, &lo, &hi).with_ineq(&[1.0, 1.0], &[1.0]);
+    /// let mut qp = DiagQp::new(2, 1);
+    /// let mut x = [0.0; 2];
+    /// // Started from the optimal multiplier, the solve only confirms it.
+    /// qp.set_dual(&[], &[0.5]).unwrap();
+    /// let info = qp.solve(&p, DiagQpStart::Warm, &mut x).unwrap();
+    /// assert_eq!(info.iterations, 0);
+    /// assert!((x[0] - 0.5).abs() < 1e-12);
+    /// ```
     pub fn set_dual(&mut self, eq: &[f64], ineq: &[f64]) -> Result<(), DiagQpError> {
         if eq.len() + ineq.len() > self.rows_max {
             return Err(DiagQpError::Capacity {
@@ -433,6 +311,20 @@ impl DiagQp {
 
     /// After [`DiagQpError::Infeasible`]: the ray r = (r_E, r_A), r_A ≥ 0, with
     /// min over the box of rᵀ(C·x − c) > 0, which no feasible x could give.
+    ///
+    /// # Examples
+    /// ```
+    /// use arm8r::{DiagQp, DiagQpError, DiagQpProblem, DiagQpStart};
+    /// // x₀ + x₁ = 3 with both in [0, 1]: no point of the box meets the row.
+    /// let (d, g, lo, hi) = ([1.0; 2], [0.0; 2], [0.0; 2], [1.0; 2]);
+    /// let p = DiagQpProblem::new(&d, &g, &lo, &hi).with_eq(&[1.0, 1.0], &[3.0]);
+    /// let mut qp = DiagQp::new(2, 1);
+    /// let mut x = [0.0; 2];
+    /// assert_eq!(qp.solve(&p, DiagQpStart::Cold, &mut x), Err(DiagQpError::Infeasible));
+    /// // r = (−1): min over the box of −(x₀ + x₁ − 3) = 1 > 0.
+    /// let (r_eq, r_ineq) = qp.certificate().unwrap();
+    /// assert!(r_eq[0] < 0.0 && r_ineq.is_empty());
+    /// ```
     pub fn certificate(&self) -> Option<(&[f64], &[f64])> {
         self.has_cert.then(|| {
             (
@@ -476,212 +368,5 @@ impl DiagQp {
             }
         }
         result
-    }
-
-    /// Checks lengths, capacities and values; the dimensions of the problem.
-    fn validate(&self, p: &DiagQpProblem<'_>, x_len: usize) -> Result<Dims, DiagQpError> {
-        let n = p.d.len();
-        let pe = p.eq_rhs.len();
-        let m = p.ineq_rhs.len();
-        if n > self.n_max {
-            return Err(DiagQpError::Capacity {
-                what: "variables",
-                len: n,
-                max: self.n_max,
-            });
-        }
-        if pe + m > self.rows_max {
-            return Err(DiagQpError::Capacity {
-                what: "rows",
-                len: pe + m,
-                max: self.rows_max,
-            });
-        }
-        if pe > self.w_max {
-            return Err(DiagQpError::TooManyActive(self.w_max));
-        }
-        for (field, len, expected) in [
-            ("g", p.g.len(), n),
-            ("lo", p.lo.len(), n),
-            ("hi", p.hi.len(), n),
-            ("eq", p.eq.len(), pe * n),
-            ("ineq", p.ineq.len(), m * n),
-            ("x", x_len, n),
-        ] {
-            if len != expected {
-                return Err(DiagQpError::Length {
-                    field,
-                    len,
-                    expected,
-                });
-            }
-        }
-        let finite = "must be finite";
-        for i in 0..n {
-            let (d, lo, hi) = (p.d[i], p.lo[i], p.hi[i]);
-            if !(d > 0.0 && d.is_finite()) {
-                let reason = "must be positive and finite";
-                return Err(value("d", i, d, reason));
-            }
-            if !p.g[i].is_finite() {
-                return Err(value("g", i, p.g[i], finite));
-            }
-            if lo.is_nan() || lo == f64::INFINITY {
-                return Err(value("lo", i, lo, "must be a number below +inf"));
-            }
-            if hi.is_nan() || hi == f64::NEG_INFINITY {
-                return Err(value("hi", i, hi, "must be a number above -inf"));
-            }
-            if lo > hi {
-                return Err(DiagQpError::EmptyBox { index: i, lo, hi });
-            }
-        }
-        for (field, v) in [
-            ("eq", p.eq),
-            ("eq_rhs", p.eq_rhs),
-            ("ineq", p.ineq),
-            ("ineq_rhs", p.ineq_rhs),
-        ] {
-            // An OR over the exponent bits, which vectorises; the culprit only on failure.
-            const EXP: u64 = 0x7ff0_0000_0000_0000;
-            if v.iter()
-                .fold(false, |bad, a| bad | (a.to_bits() & EXP == EXP))
-            {
-                let i = v.iter().position(|a| !a.is_finite()).unwrap_or(0);
-                return Err(value(field, i, v[i], finite));
-            }
-        }
-        Ok(Dims { n, pe, r: pe + m })
-    }
-
-    /// The starting multipliers.
-    fn start(&mut self, dims: Dims, start: DiagQpStart) {
-        let Dims { pe, r, .. } = dims;
-        if start == DiagQpStart::Cold || !self.has_dual {
-            self.y[..r].iter_mut().for_each(|v| *v = 0.0);
-            return;
-        }
-        // Move the last solve's inequality multipliers to this problem's layout.
-        let (le, li) = (self.last_eq, self.last_ineq);
-        let m = r - pe;
-        let keep = li.min(m);
-        if pe != le {
-            self.y.copy_within(le..le + keep, pe);
-        }
-        self.y[pe + keep..r].iter_mut().for_each(|v| *v = 0.0);
-        self.y[le.min(pe)..pe].iter_mut().for_each(|v| *v = 0.0);
-    }
-
-    /// The main loop (see the module docs).
-    fn run(&mut self, p: &DiagQpProblem<'_>, dims: Dims) -> Result<DiagQpInfo, DiagQpError> {
-        let Dims { n, pe, r } = dims;
-        let budget = 50 + 5 * (n + r);
-        let mut stall = 0usize;
-        let mut frozen = 0usize;
-        let mut best_inner = f64::INFINITY;
-        for iteration in 0..budget {
-            self.primal(p, dims)?;
-            if self.multipliers_certify(p, dims) {
-                return Err(DiagQpError::Infeasible);
-            }
-            self.ws.clear();
-            // Largest residual in the working set relative to its tolerance.
-            let mut inner = 0.0f64;
-            for j in 0..r {
-                if j < pe || self.y[j] > 0.0 {
-                    if self.ws.len() == self.w_max {
-                        return Err(DiagQpError::TooManyActive(self.w_max));
-                    }
-                    self.ws.push(j);
-                    inner = inner.max(self.residual_of(p, dims, j)?.abs());
-                }
-            }
-            // Stalled: on the same working set, the best residual has not halved for a few
-            // steps (rounding).
-            if inner < 0.5 * best_inner {
-                best_inner = inner;
-                stall = 0;
-            } else {
-                stall += 1;
-            }
-            let np = self.ws.len();
-            // A stalled subproblem is as solved as it can be: the scan for violated rows
-            // goes on (an infeasible problem still gets its verdict), but an answer must be
-            // within LOOSE_TOL.
-            let stalled = inner > 1.0
-                && stall >= STALL_STEPS
-                && self.working_relative(p, dims).0 <= STALL_TOL;
-            let inner_done = inner <= 1.0 || stalled;
-            if inner_done {
-                // Stalled at rounding level: x is first computed from the working set's
-                // rows directly (polished), so the scan judges the other rows by an x as
-                // accurate as the rows allow, not by x(y)'s rounding.
-                let polished = if stalled {
-                    Some(self.polish(p, dims)?)
-                } else {
-                    None
-                };
-                let (most_violated, outside) = self.scan(p, dims)?;
-                let Some(j) = most_violated else {
-                    let mut residual = match polished {
-                        Some((aware, _)) => aware / TOL,
-                        None => inner.max(outside),
-                    };
-                    let (mut gap, mut sane) = self.gap(p, dims);
-                    // Residuals within the rounding of x(y) can still leave a gap where
-                    // large multipliers cancel: polish then.
-                    if gap > POLISH_GAP && polished.is_none() {
-                        residual = residual.min(self.polish(p, dims)?.0 / TOL);
-                        (gap, sane) = self.gap(p, dims);
-                    }
-                    if residual > LOOSE_TOL / TOL || gap > GAP_TOL || !sane {
-                        return Err(DiagQpError::Inaccurate((residual * TOL).max(gap)));
-                    }
-                    return Ok(DiagQpInfo {
-                        iterations: iteration,
-                        active_rows: np,
-                        residual,
-                        gap,
-                    });
-                };
-                if np == self.w_max {
-                    return Err(DiagQpError::TooManyActive(self.w_max));
-                }
-                self.add_direction(p, np, j);
-            } else {
-                self.inner_direction(p);
-            }
-            match self.line_step(p, dims)? {
-                None => {
-                    self.ray_certifies(r);
-                    return Err(DiagQpError::Infeasible);
-                }
-                // Nothing moved twice running: the steps are below the multipliers' rounding
-                // and the next would be the same.
-                Some(step) if !step.moved => {
-                    frozen += 1;
-                    if frozen >= 2 {
-                        return Err(DiagQpError::Inaccurate(self.working_relative(p, dims).0));
-                    }
-                }
-                // The working set changed: a new subproblem, whose residuals start afresh.
-                Some(step) if step.blocked || (inner_done && !stalled) => {
-                    best_inner = f64::INFINITY;
-                    stall = 0;
-                    frozen = 0;
-                }
-                Some(_) => frozen = 0,
-            }
-        }
-        Err(DiagQpError::MaxIterations(budget))
-    }
-}
-
-fn value(field: &'static str, index: usize, value: f64, reason: &'static str) -> DiagQpError {
-    DiagQpError::Value {
-        field,
-        index,
-        value,
-        reason,
     }
 }

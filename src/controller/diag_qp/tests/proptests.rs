@@ -291,7 +291,9 @@ proptest! {
             (Err(DiagQpError::Infeasible), Ok(())) => {
                 prop_assert!(!feasible(&p, &xd, 1e-9), "dense solved {xd:?}")
             }
-            (Ok((x, _)), Err(DenseQpError::Infeasible)) => prop_assert!(false, "dense: infeasible, ours {x:?}"),
+            (Ok((x, _)), Err(DenseQpError::Infeasible)) => {
+                prop_assert!(false, "dense: infeasible, ours {x:?}")
+            }
             (Err(e), _) if e != DiagQpError::Infeasible => prop_assert!(tolerable(&p, &e), "{e}"),
             _ => {}
         }
@@ -352,7 +354,9 @@ proptest! {
                 }
             }
             (Err(DiagQpError::Infeasible), Ok(())) => prop_assert!(false, "dense solved {xd:?}"),
-            (Ok((x, _)), Err(DenseQpError::Infeasible)) => prop_assert!(false, "dense: infeasible, ours {x:?}"),
+            (Ok((x, _)), Err(DenseQpError::Infeasible)) => {
+                prop_assert!(false, "dense: infeasible, ours {x:?}")
+            }
             (Err(e), _) if e != DiagQpError::Infeasible => prop_assert!(tolerable(&p, &e), "{e}"),
             _ => {}
         }
@@ -391,7 +395,8 @@ proptest! {
             (Ok((x, _)), Ok((xq, _))) => {
                 for i in 0..n {
                     let back = xq[i] * s[i];
-                    prop_assert!((back - x[i]).abs() <= 1e-6 * (1.0 + x[i].abs()), "{x:?} vs {xq:?}·s");
+                    let close = (back - x[i]).abs() <= 1e-6 * (1.0 + x[i].abs());
+                    prop_assert!(close, "{x:?} vs {xq:?}·s");
                 }
             }
             (Err(e), _) | (_, Err(e)) if tolerable(&p, &e) => {}
