@@ -37,6 +37,7 @@ pub use controller::{
     ControllerKind, ControllerReport, Pipeline, PipelineConfig, Qp, QpConfig, Sensed, SpeedProfile,
     SrConfig, StatusCode, StepReport, Tprr, TprrConfig, VelocityLimits,
 };
+pub use controller::{DiagQp, DiagQpError, DiagQpInfo, DiagQpProblem, DiagQpStart};
 pub use error::Error;
 pub use geometry::{
     closest_point, link_clearance, min_clearance, segment_closest_point, ClosestPoint,
