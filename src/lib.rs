@@ -21,6 +21,7 @@ mod linalg;
 #[cfg(feature = "node")]
 pub mod node;
 mod render;
+pub mod share;
 mod sim;
 pub mod study;
 mod swept;

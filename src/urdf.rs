@@ -62,10 +62,13 @@ impl UrdfSource {
     }
 }
 
-/// Finds the URDF the `urdf` parameter `path` names: the file if it exists, else, for the
-/// default [`DEFAULT_URDF_PATH`], the built-in [`DEFAULT_URDF`] (so the default works
-/// from any working directory and from an installed binary). Anything else that does not
-/// exist is an error naming the parameter and the path.
+/// Finds the URDF the `urdf` parameter `path` names, as [`crate::share::find_data_file`]
+/// looks: the path itself (absolute, or from the working directory), then for a relative
+/// path the package's `share/arm8r/` of a colcon install (beside the executable, then on
+/// `AMENT_PREFIX_PATH`), then the source tree. The default [`DEFAULT_URDF_PATH`] found
+/// nowhere is the built-in [`DEFAULT_URDF`] (so it works from any working directory and
+/// from a lone binary). Anything else found nowhere is an error naming the parameter, the
+/// path and where it was looked for.
 ///
 /// # Examples
 /// ```
@@ -76,11 +79,11 @@ impl UrdfSource {
 /// assert!(err.to_string().contains("/no/such/arm.urdf"));
 /// ```
 pub fn resolve_urdf(path: &str) -> Result<UrdfSource, Error> {
-    let p = Path::new(path);
-    if p.exists() {
-        let text = std::fs::read_to_string(p).map_err(|e| Error::file(path, e))?;
+    if let Some(found) = crate::share::find_data_file(path) {
+        let shown = found.display().to_string();
+        let text = std::fs::read_to_string(&found).map_err(|e| Error::file(&shown, e))?;
         return Ok(UrdfSource {
-            origin: path.to_string(),
+            origin: shown,
             text: Cow::Owned(text),
         });
     }
@@ -90,7 +93,18 @@ pub fn resolve_urdf(path: &str) -> Result<UrdfSource, Error> {
             text: Cow::Borrowed(DEFAULT_URDF),
         });
     }
-    Err(Error::config("urdf", format!("file '{path}' not found")))
+    let looked = if Path::new(path).is_absolute() {
+        String::new()
+    } else {
+        format!(
+            " (nor under share/{}/ of the install or AMENT_PREFIX_PATH)",
+            crate::share::PACKAGE
+        )
+    };
+    Err(Error::config(
+        "urdf",
+        format!("file '{path}' not found{looked}"),
+    ))
 }
 
 /// A URDF describing `arm`: robot `arm8r`, links `base_frame`, `link1..linkN`, `tool_frame`,

@@ -6,6 +6,7 @@ mod simulate;
 
 use clap::{Parser, Subcommand};
 
+use arm8r::node::ros_args::{ParamSource, RosArgs};
 use arm8r::{generate_urdf, ArmModel, Error, JointLimits};
 
 #[derive(Parser, Debug)]
@@ -33,12 +34,19 @@ enum Command {
     Compare(compare::CompareArgs),
 }
 
+/// The node's own options; everything else is rcl's, after `--ros-args` (`-r`/`--remap`,
+/// `-p`/`--param`, `--params-file`, `--log-level`, ...), as for any ROS 2 node.
 #[derive(clap::Args, Debug)]
+#[command(
+    after_help = "ROS arguments: arm8r node --ros-args -r __ns:=/left -p rate_hz:=50.0 \
+    --params-file F.yaml --log-level debug [--]"
+)]
 struct NodeArgs {
-    /// ROS 2 parameter file (`arm8r:` or `/**:` → `ros__parameters:`), applied on top of
-    /// the study's defaults.
+    /// ROS 2 parameter file (`/**:` or the node's name → `ros__parameters:`), layered
+    /// over the node's defaults (config/default.yaml); repeatable, later wins. The same as
+    /// `--ros-args --params-file FILE` placed before the other ROS arguments.
     #[arg(long)]
-    params_file: Option<std::path::PathBuf>,
+    params_file: Vec<std::path::PathBuf>,
 }
 
 #[derive(clap::Args, Debug)]
@@ -54,10 +62,20 @@ struct UrdfArgs {
     velocity_limit: f64,
 }
 
-pub fn run(cli: Cli) -> Result<(), Error> {
+/// Runs the command; `ros` are the ROS arguments [`arm8r::node::ros_args::parse`] took
+/// off the command line before clap saw it (only the node takes any).
+pub fn run(cli: Cli, mut ros: RosArgs) -> Result<(), Error> {
     match cli.command {
-        None => arm8r::node::run(None),
-        Some(Command::Node(a)) => arm8r::node::run(a.params_file),
+        None => arm8r::node::run(ros),
+        Some(Command::Node(a)) => {
+            let files = a.params_file.into_iter().map(ParamSource::File);
+            ros.params.splice(0..0, files);
+            arm8r::node::run(ros)
+        }
+        Some(_) if ros != RosArgs::default() => Err(Error::input(
+            "--ros-args",
+            "ROS arguments only apply to the node (`arm8r node --ros-args ...`)",
+        )),
         Some(Command::Urdf(a)) => {
             let lengths = a.link_lengths.unwrap_or_else(|| vec![1.0; a.dof]);
             let limits = JointLimits {

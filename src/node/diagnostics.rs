@@ -95,6 +95,8 @@ pub struct Snapshot<'a> {
     pub rate_target_hz: f64,
     pub obstacles: usize,
     pub rejected_inputs: u64,
+    /// The node's fully-qualified name, so several arms on one `/diagnostics` are told apart.
+    pub hardware_id: &'a str,
 }
 
 fn kv(key: &str, value: impl std::fmt::Display) -> KeyValue {
@@ -156,7 +158,7 @@ pub fn build(stamp: Time, frame: &str, s: &Snapshot, stats: &LoopStats) -> Diagn
             level: status.level(),
             name: STATUS_NAME.to_string(),
             message: status.text().to_string(),
-            hardware_id: "arm8r".to_string(),
+            hardware_id: s.hardware_id.to_string(),
             values,
         }],
     }

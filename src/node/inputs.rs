@@ -19,7 +19,7 @@ use std::time::Instant;
 
 use nalgebra::Vector2;
 
-use super::msgs::{JointState, Marker, MarkerArray, PointStamped};
+use super::msgs::{JointState, Marker, MarkerArray, PointStamped, PoseStamped};
 use crate::{Error, ObstacleSet, POINT_NS};
 
 /// Checks a message's frame; `Ok(true)` when the frame was empty (taken as the base).
@@ -48,30 +48,62 @@ fn finite_xy(field: &str, x: f64, y: f64) -> Result<Vector2<f64>, Error> {
     }
 }
 
-/// A goal from a `/goal` PointStamped; `bool` as in [`check_frame`].
-pub fn goal_from_point(msg: &PointStamped, base: &str) -> Result<(Vector2<f64>, bool), Error> {
-    let empty = check_frame("/goal header.frame_id", &msg.header.frame_id, base)?;
-    let g = finite_xy("/goal point", msg.point.x, msg.point.y)?;
+/// A goal from a PointStamped on `topic` (`goal` or `clicked_point`, resolved); `bool`
+/// as in [`check_frame`].
+pub fn goal_from_point(
+    topic: &str,
+    msg: &PointStamped,
+    base: &str,
+) -> Result<(Vector2<f64>, bool), Error> {
+    let empty = check_frame(
+        &format!("{topic} header.frame_id"),
+        &msg.header.frame_id,
+        base,
+    )?;
+    let g = finite_xy(&format!("{topic} point"), msg.point.x, msg.point.y)?;
     Ok((g, empty))
 }
 
-/// Applies one `/obstacle` PointStamped: the point obstacle (ns [`POINT_NS`], id 0).
-/// Returns whether the frame was empty.
+/// A goal from a PoseStamped on `topic` (`goal_pose`, RViz's 2D Goal Pose): the
+/// position under the same rules as a point; the orientation is ignored, as z is.
+pub fn goal_from_pose(
+    topic: &str,
+    msg: &PoseStamped,
+    base: &str,
+) -> Result<(Vector2<f64>, bool), Error> {
+    let empty = check_frame(
+        &format!("{topic} header.frame_id"),
+        &msg.header.frame_id,
+        base,
+    )?;
+    let p = msg.pose.position;
+    let g = finite_xy(&format!("{topic} pose.position"), p.x, p.y)?;
+    Ok((g, empty))
+}
+
+/// Applies one PointStamped of the `obstacle` topic (`topic`, resolved): the point
+/// obstacle (ns [`POINT_NS`], id 0). Returns whether the frame was empty.
 pub fn apply_point(
+    topic: &str,
     set: &mut ObstacleSet,
     msg: &PointStamped,
     base: &str,
     now: Instant,
 ) -> Result<bool, Error> {
-    let empty = check_frame("/obstacle header.frame_id", &msg.header.frame_id, base)?;
-    let c = finite_xy("/obstacle point", msg.point.x, msg.point.y)?;
+    let empty = check_frame(
+        &format!("{topic} header.frame_id"),
+        &msg.header.frame_id,
+        base,
+    )?;
+    let c = finite_xy(&format!("{topic} point"), msg.point.x, msg.point.y)?;
     set.upsert(POINT_NS, 0, c, 0.0, Some(now))?;
     Ok(empty)
 }
 
-/// Applies a `/obstacles` MarkerArray; returns one error per rejected marker (the rest
-/// applied) and whether any marker had an empty frame.
+/// Applies a MarkerArray of the `obstacles` topic (`topic`, resolved); returns one error
+/// per rejected marker (the rest applied) and whether any marker had an empty frame.
 pub fn apply_markers(
+    topic: &str,
     set: &mut ObstacleSet,
     msg: &MarkerArray,
     base: &str,
@@ -81,12 +113,12 @@ pub fn apply_markers(
     let mut empty_frame = false;
     if msg.markers.is_empty() {
         errors.push(Error::input(
-            "/obstacles markers",
+            format!("{topic} markers"),
             "empty MarkerArray; nothing changed",
         ));
     }
     for (i, m) in msg.markers.iter().enumerate() {
-        match apply_marker(set, i, m, base, now) {
+        match apply_marker(topic, set, i, m, base, now) {
             Ok(e) => empty_frame |= e,
             Err(e) => errors.push(e),
         }
@@ -95,18 +127,14 @@ pub fn apply_markers(
 }
 
 fn apply_marker(
+    topic: &str,
     set: &mut ObstacleSet,
     index: usize,
     m: &Marker,
     base: &str,
     now: Instant,
 ) -> Result<bool, Error> {
-    let field = |f: &str| {
-        format!(
-            "/obstacles markers[{index}] (ns '{}', id {}) {f}",
-            m.ns, m.id
-        )
-    };
+    let field = |f: &str| format!("{topic} markers[{index}] (ns '{}', id {}) {f}", m.ns, m.id);
     match m.action {
         Marker::DELETEALL => {
             set.clear_ns(&m.ns);
@@ -153,13 +181,14 @@ fn apply_marker(
 /// The configured joints' positions from a JointState: joints matched by name (order
 /// free, extra joints ignored); every configured joint must be present and finite.
 pub fn joint_positions(
+    topic: &str,
     msg: &JointState,
     joint_names: &[String],
     out: &mut [f64],
 ) -> Result<(), Error> {
     if msg.position.len() != msg.name.len() {
         return Err(Error::input(
-            "/joint_states position",
+            format!("{topic} position"),
             format!(
                 "{} names but {} positions; message ignored",
                 msg.name.len(),
@@ -170,14 +199,14 @@ pub fn joint_positions(
     for (slot, joint) in out.iter_mut().zip(joint_names) {
         let Some(k) = msg.name.iter().position(|n| n == joint) else {
             return Err(Error::input(
-                "/joint_states name",
+                format!("{topic} name"),
                 format!("joint '{joint}' missing; message ignored"),
             ));
         };
         let v = msg.position[k];
         if !v.is_finite() {
             return Err(Error::input(
-                format!("/joint_states position[{joint}]"),
+                format!("{topic} position[{joint}]"),
                 format!("{v} is not finite; message ignored"),
             ));
         }
@@ -216,13 +245,55 @@ mod tests {
     #[test]
     fn goal_rules() {
         assert_eq!(
-            goal_from_point(&ps("base_link", 1.0, 2.0), "base_link").unwrap(),
+            goal_from_point("/goal", &ps("base_link", 1.0, 2.0), "base_link").unwrap(),
             (Vector2::new(1.0, 2.0), false)
         );
-        assert!(goal_from_point(&ps("", 1.0, 2.0), "base_link").unwrap().1);
-        assert!(goal_from_point(&ps("world", 1.0, 2.0), "base_link").is_err());
-        assert!(goal_from_point(&ps("base_link", f64::NAN, 2.0), "base_link").is_err());
-        assert!(goal_from_point(&ps("base_link", 1.0, f64::INFINITY), "base_link").is_err());
+        assert!(
+            goal_from_point("/goal", &ps("", 1.0, 2.0), "base_link")
+                .unwrap()
+                .1
+        );
+        assert!(goal_from_point("/goal", &ps("world", 1.0, 2.0), "base_link").is_err());
+        assert!(goal_from_point("/goal", &ps("base_link", f64::NAN, 2.0), "base_link").is_err());
+        assert!(
+            goal_from_point("/goal", &ps("base_link", 1.0, f64::INFINITY), "base_link").is_err()
+        );
+        // Errors name the topic as resolved, e.g. in a namespace.
+        let e = goal_from_point("/left/clicked_point", &ps("map", 1.0, 2.0), "base_link");
+        assert!(e
+            .unwrap_err()
+            .to_string()
+            .starts_with("/left/clicked_point header.frame_id"));
+    }
+
+    #[test]
+    fn a_pose_goal_takes_the_position_and_ignores_the_orientation() {
+        use crate::node::msgs::{Pose, Quaternion};
+        let mut msg = PoseStamped {
+            header: Header::new(crate::node::msgs::Time::ZERO, "base_link"),
+            pose: Pose {
+                position: Point {
+                    x: 2.0,
+                    y: -1.5,
+                    z: 7.0,
+                },
+                orientation: Quaternion {
+                    x: f64::NAN,
+                    y: 0.0,
+                    z: 1.0,
+                    w: 0.0,
+                },
+            },
+        };
+        let (g, empty) = goal_from_pose("/goal_pose", &msg, "base_link").unwrap();
+        assert_eq!((g, empty), (Vector2::new(2.0, -1.5), false));
+        msg.header.frame_id = "map".into();
+        let e = goal_from_pose("/goal_pose", &msg, "base_link").unwrap_err();
+        assert!(e.to_string().contains("/goal_pose header.frame_id"), "{e}");
+        msg.header.frame_id.clear();
+        msg.pose.position.x = f64::INFINITY;
+        let e = goal_from_pose("/goal_pose", &msg, "base_link").unwrap_err();
+        assert!(e.to_string().contains("/goal_pose pose.position"), "{e}");
     }
 
     #[test]
@@ -237,7 +308,7 @@ mod tests {
                 marker("b", 2, Marker::ADD, Marker::SPHERE, f64::NAN, 0.2),
             ],
         };
-        let (errors, _) = apply_markers(&mut set, &arr, "base_link", now);
+        let (errors, _) = apply_markers("/obstacles", &mut set, &arr, "base_link", now);
         assert_eq!(errors.len(), 2);
         assert_eq!(set.len(), 2);
         let mut out = Vec::new();
@@ -247,6 +318,7 @@ mod tests {
         let slot = out[0].0;
         // MODIFY keeps the slot
         apply_markers(
+            "/obstacles",
             &mut set,
             &MarkerArray {
                 markers: vec![marker("a", 1, Marker::MODIFY, Marker::SPHERE, 1.5, 0.4)],
@@ -258,6 +330,7 @@ mod tests {
         assert_eq!(out[0].0, slot);
         assert_eq!(out[0].1.center.x, 1.5);
         apply_markers(
+            "/obstacles",
             &mut set,
             &MarkerArray {
                 markers: vec![marker("a", 1, Marker::DELETE, 0, 0.0, 0.0)],
@@ -269,6 +342,7 @@ mod tests {
         set.upsert(CONFIG_NS, 0, Vector2::new(0.0, 1.0), 0.0, None)
             .unwrap();
         apply_markers(
+            "/obstacles",
             &mut set,
             &MarkerArray {
                 markers: vec![marker("a", 0, Marker::DELETEALL, 0, 0.0, 0.0)],
@@ -278,6 +352,7 @@ mod tests {
         );
         assert_eq!(set.len(), 1);
         apply_markers(
+            "/obstacles",
             &mut set,
             &MarkerArray {
                 markers: vec![marker("", 0, Marker::DELETEALL, 0, 0.0, 0.0)],
@@ -286,7 +361,13 @@ mod tests {
             now,
         );
         assert!(set.is_empty());
-        let (errors, _) = apply_markers(&mut set, &MarkerArray::default(), "base_link", now);
+        let (errors, _) = apply_markers(
+            "/obstacles",
+            &mut set,
+            &MarkerArray::default(),
+            "base_link",
+            now,
+        );
         assert_eq!(errors.len(), 1);
     }
 
@@ -299,13 +380,13 @@ mod tests {
             ..Default::default()
         };
         let mut q = [0.0; 2];
-        joint_positions(&msg, &names, &mut q).unwrap();
+        joint_positions("/joint_states", &msg, &names, &mut q).unwrap();
         assert_eq!(q, [1.0, 2.0]);
         let bad = JointState {
             name: vec!["j1".into()],
             position: vec![1.0],
             ..Default::default()
         };
-        assert!(joint_positions(&bad, &names, &mut q).is_err());
+        assert!(joint_positions("/joint_states", &bad, &names, &mut q).is_err());
     }
 }

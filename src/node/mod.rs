@@ -1,7 +1,14 @@
 //! The ROS 2 node: a thin shell around the core's [`Pipeline`](crate::Pipeline) and
 //! [`ObstacleSet`](crate::ObstacleSet): messages in and out, DDS, timing.
 //!
-//! One tokio runtime; the ros2-client spinner (parameter services, graph), one task per
+//! A ROS 2 citizen: rcl's command line ([`ros_args`]), names resolved and remapped as rcl
+//! does ([`names`]: topics relative to the node's namespace, services under its name),
+//! parameters layered as rcl layers them ([`startup`]) and served with real descriptors
+//! by our own parameter services ([`params`] over [`param_services`]), log records on
+//! `/rosout` besides stderr ([`rosout`]); what it declares on the graph is listed in
+//! [`interface`].
+//!
+//! One tokio runtime; the ros2-client spinner (graph), the parameter services, one task per
 //! subscription, and the fixed-rate control loop in the main task. Inputs land in a small
 //! [`shared::Shared`] struct behind a mutex; the loop copies what it needs at the start
 //! of a tick and never waits on DDS: it hands its messages to a publishing thread over a
@@ -14,8 +21,10 @@
 //! ticks up (`missed_ticks` in `/diagnostics`) rather than bursting. Why, and the figures
 //! behind it: docs/node-timing.md.
 
+pub mod clock;
 pub mod diagnostics;
 pub mod inputs;
+pub mod interface;
 pub mod markers;
 pub mod msgs;
 pub mod names;
@@ -28,59 +37,43 @@ pub mod publish;
 pub mod rcl_interfaces;
 pub mod ros_args;
 pub mod rosout;
-pub mod share;
 pub mod shared;
+pub mod startup;
 
 mod control;
 mod ros;
 
-use std::path::PathBuf;
+use crate::Error;
 
-use crate::{Error, Params};
-
+pub use crate::share;
 pub use control::ControlLoop;
 pub use ros::{discovery_settings, DiscoverySettings};
 
-/// Name of the node in the ROS graph.
+/// Name of the node in the ROS graph (unless remapped with `__node:=`).
 pub const NODE_NAME: &str = "arm8r";
 
-/// Runs the node until SIGINT or SIGTERM: on the parameters in `params_file` (a ROS 2
-/// params YAML, `arm8r:`/`/**:` → `ros__parameters:`) or, without one, on the embedded
-/// default scenario [`Params::node_default`].
-pub fn run(params_file: Option<PathBuf>) -> Result<(), Error> {
-    init_tracing();
-    let params = match &params_file {
-        Some(path) => Params::from_yaml_file(path)?,
-        None => Params::node_default(),
-    };
-    run_with(params)
-}
-
-/// Runs the node on `params` until SIGINT or SIGTERM.
-pub fn run_with(params: Params) -> Result<(), Error> {
+/// Runs the node until SIGINT or SIGTERM, configured by rcl's command-line arguments
+/// `ros` ([`ros_args::parse`]): its name and namespace (`__node`, `__ns`) and topic remaps,
+/// its parameters (the built-in `config/default.yaml`, then `--params-file`s and `-p`
+/// overrides as rcl layers them, see [`startup`]) and its logging (`--log-level`,
+/// stderr and `/rosout`).
+pub fn run(ros: ros_args::RosArgs) -> Result<(), Error> {
+    let names = names::NodeNames::new(NODE_NAME, "/", &ros.remaps)?;
+    let logging = startup::init_logging(&ros, &names);
+    for w in &ros.warnings {
+        tracing::warn!("{w}");
+    }
+    let start = startup::parameters(&ros.params, &names.fully_qualified_name())?;
+    for (name, source) in &start.overridden {
+        tracing::debug!("parameter {name} from {source}");
+    }
     let runtime = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)
         .enable_all()
         .thread_name("arm8r-node")
         .build()
         .map_err(|e| Error::runtime_caused("cannot start the tokio runtime", e))?;
-    let result = runtime.block_on(ros::serve(params));
+    let result = runtime.block_on(ros::serve(names, start, logging));
     runtime.shutdown_timeout(std::time::Duration::from_millis(200));
     result
-}
-
-/// Logs to stderr; `RUST_LOG` overrides the default filter (info, DDS internals at error).
-fn init_tracing() {
-    use std::io::IsTerminal;
-    use tracing_subscriber::EnvFilter;
-    // rustdds' udp_listener reports leaving multicast groups on loopback-only sockets at
-    // shutdown as errors; they are harmless.
-    let filter = EnvFilter::try_from_default_env().unwrap_or_else(|_| {
-        EnvFilter::new("info,rustdds=error,rustdds::network::udp_listener=off,ros2_client=error")
-    });
-    let _ = tracing_subscriber::fmt()
-        .with_env_filter(filter)
-        .with_ansi(std::io::stderr().is_terminal())
-        .with_writer(std::io::stderr)
-        .try_init();
 }

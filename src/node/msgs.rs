@@ -178,6 +178,13 @@ pub struct Pose {
     pub orientation: Quaternion,
 }
 
+/// geometry_msgs/msg/PoseStamped.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct PoseStamped {
+    pub header: Header,
+    pub pose: Pose,
+}
+
 /// sensor_msgs/msg/JointState.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct JointState {

@@ -1,215 +1,386 @@
-//! The node's parameters as ROS 2 parameters: conversion between the core's
-//! [`ParamValue`] and ros2-client's [`ParameterValue`], and the validator / set action
-//! that ros2-client's parameter services call.
+//! The node's parameters as ROS 2 parameters: the core's [`Params`] table (one
+//! declaration per parameter, `src/config/specs.rs`) plus the node's own
+//! [`node_specs`] (`use_sim_time`), served through [`super::param_services`] by
+//! [`NodeParams`], the [`ParamBackend`] over the shared state.
 //!
-//! The core's [`Params`] table is the single source of truth. A remote set is validated
-//! by applying it to a copy of the current table (which checks key, type and range) and by
-//! building a [`Pipeline`] from the result; only if both succeed is it applied. All of
-//! that happens outside the shared lock; the set action then hands the built pipeline over
-//! ([`Shared::apply`]) and the control loop swaps it in at its next tick, so a parameter
-//! set never stalls a tick.
+//! - Descriptors come from the declarations ([`descriptor`]): description with its unit,
+//!   `read_only`, the numeric range the checks give, the checks in words.
+//! - A set is checked against a copy of the table *with all its new values* (so
+//!   cross-parameter rules such as `tprr.vmin ≤ tprr.vmax` see the whole set), and a
+//!   pipeline is built for the result; only if both succeed is anything applied, and then
+//!   everything: [`ParamBackend::set_atomically`] is all or nothing, and
+//!   `set_parameters` calls it once per parameter, as rclcpp applies each on its own.
+//! - All of that happens outside the shared lock; the set then hands the built pipeline
+//!   over ([`Shared::apply`]) and the control loop swaps it in at its next tick, so a
+//!   parameter set never stalls a tick. If another set landed meanwhile, it checks again
+//!   against the newer table.
+//! - Read-only parameters refuse a different value at run time and accept their own.
+//!   An integer is accepted for a double (and integers for a double array), as ROS users
+//!   expect; other type changes are refused.
 
-use std::sync::{Arc, Mutex};
+use std::collections::BTreeMap;
+use std::sync::{Arc, Mutex, OnceLock};
 
-use ros2_client::ParameterValue;
-
+use super::clock::ClockSource;
 use super::control::build_pipeline;
+use super::param_services::{cap_reason, Descriptor, NumericRange, ParamBackend};
+use super::param_value::RosValue;
 use super::shared::Shared;
-use crate::{ArmModel, ParamValue, Params, Pipeline};
+use crate::{ArmModel, Check, Error, ParamSpec, ParamValue, Params, Pipeline};
 
-/// What ros2-client calls to validate or apply a parameter set.
-pub type ParamCallback = Box<dyn Fn(&str, &ParameterValue) -> Result<(), String> + Send + Sync>;
-
-/// A core value as a ROS 2 parameter value.
-pub fn to_ros(value: &ParamValue) -> ParameterValue {
-    match value {
-        ParamValue::Bool(b) => ParameterValue::Boolean(*b),
-        ParamValue::Integer(i) => ParameterValue::Integer(*i),
-        ParamValue::Double(d) => ParameterValue::Double(*d),
-        ParamValue::String(s) => ParameterValue::String(s.clone()),
-        ParamValue::DoubleArray(a) => ParameterValue::DoubleArray(a.clone()),
-    }
-}
-
-/// A ROS 2 parameter value as a core value, or why it cannot be one.
-pub fn from_ros(value: &ParameterValue) -> Result<ParamValue, String> {
-    Ok(match value {
-        ParameterValue::Boolean(b) => ParamValue::Bool(*b),
-        ParameterValue::Integer(i) => ParamValue::Integer(*i),
-        ParameterValue::Double(d) => ParamValue::Double(*d),
-        ParameterValue::String(s) => ParamValue::String(s.clone()),
-        ParameterValue::DoubleArray(a) => ParamValue::DoubleArray(a.clone()),
-        other => {
-            return Err(format!(
-                "type {:?} is not used by arm8r",
-                other.to_parameter_type()
-            ))
-        }
+/// The node's own parameters, beyond the core's table (each only if the core does not
+/// declare it itself).
+pub fn node_specs() -> &'static [ParamSpec] {
+    static SPECS: OnceLock<Vec<ParamSpec>> = OnceLock::new();
+    SPECS.get_or_init(|| {
+        [ParamSpec {
+            name: "use_sim_time",
+            default: ParamValue::Bool(false),
+            unit: "",
+            checks: &[],
+            checked_when: None,
+            description: "stamp and tick on /clock instead of the wall clock (every ROS 2 \
+                          node has it; true is not supported by this build yet)",
+            read_only: false,
+        }]
+        .into_iter()
+        .filter(|s| Params::spec(s.name).is_none())
+        .collect()
     })
 }
 
-/// Whether `name` is fixed after start-up (its declaration says so).
-pub fn is_read_only(name: &str) -> bool {
-    Params::spec(name).is_some_and(|spec| spec.read_only)
+/// The declaration of `name`, core or node.
+pub fn spec(name: &str) -> Option<&'static ParamSpec> {
+    Params::spec(name).or_else(|| node_specs().iter().find(|s| s.name == name))
 }
 
-/// A checked parameter set: the table after it and, if it changes anything, the pipeline
-/// built for it.
+/// The values of [`node_specs`], validated.
+#[derive(Debug, Clone, PartialEq)]
+pub struct NodeValues(BTreeMap<&'static str, ParamValue>);
+
+impl Default for NodeValues {
+    fn default() -> Self {
+        Self(
+            node_specs()
+                .iter()
+                .map(|s| (s.name, s.default.clone()))
+                .collect(),
+        )
+    }
+}
+
+impl NodeValues {
+    /// The value of `name`, if it is a node parameter.
+    pub fn get(&self, name: &str) -> Option<&ParamValue> {
+        self.0.get(name)
+    }
+
+    /// `use_sim_time`.
+    pub fn use_sim_time(&self) -> bool {
+        matches!(self.get("use_sim_time"), Some(ParamValue::Bool(true)))
+    }
+
+    /// Sets the node parameter `name` (a value of its type, see [`to_core`]), checked;
+    /// the reason names the parameter.
+    pub fn set(&mut self, name: &str, value: ParamValue) -> Result<(), Error> {
+        let spec = node_specs()
+            .iter()
+            .find(|s| s.name == name)
+            .ok_or_else(|| Error::config(name, "not a node parameter"))?;
+        spec.validate(&value)?;
+        let mut next = self.clone();
+        next.0.insert(spec.name, value);
+        ClockSource::of(&next)
+            .supported()
+            .map_err(|e| Error::config("use_sim_time", e))?;
+        *self = next;
+        Ok(())
+    }
+}
+
+/// A type name as ROS 2 names it.
+fn ros_type(v: &RosValue) -> &'static str {
+    match v {
+        RosValue::Bool(_) => "bool",
+        RosValue::Integer(_) => "integer",
+        RosValue::Double(_) => "double",
+        RosValue::String(_) => "string",
+        RosValue::BoolArray(_) => "bool_array",
+        RosValue::IntegerArray(_) => "integer_array",
+        RosValue::DoubleArray(_) => "double_array",
+        RosValue::StringArray(_) => "string_array",
+    }
+}
+
+/// `value` as a value of `spec`'s type: the same type, or an integer (array) for a double
+/// (array). Anything else is refused, naming both types (the caller names the parameter).
+///
+/// # Examples
+/// ```
+/// use arm8r::node::params::{spec, to_core};
+/// use arm8r::node::param_value::RosValue;
+/// use arm8r::ParamValue;
+/// let rate = spec("rate_hz").unwrap();
+/// assert_eq!(to_core(rate, RosValue::Integer(50)).unwrap(), ParamValue::Double(50.0));
+/// assert!(to_core(rate, RosValue::String("fast".into())).unwrap_err().contains("type"));
+/// ```
+pub fn to_core(spec: &ParamSpec, value: RosValue) -> Result<ParamValue, String> {
+    let got = ros_type(&value);
+    let v = match (&spec.default, value) {
+        (ParamValue::Bool(_), RosValue::Bool(b)) => ParamValue::Bool(b),
+        (ParamValue::Integer(_), RosValue::Integer(i)) => ParamValue::Integer(i),
+        (ParamValue::Double(_), RosValue::Double(d)) => ParamValue::Double(d),
+        (ParamValue::Double(_), RosValue::Integer(i)) => ParamValue::Double(i as f64),
+        (ParamValue::String(_), RosValue::String(s)) => ParamValue::String(s),
+        (ParamValue::DoubleArray(_), RosValue::DoubleArray(a)) => ParamValue::DoubleArray(a),
+        (ParamValue::DoubleArray(_), RosValue::IntegerArray(a)) => {
+            ParamValue::DoubleArray(a.into_iter().map(|i| i as f64).collect())
+        }
+        _ => return Err(format!("has type {}, not {got}", spec.default.type_name())),
+    };
+    Ok(v)
+}
+
+/// A core value as a ROS 2 value.
+pub fn to_ros(value: &ParamValue) -> RosValue {
+    match value {
+        ParamValue::Bool(b) => RosValue::Bool(*b),
+        ParamValue::Integer(i) => RosValue::Integer(*i),
+        ParamValue::Double(d) => RosValue::Double(*d),
+        ParamValue::String(s) => RosValue::String(s.clone()),
+        ParamValue::DoubleArray(a) => RosValue::DoubleArray(a.clone()),
+    }
+}
+
+/// The tightest (lower, lower exclusive, upper) bounds `checks` put on a number.
+fn bounds(checks: &[Check]) -> (Option<(f64, bool)>, Option<f64>) {
+    let mut lower: Option<(f64, bool)> = None;
+    let mut upper: Option<f64> = None;
+    let mut raise = |x: f64, strict: bool| {
+        if lower.is_none_or(|(l, s)| x > l || (x == l && strict && !s)) {
+            lower = Some((x, strict));
+        }
+    };
+    let mut cap = |x: f64| upper = Some(upper.map_or(x, |u: f64| u.min(x)));
+    for c in checks {
+        match *c {
+            Check::Positive => raise(0.0, true),
+            Check::NonNegative => raise(0.0, false),
+            Check::GreaterThan(x) => raise(x, true),
+            Check::AtLeast(x) => raise(x, false),
+            Check::AtMost(x) => cap(x),
+            Check::Range { min, max } => {
+                raise(min, false);
+                cap(max);
+            }
+            Check::OneOf(_) => {}
+        }
+    }
+    (lower, upper)
+}
+
+/// The range of a numeric parameter from its checks (inclusive bounds, as rcl_interfaces
+/// defines them): a strict lower bound on a double starts at the next double above it
+/// (`> 0` is from 5e-324), an open side is the type's extreme. `None` without a bound.
+fn range(spec: &ParamSpec) -> Option<NumericRange> {
+    let (lower, upper) = bounds(spec.checks);
+    if lower.is_none() && upper.is_none() {
+        return None;
+    }
+    match spec.default {
+        ParamValue::Double(_) => Some(NumericRange::Floating {
+            from: lower.map_or(
+                -f64::MAX,
+                |(l, strict)| if strict { l.next_up() } else { l },
+            ),
+            to: upper.unwrap_or(f64::MAX),
+            step: 0.0,
+        }),
+        ParamValue::Integer(_) => Some(NumericRange::Integer {
+            from: lower.map_or(i64::MIN, |(l, strict)| {
+                if strict {
+                    l.floor() as i64 + 1
+                } else {
+                    l.ceil() as i64
+                }
+            }),
+            to: upper.map_or(i64::MAX, |u| u.floor() as i64),
+            step: 0,
+        }),
+        _ => None,
+    }
+}
+
+/// What `describe_parameters` says about `spec`: its meaning with the unit, read-only,
+/// the numeric range of its checks and the checks in words.
+///
+/// # Examples
+/// ```
+/// use arm8r::node::params::{descriptor, spec};
+/// use arm8r::node::param_services::NumericRange;
+/// let d = descriptor(spec("rate_hz").unwrap());
+/// assert_eq!(d.description, "control rate of the node [Hz]");
+/// assert!(matches!(d.range, Some(NumericRange::Floating { to, .. }) if to == 10_000.0));
+/// assert!(descriptor(spec("mode").unwrap()).read_only);
+/// ```
+pub fn descriptor(spec: &ParamSpec) -> Descriptor {
+    let description = if spec.unit.is_empty() {
+        spec.description.to_string()
+    } else {
+        format!("{} [{}]", spec.description, spec.unit)
+    };
+    Descriptor {
+        description,
+        additional_constraints: spec.checks_text(),
+        read_only: spec.read_only,
+        range: range(spec),
+    }
+}
+
+/// A checked parameter set: the tables after it and, if the core table changes, the
+/// pipeline built for it.
 #[derive(Debug)]
 pub struct Checked {
-    /// The table as it would be after the set.
+    /// The core table as it would be after the set.
     pub params: Params,
-    /// The new pipeline, or `None` when the set changes nothing.
+    /// The node's own values after the set.
+    pub node: NodeValues,
+    /// The new pipeline, `None` when the core table does not change.
     pub pipeline: Option<Pipeline>,
+    /// Whether anything changes.
+    pub changed: bool,
 }
 
-/// Checks a set of `name` to `value` against `current` without changing it, building the
-/// pipeline the result needs (the costly part: call it without holding the shared lock).
+/// Checks setting every one of `changes` together against `core` and `node`, without
+/// changing them, and builds the pipeline the result needs (the costly part: call it
+/// without holding the shared lock). The reason names the parameter.
 pub fn check_set(
     arm: &ArmModel,
-    current: &Params,
-    name: &str,
-    value: &ParameterValue,
+    core: &Params,
+    node: &NodeValues,
+    changes: &[(String, RosValue)],
 ) -> Result<Checked, String> {
-    let value = from_ros(value).map_err(|e| format!("parameter '{name}': {e}"))?;
-    let mut trial = current.clone();
-    trial.set(name, value.clone()).map_err(|e| e.to_string())?;
-    if trial.iter().eq(current.iter()) {
-        // Setting a value to what it is (also what ros2-client does for every declared
-        // parameter at start-up) is always fine, read-only or not.
-        return Ok(Checked {
-            params: trial,
-            pipeline: None,
-        });
+    let mut core_changes = Vec::new();
+    let mut new_node = node.clone();
+    for (name, value) in changes {
+        let spec = spec(name)
+            .ok_or_else(|| format!("parameter '{name}' cannot be set: it is not declared"))?;
+        let value = to_core(spec, value.clone()).map_err(|e| format!("parameter '{name}' {e}"))?;
+        let current = core.get(name).or_else(|| node.get(name));
+        if spec.read_only && current != Some(&value) {
+            return Err(format!(
+                "parameter '{name}' is read-only while the node runs (restart with a params file)"
+            ));
+        }
+        if Params::spec(name).is_some() {
+            core_changes.push((name.clone(), value));
+        } else {
+            new_node.set(name, value).map_err(|e| e.to_string())?;
+        }
     }
-    if is_read_only(name) {
-        return Err(format!(
-            "parameter '{name}' is read-only while the node runs (restart with a params file)"
-        ));
-    }
-    let pipeline = build_pipeline(arm, trial.settings()).map_err(|e| e.to_string())?;
+    let mut params = core.clone();
+    params.set_many(core_changes).map_err(|e| e.to_string())?;
+    let core_changed = !params.iter().eq(core.iter());
+    let pipeline = if core_changed {
+        Some(build_pipeline(arm, params.settings()).map_err(|e| e.to_string())?)
+    } else {
+        None
+    };
+    let changed = core_changed || new_node != *node;
     Ok(Checked {
-        params: trial,
-        pipeline: Some(pipeline),
+        params,
+        node: new_node,
+        pipeline,
+        changed,
     })
 }
 
-/// The table in force and its generation.
-fn snapshot(shared: &Mutex<Shared>) -> (Params, u64) {
-    let s = shared.lock().expect("shared state");
-    (s.params.clone(), s.params_generation)
+/// The parameter table the services serve: the core's in [`Shared::params`], the node's
+/// in [`Shared::node_params`].
+pub struct NodeParams {
+    arm: Arc<ArmModel>,
+    shared: Arc<Mutex<Shared>>,
 }
 
-/// The validator for [`ros2_client::NodeOptions::parameter_validator`].
-pub fn validator(arm: Arc<ArmModel>, shared: Arc<Mutex<Shared>>) -> ParamCallback {
-    Box::new(move |name, value| {
-        let (current, _) = snapshot(&shared);
-        let result = check_set(&arm, &current, name, value).map(|_| ());
-        if let Err(reason) = &result {
-            tracing::warn!(parameter = name, value = ?value, "rejected parameter set: {reason}");
+impl NodeParams {
+    /// The backend for the node driving `arm` with state `shared`.
+    pub fn new(arm: Arc<ArmModel>, shared: Arc<Mutex<Shared>>) -> Self {
+        Self { arm, shared }
+    }
+
+    fn snapshot(&self) -> (Params, NodeValues, u64) {
+        let s = self.shared.lock().expect("shared state");
+        (s.params.clone(), s.node_params.clone(), s.params_generation)
+    }
+
+    /// Checks and applies `changes`, all or none; `Ok(true)` if anything changed.
+    fn try_set(&self, changes: &[(String, RosValue)]) -> Result<bool, String> {
+        loop {
+            let (core, node, generation) = self.snapshot();
+            let checked = check_set(&self.arm, &core, &node, changes)?;
+            if !checked.changed {
+                return Ok(false);
+            }
+            let mut s = self.shared.lock().expect("shared state");
+            if s.params_generation != generation {
+                continue; // another set landed meanwhile: check against the newer table
+            }
+            match checked.pipeline {
+                Some(pipeline) => s.apply(checked.params, pipeline),
+                None => s.params_generation += 1,
+            }
+            s.node_params = checked.node;
+            return Ok(true);
         }
-        result
-    })
+    }
 }
 
-/// The set action for [`ros2_client::NodeOptions::parameter_set_action`]: checks the set
-/// and builds its pipeline without the lock, then applies both ([`Shared::apply`]) if the
-/// table did not change meanwhile (else checks again against the newer table).
-pub fn set_action(arm: Arc<ArmModel>, shared: Arc<Mutex<Shared>>) -> ParamCallback {
-    Box::new(move |name, value| loop {
-        let (current, generation) = snapshot(&shared);
-        let Checked { params, pipeline } = check_set(&arm, &current, name, value)?;
-        let Some(pipeline) = pipeline else {
-            return Ok(());
-        };
-        let mut s = shared.lock().expect("shared state");
-        if s.params_generation == generation {
-            tracing::info!(parameter = name, value = ?value, "parameter set");
-            s.apply(params, pipeline);
-            return Ok(());
+/// The names of `changes`, for log lines (short: a name can be long).
+fn names_of(changes: &[(String, RosValue)]) -> String {
+    let names: Vec<&str> = changes.iter().map(|(n, _)| n.as_str()).collect();
+    cap_reason(&names.join(", "))
+}
+
+impl ParamBackend for NodeParams {
+    fn names(&self) -> Vec<String> {
+        Params::specs()
+            .iter()
+            .chain(node_specs())
+            .map(|s| s.name.to_string())
+            .collect()
+    }
+
+    fn get(&self, name: &str) -> Option<RosValue> {
+        let s = self.shared.lock().expect("shared state");
+        s.params
+            .get(name)
+            .or_else(|| s.node_params.get(name))
+            .map(to_ros)
+    }
+
+    fn describe(&self, name: &str) -> Option<Descriptor> {
+        spec(name).map(descriptor)
+    }
+
+    fn set_atomically(&self, changes: &[(String, RosValue)]) -> Result<(), String> {
+        // Logged after the lock is released, with the reason capped.
+        match self.try_set(changes) {
+            Ok(true) => {
+                tracing::info!("parameters set: {}", names_of(changes));
+                Ok(())
+            }
+            Ok(false) => Ok(()),
+            Err(reason) => {
+                tracing::warn!(
+                    "rejected parameter set ({}): {}",
+                    names_of(changes),
+                    cap_reason(&reason)
+                );
+                Err(reason)
+            }
         }
-    })
-}
-
-/// Every parameter of `params`, as ROS 2 declarations.
-pub fn declarations(params: &Params) -> Vec<(String, ParameterValue)> {
-    params
-        .iter()
-        .map(|(name, value)| (name.to_string(), to_ros(value)))
-        .collect()
+    }
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn arm() -> ArmModel {
-        ArmModel::uniform(8, 1.0, 1.5).unwrap()
-    }
-
-    #[test]
-    fn values_round_trip() {
-        for v in [
-            ParamValue::Bool(true),
-            ParamValue::Integer(-3),
-            ParamValue::Double(0.25),
-            ParamValue::String("apf".into()),
-            ParamValue::DoubleArray(vec![1.0, 2.0]),
-        ] {
-            assert_eq!(from_ros(&to_ros(&v)).unwrap(), v);
-        }
-        assert!(from_ros(&ParameterValue::StringArray(vec![])).is_err());
-    }
-
-    #[test]
-    fn invalid_set_is_refused_with_a_reason() {
-        let p = Params::node_default();
-        let err = check_set(&arm(), &p, "rate_hz", &ParameterValue::Double(-1.0)).unwrap_err();
-        assert!(err.contains("rate_hz"), "{err}");
-        let err = check_set(
-            &arm(),
-            &p,
-            "controller",
-            &ParameterValue::String("nope".into()),
-        )
-        .unwrap_err();
-        assert!(err.contains("controller"), "{err}");
-        let err = check_set(&arm(), &p, "no_such_key", &ParameterValue::Double(1.0)).unwrap_err();
-        assert!(err.contains("no_such_key"), "{err}");
-    }
-
-    #[test]
-    fn read_only_only_bites_on_change() {
-        let p = Params::node_default();
-        let mode = to_ros(p.get("mode").unwrap());
-        assert!(check_set(&arm(), &p, "mode", &mode).is_ok());
-        let other = match p.get("mode").unwrap() {
-            ParamValue::String(s) if s == "sim" => "external",
-            _ => "sim",
-        };
-        let err = check_set(&arm(), &p, "mode", &ParameterValue::String(other.into())).unwrap_err();
-        assert!(err.contains("read-only"), "{err}");
-    }
-
-    #[test]
-    fn a_valid_set_changes_the_trial_table() {
-        let p = Params::node_default();
-        let t = check_set(
-            &arm(),
-            &p,
-            "controller",
-            &ParameterValue::String("apf".into()),
-        )
-        .unwrap();
-        assert_eq!(
-            t.params.get("controller"),
-            Some(&ParamValue::String("apf".into()))
-        );
-        assert_eq!(t.pipeline.unwrap().controller_name(), "apf");
-        let same = to_ros(p.get("eps").unwrap());
-        assert!(check_set(&arm(), &p, "eps", &same)
-            .unwrap()
-            .pipeline
-            .is_none());
-    }
-}
+mod tests;

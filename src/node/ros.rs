@@ -1,5 +1,7 @@
-//! DDS plumbing: participant (domain id and loopback from the environment), node,
-//! parameters, publishers, subscription tasks, the timed loop and a clean shutdown.
+//! DDS plumbing: participant (domain id and loopback from the environment), node (name,
+//! namespace and remaps from the command line), parameter services, `/rosout`,
+//! publishers and subscriptions (declared in [`super::interface`]), the timed loop and a
+//! clean shutdown.
 
 use std::net::Ipv4Addr;
 use std::sync::atomic::Ordering;
@@ -7,7 +9,6 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use futures::{pin_mut, StreamExt};
-use ros2_client::qos::{Durability, History, QosProfile, WhenFull};
 use ros2_client::{Context, MessageTypeName, Name, Node, NodeName, NodeOptions, Publisher};
 use rustdds::DomainParticipantBuilder;
 use serde::{de::DeserializeOwned, Serialize};
@@ -18,13 +19,18 @@ use tokio::time::MissedTickBehavior;
 use super::control::ControlLoop;
 use super::diagnostics::{self, LoopStats, Snapshot};
 use super::inputs;
+use super::interface::{self as decl, Topic, TopicName};
 use super::markers::MarkerBuilder;
 use super::msgs::*;
-use super::params;
+use super::names::{split_name, NodeNames};
+use super::param_server::ParamServer;
+use super::param_services::ParamServices;
+use super::params::NodeParams;
 use super::publish::{Outgoing, PublishQueue, Publishers};
+use super::rosout;
 use super::shared::{Shared, WarnLimiter};
-use super::NODE_NAME;
-use crate::{resolve_urdf, Error, Mode, Params};
+use super::startup::{Logging, StartupParams};
+use crate::{resolve_urdf, Error, Mode, Settings};
 
 /// Where DDS may talk, from the standard ROS 2 environment variables.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -66,52 +72,40 @@ fn rt<E: std::error::Error + Send + Sync + 'static>(what: &str) -> impl FnOnce(E
     move |e| Error::runtime_caused(what, e)
 }
 
-/// Reliable, never blocking the caller: a full send window fails the write instead.
-const OUT_QOS: QosProfile = QosProfile::publisher_default()
-    .reliability_reliable(WhenFull::Fail)
-    .history(History::KeepLast { depth: 10 });
-/// Like robot_state_publisher's /robot_description: reliable, transient local, depth 1.
-const LATCHED_QOS: QosProfile = OUT_QOS
-    .durability(Durability::TransientLocal)
-    .history(History::KeepLast { depth: 1 });
-/// Commands in (goal, obstacles): reliable depth 10, as rclpy publishes by default.
-const IN_QOS: QosProfile = OUT_QOS;
-/// Sensor data in (/joint_states, external mode): best effort, which also hears reliable
-/// publishers.
-const STATE_IN_QOS: QosProfile =
-    QosProfile::subscription_default().history(History::KeepLast { depth: 10 });
-
-fn topic_name(full: &str) -> Result<Name, Error> {
-    let full = if full.starts_with('/') {
-        full.to_string()
-    } else {
-        format!("/{full}")
+/// A declared topic's name, resolved for this node (namespace, remaps) and checked.
+/// The name lives as long as the process (the warning limiter keys on `&'static str`;
+/// there are a dozen of these, made once).
+fn resolve(names: &NodeNames, t: &Topic, settings: &Settings) -> Result<&'static str, Error> {
+    let name = match t.name {
+        TopicName::Fixed(n) => n,
+        TopicName::Parameter("command_topic") => settings.node.command_topic.as_str(),
+        TopicName::Parameter(p) => return Err(Error::config(p, "not a topic parameter")),
     };
-    let (ns, base) = full.rsplit_once('/').unwrap_or(("", &full));
-    let ns = if ns.is_empty() { "/" } else { ns };
-    Name::new(ns, base)
-        .map_err(|e| Error::config("topic", format!("bad topic name '{full}': {e:?}")))
+    let full = names.resolve_topic(name)?;
+    Ok(Box::leak(full.into_boxed_str()))
 }
 
-fn publisher<M: Serialize>(
-    node: &mut Node,
-    name: &str,
-    pkg: &str,
-    ty: &str,
-    qos: QosProfile,
-) -> Result<Publisher<M>, Error> {
+fn ros_name(full: &str) -> Result<Name, Error> {
+    let (ns, base) = split_name(full);
+    Name::new(ns, base).map_err(|e| Error::config(full, format!("bad topic name: {e:?}")))
+}
+
+fn publisher<M: Serialize>(node: &mut Node, full: &str, t: &Topic) -> Result<Publisher<M>, Error> {
     let topic = node
-        .create_topic(&topic_name(name)?, MessageTypeName::new(pkg, ty), &qos)
-        .map_err(rt(name))?;
-    node.create_publisher(&topic, Some(qos)).map_err(rt(name))
+        .create_topic(
+            &ros_name(full)?,
+            MessageTypeName::new(t.package, t.message),
+            &t.qos,
+        )
+        .map_err(rt(full))?;
+    node.create_publisher(&topic, Some(t.qos.clone()))
+        .map_err(rt(full))
 }
 
 fn subscribe<M, F>(
     node: &mut Node,
     name: &'static str,
-    pkg: &str,
-    ty: &str,
-    qos: QosProfile,
+    t: &Topic,
     mut handle: F,
 ) -> Result<JoinHandle<()>, Error>
 where
@@ -119,10 +113,14 @@ where
     F: FnMut(M) + Send + 'static,
 {
     let topic = node
-        .create_topic(&topic_name(name)?, MessageTypeName::new(pkg, ty), &qos)
+        .create_topic(
+            &ros_name(name)?,
+            MessageTypeName::new(t.package, t.message),
+            &t.qos,
+        )
         .map_err(rt(name))?;
     let sub = node
-        .create_subscription::<M>(&topic, Some(qos))
+        .create_subscription::<M>(&topic, Some(t.qos.clone()))
         .map_err(rt(name))?;
     Ok(tokio::spawn(async move {
         let stream = sub.async_stream();
@@ -145,57 +143,77 @@ fn empty_frame_note(warned: &mut bool, topic: &str, base: &str) {
     }
 }
 
+/// Decodes a goal message on a (resolved) topic for a base frame: the goal, and whether
+/// the frame was empty.
+type GoalDecoder<M> = fn(&str, &M, &str) -> Result<(nalgebra::Vector2<f64>, bool), Error>;
+
+/// The handler of one goal topic: `decode` turns its message into a goal.
+fn goal_handler<M: 'static>(
+    shared: &Arc<Mutex<Shared>>,
+    topic: &'static str,
+    base: &str,
+    decode: GoalDecoder<M>,
+) -> impl FnMut(M) + Send + 'static {
+    let (sh, b) = (shared.clone(), base.to_string());
+    let (mut warned, mut limiter) = (false, WarnLimiter::default());
+    move |m: M| {
+        let mut s = sh.lock().expect("shared state");
+        match decode(topic, &m, &b) {
+            Ok((g, empty)) => {
+                s.goal = g;
+                s.goal_generation += 1;
+                if empty {
+                    empty_frame_note(&mut warned, topic, &b);
+                }
+            }
+            Err(e) => {
+                s.rejected_inputs += 1;
+                limiter.warn(topic, &e);
+            }
+        }
+    }
+}
+
 fn spawn_inputs(
     node: &mut Node,
+    names: &NodeNames,
     shared: &Arc<Mutex<Shared>>,
     base: &str,
     joint_names: &[String],
-    mode: Mode,
+    settings: &Settings,
 ) -> Result<Vec<JoinHandle<()>>, Error> {
     let mut tasks = Vec::new();
+    let name = |t: &Topic| resolve(names, t, settings);
 
-    let (sh, b) = (shared.clone(), base.to_string());
-    let (mut warned, mut limiter) = (false, WarnLimiter::default());
-    tasks.push(subscribe(
+    for t in [decl::GOAL, decl::CLICKED_POINT] {
+        let topic = name(&t)?;
+        let handler = goal_handler(shared, topic, base, inputs::goal_from_point);
+        tasks.push(subscribe::<PointStamped, _>(node, topic, &t, handler)?);
+    }
+    let topic = name(&decl::GOAL_POSE)?;
+    let handler = goal_handler(shared, topic, base, inputs::goal_from_pose);
+    tasks.push(subscribe::<PoseStamped, _>(
         node,
-        "/goal",
-        "geometry_msgs",
-        "PointStamped",
-        IN_QOS,
-        move |m: PointStamped| {
-            let mut s = sh.lock().expect("shared state");
-            match inputs::goal_from_point(&m, &b) {
-                Ok((g, empty)) => {
-                    s.goal = g;
-                    s.goal_generation += 1;
-                    if empty {
-                        empty_frame_note(&mut warned, "/goal", &b);
-                    }
-                }
-                Err(e) => {
-                    s.rejected_inputs += 1;
-                    limiter.warn("/goal", &e);
-                }
-            }
-        },
+        topic,
+        &decl::GOAL_POSE,
+        handler,
     )?);
 
     let (sh, b) = (shared.clone(), base.to_string());
     let (mut warned, mut limiter) = (false, WarnLimiter::default());
+    let topic = name(&decl::OBSTACLE)?;
     tasks.push(subscribe(
         node,
-        "/obstacle",
-        "geometry_msgs",
-        "PointStamped",
-        IN_QOS,
+        topic,
+        &decl::OBSTACLE,
         move |m: PointStamped| {
             let mut s = sh.lock().expect("shared state");
-            match inputs::apply_point(&mut s.obstacles, &m, &b, Instant::now()) {
-                Ok(empty) if empty => empty_frame_note(&mut warned, "/obstacle", &b),
+            match inputs::apply_point(topic, &mut s.obstacles, &m, &b, Instant::now()) {
+                Ok(empty) if empty => empty_frame_note(&mut warned, topic, &b),
                 Ok(_) => {}
                 Err(e) => {
                     s.rejected_inputs += 1;
-                    limiter.warn("/obstacle", &e);
+                    limiter.warn(topic, &e);
                 }
             }
         },
@@ -203,46 +221,45 @@ fn spawn_inputs(
 
     let (sh, b) = (shared.clone(), base.to_string());
     let (mut warned, mut limiter) = (false, WarnLimiter::default());
+    let topic = name(&decl::OBSTACLES)?;
     tasks.push(subscribe(
         node,
-        "/obstacles",
-        "visualization_msgs",
-        "MarkerArray",
-        IN_QOS,
+        topic,
+        &decl::OBSTACLES,
         move |m: MarkerArray| {
             let mut s = sh.lock().expect("shared state");
-            let (errors, empty) = inputs::apply_markers(&mut s.obstacles, &m, &b, Instant::now());
+            let (errors, empty) =
+                inputs::apply_markers(topic, &mut s.obstacles, &m, &b, Instant::now());
             if empty {
-                empty_frame_note(&mut warned, "/obstacles", &b);
+                empty_frame_note(&mut warned, topic, &b);
             }
             s.rejected_inputs += errors.len() as u64;
             if !errors.is_empty() {
                 // One line per message, so the limiter counts messages, not markers.
                 let text: Vec<String> = errors.iter().map(ToString::to_string).collect();
-                limiter.warn("/obstacles", &text.join("; "));
+                limiter.warn(topic, &text.join("; "));
             }
         },
     )?);
 
-    if mode == Mode::External {
+    if decl::JOINT_STATES_IN.modes.includes(settings.node.mode) {
         let sh = shared.clone();
         let names = joint_names.to_vec();
         let mut q = vec![0.0; names.len()];
         let mut limiter = WarnLimiter::default();
+        let topic = name(&decl::JOINT_STATES_IN)?;
         tasks.push(subscribe(
             node,
-            "/joint_states",
-            "sensor_msgs",
-            "JointState",
-            STATE_IN_QOS,
-            move |m: JointState| match inputs::joint_positions(&m, &names, &mut q) {
+            topic,
+            &decl::JOINT_STATES_IN,
+            move |m: JointState| match inputs::joint_positions(topic, &m, &names, &mut q) {
                 Ok(()) => {
                     let mut s = sh.lock().expect("shared state");
                     s.joint_state = Some((q.clone(), Instant::now()));
                 }
                 Err(e) => {
                     sh.lock().expect("shared state").rejected_inputs += 1;
-                    limiter.warn("/joint_states", &e);
+                    limiter.warn(topic, &e);
                 }
             },
         )?);
@@ -272,8 +289,14 @@ fn new_interval(period: Duration) -> tokio::time::Interval {
     i
 }
 
-/// Builds the node and runs it until SIGINT/SIGTERM.
-pub async fn serve(params: Params) -> Result<(), Error> {
+/// Builds the node `names` on the start-up parameters `start` and runs it until
+/// SIGINT/SIGTERM; `logging`'s records go out on `/rosout`.
+pub async fn serve(names: NodeNames, start: StartupParams, logging: Logging) -> Result<(), Error> {
+    let StartupParams {
+        params,
+        node: node_values,
+        ..
+    } = start;
     let settings = params.settings().clone();
     let urdf = resolve_urdf(&settings.node.urdf)?;
     let arm = urdf.arm()?;
@@ -281,6 +304,8 @@ pub async fn serve(params: Params) -> Result<(), Error> {
     let base = arm.base_frame.clone();
     let mode = settings.node.mode;
     let shared = Arc::new(Mutex::new(Shared::new(params.clone())));
+    shared.lock().expect("shared state").node_params = node_values;
+    let fqn = names.fully_qualified_name();
 
     let disc = discovery_settings()?;
     let mut builder = DomainParticipantBuilder::new(disc.domain_id);
@@ -290,79 +315,84 @@ pub async fn serve(params: Params) -> Result<(), Error> {
     let participant = builder.build().map_err(rt("DDS participant"))?;
     let context = Context::from_domain_participant(participant).map_err(rt("ROS context"))?;
 
-    let arm_arc = Arc::new(arm.clone());
-    let mut options = NodeOptions::new()
-        .enable_rosout(true)
-        .parameter_validator(params::validator(arm_arc.clone(), shared.clone()))
-        .parameter_set_action(params::set_action(arm_arc, shared.clone()));
-    for (name, value) in params::declarations(&params) {
-        options = options.declare_parameter(&name, value);
-    }
+    // Our own parameter services (real descriptors) and /rosout (from tracing), so
+    // ros2-client's are off.
+    let options = NodeOptions::new()
+        .enable_rosout(false)
+        .start_parameter_services(false);
     let mut node = context
         .new_node(
-            NodeName::new("/", NODE_NAME).map_err(rt("node name"))?,
+            NodeName::new(names.namespace(), names.name()).map_err(rt("node name"))?,
             options,
         )
         .map_err(rt("ROS node"))?;
 
+    let name = |t: &Topic| resolve(&names, t, &settings);
     let publishers = Publishers {
-        joint_states: match mode {
-            Mode::Sim => Some(publisher(
+        joint_states: match decl::JOINT_STATES_OUT.modes.includes(mode) {
+            true => Some(publisher(
                 &mut node,
-                "/joint_states",
-                "sensor_msgs",
-                "JointState",
-                OUT_QOS,
+                name(&decl::JOINT_STATES_OUT)?,
+                &decl::JOINT_STATES_OUT,
             )?),
-            Mode::External => None,
+            false => None,
         },
-        commands: match mode {
-            Mode::External => Some(publisher(
+        commands: match decl::COMMANDS.modes.includes(mode) {
+            true => Some(publisher(
                 &mut node,
-                &settings.node.command_topic,
-                "std_msgs",
-                "Float64MultiArray",
-                OUT_QOS,
+                name(&decl::COMMANDS)?,
+                &decl::COMMANDS,
             )?),
-            Mode::Sim => None,
+            false => None,
         },
-        closest: publisher(
-            &mut node,
-            "/closest_point",
-            "visualization_msgs",
-            "MarkerArray",
-            OUT_QOS,
-        )?,
-        diagnostics: publisher(
-            &mut node,
-            "/diagnostics",
-            "diagnostic_msgs",
-            "DiagnosticArray",
-            OUT_QOS,
-        )?,
+        closest: publisher(&mut node, name(&decl::CLOSEST_POINT)?, &decl::CLOSEST_POINT)?,
+        diagnostics: publisher(&mut node, name(&decl::DIAGNOSTICS)?, &decl::DIAGNOSTICS)?,
     };
     let description = {
-        let p = publisher(
-            &mut node,
-            "/robot_description",
-            "std_msgs",
-            "String",
-            LATCHED_QOS,
-        )?;
+        let topic = name(&decl::ROBOT_DESCRIPTION)?;
+        let p = publisher(&mut node, topic, &decl::ROBOT_DESCRIPTION)?;
         p.publish(StringMsg {
             data: urdf.text.clone().into_owned(),
         })
-        .map_err(rt("/robot_description"))?;
+        .map_err(rt(topic))?;
         p
     };
+    let rosout_task = match logging.rosout {
+        Some(rx) => {
+            let publisher = rosout::publisher(&mut node)?;
+            // ROSOUT_QOS fails rather than waits on a full window: a plain publish never
+            // blocks the task; a record that does not fit is dropped.
+            Some(tokio::spawn(rosout::forward(rx, move |log| {
+                let _ = publisher.publish(log);
+                std::future::ready(())
+            })))
+        }
+        None => None,
+    };
+    let param_server = ParamServer::new(&mut node, &names)?;
+    let services = Arc::new(ParamServices::new(
+        NodeParams::new(Arc::new(arm.clone()), shared.clone()),
+        fqn.clone(),
+    ));
+    param_server
+        .publish_event(services.declared_event(stamp_now()))
+        .await;
+    let param_task = tokio::spawn(param_server.serve(services, stamp_now));
     let queue = PublishQueue::start(publishers).map_err(rt("publishing thread"))?;
-    let tasks = spawn_inputs(&mut node, &shared, &base, &arm.joint_names, mode)?;
+    let tasks = spawn_inputs(
+        &mut node,
+        &names,
+        &shared,
+        &base,
+        &arm.joint_names,
+        &settings,
+    )?;
     let spinner = tokio::spawn(node.spinner().map_err(rt("spinner"))?.spin());
 
     let mut sigint = signal(SignalKind::interrupt()).map_err(rt("SIGINT handler"))?;
     let mut sigterm = signal(SignalKind::terminate()).map_err(rt("SIGTERM handler"))?;
     tracing::info!(
-        "node {NODE_NAME} up: domain {}, {}, mode {:?}, controller {}, {} Hz, {} joints from {}",
+        "node {fqn} up: domain {}, {}, mode {:?}, controller {}, {} Hz, {} joints from {}",
         disc.domain_id,
         if disc.localhost_only {
             "loopback only"
@@ -454,6 +484,7 @@ pub async fn serve(params: Params) -> Result<(), Error> {
                 rate_target_hz: control.settings.node.rate_hz,
                 obstacles: control.obstacles.len(),
                 rejected_inputs: control.rejected_inputs,
+                hardware_id: &fqn,
             };
             let qs = &queue.stats;
             stats.dropped = qs.dropped.load(Ordering::Relaxed) + qs.refused.load(Ordering::Relaxed);
@@ -475,10 +506,10 @@ pub async fn serve(params: Params) -> Result<(), Error> {
         // Leave the robot commanded to stand still.
         queue.send_blocking(Outgoing::Command(Float64MultiArray::stop(arm.dof())));
     }
-    for t in &tasks {
+    for t in tasks.iter().chain([&param_task]).chain(&rosout_task) {
         t.abort();
     }
-    for t in tasks {
+    for t in tasks.into_iter().chain([param_task]).chain(rosout_task) {
         let _ = t.await;
     }
     drop(queue.finish()); // publishes what is queued, then the publishers go

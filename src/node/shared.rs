@@ -7,6 +7,7 @@ use std::time::{Duration, Instant};
 
 use nalgebra::Vector2;
 
+use super::params::NodeValues;
 use crate::{ObstacleSet, Params, Pipeline, Settings};
 
 /// A parameter change, built and checked outside the lock, waiting for the loop to take it.
@@ -23,6 +24,8 @@ pub struct Reconfigure {
 pub struct Shared {
     /// The parameter table in force.
     pub params: Params,
+    /// The node's own parameters in force (`use_sim_time`).
+    pub node_params: NodeValues,
     /// Bumped on every accepted parameter change.
     pub params_generation: u64,
     /// The latest accepted parameter change the loop has not taken yet.
@@ -48,6 +51,7 @@ impl Shared {
         Self {
             goal: settings.goal,
             params,
+            node_params: NodeValues::default(),
             params_generation: 0,
             pending: None,
             goal_generation: 0,

@@ -5,10 +5,11 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use nalgebra::Vector2;
-use ros2_client::ParameterValue;
 
 use super::ControlLoop;
-use crate::node::params;
+use crate::node::param_services::ParamBackend;
+use crate::node::param_value::RosValue;
+use crate::node::params::NodeParams;
 use crate::node::shared::Shared;
 use crate::{
     simulate, ArmModel, Obstacle, ParamValue, Params, Pipeline, Scenario, SimOptions, StatusCode,
@@ -55,10 +56,10 @@ impl Rig {
         (0..n).for_each(|_| self.tick());
     }
 
-    /// A parameter set as the parameter services make it: validator, then set action.
-    fn set(&self, name: &str, value: ParameterValue) -> Result<(), String> {
-        params::validator(self.arm.clone(), self.shared.clone())(name, &value)?;
-        params::set_action(self.arm.clone(), self.shared.clone())(name, &value)
+    /// A parameter set as the parameter services make it.
+    fn set(&self, name: &str, value: RosValue) -> Result<(), String> {
+        NodeParams::new(self.arm.clone(), self.shared.clone())
+            .set_atomically(&[(name.to_string(), value)])
     }
 
     fn shared(&self) -> std::sync::MutexGuard<'_, Shared> {
@@ -66,8 +67,8 @@ impl Rig {
     }
 }
 
-fn doubles(v: &[f64]) -> ParameterValue {
-    ParameterValue::DoubleArray(v.to_vec())
+fn doubles(v: &[f64]) -> RosValue {
+    RosValue::DoubleArray(v.to_vec())
 }
 
 #[test]
@@ -104,8 +105,7 @@ fn obstacles_from_the_topics_are_taken_with_the_influence_parameter() {
     assert_eq!(o.influence, rig.control.settings.influence_radius);
     assert_eq!(rig.control.closest_points().len(), 1);
     // Changing the influence radius re-applies it to the obstacles in force.
-    rig.set("influence_radius", ParameterValue::Double(0.7))
-        .unwrap();
+    rig.set("influence_radius", RosValue::Double(0.7)).unwrap();
     rig.tick();
     assert_eq!(rig.control.obstacles[0].1.influence, 0.7);
     assert!(rig.shared().obstacles.remove("user", 4));
@@ -118,7 +118,7 @@ fn parameter_sets_are_built_outside_and_swapped_in_at_the_tick() {
     let mut rig = Rig::new(params(&[]));
     rig.tick();
     assert_eq!(rig.control.controller_name(), "tprr");
-    rig.set("controller", ParameterValue::String("apf".into()))
+    rig.set("controller", RosValue::String("apf".into()))
         .unwrap();
     // The set action left a built pipeline for the loop; the loop has not run yet.
     assert!(rig.shared().pending.is_some());
@@ -141,7 +141,7 @@ fn parameter_sets_are_built_outside_and_swapped_in_at_the_tick() {
     assert_eq!(rig.control.goal, Vector2::new(2.0, -1.0));
     assert_eq!(rig.control.obstacles.len(), 2);
 
-    rig.set("rate_hz", ParameterValue::Double(250.0)).unwrap();
+    rig.set("rate_hz", RosValue::Double(250.0)).unwrap();
     rig.tick();
     assert!(rig.control.rate_changed);
     assert_eq!(rig.control.period(), Duration::from_secs_f64(1.0 / 250.0));
@@ -150,21 +150,18 @@ fn parameter_sets_are_built_outside_and_swapped_in_at_the_tick() {
 
     // Refused sets leave everything as it was.
     let generation = rig.shared().params_generation;
-    assert!(rig.set("eps", ParameterValue::Double(-1.0)).is_err());
+    assert!(rig.set("eps", RosValue::Double(-1.0)).is_err());
     assert!(rig
-        .set("controller", ParameterValue::String("pid".into()))
+        .set("controller", RosValue::String("pid".into()))
         .is_err());
     assert!(rig
-        .set("mode", ParameterValue::String("external".into()))
+        .set("mode", RosValue::String("external".into()))
         .is_err());
     assert_eq!(rig.shared().params_generation, generation);
     assert!(rig.shared().pending.is_none());
     // Setting a value to what it is changes nothing either.
-    rig.set(
-        "eps",
-        ParameterValue::Double(rig.control.settings.pipeline.eps),
-    )
-    .unwrap();
+    rig.set("eps", RosValue::Double(rig.control.settings.pipeline.eps))
+        .unwrap();
     assert_eq!(rig.shared().params_generation, generation);
 }
 
@@ -177,7 +174,7 @@ fn a_controller_switch_continues_from_the_current_pose() {
     let vmax = rig.arm.velocity_limits().fold(0.0, f64::max);
     for controller in ["qp", "apf", "tprr_sr", "tprr"] {
         let before = rig.control.q.clone();
-        rig.set("controller", ParameterValue::String(controller.into()))
+        rig.set("controller", RosValue::String(controller.into()))
             .unwrap();
         rig.tick();
         assert_eq!(rig.control.controller_name(), controller);

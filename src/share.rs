@@ -1,7 +1,9 @@
 //! Finding the package's data files (`urdf/`, `config/`, `launch/`) wherever the node
 //! runs from: a source checkout, or a colcon install, where cargo-ament-build puts the
 //! binary in `<prefix>/lib/arm8r/arm8r` and the data in `<prefix>/share/arm8r/`
-//! (`[package.metadata.ros] install_to_share` in Cargo.toml).
+//! (`[package.metadata.ros] install_to_share` in Cargo.toml). [`crate::resolve_urdf`]
+//! looks the `urdf` parameter up here. Plain `std`: part of the math core, so the
+//! simulator finds the same files as the node.
 
 use std::path::{Path, PathBuf};
 
@@ -19,7 +21,7 @@ pub const PACKAGE: &str = "arm8r";
 /// # Examples
 /// ```
 /// use std::path::Path;
-/// use arm8r::node::share::candidates;
+/// use arm8r::share::candidates;
 /// let c = candidates(Path::new("urdf/arm8r.urdf"), Some(Path::new("/ws/install/arm8r/lib/arm8r/arm8r")), Some("/opt/ros/jazzy"));
 /// assert_eq!(c[1], Path::new("/ws/install/arm8r/share/arm8r/urdf/arm8r.urdf"));
 /// assert_eq!(c[2], Path::new("/opt/ros/jazzy/share/arm8r/urdf/arm8r.urdf"));
