@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Installs what the tests need and runs every test: the Rust unit, property, integration
 # and doc tests (default features, then the math core alone with --no-default-features),
-# then the interop suite (the real node process against real ROS 2 Jazzy
+# the colcon build of the ROS package (launch_scripts/colcon_build.sh), then the interop suite (the real node process against real ROS 2 Jazzy
 # rclpy, each test on its own ROS_DOMAIN_ID, DDS confined to loopback).
 #
 #   ./launch_scripts/run_tests.sh
@@ -24,6 +24,13 @@ echo "== interop tests (node vs rclpy)"
 cargo build --locked --bin arm8r
 target_dir=$(cargo metadata --format-version 1 --no-deps | .venv/bin/python -c 'import json,sys; print(json.load(sys.stdin)["target_directory"])')
 export ARM8R_BIN="$target_dir/debug/arm8r"
+
+# The ROS package: colcon build (colcon-ros-cargo + cargo-ament-build, from the Python
+# registry, in their own venv) into a workspace whose build dir is the target dir above,
+# so it reuses that build; test_colcon.py runs the installed node.
+echo "== colcon build (package.xml, ament_cargo)"
+ARM8R_COLCON_PREFIX=$(bash launch_scripts/colcon_build.sh)
+export ARM8R_COLCON_PREFIX
 # Both sides confined to loopback; each test picks its own ROS_DOMAIN_ID.
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST ROS_LOCALHOST_ONLY=1 ROS_DISTRO=jazzy
 .venv/bin/python -m pytest tests/interop -q

@@ -13,10 +13,11 @@ import importlib.util
 import os
 import subprocess
 import time
-from pathlib import Path
 
 import pytest
-from conftest import REPO, DomainLease, Ros
+from conftest import REPO, DomainLease, Ros, a8
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PointStamped
 from rclpy.parameter_client import AsyncParameterClient
 
 spec = importlib.util.spec_from_file_location("arm8r_launch", REPO / "launch" / "arm8r.launch.py")
@@ -75,42 +76,58 @@ def test_every_launch_argument_is_declared_with_a_default():
     assert {f"{t}_topic" for t in launch.TOPICS} <= set(launch.ARGUMENTS)
 
 
-@pytest.fixture(scope="module")
-def demo_bin():
-    subprocess.run(
-        ["cargo", "build", "--quiet", "--example", "param_services_demo"], cwd=REPO, check=True
-    )
-    target = Path(os.environ.get("CARGO_TARGET_DIR", REPO / "target"))
-    return target / "debug" / "examples" / "param_services_demo"
-
-
-def test_the_command_line_lands_in_the_node(demo_bin, tmp_path):
+def test_the_command_line_lands_in_the_node(arm8r_bin, tmp_path):
+    """The real node run with exactly launch_ros's argv: name, namespace, params file (a
+    key matching the node in any namespace), remaps, -p use_sim_time and --log-level."""
     params = tmp_path / "p.yaml"
-    # /**/left_arm matches the node under any namespace; the bare key would not.
-    params.write_text("/**/left_arm:\n  ros__parameters:\n    gain: 4.0\n    label: from_file\n")
-    args = {"namespace": "lab", "node_name": "left_arm", "params_file": str(params)}
-    cmd = launch.command_line(demo_bin, args)
+    params.write_text(
+        "/**/left_arm:\n  ros__parameters:\n    controller: apf\n    rate_hz: 50.0\n"
+        "    obstacles: []\n"
+    )
+    args = {"namespace": "lab", "node_name": "left_arm", "params_file": str(params),
+            "goal_topic": "/shared/goal", "closest_point_topic": "~/closest",
+            "log_level": "warn"}
+    cmd = launch.command_line(arm8r_bin, args)
     lease = DomainLease()
     env = dict(os.environ, ROS_DOMAIN_ID=str(lease.id))
-    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    err = open(tmp_path / "node.stderr", "w+")
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=err)
     ros = Ros(lease.id, name="launch_probe")
     try:
         client = AsyncParameterClient(ros.node, "/lab/left_arm")
         end = time.monotonic() + 15
         while not client.wait_for_services(0.2):
-            assert proc.poll() is None, proc.stderr.read().decode()
+            assert proc.poll() is None, open(err.name).read()
             assert time.monotonic() < end, "no services under /lab/left_arm"
-        fut = client.get_parameters(["gain", "label"])
+        fut = client.get_parameters(["controller", "rate_hz", "use_sim_time"])
         ros.wait_until(fut.done, 5, "get_parameters")
         vals = fut.result().values
-        assert (vals[0].double_value, vals[1].string_value) == (4.0, "from_file")
+        assert (vals[0].string_value, vals[1].double_value, vals[2].bool_value) == ("apf", 50.0, False)
         ros.wait_until(
             lambda: ("left_arm", "/lab") in ros.node.get_node_names_and_namespaces(),
             10,
             "node left_arm in /lab",
         )
+        want = {"/lab/joint_states", "/shared/goal", "/lab/left_arm/closest", "/lab/obstacles"}
+        ros.wait_until(lambda: want <= {t for t, _ in ros.node.get_topic_names_and_types()}, 10,
+                       f"topics {want}")
+        # The remapped goal topic reaches the node.
+        diag = ros.subscribe(DiagnosticArray, "/diagnostics")
+        goal = ros.publisher(PointStamped, "/shared/goal")
+        goal.publish(a8.point_stamped(-1.5, 2.5))
+
+        def goal_of_left_arm():
+            for m in diag.msgs:
+                for st in m.status:
+                    if st.hardware_id == "/lab/left_arm":
+                        yield dict((kv.key, kv.value) for kv in st.values)["goal"]
+
+        ros.wait_until(lambda: "-1.500000 2.500000" in list(goal_of_left_arm()), 5,
+                       "the goal from /shared/goal")
     finally:
         ros.close()
         proc.send_signal(2)
         assert proc.wait(5) == 0
         lease.release()
+    # --log-level warn: the start-up info line is not on stderr.
+    assert "up: domain" not in open(err.name).read()
