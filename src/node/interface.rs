@@ -299,9 +299,16 @@ fn direction_text(t: &Topic) -> &'static str {
 }
 
 /// The README's interface table: every topic, the parameter services, `/parameter_events`
-/// and `/rosout`, with types and QoS as the node declares them. `command_topic_default`
-/// is shown beside the parameter that names the command topic.
-pub fn markdown_table(command_topic_default: &str) -> String {
+/// and `/rosout`, with types and QoS as the node declares them; a topic named by a
+/// parameter shows the parameter's default beside it. `cargo run --example
+/// interface_table` prints it.
+///
+/// # Examples
+/// ```
+/// let table = arm8r::node::interface::markdown_table();
+/// assert!(table.contains("| `goal_pose` | geometry_msgs/msg/PoseStamped | reliable, depth 10 | in |"));
+/// ```
+pub fn markdown_table() -> String {
     let mut out = String::from(
         "| topic | type | QoS | direction | notes |\n| --- | --- | --- | --- | --- |\n",
     );
@@ -312,7 +319,10 @@ pub fn markdown_table(command_topic_default: &str) -> String {
         }
         let name = match t.name {
             TopicName::Fixed(n) => format!("`{n}`"),
-            TopicName::Parameter(p) => format!("`{p}` (`{command_topic_default}`)"),
+            TopicName::Parameter(p) => match crate::Params::spec(p).map(|s| &s.default) {
+                Some(crate::ParamValue::String(d)) => format!("`{p}` (`{d}`)"),
+                _ => format!("`{p}`"),
+            },
         };
         out.push_str(&format!(
             "| {name} | {} | {qos} | {} | {} |\n",
@@ -352,11 +362,11 @@ mod tests {
 
     #[test]
     fn every_topic_is_in_the_table_once_per_mode() {
-        let table = markdown_table("/cmd");
+        let table = markdown_table();
         for t in &TOPICS {
             assert!(table.contains(&t.type_name()), "{t:?}");
         }
-        assert!(table.contains("`command_topic` (`/cmd`)"));
+        assert!(table.contains("`command_topic` (`/forward_velocity_controller/commands`)"));
         assert!(table.contains("`~/set_parameters_atomically`"));
         assert_eq!(
             table.matches("| `joint_states` |").count(),

@@ -41,14 +41,8 @@ pub const EVENTS_QOS: QosProfile = QosProfile::publisher_default()
 /// set, set_atomically (remap rules for services apply).
 pub fn service_names(node: &NodeNames) -> Result<[String; 6], Error> {
     let r = |base: &str| node.resolve_service(&format!("~/{base}"));
-    Ok([
-        r("describe_parameters")?,
-        r("get_parameters")?,
-        r("get_parameter_types")?,
-        r("list_parameters")?,
-        r("set_parameters")?,
-        r("set_parameters_atomically")?,
-    ])
+    let [d, g, t, l, s, sa] = super::interface::PARAMETER_SERVICES;
+    Ok([r(d)?, r(g)?, r(t)?, r(l)?, r(s)?, r(sa)?])
 }
 
 /// The parameter servers and the event publisher of one node.
