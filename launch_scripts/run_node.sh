@@ -4,6 +4,7 @@
 #
 #   launch_scripts/run_node.sh                       # embedded default scenario
 #   launch_scripts/run_node.sh config/FILE.yaml      # a ROS 2 params file
+#   launch_scripts/run_node.sh FILE.yaml --ros-args -r __ns:=/left   # + ROS arguments
 #   ROS_DOMAIN_ID=7 launch_scripts/run_node.sh       # another domain
 #
 # Ctrl-C (SIGINT) or SIGTERM stops it cleanly within a second.
@@ -15,7 +16,7 @@ TARGET=${CARGO_TARGET_DIR:-target}
 cargo build --release --quiet --bin arm8r
 BIN=("$TARGET/release/arm8r" node)
 if [[ $# -ge 1 ]]; then
-  exec "${BIN[@]}" --params-file "$1"
+  exec "${BIN[@]}" --params-file "$1" "${@:2}"
 else
   exec "${BIN[@]}"
 fi

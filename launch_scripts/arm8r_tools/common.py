@@ -19,8 +19,8 @@ BASE_FRAME = "base_link"
 STATUS_NAME = "arm8r: controller"
 
 # Topic names as the node uses them. Relative names resolve in the tool's namespace (the
-# root unless `--ros-args -r __ns:=/arm1` says otherwise), as the node's will once it is
-# namespaced; /diagnostics and /rosout are global by ROS convention.
+# root unless `--ros-args -r __ns:=/arm1` says otherwise), as the node's do (run it with
+# the same `__ns`); /diagnostics and /rosout are global by ROS convention.
 GOAL = "goal"
 OBSTACLE = "obstacle"
 OBSTACLES = "obstacles"
