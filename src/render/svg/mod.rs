@@ -18,6 +18,7 @@ mod parts;
 #[cfg(test)]
 mod tests;
 
+#[cfg(feature = "cli")] // only the GIF writer (cli) uses it from here
 pub(crate) use parts::nice_step;
 use parts::Num;
 
