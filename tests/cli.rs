@@ -198,3 +198,44 @@ fn the_default_arm_is_built_in_and_other_urdfs_must_exist() {
         "{err}"
     );
 }
+
+/// rcl's command line is parsed before clap: a bad ROS argument, a bad `-p` value or ROS
+/// arguments given to a command other than the node are refused, naming what is wrong,
+/// before the node joins any graph.
+#[test]
+fn ros_arguments_are_checked_and_named() {
+    for (args, needles) in [
+        (
+            &["node", "--ros-args", "--frobnicate"][..],
+            &["--frobnicate", "unknown ROS argument"][..],
+        ),
+        (
+            &["--ros-args", "-r", "__ns:=relative"],
+            &["__ns:=relative", "fully qualified"],
+        ),
+        (
+            &["node", "--ros-args", "-p", "rate_hz:=-1.0"],
+            &["-p rate_hz:=-1.0", "rate_hz"],
+        ),
+        (
+            &["node", "--ros-args", "-p", "no_such:=1"],
+            &["no_such", "unknown parameter"],
+        ),
+        (
+            &["node", "--ros-args", "--params-file", "no/such.yaml"],
+            &["no/such.yaml"],
+        ),
+        (&["node", "--ros-args", "--log-level", "loud"], &["loud"]),
+        (
+            &["simulate", "--ros-args", "-p", "eps:=0.1"],
+            &["only apply to the node"],
+        ),
+    ] {
+        let out = arm8r(args);
+        assert!(!out.status.success(), "{args:?} succeeded");
+        let err = String::from_utf8_lossy(&out.stderr);
+        for n in needles {
+            assert!(err.contains(n), "{args:?}: {err}");
+        }
+    }
+}
