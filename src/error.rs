@@ -203,6 +203,17 @@ impl Error {
     }
 }
 
+/// How an error message shows a string that came from outside: whole if it is short, else
+/// its first 64 characters and its size, so a 40 MB value costs a short line, never 40 MB
+/// of formatting and log.
+pub(crate) fn quote(s: &str) -> String {
+    const SHOWN: usize = 64;
+    match s.char_indices().nth(SHOWN) {
+        None => s.to_string(),
+        Some((cut, _)) => format!("{}… ({} bytes)", &s[..cut], s.len()),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -221,6 +232,15 @@ mod tests {
         assert_eq!(urdf.with_urdf_origin("y.urdf").subject(), Some("y.urdf"));
         assert!(Error::config("k", "v").source().is_none());
         assert!(Error::runtime("r").source().is_none());
+    }
+
+    #[test]
+    fn quote_keeps_short_strings_and_cuts_long_ones_at_a_char_boundary() {
+        assert_eq!(quote("base_link"), "base_link");
+        let long = "é".repeat(100);
+        let q = quote(&long);
+        assert_eq!(q, format!("{}… (200 bytes)", "é".repeat(64)));
+        assert_eq!(quote(&"x".repeat(64)), "x".repeat(64));
     }
 
     #[test]

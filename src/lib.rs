@@ -52,7 +52,10 @@ pub use render::{svg_string, write_svg, RunPicture};
 pub use sim::{integrate, simulate, Scenario, SimOptions, SimRun, SimSummary, StepRecord};
 pub use study::study_start_pose;
 pub use swept::{Contact, PairClearance, SweptClearance, SweptOptions, SweptReport};
-pub use tracking::{estimate_velocity, ObstacleSet, TrackedObstacle, CONFIG_NS, POINT_NS};
+pub use tracking::{
+    estimate_velocity, ObstacleSet, TrackedObstacle, CONFIG_NS, MAX_NS_BYTES, MAX_OBSTACLE_SPEED,
+    POINT_NS, WORKSPACE_BOUND,
+};
 pub use urdf::{
     generate_urdf, load_urdf, parse_urdf, resolve_urdf, UrdfSource, DEFAULT_URDF, DEFAULT_URDF_PATH,
 };

@@ -12,7 +12,7 @@ use std::time::Instant;
 
 use nalgebra::Vector2;
 
-use crate::error::Error;
+use crate::error::{quote, Error};
 use crate::geometry::{Obstacle, MAX_OBSTACLES};
 
 /// Namespace of the obstacles that come from the parameters.
@@ -20,16 +20,60 @@ pub const CONFIG_NS: &str = "config";
 /// Namespace (id 0) of the single point obstacle set through `/obstacle`.
 pub const POINT_NS: &str = "obstacle";
 
+/// The largest magnitude of any coordinate [m] or angle [rad], and of any obstacle
+/// radius, taken from outside (parameters, goal, obstacles, markers, joint states): far
+/// beyond any arm, and far below where sums and squares of coordinates overflow.
+pub const WORKSPACE_BOUND: f64 = 1e6;
+
 /// Updates closer together than this [s] say nothing reliable about speed (two messages
 /// sent in one burst); updates further apart than `VELOCITY_MAX_GAP` are a new start.
 const VELOCITY_MIN_GAP: f64 = 0.005;
 /// See `VELOCITY_MIN_GAP`.
 const VELOCITY_MAX_GAP: f64 = 1.0;
+/// The fastest an obstacle is taken to move [m/s]: a faster finite difference is a jump
+/// (a re-placed obstacle or a bad message), and feeding it forward would only make the
+/// controllers flinch; it is cut to this speed.
+///
+/// # Examples
+/// ```
+/// use arm8r::{estimate_velocity, MAX_OBSTACLE_SPEED};
+/// use nalgebra::Vector2;
+/// let mut v = Vector2::zeros();
+/// for _ in 0..10 {
+///     // 1 km in 10 ms, ten times over: the estimate never passes the cap.
+///     v = estimate_velocity(v, Vector2::new(1e3, 0.0), Some(0.01));
+///     assert!(v.norm() <= MAX_OBSTACLE_SPEED);
+/// }
+/// ```
+pub const MAX_OBSTACLE_SPEED: f64 = 10.0;
+/// The longest `ns` of an obstacle [bytes], as the node's inputs allow.
+///
+/// # Examples
+/// ```
+/// let mut set = arm8r::ObstacleSet::default();
+/// let ns = "n".repeat(arm8r::MAX_NS_BYTES + 1);
+/// assert!(set.upsert(&ns, 1, nalgebra::Vector2::zeros(), 0.0, None).is_err());
+/// ```
+pub const MAX_NS_BYTES: usize = 256;
+
+/// `v` with its norm cut to [`MAX_OBSTACLE_SPEED`]; zero if it is not finite.
+fn capped(v: Vector2<f64>) -> Vector2<f64> {
+    let n = v.norm();
+    if !n.is_finite() {
+        Vector2::zeros()
+    } else if n > MAX_OBSTACLE_SPEED {
+        v * (MAX_OBSTACLE_SPEED / n)
+    } else {
+        v
+    }
+}
 
 /// The velocity estimate of an obstacle that moved by `moved` [m] in `dt` [s], given the
 /// previous estimate: the mean of the previous estimate and the new finite difference
 /// (light smoothing against arrival jitter), or zero when `dt` is unknown or outside
 /// 5 ms ≤ dt < 1 s (closer updates come from one burst, further ones are a new start).
+/// Never faster than [`MAX_OBSTACLE_SPEED`]: a faster difference is cut to it, a
+/// non-finite one is a new start, so a bad estimate can never stop the arm.
 ///
 /// # Examples
 /// ```
@@ -48,7 +92,12 @@ pub fn estimate_velocity(
 ) -> Vector2<f64> {
     match dt {
         Some(dt) if (VELOCITY_MIN_GAP..VELOCITY_MAX_GAP).contains(&dt) => {
-            0.5 * previous + 0.5 * (moved / dt)
+            let step = moved / dt;
+            if step.iter().all(|c| c.is_finite()) {
+                capped(0.5 * capped(previous) + 0.5 * capped(step))
+            } else {
+                Vector2::zeros()
+            }
         }
         _ => Vector2::zeros(),
     }
@@ -112,8 +161,10 @@ impl ObstacleSet {
     }
 
     /// Adds or moves the obstacle `(ns, id)`; a moved one keeps its slot. `now` (if given)
-    /// drives the velocity estimate ([`estimate_velocity`]). Refuses non-finite centres,
-    /// radii that are not finite and ≥ 0, and a new obstacle beyond [`MAX_OBSTACLES`].
+    /// drives the velocity estimate ([`estimate_velocity`]). Refuses centres and radii
+    /// that are not finite or beyond ±[`WORKSPACE_BOUND`], negative radii, an `ns` longer
+    /// than [`MAX_NS_BYTES`], and a new obstacle beyond [`MAX_OBSTACLES`] (configured ones
+    /// included: they share the cap).
     pub fn upsert(
         &mut self,
         ns: &str,
@@ -122,17 +173,27 @@ impl ObstacleSet {
         radius: f64,
         now: Option<Instant>,
     ) -> Result<(), Error> {
-        let field = || format!("obstacle ({ns}, {id})");
-        if !(center.x.is_finite() && center.y.is_finite()) {
+        let field = || format!("obstacle ({}, {id})", quote(ns));
+        if ns.len() > MAX_NS_BYTES {
             return Err(Error::input(
                 field(),
-                format!("centre must be finite, got ({}, {})", center.x, center.y),
+                format!("ns of {} bytes; at most {MAX_NS_BYTES}", ns.len()),
             ));
         }
-        if !(radius.is_finite() && radius >= 0.0) {
+        let bounded = |v: f64| v.is_finite() && v.abs() <= WORKSPACE_BOUND;
+        if !(bounded(center.x) && bounded(center.y)) {
             return Err(Error::input(
                 field(),
-                format!("radius must be finite and >= 0, got {radius}"),
+                format!(
+                    "centre must be finite and within ±{WORKSPACE_BOUND} m, got ({}, {})",
+                    center.x, center.y
+                ),
+            ));
+        }
+        if !(bounded(radius) && radius >= 0.0) {
+            return Err(Error::input(
+                field(),
+                format!("radius must be finite, >= 0 and <= {WORKSPACE_BOUND} m, got {radius}"),
             ));
         }
         let key = (ns.to_string(), id);
@@ -149,7 +210,9 @@ impl ObstacleSet {
             if self.entries.len() >= MAX_OBSTACLES {
                 return Err(Error::input(
                     field(),
-                    format!("at most {MAX_OBSTACLES} obstacles; ({ns}, {id}) ignored"),
+                    format!(
+                        "at most {MAX_OBSTACLES} obstacles (configured ones included); ignored"
+                    ),
                 ));
             }
             let slot = self.next_slot;
@@ -192,19 +255,34 @@ impl ObstacleSet {
     }
 
     /// Replaces the configured obstacles (ns [`CONFIG_NS`], ids 0, 1, ...) by `obstacles`,
-    /// keeping each one's configured velocity. Invalid ones and those beyond
-    /// [`MAX_OBSTACLES`] are left out (the parameter checks refuse them before they get here).
-    pub fn set_config(&mut self, obstacles: &[Obstacle]) {
-        self.clear_ns(CONFIG_NS);
+    /// keeping each one's configured velocity: all or nothing. Refused, with the set
+    /// unchanged, when one is invalid (as [`ObstacleSet::upsert`] refuses) or when they
+    /// and the obstacles from other namespaces would be more than [`MAX_OBSTACLES`]: an
+    /// obstacle in force is never dropped to make room.
+    pub fn set_config(&mut self, obstacles: &[Obstacle]) -> Result<(), Error> {
+        let others = self.entries.keys().filter(|(n, _)| n != CONFIG_NS).count();
+        if others + obstacles.len() > MAX_OBSTACLES {
+            return Err(Error::config(
+                "obstacles",
+                format!(
+                    "{} configured + {others} from the topics is more than {MAX_OBSTACLES}; \
+                     delete topic obstacles first",
+                    obstacles.len()
+                ),
+            ));
+        }
+        let mut next = self.clone();
+        next.clear_ns(CONFIG_NS);
         for (i, o) in obstacles.iter().enumerate() {
             let id = i as i32;
-            if self.upsert(CONFIG_NS, id, o.center, o.radius, None).is_ok() {
-                if let Some(e) = self.entries.get_mut(&(CONFIG_NS.to_string(), id)) {
-                    e.velocity = o.velocity;
-                }
+            next.upsert(CONFIG_NS, id, o.center, o.radius, None)?;
+            if let Some(e) = next.entries.get_mut(&(CONFIG_NS.to_string(), id)) {
+                e.velocity = capped(o.velocity);
             }
         }
+        *self = next;
         self.generation += 1;
+        Ok(())
     }
 
     /// The obstacles with the given influence radius, in key order, with their slots.
@@ -287,7 +365,7 @@ mod tests {
     #[test]
     fn clear_ns_empty_clears_everything_including_config() {
         let mut set = ObstacleSet::default();
-        set.set_config(&[Obstacle::point(1.0, 1.0, 0.3)]);
+        set.set_config(&[Obstacle::point(1.0, 1.0, 0.3)]).unwrap();
         set.upsert(POINT_NS, 0, v(2.0, 2.0), 0.0, None).unwrap();
         set.upsert("user", 3, v(3.0, 2.0), 0.5, None).unwrap();
         set.clear_ns("user");
@@ -301,18 +379,93 @@ mod tests {
         let mut set = ObstacleSet::default();
         let mut moving = Obstacle::point(1.0, 1.0, 0.3);
         moving.velocity = v(0.0, -0.1);
-        set.set_config(&[moving, Obstacle::point(2.0, 0.0, 0.3)]);
+        set.set_config(&[moving, Obstacle::point(2.0, 0.0, 0.3)])
+            .unwrap();
         set.upsert("user", 0, v(3.0, 2.0), 0.5, None).unwrap();
         assert_eq!(set.len(), 3);
-        set.set_config(&[Obstacle::point(4.0, 0.0, 0.3)]);
+        set.set_config(&[Obstacle::point(4.0, 0.0, 0.3)]).unwrap();
         assert_eq!(set.len(), 2);
         assert!(set.get(CONFIG_NS, 1).is_none());
-        set.set_config(&[moving]);
+        set.set_config(&[moving]).unwrap();
         assert_eq!(set.get(CONFIG_NS, 0).unwrap().velocity, v(0.0, -0.1));
         let mut out = Vec::new();
         set.materialize(0.4, &mut out);
         assert!(out.iter().all(|(_, o)| o.influence == 0.4));
         assert!(out.iter().any(|(_, o)| o.velocity == v(0.0, -0.1)));
+    }
+
+    #[test]
+    fn coordinates_beyond_the_workspace_bound_are_refused() {
+        let mut set = ObstacleSet::default();
+        for (c, r) in [
+            (v(1.7e308, 0.0), 0.0),
+            (v(0.0, -1e7), 0.0),
+            (v(1.0, 1.0), 5e307),
+        ] {
+            let e = set.upsert("a", 1, c, r, None);
+            assert!(e.is_err(), "{c:?} r {r} accepted");
+            assert!(e.unwrap_err().to_string().contains("1000000"));
+        }
+        assert!(set.is_empty());
+        set.upsert("a", 1, v(1e6, -1e6), 1e6, None).unwrap();
+    }
+
+    #[test]
+    fn two_far_jumps_never_make_the_velocity_non_finite_or_huge() {
+        let t0 = Instant::now();
+        let t1 = t0 + Duration::from_millis(10);
+        // Straight through the estimator: a non-finite difference is a new start.
+        let e = estimate_velocity(
+            v(0.0, 0.0),
+            v(-f64::MAX, 0.0) - v(f64::MAX, 0.0),
+            Some(0.01),
+        );
+        assert_eq!(e, Vector2::zeros());
+        // A finite jump is capped.
+        let e = estimate_velocity(v(0.0, 0.0), v(-2e6, 0.0), Some(0.01));
+        assert!(e.norm() <= 10.0 + 1e-9, "{e:?}");
+        let e = estimate_velocity(v(9.0, 0.0), v(2e6, 0.0), Some(0.01));
+        assert!(e.norm() <= 10.0 + 1e-9, "{e:?}");
+        // Through the set, at the bound.
+        let mut set = ObstacleSet::default();
+        set.upsert("a", 1, v(1e6, 0.0), 0.0, Some(t0)).unwrap();
+        set.upsert("a", 1, v(-1e6, 0.0), 0.0, Some(t1)).unwrap();
+        let vel = set.get("a", 1).unwrap().velocity;
+        assert!(vel.norm() <= 10.0 + 1e-9, "{vel:?}");
+        // An ordinary motion is estimated as before.
+        let e = estimate_velocity(v(0.0, 0.0), v(0.01, 0.0), Some(0.01));
+        assert_eq!(e, v(0.5, 0.0));
+    }
+
+    #[test]
+    fn config_past_the_room_left_by_the_topics_is_refused_whole() {
+        let mut set = ObstacleSet::default();
+        for id in 0..10 {
+            set.upsert("user", id, v(id as f64, 3.0), 0.1, None)
+                .unwrap();
+        }
+        let old = [Obstacle::point(1.0, 1.0, 0.3)];
+        let _ = set.set_config(&old);
+        assert_eq!(set.len(), 11);
+        let g = set.generation();
+        let many: Vec<Obstacle> = (0..MAX_OBSTACLES - 9)
+            .map(|i| Obstacle::point(i as f64, -2.0, 0.3))
+            .collect();
+        // 55 configured + 10 from the topics > 64: nothing changes.
+        let refused = set.set_config(&many);
+        assert_eq!(set.len(), 11);
+        assert_eq!(set.generation(), g);
+        assert_eq!(set.get(CONFIG_NS, 0).unwrap().center, v(1.0, 1.0));
+        assert!(set.get(CONFIG_NS, 1).is_none());
+        assert!(format!("{refused:?}").contains("64"), "{refused:?}");
+        // 54 + 10 fits.
+        let _ = set.set_config(&many[1..]);
+        assert_eq!(set.len(), MAX_OBSTACLES);
+        // An invalid configured obstacle refuses the whole set, never only that one.
+        let mut bad = vec![Obstacle::point(2.0, 2.0, 0.3); 3];
+        bad[1].center.x = f64::NAN;
+        let _ = set.set_config(&bad);
+        assert_eq!(set.len(), MAX_OBSTACLES);
     }
 
     #[test]

@@ -15,7 +15,7 @@ use std::collections::BTreeMap;
 use std::path::Path;
 use std::sync::OnceLock;
 
-use crate::error::Error;
+use crate::error::{quote, Error};
 
 pub use settings::{Mode, NodeSettings, Settings};
 pub use value::{Check, ParamSpec, ParamValue};
@@ -159,7 +159,7 @@ impl Params {
         let mut values = self.values.clone();
         for (name, value) in changes {
             let spec = Self::spec(&name)
-                .ok_or_else(|| Error::config(name.as_str(), "unknown parameter".to_string()))?;
+                .ok_or_else(|| Error::config(quote(&name), "unknown parameter".to_string()))?;
             let type_name = value.type_name();
             let value = value.coerce_to(&spec.default).ok_or_else(|| {
                 Error::config(
@@ -227,7 +227,7 @@ impl Params {
     /// # Examples
     /// ```
     /// let table = arm8r::Params::markdown_table();
-    /// assert!(table.lines().any(|l| l.starts_with("| `eps` | double | m | > 0 | 0.01 | 0.001 |")));
+    /// assert!(table.lines().any(|l| l.starts_with("| `eps` | double | m | > 0, ≤ 1 | 0.01 | 0.001 |")));
     /// ```
     pub fn markdown_table() -> String {
         markdown::table()

@@ -10,7 +10,7 @@ use crate::controller::{
     SrConfig, TprrConfig, VelocityLimits,
 };
 use crate::error::Error;
-use crate::geometry::{ClosestPointMethod, Obstacle};
+use crate::geometry::{ClosestPointMethod, Obstacle, MAX_OBSTACLES};
 
 /// How the node drives the arm.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -109,11 +109,6 @@ impl Values<'_> {
 /// Every parameter's own rules, from its declaration.
 fn validate_each(specs: &[ParamSpec], v: &Values<'_>) -> Result<(), Error> {
     for spec in specs {
-        if let Some((key, value)) = spec.checked_when {
-            if v.string(key)? != value {
-                continue;
-            }
-        }
         spec.validate(v.get(spec.name)?)?;
     }
     Ok(())
@@ -135,6 +130,16 @@ fn validate_across(v: &Values<'_>) -> Result<(), Error> {
             format!(
                 "expected triples [x, y, radius, ...], got {} numbers",
                 flat.len()
+            ),
+        ));
+    }
+    if flat.len() / 3 > MAX_OBSTACLES {
+        // The pipeline's buffers hold this many; the node's topics fill what is left.
+        return Err(Error::config(
+            "obstacles",
+            format!(
+                "at most {MAX_OBSTACLES} obstacles (shared with the topics' ones), got {}",
+                flat.len() / 3
             ),
         ));
     }

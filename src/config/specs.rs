@@ -5,8 +5,25 @@
 use super::value::{Check, ParamSpec, ParamValue};
 use crate::controller::ControllerKind;
 use crate::study::study_start_pose;
+use crate::tracking::WORKSPACE_BOUND;
 
-use Check::{AtLeast, AtMost, GreaterThan, NonNegative, OneOf, Positive};
+use Check::{AtLeast, AtMost, GreaterThan, OneOf, Positive, Range};
+
+/// Every coordinate [m] or angle [rad] taken from outside keeps within ±[`WORKSPACE_BOUND`].
+const IN_WORKSPACE: Check = Range {
+    min: -WORKSPACE_BOUND,
+    max: WORKSPACE_BOUND,
+};
+
+/// `[0, max]` (a macro, so the rule stays a constant the table can borrow for ever).
+macro_rules! up_to {
+    ($max:expr) => {
+        Range {
+            min: 0.0,
+            max: $max,
+        }
+    };
+}
 
 /// A run-time settable parameter.
 fn p(
@@ -21,7 +38,6 @@ fn p(
         default,
         unit,
         checks,
-        checked_when: None,
         description,
         read_only: false,
     }
@@ -31,13 +47,6 @@ impl ParamSpec {
     fn read_only(self) -> Self {
         Self {
             read_only: true,
-            ..self
-        }
-    }
-
-    fn checked_when(self, key: &'static str, value: &'static str) -> Self {
-        Self {
-            checked_when: Some((key, value)),
             ..self
         }
     }
@@ -68,7 +77,13 @@ pub(super) fn build_specs() -> Vec<ParamSpec> {
             "rate_hz",
             d(100.0),
             "Hz",
-            &[Positive, AtMost(10_000.0)],
+            // ros2_control's update rates are whole Hz from 1; 1 kHz is the usual ceiling
+            // of its hardware loops, and tokio's timer has a 1 ms grain, so faster ticks
+            // would only come in bursts (docs/hostile-input.md).
+            &[Range {
+                min: 1.0,
+                max: 1000.0,
+            }],
             "control rate of the node",
         ),
         p(
@@ -83,57 +98,63 @@ pub(super) fn build_specs() -> Vec<ParamSpec> {
             "state_timeout",
             d(0.5),
             "s",
-            &[Positive],
+            // Bounded above: the stale stop is the safety net when the arm's state
+            // stream stops, so it cannot be pushed out of reach.
+            &[Range {
+                min: 0.001,
+                max: 1.0,
+            }],
             "external mode: joint state older than this is stale",
         ),
         p(
             "dt",
             d(1.0),
             "s",
-            &[Positive],
+            &[Positive, AtMost(10.0)],
             "simulation time step (the node uses 1/rate_hz)",
         ),
         p(
             "eps",
             d(0.01),
             "m",
-            &[Positive],
+            &[Positive, AtMost(1.0)],
             "goal tolerance on the end-effector error",
         ),
         p(
             "max_steps",
             Integer(5000),
             "",
-            &[AtLeast(1.0)],
+            // A run keeps a record per step: a million is tens of MB.
+            &[AtLeast(1.0), AtMost(1_000_000.0)],
             "simulation: steps before giving up",
         ),
         p(
             "initial_positions",
             DoubleArray(study_start_pose()),
             "rad",
-            &[],
-            "start configuration",
+            &[IN_WORKSPACE],
+            "start configuration; the node refuses one outside the joint limits",
         )
         .read_only(),
         p(
             "goal",
             DoubleArray(vec![3.0, 1.0]),
             "m",
-            &[],
+            &[IN_WORKSPACE],
             "end-effector goal [x, y] in base_link",
         ),
         p(
             "obstacles",
             DoubleArray(vec![0.9, 1.8, 0.0]),
             "m",
-            &[],
-            "obstacles as flat triples [x, y, radius, ...], radius ≥ 0; radius 0 is a point",
+            &[IN_WORKSPACE],
+            "obstacles as flat triples [x, y, radius, ...], radius ≥ 0; radius 0 is a point; at most 64, shared with the topics' obstacles",
         ),
         p(
             "influence_radius",
             d(0.3),
             "m",
-            &[NonNegative],
+            &[up_to!(WORKSPACE_BOUND)],
             "avoidance acts within this distance of an obstacle's surface",
         ),
         p(
@@ -147,36 +168,41 @@ pub(super) fn build_specs() -> Vec<ParamSpec> {
             "closest_point_dx",
             d(0.01),
             "m",
-            &[Positive],
-            "sample spacing of the sampled search",
-        )
-        .checked_when("closest_point", "sampled"),
+            // Checked whatever the method; the node also bounds the samples per
+            // obstacle by the arm's length.
+            &[Range {
+                min: 1e-4,
+                max: 10.0,
+            }],
+            "sample spacing of the sampled search; the node refuses more than 4096 samples per obstacle",
+        ),
         p(
             "velocity_limits",
             Bool(true),
             "",
             &[],
-            "scale q̇ uniformly so no joint exceeds its velocity limit",
+            "scale q̇ uniformly so no joint exceeds its velocity limit; the node refuses false (only the offline simulator may switch it off)",
         ),
         p(
             "velocity_limit",
             d(0.0),
             "rad/s",
-            &[NonNegative],
-            "velocity limit of every joint; 0 takes the URDF's",
+            &[up_to!(100.0)],
+            "velocity limit of every joint; 0 takes the URDF's; the node refuses one above the URDF's",
         ),
         p(
             "position_limits",
             Bool(true),
             "",
             &[],
-            "keep joints inside their URDF position limits (less the margin)",
+            "keep joints inside their URDF position limits (less the margin); the node refuses false",
         ),
         p(
             "position_limit_margin",
             d(0.05),
             "rad",
-            &[NonNegative],
+            // Wider than any useful margin (tests tighten ±π joints to ±1.94 with 1.2).
+            &[up_to!(3.0)],
             "distance kept from a joint's position limit",
         ),
         p(
@@ -190,116 +216,121 @@ pub(super) fn build_specs() -> Vec<ParamSpec> {
             "tprr.alpha1",
             d(10.0),
             "",
-            &[],
+            &[up_to!(1000.0)],
             "constant α1: gain of the homogeneous (avoidance) part",
-        )
-        .checked_when("tprr.alpha1_mode", "constant"),
+        ),
         p(
             "tprr.alpha2",
             d(1.0),
             "",
-            &[],
+            &[up_to!(1000.0)],
             "α2: gain of the closest point's escape velocity",
         ),
         p(
             "tprr.eps_p",
             d(0.001),
             "m",
-            &[Positive],
+            &[Positive, AtMost(1.0)],
             "resolved-rate profile: error scale eps_p",
         ),
         p(
             "tprr.vmin",
             d(0.001),
             "m/s",
-            &[NonNegative],
+            &[up_to!(10.0)],
             "resolved-rate profile: minimum speed (at most tprr.vmax)",
         ),
         p(
             "tprr.vmax",
             d(0.05),
             "m/s",
-            &[Positive],
+            &[Positive, AtMost(10.0)],
             "resolved-rate profile: maximum speed",
         ),
         p(
             "tprr.lambda_p",
             d(50.0),
             "",
-            &[GreaterThan(1.0)],
+            &[GreaterThan(1.0), AtMost(1e6)],
             "resolved-rate profile: full speed while error/eps_p > lambda_p",
         ),
         p(
             "tprr_sr.sigma_threshold",
             d(0.05),
             "",
-            &[NonNegative],
+            &[up_to!(10.0)],
             "tprr_sr: damping starts below this singular value; every controller reports being near a singularity below it",
         ),
         p(
             "tprr_sr.lambda_max",
             d(0.05),
             "",
-            &[NonNegative],
+            &[up_to!(10.0)],
             "tprr_sr: damping factor at a singularity",
         ),
         p(
             "tprr_sr.critical_clearance",
             d(0.1),
             "m",
-            &[NonNegative],
+            &[up_to!(10.0)],
             "tprr_sr: below this clearance avoidance takes priority over the goal; 0 never",
         ),
-        p("apf.zeta", d(1.0), "", &[NonNegative], "ζ: attractive gain"),
-        p("apf.eta", d(1.0), "", &[NonNegative], "η: repulsive gain"),
-        p("apf.alpha", d(0.005), "rad/s", &[Positive], "α: joint speed ‖q̇‖"),
+        p("apf.zeta", d(1.0), "", &[up_to!(1000.0)], "ζ: attractive gain"),
+        p("apf.eta", d(1.0), "", &[up_to!(1000.0)], "η: repulsive gain"),
+        p(
+            "apf.alpha",
+            d(0.005),
+            "rad/s",
+            &[Positive, AtMost(100.0)],
+            "α: joint speed ‖q̇‖",
+        ),
         p(
             "apf.conic_distance",
             d(0.0),
             "m",
-            &[NonNegative],
+            &[up_to!(1000.0)],
             "d: parabolic well inside, conic outside; 0 is d = ∞ (the study)",
         ),
         p(
             "apf.settle_distance",
             d(0.0),
             "m",
-            &[NonNegative],
+            &[up_to!(1000.0)],
             "slow down linearly within this goal error; 0 is off (the study)",
         ),
         p(
             "qp.gain",
             d(1.0),
             "1/s",
-            &[Positive],
+            &[Positive, AtMost(1000.0)],
             "qp: end-effector velocity per metre of error",
         ),
         p(
             "qp.max_speed",
             d(0.5),
             "m/s",
-            &[Positive],
+            &[Positive, AtMost(100.0)],
             "qp: cap of the end-effector speed",
         ),
         p(
             "qp.slack_weight",
             d(1000.0),
             "",
-            &[Positive],
+            &[Positive, AtMost(1e9)],
             "qp: cost of end-effector task slack relative to joint speed",
         ),
         p(
             "qp.damper_gain",
             d(1.0),
             "1/s",
-            &[Positive],
+            &[Positive, AtMost(1000.0)],
             "qp: approach speed per metre of clearance above the safety distance",
         ),
         p(
             "qp.safety_distance",
             d(0.05),
             "m",
-            &[NonNegative],
+            &[up_to!(10.0)],
             "qp: clearance the velocity damper keeps",
         ),
     ]

@@ -50,13 +50,13 @@ fn declared_rules_accept_and_refuse_as_documented() {
         (
             "influence_radius",
             Double(-0.1),
-            Some("parameter 'influence_radius': must be ≥ 0, got -0.1"),
+            Some("parameter 'influence_radius': must be in [0, 1000000], got -0.1"),
         ),
-        ("rate_hz", Double(10_000.0), None),
+        ("rate_hz", Double(1000.0), None),
         (
             "rate_hz",
-            Double(10_000.5),
-            Some("parameter 'rate_hz': must be ≤ 10000, got 10000.5"),
+            Double(1000.5),
+            Some("parameter 'rate_hz': must be in [1, 1000], got 1000.5"),
         ),
         ("rate_hz", Integer(50), None),
         ("max_steps", Integer(1), None),
@@ -71,7 +71,16 @@ fn declared_rules_accept_and_refuse_as_documented() {
             Some("parameter 'tprr.lambda_p': must be > 1, got 1"),
         ),
         ("tprr.lambda_p", Double(1.5), None),
-        ("tprr.alpha2", Double(-3.0), None),
+        (
+            "tprr.alpha2",
+            Double(-3.0),
+            Some("parameter 'tprr.alpha2': must be in [0, 1000], got -3"),
+        ),
+        (
+            "goal",
+            DoubleArray(vec![0.0, 2e6]),
+            Some("parameter 'goal': element 1 must be in [-1000000, 1000000], got 2000000"),
+        ),
         (
             "mode",
             str("real"),
@@ -109,24 +118,6 @@ fn declared_rules_accept_and_refuse_as_documented() {
             Some(msg) => assert_eq!(got.unwrap_err(), *msg, "{key} = {value}"),
         }
     }
-}
-
-#[test]
-fn a_parameter_is_only_checked_while_it_is_used() {
-    // The sampled search's spacing, and α1 when it is not constant, are not read.
-    let mut p = Params::new();
-    p.set("closest_point_dx", Double(-1.0)).unwrap();
-    let e = p.set("closest_point", str("sampled")).unwrap_err();
-    assert_eq!(
-        e.to_string(),
-        "parameter 'closest_point_dx': must be > 0, got -1"
-    );
-    p.set_many([
-        ("tprr.alpha1_mode".to_string(), str("distance")),
-        ("tprr.alpha1".to_string(), Double(f64::NAN)),
-    ])
-    .unwrap();
-    assert!(p.set("tprr.alpha1_mode", str("constant")).is_err());
 }
 
 #[test]
@@ -263,4 +254,171 @@ fn every_name_is_declared_once() {
     let n = names.len();
     names.dedup();
     assert_eq!(names.len(), n);
+}
+
+// ---- hostile input (issue 11) ----
+
+fn triples(n: usize) -> ParamValue {
+    DoubleArray((0..n).flat_map(|i| [i as f64, 5.0, 0.1]).collect())
+}
+
+#[test]
+fn obstacles_past_the_cap_are_refused_and_the_old_value_stays() {
+    let mut p = Params::new();
+    p.set("obstacles", triples(crate::MAX_OBSTACLES)).unwrap();
+    let e = p
+        .set("obstacles", triples(crate::MAX_OBSTACLES + 1))
+        .unwrap_err();
+    assert_eq!(
+        e.to_string(),
+        "parameter 'obstacles': at most 64 obstacles (shared with the topics' ones), got 65"
+    );
+    assert_eq!(p.settings().obstacles.len(), crate::MAX_OBSTACLES);
+    let yaml = format!(
+        "/**:\n  ros__parameters:\n    obstacles: {:?}\n",
+        match triples(65) {
+            DoubleArray(a) => a,
+            _ => unreachable!(),
+        }
+    );
+    let e = Params::from_yaml_str(&yaml, "many.yaml").unwrap_err();
+    assert!(e.to_string().contains("at most 64 obstacles"), "{e}");
+}
+
+#[test]
+fn rate_hz_keeps_to_a_real_range() {
+    for (hz, ok) in [
+        (1.0, true),
+        (1000.0, true),
+        (0.999, false),
+        (1e-9, false),
+        (5e-21, false),
+        (1000.5, false),
+        (10_000.0, false),
+    ] {
+        let mut p = Params::node_default();
+        let got = p.set("rate_hz", Double(hz));
+        assert_eq!(got.is_ok(), ok, "rate_hz {hz}: {got:?}");
+        if !ok {
+            assert_eq!(p.settings().node.rate_hz, 100.0);
+        }
+    }
+}
+
+#[test]
+fn closest_point_dx_is_checked_whatever_the_method() {
+    let mut p = Params::new();
+    assert_eq!(p.get("closest_point"), Some(&str("exact")));
+    for bad in [f64::NAN, -1.0, 0.0, 1e-9, f64::INFINITY, 1e6] {
+        let e = p.set("closest_point_dx", Double(bad));
+        assert!(e.is_err(), "closest_point_dx {bad} accepted");
+        assert!(e.unwrap_err().to_string().contains("closest_point_dx"));
+    }
+    assert_eq!(p.get("closest_point_dx"), Some(&Double(0.01)));
+    p.set("closest_point_dx", Double(0.001)).unwrap();
+}
+
+/// Every number has a range: nothing a peer sends can be astronomically large or small.
+#[test]
+fn every_numeric_parameter_is_bounded_on_both_sides() {
+    for spec in Params::specs() {
+        let extremes: Vec<ParamValue> = match &spec.default {
+            Double(_) => vec![Double(1e300), Double(-1e300)],
+            Integer(_) => vec![Integer(i64::MAX), Integer(i64::MIN)],
+            DoubleArray(a) => {
+                let n = a.len().max(3) / 3 * 3;
+                vec![DoubleArray(vec![1e300; n]), DoubleArray(vec![-1e300; n])]
+            }
+            _ => continue,
+        };
+        for v in extremes {
+            let mut p = Params::new();
+            let got = p.set(spec.name, v.clone());
+            assert!(got.is_err(), "{} = {v} accepted", spec.name);
+        }
+    }
+}
+
+#[test]
+fn gains_are_never_negative() {
+    for key in [
+        "tprr.alpha1",
+        "tprr.alpha2",
+        "apf.zeta",
+        "apf.eta",
+        "qp.gain",
+    ] {
+        let mut p = Params::new();
+        assert!(p.set(key, Double(-0.5)).is_err(), "{key} = -0.5 accepted");
+    }
+    // Also while α1's mode is not constant: no value is ever stored unchecked.
+    let mut p = Params::new();
+    p.set("tprr.alpha1_mode", str("distance")).unwrap();
+    assert!(p.set("tprr.alpha1", Double(f64::NAN)).is_err());
+}
+
+#[test]
+fn coordinates_beyond_the_workspace_bound_are_refused() {
+    for (key, v) in [
+        ("goal", vec![1e7, 1.0]),
+        ("goal", vec![1.0, -1e300]),
+        ("obstacles", vec![1.0, 1.7e308, 0.0]),
+        ("obstacles", vec![1.0, 1.0, 1e307]),
+        ("initial_positions", {
+            let mut q = study_start_pose();
+            q[3] = 1e300;
+            q
+        }),
+    ] {
+        let mut p = Params::new();
+        let e = p.set(key, DoubleArray(v.clone()));
+        assert!(e.is_err(), "{key} = {v:?} accepted");
+    }
+    let mut p = Params::new();
+    p.set("goal", DoubleArray(vec![1e6, -1e6])).unwrap();
+}
+
+#[test]
+fn errors_quote_at_most_a_short_prefix_of_long_strings() {
+    let long = "x".repeat(70_000);
+    let mut p = Params::new();
+    for e in [
+        p.set("controller", str(&long)).unwrap_err(),
+        p.set(&long, Double(1.0)).unwrap_err(),
+        Params::from_yaml_str(
+            &format!("/**:\n  ros__parameters:\n    controller: {long}\n"),
+            "long.yaml",
+        )
+        .unwrap_err(),
+    ] {
+        let text = e.to_string();
+        assert!(text.len() < 300, "{} bytes: {}", text.len(), &text[..300]);
+        assert!(text.contains("(70000 bytes)"), "{text}");
+    }
+}
+
+#[test]
+fn deeply_nested_yaml_is_refused_before_parsing() {
+    for text in [
+        format!(
+            "/**:\n  ros__parameters:\n    a: {}{}\n",
+            "[".repeat(100_000),
+            "]".repeat(100_000)
+        ),
+        format!(
+            "/**:\n  ros__parameters:\n    a: {}1{}\n",
+            "{a: ".repeat(100_000),
+            "}".repeat(100_000)
+        ),
+        format!(
+            "/**:\n  ros__parameters:\n    a:\n      {}1\n",
+            "- ".repeat(100_000)
+        ),
+    ] {
+        let e = Params::from_yaml_str(&text, "deep.yaml").unwrap_err();
+        assert!(
+            e.to_string().starts_with("deep.yaml: ") && e.to_string().contains("nested deeper"),
+            "{e}"
+        );
+    }
 }

@@ -1,6 +1,6 @@
 //! Parameter values, checks and declarations.
 
-use crate::error::Error;
+use crate::error::{quote, Error};
 
 /// A parameter value, with the types ROS 2 parameters use here.
 ///
@@ -51,6 +51,16 @@ impl ParamValue {
             _ => None,
         }
     }
+
+    /// The value as an error message shows it: strings cut to a short prefix
+    /// ([`quote`]), arrays by their size, so a refusal never echoes a huge value.
+    pub(super) fn brief(&self) -> String {
+        match self {
+            ParamValue::String(s) => format!("{:?}", quote(s)),
+            ParamValue::DoubleArray(a) if a.len() > 8 => format!("{} numbers", a.len()),
+            other => other.to_string(),
+        }
+    }
 }
 
 impl std::fmt::Display for ParamValue {
@@ -66,8 +76,9 @@ impl std::fmt::Display for ParamValue {
 }
 
 /// A rule a parameter's value must keep, as generate_parameter_library's validators.
-/// Numeric rules apply to doubles and integers, `OneOf` to strings. Doubles and the
-/// elements of double arrays must also be finite, whatever their rules.
+/// Numeric rules apply to doubles, integers and every element of a double array, `OneOf`
+/// to strings. Doubles and the elements of double arrays must also be finite, whatever
+/// their rules.
 ///
 /// # Examples
 /// ```
@@ -76,6 +87,8 @@ impl std::fmt::Display for ParamValue {
 /// assert!(!Check::Positive.allows(&ParamValue::Double(0.0)));
 /// assert!(Check::Range { min: 1.0, max: 2.0 }.allows(&ParamValue::Integer(2)));
 /// assert!(Check::OneOf(&["sim", "external"]).allows(&ParamValue::String("sim".into())));
+/// let within = Check::Range { min: -1.0, max: 1.0 };
+/// assert!(!within.allows(&ParamValue::DoubleArray(vec![0.5, 2.0]))); // element 1
 /// assert_eq!(Check::AtMost(10000.0).to_string(), "≤ 10000");
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -105,30 +118,46 @@ impl Check {
     /// Whether `value` keeps the rule (a value of a type the rule does not apply to never
     /// does, so a mistyped declaration fails its own default).
     pub fn allows(&self, value: &ParamValue) -> bool {
-        let number = match value {
-            ParamValue::Double(d) => Some(*d),
-            ParamValue::Integer(i) => Some(*i as f64),
-            _ => None,
-        };
-        match (self, number, value) {
-            (Check::Positive, Some(v), _) => v > 0.0,
-            (Check::NonNegative, Some(v), _) => v >= 0.0,
-            (Check::GreaterThan(x), Some(v), _) => v > *x,
-            (Check::AtLeast(x), Some(v), _) => v >= *x,
-            (Check::AtMost(x), Some(v), _) => v <= *x,
-            (Check::Range { min, max }, Some(v), _) => *min <= v && v <= *max,
-            (Check::OneOf(allowed), _, ParamValue::String(s)) => allowed.contains(&s.as_str()),
-            _ => false,
+        match value {
+            ParamValue::Double(d) => self.allows_number(*d),
+            ParamValue::Integer(i) => self.allows_number(*i as f64),
+            ParamValue::DoubleArray(a) => {
+                !matches!(self, Check::OneOf(_)) && a.iter().all(|v| self.allows_number(*v))
+            }
+            ParamValue::String(s) => match self {
+                Check::OneOf(allowed) => allowed.contains(&s.as_str()),
+                _ => false,
+            },
+            ParamValue::Bool(_) => false,
         }
     }
 
-    /// The error message for `value`, which the rule refused.
+    fn allows_number(&self, v: f64) -> bool {
+        match self {
+            Check::Positive => v > 0.0,
+            Check::NonNegative => v >= 0.0,
+            Check::GreaterThan(x) => v > *x,
+            Check::AtLeast(x) => v >= *x,
+            Check::AtMost(x) => v <= *x,
+            Check::Range { min, max } => *min <= v && v <= *max,
+            Check::OneOf(_) => false,
+        }
+    }
+
+    /// The error message for `value`, which the rule refused: for an array, the first
+    /// element refused; a string only by a short prefix.
     fn refusal(&self, value: &ParamValue) -> String {
         match (self, value) {
             (Check::OneOf(allowed), ParamValue::String(s)) => {
-                format!("'{s}' is not one of: {}", allowed.join(", "))
+                format!("'{}' is not one of: {}", quote(s), allowed.join(", "))
             }
-            _ => format!("must be {self}, got {value}"),
+            (_, ParamValue::DoubleArray(a)) => {
+                match a.iter().enumerate().find(|(_, v)| !self.allows_number(**v)) {
+                    Some((i, v)) => format!("element {i} must be {self}, got {v}"),
+                    None => format!("must be {self}"),
+                }
+            }
+            _ => format!("must be {self}, got {}", value.brief()),
         }
     }
 }
@@ -154,7 +183,7 @@ impl std::fmt::Display for Check {
 /// ```
 /// use arm8r::{Check, ParamValue, Params};
 /// let spec = Params::spec("eps").unwrap();
-/// assert_eq!((spec.unit, spec.checks), ("m", &[Check::Positive][..]));
+/// assert_eq!((spec.unit, spec.checks), ("m", &[Check::Positive, Check::AtMost(1.0)][..]));
 /// assert!(spec.validate(&ParamValue::Double(0.01)).is_ok());
 /// let err = spec.validate(&ParamValue::Double(-1.0)).unwrap_err().to_string();
 /// assert!(err.contains("eps") && err.contains("-1"), "{err}");
@@ -167,11 +196,9 @@ pub struct ParamSpec {
     pub default: ParamValue,
     /// Unit of the value, or "" for none.
     pub unit: &'static str,
-    /// Rules the value must keep.
+    /// Rules the value must keep (for an array, every element), whatever the other
+    /// parameters are: no value is ever stored unchecked.
     pub checks: &'static [Check],
-    /// `Some((key, value))`: the value is only used, and so only checked, while the
-    /// string parameter `key` is `value`.
-    pub checked_when: Option<(&'static str, &'static str)>,
     /// What it means.
     pub description: &'static str,
     /// Only read at start-up (changing it at run time is refused).
@@ -202,15 +229,14 @@ impl ParamSpec {
         }
     }
 
-    /// The rules as text, e.g. "> 0, ≤ 10000" or "> 0 (only if closest_point is
-    /// sampled)"; "" for none.
+    /// The rules as text, e.g. "> 0, ≤ 10000", or "each in [-1, 1]" for an array; ""
+    /// for none.
     pub fn checks_text(&self) -> String {
         let rules: Vec<String> = self.checks.iter().map(|c| c.to_string()).collect();
         let rules = rules.join(", ");
-        match self.checked_when {
-            Some((key, value)) if rules.is_empty() => format!("(only if {key} is {value})"),
-            Some((key, value)) => format!("{rules} (only if {key} is {value})"),
-            None => rules,
+        match self.default {
+            ParamValue::DoubleArray(_) if !rules.is_empty() => format!("each {rules}"),
+            _ => rules,
         }
     }
 }
@@ -226,7 +252,6 @@ mod tests {
             default: ParamValue::Double(1.0),
             unit: "",
             checks: &[Check::Range { min: 1.0, max: 2.0 }],
-            checked_when: None,
             description: "",
             read_only: false,
         };

@@ -2,6 +2,8 @@
 //! line from it to the obstacle's centre, the obstacle's body and its influence circle;
 //! plus the goal and the arm itself. Ids are the obstacle's stable slot, so an obstacle
 //! keeps its markers while it moves; when it goes, DELETE markers are sent for its slot.
+//! A marker with a number that is not finite is left out: the inputs are bounded
+//! ([`crate::WORKSPACE_BOUND`]), but never trusting them here keeps every message finite.
 
 use std::collections::BTreeSet;
 
@@ -73,6 +75,17 @@ fn line(
         points,
         ..base(header, ns, id, ty)
     }
+}
+
+/// Whether every number a viewer reads from `m` is finite.
+fn is_finite(m: &Marker) -> bool {
+    let pt = |p: &Point| p.x.is_finite() && p.y.is_finite() && p.z.is_finite();
+    let q = &m.pose.orientation;
+    pt(&m.pose.position)
+        && [q.x, q.y, q.z, q.w, m.scale.x, m.scale.y, m.scale.z]
+            .iter()
+            .all(|v| v.is_finite())
+        && m.points.iter().all(pt)
 }
 
 /// Builds the marker arrays and remembers which slots it has drawn.
@@ -163,6 +176,72 @@ impl MarkerBuilder {
             pose.points.iter().map(|&v| p(v)).collect(),
             BLUE,
         ));
+        markers.retain(is_finite);
         MarkerArray { markers }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{forward_kinematics, ArmModel, ClosestPointMethod, Sensed};
+
+    /// Every number of a marker that a viewer reads.
+    fn numbers(m: &Marker) -> Vec<f64> {
+        let mut v = vec![
+            m.pose.position.x,
+            m.pose.position.y,
+            m.pose.position.z,
+            m.scale.x,
+            m.scale.y,
+            m.scale.z,
+        ];
+        v.extend(m.points.iter().flat_map(|p| [p.x, p.y, p.z]));
+        v
+    }
+
+    fn build(obstacles: &[(i32, Obstacle)]) -> MarkerArray {
+        let arm = ArmModel::default_arm();
+        let q = crate::study_start_pose();
+        let mut pose = ArmPose::new(arm.dof());
+        forward_kinematics(&arm, &q, &mut pose);
+        let list: Vec<Obstacle> = obstacles.iter().map(|(_, o)| *o).collect();
+        let mut sensed = Sensed::new(arm.dof());
+        sensed.update(
+            &arm,
+            &q,
+            Vector2::new(3.0, 1.0),
+            &list,
+            ClosestPointMethod::Exact,
+        );
+        MarkerBuilder::default().build(
+            Time::ZERO,
+            "base_link",
+            &pose,
+            Vector2::new(3.0, 1.0),
+            obstacles,
+            &sensed.closest,
+        )
+    }
+
+    #[test]
+    fn never_a_non_finite_number_even_for_an_obstacle_at_the_edge_of_f64() {
+        let ok = Obstacle::disc(2.0, 2.0, 0.2, 0.3);
+        let edge = Obstacle::disc(1.7e308, 0.0, 5e307, 0.3);
+        let msg = build(&[(0, ok), (1, edge)]);
+        for m in &msg.markers {
+            let bad: Vec<f64> = numbers(m).into_iter().filter(|v| !v.is_finite()).collect();
+            assert!(bad.is_empty(), "{}/{}: {bad:?}", m.ns, m.id);
+        }
+        // The ordinary obstacle is still drawn whole.
+        let drawn = msg
+            .markers
+            .iter()
+            .filter(|m| m.id == 0 && m.action == Marker::ADD);
+        assert_eq!(
+            drawn.count(),
+            4 + 2,
+            "4 for the obstacle, goal and arm share id 0"
+        );
     }
 }

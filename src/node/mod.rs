@@ -16,6 +16,7 @@
 
 pub mod diagnostics;
 pub mod inputs;
+pub mod limits;
 pub mod markers;
 pub mod msgs;
 pub mod names;

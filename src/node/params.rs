@@ -106,7 +106,7 @@ pub fn validator(arm: Arc<ArmModel>, shared: Arc<Mutex<Shared>>) -> ParamCallbac
         let (current, _) = snapshot(&shared);
         let result = check_set(&arm, &current, name, value).map(|_| ());
         if let Err(reason) = &result {
-            tracing::warn!(parameter = name, value = ?value, "rejected parameter set: {reason}");
+            tracing::warn!(parameter = name, "rejected parameter set: {reason}");
         }
         result
     })
@@ -124,9 +124,19 @@ pub fn set_action(arm: Arc<ArmModel>, shared: Arc<Mutex<Shared>>) -> ParamCallba
         };
         let mut s = shared.lock().expect("shared state");
         if s.params_generation == generation {
-            tracing::info!(parameter = name, value = ?value, "parameter set");
-            s.apply(params, pipeline);
-            return Ok(());
+            // Refused when the configured obstacles need room the topics' ones hold.
+            let applied = s.apply(params, pipeline);
+            drop(s);
+            return match applied {
+                Ok(()) => {
+                    tracing::info!(parameter = name, "parameter set");
+                    Ok(())
+                }
+                Err(e) => {
+                    tracing::warn!(parameter = name, "rejected parameter set: {e}");
+                    Err(e.to_string())
+                }
+            };
         }
     })
 }

@@ -24,7 +24,7 @@ use super::params;
 use super::publish::{Outgoing, PublishQueue, Publishers};
 use super::shared::{Shared, WarnLimiter};
 use super::NODE_NAME;
-use crate::{resolve_urdf, Error, Mode, Params};
+use crate::{resolve_urdf, Error, Mode, Params, POINT_NS};
 
 /// Where DDS may talk, from the standard ROS 2 environment variables.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -131,7 +131,9 @@ where
         while let Some(item) = stream.next().await {
             match item {
                 Ok((msg, _info)) => handle(msg),
-                Err(e) => limiter.warn(name, &format!("cannot decode message: {e:?}")),
+                Err(e) => {
+                    limiter.warn(name, &format!("cannot decode message: {e:?}"));
+                }
             }
         }
     }))
@@ -154,6 +156,8 @@ fn spawn_inputs(
 ) -> Result<Vec<JoinHandle<()>>, Error> {
     let mut tasks = Vec::new();
 
+    // Each closure decodes before taking the lock, holds it only to apply the result, and
+    // logs after releasing it (logging is I/O; the loop takes the same lock every tick).
     let (sh, b) = (shared.clone(), base.to_string());
     let (mut warned, mut limiter) = (false, WarnLimiter::default());
     tasks.push(subscribe(
@@ -163,17 +167,21 @@ fn spawn_inputs(
         "PointStamped",
         IN_QOS,
         move |m: PointStamped| {
-            let mut s = sh.lock().expect("shared state");
-            match inputs::goal_from_point(&m, &b) {
-                Ok((g, empty)) => {
-                    s.goal = g;
-                    s.goal_generation += 1;
-                    if empty {
-                        empty_frame_note(&mut warned, "/goal", &b);
+            let decoded = inputs::goal_from_point(&m, &b);
+            {
+                let mut s = sh.lock().expect("shared state");
+                match &decoded {
+                    Ok((g, _)) => {
+                        s.goal = *g;
+                        s.goal_generation += 1;
                     }
+                    Err(_) => s.rejected_inputs += 1,
                 }
+            }
+            match decoded {
+                Ok((_, true)) => empty_frame_note(&mut warned, "/goal", &b),
+                Ok(_) => {}
                 Err(e) => {
-                    s.rejected_inputs += 1;
                     limiter.warn("/goal", &e);
                 }
             }
@@ -189,12 +197,22 @@ fn spawn_inputs(
         "PointStamped",
         IN_QOS,
         move |m: PointStamped| {
-            let mut s = sh.lock().expect("shared state");
-            match inputs::apply_point(&mut s.obstacles, &m, &b, Instant::now()) {
-                Ok(empty) if empty => empty_frame_note(&mut warned, "/obstacle", &b),
-                Ok(_) => {}
-                Err(e) => {
+            let decoded = inputs::point_obstacle(&m, &b);
+            let applied = {
+                let mut s = sh.lock().expect("shared state");
+                let r = decoded.and_then(|(c, empty)| {
+                    let now = Some(Instant::now());
+                    s.obstacles.upsert(POINT_NS, 0, c, 0.0, now).map(|()| empty)
+                });
+                if r.is_err() {
                     s.rejected_inputs += 1;
+                }
+                r
+            };
+            match applied {
+                Ok(true) => empty_frame_note(&mut warned, "/obstacle", &b),
+                Ok(false) => {}
+                Err(e) => {
                     limiter.warn("/obstacle", &e);
                 }
             }
@@ -210,15 +228,30 @@ fn spawn_inputs(
         "MarkerArray",
         IN_QOS,
         move |m: MarkerArray| {
-            let mut s = sh.lock().expect("shared state");
-            let (errors, empty) = inputs::apply_markers(&mut s.obstacles, &m, &b, Instant::now());
-            if empty {
+            let update = inputs::decode_markers(&m, &b);
+            drop(m); // a large array is freed before the lock, not under it
+            let report = {
+                let mut s = sh.lock().expect("shared state");
+                let report = update.apply(&mut s.obstacles, Instant::now());
+                s.rejected_inputs += report.rejected;
+                report
+            };
+            if report.empty_frame {
                 empty_frame_note(&mut warned, "/obstacles", &b);
             }
-            s.rejected_inputs += errors.len() as u64;
-            if !errors.is_empty() {
-                // One line per message, so the limiter counts messages, not markers.
-                let text: Vec<String> = errors.iter().map(ToString::to_string).collect();
+            if !report.errors.is_empty() {
+                // One line per message, so the limiter counts messages, not markers; the
+                // first few reasons and a count of the rest.
+                const SHOWN: usize = 3;
+                let mut text: Vec<String> = report
+                    .errors
+                    .iter()
+                    .take(SHOWN)
+                    .map(ToString::to_string)
+                    .collect();
+                if report.errors.len() > SHOWN {
+                    text.push(format!("and {} more", report.errors.len() - SHOWN));
+                }
                 limiter.warn("/obstacles", &text.join("; "));
             }
         },
@@ -228,21 +261,39 @@ fn spawn_inputs(
         let sh = shared.clone();
         let names = joint_names.to_vec();
         let mut q = vec![0.0; names.len()];
-        let mut limiter = WarnLimiter::default();
+        let (mut noted, mut limiter) = (false, WarnLimiter::default());
         tasks.push(subscribe(
             node,
             "/joint_states",
             "sensor_msgs",
             "JointState",
             STATE_IN_QOS,
-            move |m: JointState| match inputs::joint_positions(&m, &names, &mut q) {
-                Ok(()) => {
-                    let mut s = sh.lock().expect("shared state");
-                    s.joint_state = Some((q.clone(), Instant::now()));
-                }
-                Err(e) => {
-                    sh.lock().expect("shared state").rejected_inputs += 1;
-                    limiter.warn("/joint_states", &e);
+            move |m: JointState| {
+                let (arrival, wall) = (Instant::now(), std::time::SystemTime::now());
+                match inputs::joint_positions(&m, &names, &mut q) {
+                    Ok(()) => {
+                        let used = {
+                            let mut s = sh.lock().expect("shared state");
+                            let timeout = s.params.settings().node.state_timeout;
+                            let timeout = Duration::from_secs_f64(timeout);
+                            let (at, used) =
+                                inputs::state_time(m.header.stamp, arrival, wall, timeout);
+                            s.joint_state = Some((q.clone(), at));
+                            used
+                        };
+                        if used == inputs::StateTime::Arrival && !noted {
+                            noted = true;
+                            tracing::warn!(
+                                "/joint_states: header.stamp is zero, older than state_timeout \
+                                 or ahead of this clock; the state's age counts from its \
+                                 arrival (noted once)"
+                            );
+                        }
+                    }
+                    Err(e) => {
+                        sh.lock().expect("shared state").rejected_inputs += 1;
+                        limiter.warn("/joint_states", &e);
+                    }
                 }
             },
         )?);

@@ -7,7 +7,7 @@ use std::time::{Duration, Instant};
 
 use nalgebra::Vector2;
 
-use crate::{ObstacleSet, Params, Pipeline, Settings};
+use crate::{Error, ObstacleSet, Params, Pipeline, Settings};
 
 /// A parameter change, built and checked outside the lock, waiting for the loop to take it.
 #[derive(Debug)]
@@ -44,7 +44,11 @@ impl Shared {
     pub fn new(params: Params) -> Self {
         let settings = params.settings();
         let mut obstacles = ObstacleSet::default();
-        obstacles.set_config(&settings.obstacles);
+        // Validated parameters: finite, in the workspace, at most MAX_OBSTACLES, and the
+        // set is empty, so there is room.
+        obstacles
+            .set_config(&settings.obstacles)
+            .expect("validated configured obstacles fit an empty set");
         Self {
             goal: settings.goal,
             params,
@@ -60,14 +64,19 @@ impl Shared {
     /// Puts an accepted parameter change in force: the new table, the goal and the
     /// configured obstacles where they changed (so a goal or obstacle set through a
     /// parameter replaces the one from the topics), and the built pipeline for the loop.
-    pub fn apply(&mut self, params: Params, pipeline: Pipeline) {
+    ///
+    /// Refused, with nothing changed, when the configured obstacles do not fit beside the
+    /// topics' ones (configured and topic obstacles share [`crate::MAX_OBSTACLES`]; one in
+    /// force is never dropped to make room): call it under the lock, so no topic obstacle
+    /// can slip in between the check and the change.
+    pub fn apply(&mut self, params: Params, pipeline: Pipeline) -> Result<(), Error> {
         let (old, new) = (self.params.settings(), params.settings());
+        if new.obstacles != old.obstacles {
+            self.obstacles.set_config(&new.obstacles)?;
+        }
         if new.goal != old.goal {
             self.goal = new.goal;
             self.goal_generation += 1;
-        }
-        if new.obstacles != old.obstacles {
-            self.obstacles.set_config(&new.obstacles);
         }
         self.pending = Some(Box::new(Reconfigure {
             settings: new.clone(),
@@ -75,49 +84,162 @@ impl Shared {
         }));
         self.params = params;
         self.params_generation += 1;
+        Ok(())
     }
 }
 
-/// Logs warnings at most `burst` times per `window` per topic, then a count of the
-/// suppressed ones, so a flood of bad messages cannot flood stderr.
+/// The longest warning line logged [bytes]; longer ones are cut (inputs quote only short
+/// prefixes anyway: this is the net under them).
+const MAX_LINE_BYTES: usize = 512;
+
+/// Logs warnings at most `burst` times and `bytes` bytes per `window` per topic, then a
+/// count of the suppressed ones, so a flood of bad messages (many, or large) cannot flood
+/// stderr. Call it after releasing the shared lock: logging is I/O.
 #[derive(Debug)]
 pub struct WarnLimiter {
     window: Duration,
     burst: u32,
-    state: HashMap<&'static str, (Instant, u32, u64)>,
+    bytes: usize,
+    state: HashMap<&'static str, Window>,
+}
+
+/// One topic's current window.
+#[derive(Debug, Clone, Copy)]
+struct Window {
+    start: Instant,
+    logged: u32,
+    bytes: usize,
+    suppressed: u64,
 }
 
 impl WarnLimiter {
-    /// At most `burst` warnings per `window` per topic.
-    pub fn new(window: Duration, burst: u32) -> Self {
+    /// At most `burst` warnings and `bytes` bytes of them per `window` per topic.
+    pub fn new(window: Duration, burst: u32, bytes: usize) -> Self {
         Self {
             window,
             burst,
+            bytes,
             state: HashMap::new(),
         }
     }
 
-    /// Logs `message` for `topic` unless the limit is reached.
-    pub fn warn(&mut self, topic: &'static str, message: &dyn std::fmt::Display) {
-        let now = Instant::now();
-        let entry = self.state.entry(topic).or_insert((now, 0, 0));
-        if now.duration_since(entry.0) > self.window {
-            if entry.2 > 0 {
-                tracing::warn!("{topic}: {} more warnings suppressed", entry.2);
+    /// Logs `message` for `topic` unless the limit is reached; whether it was logged.
+    pub fn warn(&mut self, topic: &'static str, message: &dyn std::fmt::Display) -> bool {
+        self.warn_at(topic, message, Instant::now())
+            .map(|line| tracing::warn!("{line}"))
+            .is_some()
+    }
+
+    /// The line to log for `message` at `now`, if any (after the count of the ones
+    /// suppressed in the window before, if there were some).
+    fn warn_at(
+        &mut self,
+        topic: &'static str,
+        message: &dyn std::fmt::Display,
+        now: Instant,
+    ) -> Option<String> {
+        let fresh = Window {
+            start: now,
+            logged: 0,
+            bytes: 0,
+            suppressed: 0,
+        };
+        let w = self.state.entry(topic).or_insert(fresh);
+        if now.duration_since(w.start) > self.window {
+            if w.suppressed > 0 {
+                tracing::warn!("{topic}: {} more warnings suppressed", w.suppressed);
             }
-            *entry = (now, 0, 0);
+            *w = fresh;
         }
-        if entry.1 < self.burst {
-            entry.1 += 1;
-            tracing::warn!("{topic}: {message}");
+        let mut line = format!("{topic}: {message}");
+        if line.len() > MAX_LINE_BYTES {
+            let total = line.len();
+            let mut cut = MAX_LINE_BYTES;
+            while !line.is_char_boundary(cut) {
+                cut -= 1;
+            }
+            line.truncate(cut);
+            line.push_str(&format!("… ({total} bytes)"));
+        }
+        if w.logged < self.burst && w.bytes + line.len() <= self.bytes {
+            w.logged += 1;
+            w.bytes += line.len();
+            Some(line)
         } else {
-            entry.2 += 1;
+            w.suppressed += 1;
+            None
         }
     }
 }
 
 impl Default for WarnLimiter {
+    /// 5 warnings and 4 kB a second per topic.
     fn default() -> Self {
-        Self::new(Duration::from_secs(1), 5)
+        Self::new(Duration::from_secs(1), 5, 4096)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::sync::{Arc, Mutex};
+
+    use nalgebra::Vector2;
+    use ros2_client::ParameterValue;
+
+    use super::*;
+    use crate::node::params;
+    use crate::{ArmModel, ParamValue, MAX_OBSTACLES};
+
+    #[test]
+    fn warnings_are_limited_by_count_and_by_bytes() {
+        let t0 = Instant::now();
+        let mut l = WarnLimiter::new(Duration::from_secs(1), 5, 1000);
+        let short: Vec<bool> = (0..7)
+            .map(|_| l.warn_at("/a", &"bad", t0).is_some())
+            .collect();
+        assert_eq!(short, [true, true, true, true, true, false, false]);
+        // Long lines are cut, and the byte budget stops them before the count does.
+        let long = "x".repeat(100_000);
+        let lines: Vec<String> = (0..5).filter_map(|_| l.warn_at("/b", &long, t0)).collect();
+        assert_eq!(lines.len(), 1, "1000 bytes hold one cut line of ~530");
+        assert!(
+            lines[0].len() < 600 && lines[0].ends_with("(100004 bytes)"),
+            "{}",
+            lines[0]
+        );
+        // A new window starts afresh.
+        let t1 = t0 + Duration::from_millis(1500);
+        assert!(l.warn_at("/b", &"again", t1).is_some());
+        assert!(l.warn_at("/a", &"again", t1).is_some());
+    }
+
+    #[test]
+    fn a_config_set_that_needs_room_taken_by_the_topics_is_refused() {
+        let mut p = Params::node_default();
+        p.set("obstacles", ParamValue::DoubleArray(vec![])).unwrap();
+        let shared = Arc::new(Mutex::new(Shared::new(p)));
+        let arm = Arc::new(ArmModel::default_arm());
+        for id in 0..60 {
+            let at = Vector2::new(id as f64, 6.0);
+            let mut s = shared.lock().unwrap();
+            s.obstacles.upsert("user", id, at, 0.1, None).unwrap();
+        }
+        let ten =
+            ParameterValue::DoubleArray((0..10).flat_map(|i| [i as f64, -3.0, 0.1]).collect());
+        let set = params::set_action(arm.clone(), shared.clone());
+        let e = set("obstacles", &ten);
+        assert!(e.as_ref().is_err_and(|e| e.contains("64")), "{e:?}");
+        let s = shared.lock().unwrap();
+        assert_eq!(s.obstacles.len(), 60, "the topics' obstacles stay");
+        assert_eq!(
+            s.params.get("obstacles"),
+            Some(&ParamValue::DoubleArray(vec![]))
+        );
+        assert!(s.pending.is_none());
+        drop(s);
+        let four =
+            ParameterValue::DoubleArray((0..4).flat_map(|i| [i as f64, -3.0, 0.1]).collect());
+        set("obstacles", &four).unwrap();
+        assert_eq!(shared.lock().unwrap().obstacles.len(), MAX_OBSTACLES);
     }
 }

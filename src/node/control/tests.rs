@@ -260,40 +260,29 @@ fn commands_stay_finite_on_awkward_inputs() {
 
 #[test]
 fn sim_mode_integrates_exactly_as_the_simulator() {
-    // A start with joint 1 beyond its +π limit: with the position-limit stage on both clamp
-    // it back at the first step, with it off both let it run on.
+    // A start with joint 1 at its +π limit, the position-limit stage on (the node refuses
+    // to start beyond a limit or to switch the stage off: node/limits.rs).
     let mut q0 = crate::study_start_pose();
-    q0[0] = 3.3;
-    for position_limits in [true, false] {
-        let p = params(&[
-            ("initial_positions", ParamValue::DoubleArray(q0.clone())),
-            ("position_limits", ParamValue::Bool(position_limits)),
-            ("dt", ParamValue::Double(0.01)),
-            ("rate_hz", ParamValue::Double(100.0)),
-            ("eps", ParamValue::Double(1e-9)),
-        ]);
-        let arm = ArmModel::default_arm();
-        let s = p.settings();
-        let mut pipeline = Pipeline::new(&arm, &s.pipeline).unwrap();
-        let scenario = Scenario::from_settings(&arm, s).unwrap();
-        let mut opts = SimOptions::from_settings(s, true);
-        opts.max_steps = 40;
-        let run = simulate(&arm, &mut pipeline, &scenario, opts);
-        let mut rig = Rig::new(p.clone());
-        for expected in &run.trajectory[1..] {
-            rig.tick();
-            assert_eq!(
-                &rig.control.q, expected,
-                "position_limits {position_limits}"
-            );
-        }
-        let first = run.trajectory[1][0];
-        if position_limits {
-            assert!(first <= std::f64::consts::PI, "{first}");
-        } else {
-            assert!(first > std::f64::consts::PI, "{first}");
-        }
+    q0[0] = std::f64::consts::PI;
+    let p = params(&[
+        ("initial_positions", ParamValue::DoubleArray(q0.clone())),
+        ("dt", ParamValue::Double(0.01)),
+        ("rate_hz", ParamValue::Double(100.0)),
+        ("eps", ParamValue::Double(1e-9)),
+    ]);
+    let arm = ArmModel::default_arm();
+    let s = p.settings();
+    let mut pipeline = Pipeline::new(&arm, &s.pipeline).unwrap();
+    let scenario = Scenario::from_settings(&arm, s).unwrap();
+    let mut opts = SimOptions::from_settings(s, true);
+    opts.max_steps = 40;
+    let run = simulate(&arm, &mut pipeline, &scenario, opts);
+    let mut rig = Rig::new(p.clone());
+    for expected in &run.trajectory[1..] {
+        rig.tick();
+        assert_eq!(&rig.control.q, expected);
     }
+    assert!(run.trajectory.iter().all(|q| q[0] <= std::f64::consts::PI));
 }
 
 #[test]
