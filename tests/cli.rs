@@ -198,3 +198,31 @@ fn the_default_arm_is_built_in_and_other_urdfs_must_exist() {
         "{err}"
     );
 }
+
+/// Sizes from the command line are bounded: an error naming the flag, never an abort or a
+/// run without end.
+#[test]
+fn huge_sizes_on_the_command_line_are_refused_naming_the_flag() {
+    for (args, flag) in [
+        (&["urdf", "--dof", "100000000000"][..], "--dof"),
+        (&["urdf", "--dof", "0"][..], "--dof"),
+        (
+            &["urdf", "--dof", "2", "--link-lengths", "1,2,3"][..],
+            "--link-lengths",
+        ),
+        (
+            &["compare", "--scenes", "1", "--obstacles", "100000"][..],
+            "--obstacles",
+        ),
+    ] {
+        let out = arm8r(args);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{args:?}: {err}");
+        assert!(
+            err.contains(flag) && err.contains("error"),
+            "{args:?}: {err}"
+        );
+    }
+    let out = arm8r(&["urdf", "--dof", "1000"]);
+    assert!(out.status.success());
+}

@@ -18,9 +18,10 @@ pub struct CompareArgs {
     /// Controllers, comma-separated.
     #[arg(long, value_delimiter = ',', default_value = "tprr,tprr_sr,apf,qp")]
     controllers: Vec<String>,
-    /// Obstacles per scene (points or discs).
-    #[arg(long, default_value_t = 1)]
-    obstacles: usize,
+    /// Obstacles per scene (points or discs), at most MAX_OBSTACLES (64).
+    #[arg(long, default_value_t = 1,
+          value_parser = clap::value_parser!(u64).range(0..=arm8r::MAX_OBSTACLES as u64))]
+    obstacles: u64,
     /// Give each obstacle a constant velocity toward the arm.
     #[arg(long)]
     moving: bool,
@@ -44,7 +45,7 @@ pub fn run(a: CompareArgs) -> Result<(), Error> {
             .iter()
             .map(|c| c.parse())
             .collect::<Result<_, _>>()?,
-        obstacles: a.obstacles,
+        obstacles: a.obstacles as usize,
         moving: a.moving,
         overrides: match &a.config {
             Some(p) => {

@@ -41,11 +41,15 @@ struct NodeArgs {
     params_file: Option<std::path::PathBuf>,
 }
 
+/// The most joints `arm8r urdf` builds: far past any arm, and a bound before anything is
+/// allocated for them.
+const MAX_DOF: u64 = 1000;
+
 #[derive(clap::Args, Debug)]
 struct UrdfArgs {
-    /// Number of revolute joints.
-    #[arg(long, default_value_t = 8)]
-    dof: usize,
+    /// Number of revolute joints, 1 to 1000 (default 8, or one per link length).
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=MAX_DOF))]
+    dof: Option<u64>,
     /// Link lengths [m], comma-separated (default: 1 m each).
     #[arg(long, value_delimiter = ',')]
     link_lengths: Option<Vec<f64>>,
@@ -59,7 +63,22 @@ pub fn run(cli: Cli) -> Result<(), Error> {
         None => arm8r::node::run(None),
         Some(Command::Node(a)) => arm8r::node::run(a.params_file),
         Some(Command::Urdf(a)) => {
-            let lengths = a.link_lengths.unwrap_or_else(|| vec![1.0; a.dof]);
+            let lengths = match (a.link_lengths, a.dof) {
+                (Some(l), Some(dof)) if l.len() as u64 != dof => {
+                    return Err(Error::config(
+                        "--link-lengths",
+                        format!("{} lengths for --dof {dof}", l.len()),
+                    ))
+                }
+                (Some(l), _) if l.len() as u64 > MAX_DOF => {
+                    return Err(Error::config(
+                        "--link-lengths",
+                        format!("{} lengths; at most {MAX_DOF}", l.len()),
+                    ))
+                }
+                (Some(l), _) => l,
+                (None, dof) => vec![1.0; dof.unwrap_or(8) as usize],
+            };
             let limits = JointLimits {
                 velocity: a.velocity_limit,
                 ..JointLimits::default()
