@@ -71,7 +71,10 @@ impl Shared {
     /// can slip in between the check and the change.
     pub fn apply(&mut self, params: Params, pipeline: Pipeline) -> Result<(), Error> {
         let (old, new) = (self.params.settings(), params.settings());
-        if new.obstacles != old.obstacles {
+        // Only a new `obstacles` value replaces the configured ones: the settings' copies
+        // also carry `influence_radius`, and changing that must not bring back configured
+        // obstacles a DELETEALL removed (nor need their room).
+        if params.get("obstacles") != self.params.get("obstacles") {
             self.obstacles.set_config(&new.obstacles)?;
         }
         if new.goal != old.goal {
@@ -211,6 +214,20 @@ mod tests {
         let t1 = t0 + Duration::from_millis(1500);
         assert!(l.warn_at("/b", &"again", t1).is_some());
         assert!(l.warn_at("/a", &"again", t1).is_some());
+    }
+
+    #[test]
+    fn an_influence_change_does_not_bring_back_deleted_configured_obstacles() {
+        let p = Params::node_default();
+        assert_eq!(p.settings().obstacles.len(), 1);
+        let shared = Arc::new(Mutex::new(Shared::new(p)));
+        let arm = Arc::new(ArmModel::default_arm());
+        shared.lock().unwrap().obstacles.clear_ns(crate::CONFIG_NS);
+        let set = params::set_action(arm, shared.clone());
+        set("influence_radius", &ParameterValue::Double(0.45)).unwrap();
+        let s = shared.lock().unwrap();
+        assert!(s.obstacles.is_empty(), "{:?}", s.obstacles);
+        assert_eq!(s.params.settings().influence_radius, 0.45);
     }
 
     #[test]
