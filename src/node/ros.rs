@@ -242,7 +242,7 @@ fn spawn_inputs(
             if !report.errors.is_empty() {
                 // One line per message, so the limiter counts messages, not markers; the
                 // first few reasons and a count of the rest.
-                const SHOWN: usize = 3;
+                const SHOWN: usize = 8;
                 let mut text: Vec<String> = report
                     .errors
                     .iter()

@@ -93,7 +93,7 @@ impl Shared {
 
 /// The longest warning line logged [bytes]; longer ones are cut (inputs quote only short
 /// prefixes anyway: this is the net under them).
-const MAX_LINE_BYTES: usize = 512;
+const MAX_LINE_BYTES: usize = 2048;
 
 /// Logs warnings at most `burst` times and `bytes` bytes per `window` per topic, then a
 /// count of the suppressed ones, so a flood of bad messages (many, or large) cannot flood
@@ -164,7 +164,8 @@ impl WarnLimiter {
             line.truncate(cut);
             line.push_str(&format!("… ({total} bytes)"));
         }
-        if w.logged < self.burst && w.bytes + line.len() <= self.bytes {
+        // The first line of a window always fits (it is cut to MAX_LINE_BYTES).
+        if w.logged < self.burst && (w.logged == 0 || w.bytes + line.len() <= self.bytes) {
             w.logged += 1;
             w.bytes += line.len();
             Some(line)
@@ -176,9 +177,9 @@ impl WarnLimiter {
 }
 
 impl Default for WarnLimiter {
-    /// 5 warnings and 4 kB a second per topic.
+    /// 5 warnings and 8 kB a second per topic.
     fn default() -> Self {
-        Self::new(Duration::from_secs(1), 5, 4096)
+        Self::new(Duration::from_secs(1), 5, 8192)
     }
 }
 
@@ -196,7 +197,7 @@ mod tests {
     #[test]
     fn warnings_are_limited_by_count_and_by_bytes() {
         let t0 = Instant::now();
-        let mut l = WarnLimiter::new(Duration::from_secs(1), 5, 1000);
+        let mut l = WarnLimiter::new(Duration::from_secs(1), 5, 3000);
         let short: Vec<bool> = (0..7)
             .map(|_| l.warn_at("/a", &"bad", t0).is_some())
             .collect();
@@ -204,9 +205,9 @@ mod tests {
         // Long lines are cut, and the byte budget stops them before the count does.
         let long = "x".repeat(100_000);
         let lines: Vec<String> = (0..5).filter_map(|_| l.warn_at("/b", &long, t0)).collect();
-        assert_eq!(lines.len(), 1, "1000 bytes hold one cut line of ~530");
+        assert_eq!(lines.len(), 1, "3000 bytes hold one cut line of ~2060");
         assert!(
-            lines[0].len() < 600 && lines[0].ends_with("(100004 bytes)"),
+            lines[0].len() < 2100 && lines[0].ends_with("(100004 bytes)"),
             "{}",
             lines[0]
         );
