@@ -25,6 +25,7 @@ pub mod clock;
 pub mod diagnostics;
 pub mod inputs;
 pub mod interface;
+pub mod limits;
 pub mod markers;
 pub mod msgs;
 pub mod names;

@@ -38,7 +38,6 @@ pub fn node_specs() -> &'static [ParamSpec] {
             default: ParamValue::Bool(false),
             unit: "",
             checks: &[],
-            checked_when: None,
             description: "stamp and tick on /clock instead of the wall clock (every ROS 2 \
                           node has it; true is not supported by this build yet)",
             read_only: false,
@@ -220,7 +219,7 @@ fn range(spec: &ParamSpec) -> Option<NumericRange> {
 /// use arm8r::node::param_services::NumericRange;
 /// let d = descriptor(spec("rate_hz").unwrap());
 /// assert_eq!(d.description, "control rate of the node [Hz]");
-/// assert!(matches!(d.range, Some(NumericRange::Floating { to, .. }) if to == 10_000.0));
+/// assert!(matches!(d.range, Some(NumericRange::Floating { to, .. }) if to == 1000.0));
 /// assert!(descriptor(spec("mode").unwrap()).read_only);
 /// ```
 pub fn descriptor(spec: &ParamSpec) -> Descriptor {
@@ -326,7 +325,10 @@ impl NodeParams {
                 continue; // another set landed meanwhile: check against the newer table
             }
             match checked.pipeline {
-                Some(pipeline) => s.apply(checked.params, pipeline),
+                // Refused when the configured obstacles need room the topics' ones hold.
+                Some(pipeline) => s
+                    .apply(checked.params, pipeline)
+                    .map_err(|e| e.to_string())?,
                 None => s.params_generation += 1,
             }
             s.node_params = checked.node;

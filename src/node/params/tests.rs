@@ -184,30 +184,42 @@ fn descriptors_come_from_the_declarations() {
 #[test]
 fn ranges_follow_the_checks() {
     let range = |name: &str| descriptor(spec(name).unwrap()).range;
-    // > 0 and ≤ 10000: from the first double above 0.
+    // A closed range.
     assert_eq!(
         range("rate_hz"),
         Some(NumericRange::Floating {
-            from: 0.0f64.next_up(),
-            to: 10_000.0,
+            from: 1.0,
+            to: 1000.0,
             step: 0.0
         })
     );
-    // ≥ 0, no upper bound.
+    // > 0: from the first double above 0.
+    assert_eq!(
+        bounds(&[Check::Positive, Check::AtMost(2.0)]),
+        (Some((0.0, true)), Some(2.0))
+    );
+    assert_eq!(
+        range("tprr.vmax").map(|r| match r {
+            NumericRange::Floating { from, .. } => from,
+            NumericRange::Integer { .. } => f64::NAN,
+        }),
+        Some(0.0f64.next_up())
+    );
+    // ≥ 0 up to the workspace bound.
     assert_eq!(
         range("influence_radius"),
         Some(NumericRange::Floating {
             from: 0.0,
-            to: f64::MAX,
+            to: crate::WORKSPACE_BOUND,
             step: 0.0
         })
     );
-    // An integer ≥ 1.
+    // An integer from 1 to a million.
     assert_eq!(
         range("max_steps"),
         Some(NumericRange::Integer {
             from: 1,
-            to: i64::MAX,
+            to: 1_000_000,
             step: 0
         })
     );
