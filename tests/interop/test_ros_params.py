@@ -60,12 +60,15 @@ def test_descriptors_say_what_each_parameter_is(client):
     assert rate.description == "control rate of the node [Hz]"
     assert rate.type == ParameterType.PARAMETER_DOUBLE and not rate.read_only
     (r,) = rate.floating_point_range
-    assert 0.0 < r.from_value < 1e-300 and r.to_value == 10000.0 and r.step == 0.0
-    assert "> 0" in rate.additional_constraints
+    assert r.from_value == 1.0 and r.to_value == 1000.0 and r.step == 0.0
+    assert rate.additional_constraints == "in [1, 1000]"
+    # A strict lower bound starts at the first double above it.
+    (v,) = ds["tprr.vmax"].floating_point_range
+    assert 0.0 < v.from_value < 1e-300 and "> 0" in ds["tprr.vmax"].additional_constraints
     for name in ("urdf", "mode", "command_topic", "initial_positions"):
         assert ds[name].read_only, name
     assert ds["controller"].additional_constraints == "one of: tprr, tprr_sr, apf, qp"
-    assert [(i.from_value, i.step) for i in ds["max_steps"].integer_range] == [(1, 0)]
+    assert [(i.from_value, i.to_value, i.step) for i in ds["max_steps"].integer_range] == [(1, 1_000_000, 0)]
     assert ds["tprr.vmax"].description.endswith("[m/s]")
 
 
