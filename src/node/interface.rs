@@ -11,6 +11,7 @@
 use std::time::Duration;
 
 use ros2_client::qos::{Durability, History, QosProfile, Reliability, WhenFull};
+use ros2_client::ros2::{policy, QosPolicies, QosPolicyBuilder};
 
 use super::param_server::{EVENTS_QOS, SERVICE_QOS};
 use super::rosout::ROSOUT_QOS;
@@ -30,6 +31,41 @@ pub const IN_QOS: QosProfile = OUT_QOS;
 /// publishers.
 pub const STATE_IN_QOS: QosProfile =
     QosProfile::subscription_default().history(History::KeepLast { depth: 10 });
+
+/// The largest sample the node's DDS participant accepts, on any topic or service: a
+/// larger one is refused before it is reassembled (RustDDS keeps every received sample
+/// in a per-topic cache, docs/dds-limits.md). The node's inputs are far smaller (a goal
+/// is ~100 bytes, 64 obstacle markers ~20 kB, a parameter request a few kB).
+pub const MAX_SAMPLE_BYTES: usize = 1 << 20;
+
+/// The RustDDS QoS of the topic behind a subscription: `q` with resource limits equal
+/// to its history depth. Without them RustDDS keeps up to 64 samples of a topic in its
+/// cache whatever the depth, after they were read (docs/dds-limits.md); with them an
+/// input topic holds at most `depth` (+1 while one is added) samples of at most
+/// [`MAX_SAMPLE_BYTES`] each.
+///
+/// # Examples
+/// ```
+/// use arm8r::node::interface::{input_policies, IN_QOS};
+/// let limits = input_policies(&IN_QOS).resource_limits().unwrap();
+/// assert_eq!((limits.max_samples, limits.max_samples_per_instance), (10, 10));
+/// ```
+pub fn input_policies(q: &QosProfile) -> QosPolicies {
+    let depth = match q.history {
+        History::KeepLast { depth } => i32::try_from(depth).unwrap_or(i32::MAX),
+        // Never used for an input; the same 64 RustDDS would keep.
+        History::KeepAll => 64,
+    };
+    QosPolicies::from(q).modify_by(
+        &QosPolicyBuilder::new()
+            .resource_limits(policy::ResourceLimits {
+                max_samples: depth,
+                max_instances: 1,
+                max_samples_per_instance: depth,
+            })
+            .build(),
+    )
+}
 
 /// Which way a topic goes, seen from the node.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -33,6 +33,7 @@ pub mod param_services;
 pub mod param_value;
 pub mod params;
 pub mod params_layering;
+pub mod peers;
 pub mod publish;
 pub mod rcl_interfaces;
 pub mod ros_args;

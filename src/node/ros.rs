@@ -4,13 +4,14 @@
 //! clean shutdown.
 
 use std::net::Ipv4Addr;
+use std::ops::{Deref, DerefMut};
 use std::sync::atomic::Ordering;
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use futures::{pin_mut, StreamExt};
 use ros2_client::{Context, MessageTypeName, Name, Node, NodeName, NodeOptions, Publisher};
-use rustdds::DomainParticipantBuilder;
+use rustdds::{DomainParticipant, DomainParticipantBuilder, RTPSEntity, TopicKind};
 use serde::{de::DeserializeOwned, Serialize};
 use tokio::signal::unix::{signal, SignalKind};
 use tokio::task::JoinHandle;
@@ -26,6 +27,7 @@ use super::names::{split_name, NodeNames};
 use super::param_server::ParamServer;
 use super::param_services::ParamServices;
 use super::params::NodeParams;
+use super::peers::{self, DuplicateWatch};
 use super::publish::{Outgoing, PublishQueue, Publishers};
 use super::rosout;
 use super::shared::{Shared, WarnLimiter};
@@ -85,6 +87,55 @@ fn resolve(names: &NodeNames, t: &Topic, settings: &Settings) -> Result<&'static
     Ok(Box::leak(full.into_boxed_str()))
 }
 
+/// The ROS node and its DDS participant: subscriptions make their topics on the
+/// participant (with resource limits, [`decl::input_policies`]), as ros2-client's
+/// `Node::create_topic` cannot; everything else goes through the node (`Deref`).
+struct Dds {
+    node: Node,
+    participant: DomainParticipant,
+    name: NodeName,
+}
+
+impl Deref for Dds {
+    type Target = Node;
+    fn deref(&self) -> &Node {
+        &self.node
+    }
+}
+
+impl DerefMut for Dds {
+    fn deref_mut(&mut self) -> &mut Node {
+        &mut self.node
+    }
+}
+
+/// The participant of `disc`'s domain: loopback only if asked (RustDDS then also binds
+/// its sockets to 127.0.0.1, vendor/rustdds), refusing samples over
+/// [`decl::MAX_SAMPLE_BYTES`].
+fn participant(disc: &DiscoverySettings) -> Result<DomainParticipant, Error> {
+    let mut builder = DomainParticipantBuilder::new(disc.domain_id)
+        .max_received_sample_size(decl::MAX_SAMPLE_BYTES);
+    if disc.localhost_only {
+        builder = builder.with_only_networks([Ipv4Addr::LOCALHOST]);
+    }
+    builder.build().map_err(rt("DDS participant"))
+}
+
+/// The DDS topic of input `t` on `full` (a resolved, absolute name), with the resource
+/// limits of [`decl::input_policies`]. RustDDS keys its sample cache by topic name and
+/// only ever raises a cache's limit, so every reader of the topic in this participant
+/// must come through here (ros2-client's own readers use other topics).
+fn input_topic(dds: &Dds, full: &str, t: &Topic) -> Result<rustdds::Topic, Error> {
+    dds.participant
+        .create_topic(
+            ros_name(full)?.to_dds_name("rt", &dds.name, ""),
+            MessageTypeName::new(t.package, t.message).dds_msg_type(),
+            &decl::input_policies(&t.qos),
+            TopicKind::NoKey,
+        )
+        .map_err(rt(full))
+}
+
 fn ros_name(full: &str) -> Result<Name, Error> {
     let (ns, base) = split_name(full);
     Name::new(ns, base).map_err(|e| Error::config(full, format!("bad topic name: {e:?}")))
@@ -103,7 +154,7 @@ fn publisher<M: Serialize>(node: &mut Node, full: &str, t: &Topic) -> Result<Pub
 }
 
 fn subscribe<M, F>(
-    node: &mut Node,
+    node: &mut Dds,
     name: &'static str,
     t: &Topic,
     mut handle: F,
@@ -112,13 +163,7 @@ where
     M: DeserializeOwned + Send + Sync + 'static,
     F: FnMut(M) + Send + 'static,
 {
-    let topic = node
-        .create_topic(
-            &ros_name(name)?,
-            MessageTypeName::new(t.package, t.message),
-            &t.qos,
-        )
-        .map_err(rt(name))?;
+    let topic = input_topic(node, name, t)?;
     let sub = node
         .create_subscription::<M>(&topic, Some(t.qos.clone()))
         .map_err(rt(name))?;
@@ -175,7 +220,7 @@ fn goal_handler<M: 'static>(
 }
 
 fn spawn_inputs(
-    node: &mut Node,
+    node: &mut Dds,
     names: &NodeNames,
     shared: &Arc<Mutex<Shared>>,
     base: &str,
@@ -308,24 +353,23 @@ pub async fn serve(names: NodeNames, start: StartupParams, logging: Logging) -> 
     let fqn = names.fully_qualified_name();
 
     let disc = discovery_settings()?;
-    let mut builder = DomainParticipantBuilder::new(disc.domain_id);
-    if disc.localhost_only {
-        builder = builder.with_only_networks([Ipv4Addr::LOCALHOST]);
-    }
-    let participant = builder.build().map_err(rt("DDS participant"))?;
-    let context = Context::from_domain_participant(participant).map_err(rt("ROS context"))?;
+    let participant = participant(&disc)?;
+    let context =
+        Context::from_domain_participant(participant.clone()).map_err(rt("ROS context"))?;
 
     // Our own parameter services (real descriptors) and /rosout (from tracing), so
     // ros2-client's are off.
     let options = NodeOptions::new()
         .enable_rosout(false)
         .start_parameter_services(false);
-    let mut node = context
-        .new_node(
-            NodeName::new(names.namespace(), names.name()).map_err(rt("node name"))?,
-            options,
-        )
-        .map_err(rt("ROS node"))?;
+    let node_name = NodeName::new(names.namespace(), names.name()).map_err(rt("node name"))?;
+    let mut node = Dds {
+        node: context
+            .new_node(node_name.clone(), options)
+            .map_err(rt("ROS node"))?,
+        participant,
+        name: node_name,
+    };
 
     let name = |t: &Topic| resolve(&names, t, &settings);
     let publishers = Publishers {
@@ -379,7 +423,7 @@ pub async fn serve(names: NodeNames, start: StartupParams, logging: Logging) -> 
         .await;
     let param_task = tokio::spawn(param_server.serve(services, stamp_now));
     let queue = PublishQueue::start(publishers).map_err(rt("publishing thread"))?;
-    let tasks = spawn_inputs(
+    let mut tasks = spawn_inputs(
         &mut node,
         &names,
         &shared,
@@ -388,6 +432,12 @@ pub async fn serve(names: NodeNames, start: StartupParams, logging: Logging) -> 
         &settings,
     )?;
     let spinner = tokio::spawn(node.spinner().map_err(rt("spinner"))?.spin());
+    // After spinner(): ros2-client hands out graph events only to a node with a spinner.
+    if let Some(events) = node.status_receiver() {
+        let own = ros2_client::Gid::from(node.participant.guid());
+        let watch = DuplicateWatch::new(own, &fqn);
+        tasks.push(tokio::spawn(peers::warn_duplicates(events, watch)));
+    }
 
     let mut sigint = signal(SignalKind::interrupt()).map_err(rt("SIGINT handler"))?;
     let mut sigterm = signal(SignalKind::terminate()).map_err(rt("SIGTERM handler"))?;

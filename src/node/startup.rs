@@ -128,11 +128,15 @@ pub fn filter_directives(levels: &LogLevels, logger: &str, rust_log: Option<&str
         .and_then(LogLevel::tracing_filter)
         .map_or("info".to_string(), word);
     // rustdds' udp_listener reports leaving multicast groups on loopback-only sockets at
-    // shutdown as errors; they are harmless.
+    // shutdown as errors; they are harmless. Samples refused for their size
+    // (interface::MAX_SAMPLE_BYTES) are worth a warning.
     let mut out = match rust_log.filter(|s| !s.trim().is_empty()) {
         Some(env) => env.to_string(),
         None => {
-            format!("{default},rustdds=error,rustdds::network::udp_listener=off,ros2_client=error")
+            format!(
+                "{default},rustdds=error,rustdds::network::udp_listener=off,\
+                 rustdds::oversized=warn,ros2_client=error"
+            )
         }
     };
     if let Some(level) = levels.effective(logger).and_then(LogLevel::tracing_filter) {
@@ -336,7 +340,8 @@ mod tests {
         let none = LogLevels::default();
         assert_eq!(
             filter_directives(&none, "arm8r", None),
-            "info,rustdds=error,rustdds::network::udp_listener=off,ros2_client=error"
+            "info,rustdds=error,rustdds::network::udp_listener=off,rustdds::oversized=warn,\
+             ros2_client=error"
         );
         assert_eq!(filter_directives(&none, "arm8r", Some("debug")), "debug");
         let node = LogLevels {

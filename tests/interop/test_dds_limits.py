@@ -1,0 +1,234 @@
+"""The node's DDS limits against real rclpy peers (docs/dds-limits.md): a
+describe_parameters of every parameter in one reply (fragmented), large samples refused
+and input topics holding a bounded number of samples (RSS from /proc), loopback-only
+sockets when the environment asks for loopback, and a warning when a second node of the
+same name joins the domain."""
+
+import os
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+import pytest
+from conftest import FAST, REPO, DomainLease, Harness, NodeProcess, a8
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PointStamped
+from rcl_interfaces.msg import Log
+from rclpy.parameter_client import AsyncParameterClient
+from rclpy.serialization import serialize_message
+from sensor_msgs.msg import JointState
+
+NODE_PARAMS = dict(FAST, goal=[3.0, 1.0])
+MIB = 1 << 20
+MAX_SAMPLE = 1 * MIB  # interface::MAX_SAMPLE_BYTES
+INPUT_DEPTH = 10  # interface::IN_QOS: an input topic's cache holds at most this (+1)
+# What the node may grow by besides what a test accounts for: allocator arenas, thread
+# stacks touched under load, receive buffers (measured: 2-6 MiB).
+SLACK = 20 * MIB
+
+
+@pytest.fixture(scope="module")
+def node(arm8r_bin, tmp_path_factory):
+    """The node with RustDDS's size refusals logged (the suite's RUST_LOG hides them)."""
+    old = os.environ.get("ARM8R_TEST_LOG")
+    os.environ["ARM8R_TEST_LOG"] = "info,rustdds=error,rustdds::oversized=warn,ros2_client=error"
+    try:
+        h = Harness(arm8r_bin, tmp_path_factory.mktemp("dds"), params=NODE_PARAMS)
+    finally:
+        if old is None:
+            del os.environ["ARM8R_TEST_LOG"]
+        else:
+            os.environ["ARM8R_TEST_LOG"] = old
+    h.diagnostics = h.ros.subscribe(DiagnosticArray, "/diagnostics", 10)
+    h.joint_states = h.ros.subscribe(JointState, "/joint_states", 100)
+    h.goal = h.ros.publisher(PointStamped, "/goal")
+    yield h
+    rc, _ = h.close()
+    assert rc == 0, h.node.stderr()[-3000:]
+
+
+def status_kb(pid, key):
+    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+        if line.startswith(key + ":"):
+            return int(line.split()[1])
+    raise KeyError(key)
+
+
+def rss(pid):
+    return status_kb(pid, "VmRSS") * 1024
+
+
+def goal_in_force(h):
+    t = time.monotonic()
+    h.ros.wait_until(lambda: h.diagnostics.since(t), 3, "diagnostics")
+    kv = h.diag(h.diagnostics)[2]
+    return tuple(float(v) for v in kv["goal"].split())
+
+
+def flood(h, pub, make, count):
+    """Publishes `count` messages from `make(i)`; returns the peak RSS seen meanwhile."""
+    peak = rss(h.node.proc.pid)
+    for i in range(count):
+        pub.publish(make(i))
+        h.ros.spin(0.03)
+        peak = max(peak, rss(h.node.proc.pid))
+    end = time.monotonic() + 1.5  # let the node take what is on its way
+    while time.monotonic() < end:
+        h.ros.spin(0.05)
+        peak = max(peak, rss(h.node.proc.pid))
+    return peak
+
+
+def test_describe_of_every_parameter_answers_in_one_reply(node):
+    """A reply of ~5 kB goes out in DATA_FRAGs with the request's identity as inline QoS
+    (vendor/rustdds, patch 1); before the fix it never arrived and the client's later
+    replies on that service stalled behind it."""
+    c = AsyncParameterClient(node.ros.node, "/arm8r")
+    end = time.monotonic() + 10
+    while not c.wait_for_services(0.2):
+        assert time.monotonic() < end, "parameter services of /arm8r"
+
+    def call(future):
+        node.ros.wait_until(future.done, 5, "parameter service reply")
+        return future.result()
+
+    names = list(call(c.list_parameters()).result.names)
+    assert len(names) > 30
+    reply = call(c.describe_parameters(names))
+    assert len(serialize_message(reply)) > 4000, "a reply that must be fragmented"
+    assert [d.name for d in reply.descriptors] == names
+    assert all(d.description for d in reply.descriptors)
+    again = call(c.describe_parameters(names))  # the same client is still answered
+    assert [d.name for d in again.descriptors] == names
+
+
+def test_oversized_goals_are_refused_and_memory_stays_flat(node):
+    """30 goals with a 10 MB frame_id: refused before reassembly (MAX_SAMPLE), so the node
+    grows by less than one input topic's bound; before the fix it kept every one of them
+    (RustDDS's 64-sample topic cache: ~300 MB here). The loop keeps ticking and a valid
+    goal from the same (reliable) publisher right after is applied."""
+    pid = node.node.proc.pid
+    node.ros.spin(1.0)
+    before = rss(pid)
+    big = "x" * (10 * 1000 * 1000)
+
+    def make(i):
+        m = a8.point_stamped(1.0, 1.0)
+        m.header.frame_id = big + str(i)
+        return m
+
+    peak = flood(node, node.goal, make, 30)
+    bound = (INPUT_DEPTH + 1) * MAX_SAMPLE + 2 * MAX_SAMPLE + SLACK
+    print(f"30 x 10 MB goals: RSS {before / MIB:.0f} -> peak {peak / MIB:.0f} MiB")
+    assert peak - before < bound, f"RSS grew {(peak - before) / MIB:.0f} MiB"
+    node.goal.publish(a8.point_stamped(2.0, 4.0))
+    node.ros.wait_until(lambda: goal_in_force(node) == (2.0, 4.0), 5, "the valid goal")
+    t = time.monotonic()
+    node.ros.spin(1.0)
+    assert len(node.joint_states.since(t)) > 50, "the loop stopped ticking"
+    err = node.node.stderr()
+    assert "Refused a 10000" in err and "rt/goal" in err, err[-2000:]
+
+
+def test_an_input_topic_holds_at_most_its_depth(node):
+    """80 goals of 0.9 MB each (under the size cap): the goal topic's cache keeps at most
+    INPUT_DEPTH (+1) of them, not RustDDS's default 64 (~58 MB here)."""
+    pid = node.node.proc.pid
+    node.ros.spin(1.0)
+    before = rss(pid)
+    size = 900 * 1000
+
+    def make(i):
+        # A frame other than the base frame: decoded, then refused and counted.
+        m = a8.point_stamped(1.0, 1.0)
+        m.header.frame_id = f"{i:06d}" + "y" * size
+        return m
+
+    peak = flood(node, node.goal, make, 80)
+    bound = (INPUT_DEPTH + 1) * size + 2 * size + SLACK
+    print(f"80 x 0.9 MB goals: RSS {before / MIB:.0f} -> peak {peak / MIB:.0f} MiB")
+    assert peak - before < bound, f"RSS grew {(peak - before) / MIB:.0f} MiB"
+    node.goal.publish(a8.point_stamped(2.5, 3.5))
+    node.ros.wait_until(lambda: goal_in_force(node) == (2.5, 3.5), 5, "the valid goal")
+
+
+def udp_sockets(pid):
+    """Local (address, port) of every UDP socket process `pid` holds (/proc/net/udp)."""
+    inodes = set()
+    for fd in Path(f"/proc/{pid}/fd").iterdir():
+        try:
+            target = os.readlink(fd)
+        except OSError:
+            continue
+        if target.startswith("socket:["):
+            inodes.add(target[8:-1])
+    found = []
+    for line in Path("/proc/net/udp").read_text().splitlines()[1:]:
+        f = line.split()
+        if f[9] in inodes:
+            hexaddr, hexport = f[1].split(":")
+            addr = ".".join(str(int(hexaddr[i:i + 2], 16)) for i in (6, 4, 2, 0))
+            found.append((addr, int(hexport, 16)))
+    return found
+
+
+def sockets_of_a_node(binary, env):
+    """Starts the node on a domain of its own with `env` (only these discovery
+    variables), returns its UDP sockets once its participant is up, and stops it."""
+    lease = DomainLease()
+    domain = lease.id
+    clean = {k: v for k, v in os.environ.items()
+             if k not in ("ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_LOCALHOST_ONLY")}
+    clean.update(env, ROS_DOMAIN_ID=str(domain), ROS_DISTRO="jazzy")
+    p = subprocess.Popen([str(binary), "node"], cwd=REPO, env=clean,
+                         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    try:
+        end = time.monotonic() + 10
+        socks = []
+        while time.monotonic() < end and len(socks) < 5:
+            time.sleep(0.2)
+            socks = udp_sockets(p.pid)
+        return socks
+    finally:
+        p.send_signal(signal.SIGINT)
+        p.wait(5)
+        lease.release()
+
+
+@pytest.mark.parametrize("env", [
+    {"ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"},
+    {"ROS_LOCALHOST_ONLY": "1"},
+])
+def test_loopback_only_sockets_bind_no_wildcard(arm8r_bin, env):
+    """Asked for loopback, every socket of the participant is bound to 127.0.0.1 (the
+    multicast listeners to their group): nothing reaches it from another address."""
+    socks = sockets_of_a_node(arm8r_bin, env)
+    assert len(socks) >= 5, socks
+    assert {a for a, _ in socks} <= {"127.0.0.1", "239.255.0.1"}, socks
+
+
+def test_other_ranges_still_bind_every_interface(arm8r_bin):
+    """The contrast: without a loopback setting RustDDS binds the wildcard as before."""
+    socks = sockets_of_a_node(arm8r_bin, {"ROS_AUTOMATIC_DISCOVERY_RANGE": "SUBNET"})
+    assert ("0.0.0.0" in {a for a, _ in socks}), socks
+
+
+def test_a_second_node_of_the_same_name_is_warned_about(node, arm8r_bin, tmp_path):
+    """Last in the module: a second /arm8r on the domain. Both warn (stderr and /rosout)."""
+    logs = node.ros.subscribe(Log, "/rosout", a8.latched_qos(depth=100))
+    twin = NodeProcess(arm8r_bin, node.lease.id, tmp_path, params=NODE_PARAMS)
+    try:
+        def warned():
+            return [m for m in logs.msgs if m.level == 30 and "another node named /arm8r" in m.msg]
+
+        node.ros.wait_until(warned, 15, "the duplicate-name warning on /rosout")
+        assert "another node named /arm8r" in node.node.stderr()
+        end = time.monotonic() + 5
+        while "another node named /arm8r" not in twin.stderr() and time.monotonic() < end:
+            node.ros.spin(0.1)
+        assert "another node named /arm8r" in twin.stderr(), twin.stderr()[-2000:]
+        assert node.node.stderr().count("another node named /arm8r") == 1, "warned once"
+    finally:
+        rc, _ = twin.stop()
+    assert rc == 0
