@@ -48,8 +48,7 @@ def test_descriptors_say_what_each_parameter_is(client):
     c, call = client
     names = call(c.list_parameters()).result.names
     assert "use_sim_time" in names and "tprr.vmax" in names and len(names) > 30
-    # A few at a time: a reply larger than one UDP datagram (~1.4 kB) is fragmented by
-    # RustDDS and does not reach rclpy (README, "Known limits"); 8 descriptors fit.
+    # A few at a time, as a client may ask (one call for all: test_dds_limits.py).
     ds = {}
     for i in range(0, len(names), 8):
         ds.update({d.name: d for d in call(c.describe_parameters(list(names[i:i + 8]))).descriptors})
