@@ -23,9 +23,18 @@ NODE_PARAMS = dict(FAST, goal=[3.0, 1.0])
 MIB = 1 << 20
 MAX_SAMPLE = 1 * MIB  # interface::MAX_SAMPLE_BYTES
 INPUT_DEPTH = 10  # interface::IN_QOS: an input topic's cache holds at most this (+1)
-# What the node may grow by besides what a test accounts for: allocator arenas, thread
-# stacks touched under load, receive buffers (measured: 2-6 MiB).
-SLACK = 20 * MIB
+# Samples a reliable reader cannot take yet (one before them lost, being repaired) are
+# kept beyond that, up to RustDDS's MAX_WITHHELD_BYTES_PER_TOPIC (+ the one crossing it).
+WITHHELD = 16 * MIB
+# What the node may grow by besides: allocator arenas, thread stacks, receive buffers
+# (measured 4-7 MiB with nothing retained).
+SLACK = 12 * MIB
+
+
+def topic_bound(size):
+    """Most an input topic can add for samples of `size` bytes: its cache (depth + 1),
+    the withheld allowance, one sample being reassembled and one being decoded."""
+    return (INPUT_DEPTH + 1) * size + WITHHELD + size + 2 * size + SLACK
 
 
 @pytest.fixture(scope="module")
@@ -119,7 +128,7 @@ def test_oversized_goals_are_refused_and_memory_stays_flat(node):
         return m
 
     peak = flood(node, node.goal, make, 30)
-    bound = (INPUT_DEPTH + 1) * MAX_SAMPLE + 2 * MAX_SAMPLE + SLACK
+    bound = topic_bound(MAX_SAMPLE)
     print(f"30 x 10 MB goals: RSS {before / MIB:.0f} -> peak {peak / MIB:.0f} MiB")
     assert peak - before < bound, f"RSS grew {(peak - before) / MIB:.0f} MiB"
     node.goal.publish(a8.point_stamped(2.0, 4.0))
@@ -132,12 +141,12 @@ def test_oversized_goals_are_refused_and_memory_stays_flat(node):
 
 
 def test_an_input_topic_holds_at_most_its_depth(node):
-    """80 goals of 0.9 MB each (under the size cap): the goal topic's cache keeps at most
-    INPUT_DEPTH (+1) of them, not RustDDS's default 64 (~58 MB here)."""
+    """80 goals of 0.95 MB each (under the size cap): the goal topic's cache keeps at most
+    INPUT_DEPTH (+1) of them, not RustDDS's default 64 (~61 MB)."""
     pid = node.node.proc.pid
     node.ros.spin(1.0)
     before = rss(pid)
-    size = 900 * 1000
+    size = 950 * 1000
 
     def make(i):
         # A frame other than the base frame: decoded, then refused and counted.
@@ -146,8 +155,8 @@ def test_an_input_topic_holds_at_most_its_depth(node):
         return m
 
     peak = flood(node, node.goal, make, 80)
-    bound = (INPUT_DEPTH + 1) * size + 2 * size + SLACK
-    print(f"80 x 0.9 MB goals: RSS {before / MIB:.0f} -> peak {peak / MIB:.0f} MiB")
+    bound = topic_bound(size)
+    print(f"80 x 0.95 MB goals: RSS {before / MIB:.0f} -> peak {peak / MIB:.0f} MiB")
     assert peak - before < bound, f"RSS grew {(peak - before) / MIB:.0f} MiB"
     node.goal.publish(a8.point_stamped(2.5, 3.5))
     node.ros.wait_until(lambda: goal_in_force(node) == (2.5, 3.5), 5, "the valid goal")
