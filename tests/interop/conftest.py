@@ -128,6 +128,14 @@ class NodeProcess:
             self._err.flush()
         return self.stderr_path.read_text(errors="replace")
 
+    def wait_log(self, text, timeout=5.0):
+        """The log once it holds `text` (or as it is at `timeout`): a large message is
+        decoded after a diagnostics tick that was already on its way."""
+        end = time.monotonic() + timeout
+        while text not in (err := self.stderr()) and time.monotonic() < end:
+            time.sleep(0.05)
+        return err
+
     def alive(self):
         return self.proc.poll() is None
 

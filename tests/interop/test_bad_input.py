@@ -208,7 +208,8 @@ def test_oversized_strings_are_refused_and_logged_short(arm8r):
     w.obstacles.publish(MarkerArray(markers=[big]))
     kv = w.fresh_diag()
     assert goal_of(kv) == G1
-    err = arm8r.node.stderr()
+    arm8r.node.wait_log("(1000009 bytes)")
+    err = arm8r.node.wait_log("(100000 bytes)")
     assert "longer than 256 bytes" in err and "(1000009 bytes)" in err, err[-2000:]
     assert "(100000 bytes)" in err
     longest = max(len(line) for line in err.splitlines())
@@ -220,7 +221,8 @@ def test_a_huge_marker_array_is_capped_with_a_count(arm8r):
     flood = [a8.obstacle_marker("flood", i, 0, 0, 0, action=2) for i in range(5000)]
     w.obstacles.publish(MarkerArray(markers=flood))
     kv = w.fresh_diag()
-    assert "5000 markers; at most 1024 per message" in arm8r.node.stderr()
+    err = arm8r.node.wait_log("5000 markers; at most 1024 per message")
+    assert "5000 markers; at most 1024 per message" in err, err[-2000:]
     assert float(kv["rate_achieved_hz"]) > 50
 
 
