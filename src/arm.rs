@@ -62,7 +62,21 @@ pub struct ArmModel {
     pub link_lengths: Vec<f64>,
     /// Limits of joint i.
     pub limits: Vec<JointLimits>,
+    /// Half-thickness of the links [m]: each link is the capsule of this radius around its
+    /// segment, and clearance is measured to that surface. From the URDF's collision
+    /// geometry (half a box's width, a cylinder's or sphere's radius; the largest over the
+    /// links, 0 with none); [`DEFAULT_LINK_RADIUS`] for an arm made directly.
+    pub link_radius: f64,
 }
+
+/// The half-width of the 0.05 m boxes [`crate::generate_urdf`] writes for each link, and the
+/// link radius of an arm made with [`ArmModel::new`] or [`ArmModel::uniform`] [m].
+///
+/// # Examples
+/// ```
+/// assert_eq!(arm8r::ArmModel::default_arm().link_radius, arm8r::DEFAULT_LINK_RADIUS);
+/// ```
+pub const DEFAULT_LINK_RADIUS: f64 = 0.025;
 
 impl ArmModel {
     /// The default arm: the committed `urdf/arm8r.urdf` ([`crate::DEFAULT_URDF`], built in),
@@ -97,7 +111,8 @@ impl ArmModel {
     }
 
     /// An arm with the given link lengths and joint limits, default frame and joint names
-    /// (`base_link`, `joint1..jointN`, `tool0`). Checks every number.
+    /// (`base_link`, `joint1..jointN`, `tool0`) and links [`DEFAULT_LINK_RADIUS`] thick.
+    /// Checks every number.
     pub fn new(link_lengths: Vec<f64>, limits: Vec<JointLimits>) -> Result<Self, Error> {
         let joint_names = (1..=link_lengths.len())
             .map(|i| format!("joint{i}"))
@@ -108,9 +123,24 @@ impl ArmModel {
             joint_names,
             link_lengths,
             limits,
+            link_radius: DEFAULT_LINK_RADIUS,
         };
         arm.validate()?;
         Ok(arm)
+    }
+
+    /// The same arm with links `radius` thick (0: zero-width segments, the study's model).
+    ///
+    /// # Examples
+    /// ```
+    /// let arm = arm8r::ArmModel::uniform(8, 1.0, 1.5).unwrap().with_link_radius(0.0);
+    /// assert_eq!(arm.link_radius, 0.0);
+    /// ```
+    pub fn with_link_radius(self, radius: f64) -> Self {
+        Self {
+            link_radius: radius,
+            ..self
+        }
     }
 
     /// Number of joints.
@@ -175,6 +205,12 @@ impl ArmModel {
                     i + 1
                 )));
             }
+        }
+        if !(self.link_radius.is_finite() && self.link_radius >= 0.0) {
+            return Err(Error::model(format!(
+                "link radius must be a finite number ≥ 0, got {}",
+                self.link_radius
+            )));
         }
         for (name, lim) in self.joint_names.iter().zip(&self.limits) {
             if !(lim.lower.is_finite() && lim.upper.is_finite() && lim.lower < lim.upper) {

@@ -28,7 +28,7 @@ mod tracking;
 mod urdf;
 mod xml;
 
-pub use arm::{ArmModel, JointLimits, ReachAnnulus};
+pub use arm::{ArmModel, JointLimits, ReachAnnulus, DEFAULT_LINK_RADIUS};
 pub use config::{
     Check, Mode, NodeSettings, ParamSpec, ParamValue, Params, Settings, NODE_DEFAULT_YAML,
 };
@@ -45,7 +45,7 @@ pub use geometry::{
 pub use kinematics::{
     forward_kinematics, forward_kinematics_step, point_jacobian, tool_jacobian, ArmPose,
 };
-pub use linalg::{svd2, Damping, RowSvd};
+pub use linalg::{pinv_tolerance, svd2, Damping, RowSvd};
 #[cfg(feature = "cli")]
 pub use render::write_gif;
 pub use render::{svg_string, write_svg, RunPicture};

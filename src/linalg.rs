@@ -93,6 +93,28 @@ pub fn svd2(m: &Matrix2<f64>) -> (Matrix2<f64>, Vector2<f64>, Matrix2<f64>) {
     (u, Vector2::new(sx, sy.abs()), v)
 }
 
+/// MATLAB's (and Octave's) default `pinv` tolerance for an m×n matrix whose largest
+/// singular value is `sigma_max`: `max(m, n)·eps(sigma_max)`, where eps(x) is the spacing
+/// of doubles at x (between ε·x/2 and ε·x). Singular values at or below it count as zero.
+///
+/// # Examples
+/// ```
+/// // eps(1) = 2⁻⁵², eps(1.5) too, eps(2) = 2⁻⁵¹.
+/// assert_eq!(arm8r::pinv_tolerance(2, 8, 1.0), 8.0 * f64::EPSILON);
+/// assert_eq!(arm8r::pinv_tolerance(2, 8, 1.5), 8.0 * f64::EPSILON);
+/// assert_eq!(arm8r::pinv_tolerance(2, 8, 2.0), 16.0 * f64::EPSILON);
+/// assert_eq!(arm8r::pinv_tolerance(2, 3, 0.0), 0.0);
+/// ```
+pub fn pinv_tolerance(m: usize, n: usize, sigma_max: f64) -> f64 {
+    let x = sigma_max.abs();
+    if !(x.is_finite() && x > 0.0) {
+        return 0.0;
+    }
+    // The gap to the next larger double is eps(x), exactly, for every positive finite x.
+    let spacing = f64::from_bits(x.to_bits() + 1) - x;
+    (m.max(n) as f64) * spacing
+}
+
 /// The singular value decomposition of a 2×N matrix, held in reusable buffers.
 ///
 /// # Examples
@@ -173,13 +195,10 @@ impl RowSvd {
                 self.w[(1, c)] -= d * self.w[(0, c)];
             }
         }
-        let mut r22 = (0..n).map(|c| self.w[(1, c)].powi(2)).sum::<f64>().sqrt();
-        // A residual no larger than rounding of the second row leaves is no direction at
-        // all: the rows are parallel, and inverting that noise would be meaningless.
-        if r22 <= (n.max(2) as f64) * f64::EPSILON * a2.min(b2).sqrt() {
-            r22 = 0.0;
-            self.w.row_mut(1).fill(0.0);
-        } else {
+        let r22 = (0..n).map(|c| self.w[(1, c)].powi(2)).sum::<f64>().sqrt();
+        // Whether the residual is a direction or rounding is the rank decision below, made
+        // on σ₂ as MATLAB's pinv makes it; only an exactly parallel pair has no q2 at all.
+        if r22 > 0.0 {
             for c in 0..n {
                 self.w[(1, c)] /= r22;
             }
@@ -198,9 +217,12 @@ impl RowSvd {
             self.w[(1, c)] = vt[(1, 0)] * q0 + vt[(1, 1)] * q1;
         }
         self.u = u;
-        self.s = s;
-        // MATLAB/Octave pinv's default tolerance.
-        self.tol = (n.max(2) as f64) * f64::EPSILON * s[0];
+        // σ₂ from det L = σ₁σ₂ (L is triangular, so det L = r11·r22 to one rounding): the
+        // closed form's q − r cancels and is only good to about ε·σ₁, while the rank
+        // decision needs σ₂ itself near that size.
+        let s1 = if s[0] > 0.0 { r11 * r22 / s[0] } else { 0.0 };
+        self.s = Vector2::new(s[0], s1.min(s[0]));
+        self.tol = pinv_tolerance(2, n, s[0]);
     }
 
     /// The singular values, largest first.

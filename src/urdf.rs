@@ -30,7 +30,7 @@ pub const DEFAULT_URDF_PATH: &str = "urdf/arm8r.urdf";
 
 /// Tolerance for "zero" offsets and rotations and for the +z axis.
 const EPS: f64 = 1e-9;
-/// Cross-section side of the box drawn for each link, in metres.
+/// Cross-section side of the box drawn for a link of zero thickness, in metres.
 const LINK_WIDTH: f64 = 0.05;
 /// Mass per metre of link, in kg/m.
 const LINEAR_DENSITY: f64 = 1.0;
@@ -190,7 +190,7 @@ impl TryFrom<&Robot> for ArmModel {
 
     fn try_from(robot: &Robot) -> Result<Self, Error> {
         serial_chain(robot)
-            .and_then(|(root, chain)| arm_from_chain(root, &chain))
+            .and_then(|(root, chain)| arm_from_chain(root, &chain, link_radius(robot, &chain)))
             .map_err(|e| e.with_urdf_origin(&format!("robot '{}'", robot.name)))
     }
 }
@@ -246,7 +246,7 @@ impl From<&ArmModel> for Robot {
                 mimic: None,
                 safety_controller: None,
             });
-            links.push(rod(&child, len, &orange));
+            links.push(rod(&child, len, arm.link_radius, &orange));
             (parent, x) = (child, len);
         }
         joints.push(Joint {
@@ -303,14 +303,30 @@ fn at_x(x: f64) -> Pose {
     }
 }
 
-/// A link of length `len` along x: inertia of a box rod about its centre, box visual and collision.
-fn rod(name: &str, len: f64, m: &Material) -> Link {
-    let (w, mass) = (LINK_WIDTH, LINEAR_DENSITY * len);
+/// A link of length `len` along x: inertia of a box rod about its centre, box visual and
+/// collision `2·radius` wide (so [`link_radius`] reads `radius` back); with `radius = 0` a
+/// [`LINK_WIDTH`] visual and no collision geometry.
+fn rod(name: &str, len: f64, radius: f64, m: &Material) -> Link {
+    let w = if radius > 0.0 {
+        2.0 * radius
+    } else {
+        LINK_WIDTH
+    };
+    let mass = LINEAR_DENSITY * len;
     let ixx = mass * (w * w + w * w) / 12.0;
     let iyy = mass * (len * len + w * w) / 12.0;
     let origin = at_x(len / 2.0);
     let geometry = Geometry::Box {
         size: Vec3([len, w, w]),
+    };
+    let collision = if radius > 0.0 {
+        vec![Collision {
+            name: None,
+            origin: origin.clone(),
+            geometry: geometry.clone(),
+        }]
+    } else {
+        Vec::new()
     };
     Link {
         name: name.into(),
@@ -328,16 +344,34 @@ fn rod(name: &str, len: f64, m: &Material) -> Link {
         },
         visual: vec![Visual {
             name: None,
-            origin: origin.clone(),
-            geometry: geometry.clone(),
-            material: Some(by_name(m)),
-        }],
-        collision: vec![Collision {
-            name: None,
             origin,
             geometry,
+            material: Some(by_name(m)),
         }],
+        collision,
     }
+}
+
+/// The link radius of the chain's links: the largest half-width in the arm's plane of any
+/// collision element (half a box's y side, a cylinder's, capsule's or sphere's radius), 0
+/// with none. A mesh has no width the planar model can read and is left out. Each link is
+/// then the capsule of that radius around its segment, which holds a box of that width
+/// along the link.
+fn link_radius(robot: &Robot, chain: &[&Joint]) -> f64 {
+    let children: HashSet<&str> = chain.iter().map(|j| j.child.link.as_str()).collect();
+    robot
+        .links
+        .iter()
+        .filter(|l| children.contains(l.name.as_str()))
+        .flat_map(|l| &l.collision)
+        .map(|c| match &c.geometry {
+            Geometry::Box { size } => 0.5 * size[1],
+            Geometry::Cylinder { radius, .. }
+            | Geometry::Capsule { radius, .. }
+            | Geometry::Sphere { radius } => *radius,
+            Geometry::Mesh { .. } => 0.0,
+        })
+        .fold(0.0, f64::max)
 }
 
 /// Whether `v` is zero within [`EPS`] (false for NaN).
@@ -439,7 +473,7 @@ fn serial_chain(robot: &Robot) -> Result<(&str, Vec<&Joint>), Error> {
 }
 
 /// The arm model of a serial chain: checks joint types, placement, axes and limits.
-fn arm_from_chain(root: &str, chain: &[&Joint]) -> Result<ArmModel, Error> {
+fn arm_from_chain(root: &str, chain: &[&Joint], link_radius: f64) -> Result<ArmModel, Error> {
     for (k, j) in chain.iter().enumerate() {
         match j.joint_type {
             JointType::Revolute => {}
@@ -524,6 +558,7 @@ fn arm_from_chain(root: &str, chain: &[&Joint]) -> Result<ArmModel, Error> {
         joint_names: revolute.iter().map(|j| j.name.clone()).collect(),
         link_lengths,
         limits,
+        link_radius,
     };
     arm.validate()
         .map_err(|e| Error::urdf_caused(ORIGIN, e.to_string(), e))?;

@@ -517,6 +517,46 @@ mod tests {
         }
     }
 
+    /// The rank of `m` as MATLAB's `pinv` decides it, from nalgebra's dense SVD, and how
+    /// far its σ₂ is from the tolerance in units of that SVD's own rounding (ε·σ₁).
+    fn pinv_rank(m: &Matrix2xX<f64>) -> (usize, f64) {
+        let d = nalgebra::DMatrix::from_fn(2, m.ncols(), |r, c| m[(r, c)]);
+        let s = d.singular_values();
+        let tol = crate::linalg::pinv_tolerance(2, m.ncols(), s.max());
+        let margin = (s.min() - tol).abs() / (f64::EPSILON * s.max());
+        (s.iter().filter(|&&v| v > tol).count(), margin)
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(512))]
+        #[test]
+        fn plain_tprr_decides_rank_as_pinv_does(
+            q in prop::collection::vec(-3.1f64..3.1, 8),
+            last in proptest::bool::ANY, s in 0.0f64..1.0,
+        ) {
+            // J2 of a point on link 1 has one non-zero column, and J2 of a point on the last
+            // link differs from J1 by a multiple of one row vector (J1 − J2 = (l − s)·ẑ×u·1ᵀ):
+            // either way J2(I − J1⁺J1) has rank 1 and its second singular value is rounding,
+            // which an undamped inverse must leave alone exactly when pinv would.
+            let arm = ArmModel::uniform(8, 1.0, 1.5).unwrap();
+            let sensed = sense(&arm, &q, Vector2::new(3.0, 1.0), &[]);
+            let link = if last { 7 } else { 0 };
+            let mut j2 = Matrix2xX::zeros(8);
+            point_jacobian(&sensed.pose, link, s, &mut j2);
+            let mut stack = TaskStack::new(8);
+            let mut qdot = vec![0.0; 8];
+            stack.push(&sensed.j1, &Vector2::new(0.1, 0.2), 1.0, Damping::None, &mut qdot);
+            stack.push(&j2, &Vector2::new(0.3, -0.1), 1.0, Damping::None, &mut qdot);
+            // `projected` is the matrix that push factored: J2 less its part in J1's rows.
+            // Its noise σ₂ is often above the tolerance (pinv inverts it too, in about a
+            // quarter of the poses); within the reference SVD's own rounding of the
+            // tolerance (a few % of the poses) neither decision is more right than the other.
+            let (want, margin) = pinv_rank(&stack.projected);
+            prop_assume!(margin > 1.0);
+            prop_assert_eq!(stack.svd.rank(), want, "{:?}", stack.svd.singular_values());
+        }
+    }
+
     /// σ_min of J2·(I − J1⁺J1) by a dense SVD.
     fn projected_sigma_min(j1: &Matrix2xX<f64>, j2: &Matrix2xX<f64>) -> f64 {
         let n = j1.ncols();
