@@ -11,6 +11,12 @@ arm8r:
     goal: [3.0, 1.0]
     obstacles: [0.9, 1.8, 0.0]
     influence_radius: 0.3
+    # Clearance is to the links' surface (link_radius -1: the URDF's 0.05 m boxes), and the
+    # safety filter keeps every link safety_distance from every obstacle, whatever the
+    # controller commands.
+    link_radius: -1.0
+    safety_filter: true
+    safety_distance: 0.05
     tprr:
       alpha1_mode: constant
       alpha1: 1.0

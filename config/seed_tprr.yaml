@@ -1,6 +1,7 @@
 # The TPRR scenario of the study's appendix code (driver.m + RRA_TaskPrio.m):
 # goal (2, 2.5), point obstacle (-0.5, 2), alpha1 = 10, alpha2 = 1, eps = 1e-2,
-# sampled closest point (dx = 0.01), dt = 1 s, no limit stages.
+# sampled closest point (dx = 0.01), dt = 1 s, no limit stages, zero-width links and
+# no safety filter (the study's model).
 # With the undamped pseudo-inverse one step here is of order 1e13 rad (see README).
 arm8r:
   ros__parameters:
@@ -16,6 +17,8 @@ arm8r:
     closest_point_dx: 0.01
     velocity_limits: false
     position_limits: false
+    link_radius: 0.0
+    safety_filter: false
     tprr:
       alpha1_mode: constant
       alpha1: 10.0

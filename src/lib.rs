@@ -34,8 +34,9 @@ pub use config::{
 };
 pub use controller::{
     limit_velocity, Alpha1, Apf, ApfConfig, ControlInput, Controller, ControllerConfig,
-    ControllerKind, ControllerReport, Pipeline, PipelineConfig, Qp, QpConfig, Sensed, SpeedProfile,
-    SrConfig, StatusCode, StepReport, Tprr, TprrConfig, VelocityLimits,
+    ControllerKind, ControllerReport, LinkRadius, Pipeline, PipelineConfig, Qp, QpConfig,
+    SafetyConfig, Sensed, SpeedProfile, SrConfig, StatusCode, StepReport, Tprr, TprrConfig,
+    VelocityLimits,
 };
 pub use error::Error;
 pub use geometry::{

@@ -251,7 +251,8 @@ pub fn simulate(
         let report = pipeline.step(&input, &mut qdot);
         step_time += started.elapsed().as_secs_f64();
         forward_kinematics(arm, &q, &mut pose);
-        min_clear = min_clear.min(min_clearance(&pose, &obstacles));
+        // To the links' surface, as the pipeline measures it.
+        min_clear = min_clear.min(min_clearance(&pose, &obstacles) - pipeline.link_radius());
         if opts.record {
             let (cp, clearance) = match report.nearest_obstacle {
                 Some(k) => {
@@ -291,7 +292,7 @@ pub fn simulate(
         }
     }
     forward_kinematics(arm, &q, &mut pose);
-    let final_clearance = min_clearance(&pose, &obstacles);
+    let final_clearance = min_clearance(&pose, &obstacles) - pipeline.link_radius();
     min_clear = min_clear.min(final_clearance);
     if opts.record {
         trajectory.push(q.clone());
@@ -326,7 +327,9 @@ mod tests {
 
     #[test]
     fn moving_obstacles_advance_by_velocity_dt_each_step() {
-        let arm = ArmModel::uniform(2, 1.0, 1.5).unwrap();
+        let arm = ArmModel::uniform(2, 1.0, 1.5)
+            .unwrap()
+            .with_link_radius(0.0);
         let p = Params::new();
         let mut pipeline = Pipeline::new(&arm, &p.settings().pipeline).unwrap();
         let mut o = Obstacle::point(1.0, 1.0, 0.3);

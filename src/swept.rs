@@ -192,6 +192,18 @@ pub struct SweptClearance {
 impl SweptClearance {
     /// Buffers for an arm of `dof` joints.
     pub fn new(dof: usize) -> Self {
+        Self::with_obstacles(dof, RESERVED_OBSTACLES)
+    }
+
+    /// Buffers for an arm of `dof` joints and up to `obstacles` obstacles without growing
+    /// (the pipeline reserves [`MAX_OBSTACLES`](crate::MAX_OBSTACLES)).
+    ///
+    /// # Examples
+    /// ```
+    /// let swept = arm8r::SweptClearance::with_obstacles(8, arm8r::MAX_OBSTACLES);
+    /// assert!(swept.pairs().is_empty());
+    /// ```
+    pub fn with_obstacles(dof: usize, obstacles: usize) -> Self {
         let max = SweptOptions::default().max_samples;
         let slot = Slot {
             tick: None,
@@ -209,7 +221,7 @@ impl SweptClearance {
             next_slot: 2,
             samples: Vec::with_capacity(max + 2),
             heap: BinaryHeap::with_capacity(max + 4),
-            pairs: Vec::with_capacity(dof * RESERVED_OBSTACLES),
+            pairs: Vec::with_capacity(dof * obstacles),
         }
     }
 

@@ -201,7 +201,9 @@ fn closest_point_on_the_obstacle_and_singular_poses_stay_finite() {
             };
             let r = pipeline.step(&input, &mut qdot);
             assert!(qdot.iter().all(|v| v.is_finite()), "{c} {goal:?}: {qdot:?}");
-            assert_eq!(r.min_clearance, 0.0);
+            // To the link's surface: the point is inside the link, by its radius.
+            assert_eq!(r.min_clearance, -pipeline.link_radius());
+            assert_eq!(r.status, StatusCode::InCollision);
         }
     }
 }

@@ -6,8 +6,8 @@ use nalgebra::Vector2;
 
 use super::value::{ParamSpec, ParamValue};
 use crate::controller::{
-    Alpha1, ApfConfig, ControllerConfig, ControllerKind, PipelineConfig, QpConfig, SpeedProfile,
-    SrConfig, TprrConfig, VelocityLimits,
+    Alpha1, ApfConfig, ControllerConfig, ControllerKind, LinkRadius, PipelineConfig, QpConfig,
+    SafetyConfig, SpeedProfile, SrConfig, TprrConfig, VelocityLimits,
 };
 use crate::error::Error;
 use crate::geometry::{ClosestPointMethod, Obstacle};
@@ -151,6 +151,13 @@ fn validate_across(v: &Values<'_>) -> Result<(), Error> {
             format!("must not exceed tprr.vmax ({vmax}), got {vmin}"),
         ));
     }
+    let link_radius = v.double("link_radius")?;
+    if link_radius < 0.0 && link_radius != -1.0 {
+        return Err(Error::config(
+            "link_radius",
+            format!("must be ≥ 0, or -1 for the URDF's, got {link_radius}"),
+        ));
+    }
     Ok(())
 }
 
@@ -229,6 +236,19 @@ fn pipeline(v: &Values<'_>) -> Result<PipelineConfig, Error> {
             .then_some(v.double("position_limit_margin")?),
         singular_threshold: v.double("tprr_sr.sigma_threshold")?,
         hold_at_goal: false,
+        link_radius: match v.double("link_radius")? {
+            r if r < 0.0 => LinkRadius::Arm,
+            r => LinkRadius::Fixed(r),
+        },
+        safety_filter: if v.boolean("safety_filter")? {
+            Some(SafetyConfig {
+                safety_distance: v.double("safety_distance")?,
+                gain: v.double("safety_gain")?,
+                step_fraction: v.double("safety_step_fraction")?,
+            })
+        } else {
+            None
+        },
     })
 }
 

@@ -302,5 +302,40 @@ pub(super) fn build_specs() -> Vec<ParamSpec> {
             &[NonNegative],
             "qp: clearance the velocity damper keeps",
         ),
+        p(
+            "link_radius",
+            d(0.0),
+            "m",
+            &[AtLeast(-1.0)],
+            "half-thickness of every link: all clearances are to the links' surface; -1 takes the URDF's collision geometry (half its boxes' width), 0 is the study's zero-width links",
+        ),
+        p(
+            "safety_filter",
+            Bool(false),
+            "",
+            &[],
+            "safety filter under every controller: the closest q̇ that keeps every link safety_distance from every obstacle, certified over the whole step",
+        ),
+        p(
+            "safety_distance",
+            d(0.05),
+            "m",
+            &[NonNegative],
+            "safety filter: clearance every link keeps from every obstacle",
+        ),
+        p(
+            "safety_gain",
+            d(5.0),
+            "1/s",
+            &[Positive],
+            "safety filter: barrier gain γ, a link approaches at most γ·(clearance − safety_distance)",
+        ),
+        p(
+            "safety_step_fraction",
+            d(0.5),
+            "",
+            &[Positive, AtMost(1.0)],
+            "safety filter: one step closes at most this share of the clearance above safety_distance (γ·dt is capped at it)",
+        ),
     ]
 }

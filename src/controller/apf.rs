@@ -172,7 +172,6 @@ impl Controller for Apf {
             avoidance_active: active,
             sigma_min: sensed.j1_svd.sigma_min(),
             failed: !norm.is_finite(),
-            clearance_at_risk: false,
         }
     }
 }

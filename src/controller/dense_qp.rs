@@ -228,9 +228,24 @@ impl DenseQp {
         }
     }
 
-    /// H = LLᵀ, then J = L⁻ᵀ (upper triangular).
+    /// H = LLᵀ, then J = L⁻ᵀ (upper triangular). A diagonal H (the safety filter's) is
+    /// factored in O(n) past the check, instead of n³/3.
     fn factor(&mut self, h: &[f64]) -> Result<(), DenseQpError> {
         let n = self.n;
+        let diagonal = (0..n).all(|i| h[i * n..i * n + i].iter().all(|v| *v == 0.0));
+        if diagonal {
+            self.j.iter_mut().for_each(|v| *v = 0.0);
+            self.r.iter_mut().for_each(|v| *v = 0.0);
+            for i in 0..n {
+                let d = h[i * n + i];
+                if !(d > 0.0 && d.is_finite()) {
+                    return Err(DenseQpError::NotPositiveDefinite);
+                }
+                self.l[i * n + i] = d.sqrt();
+                self.j[i * n + i] = 1.0 / d.sqrt();
+            }
+            return Ok(());
+        }
         for i in 0..n {
             for c in 0..=i {
                 let s = h[i * n + c]

@@ -2,14 +2,17 @@
 //!
 //! Every controller implements [`Controller`] over the same [`Sensed`] data (forward
 //! kinematics, the end-effector Jacobian and its SVD, the closest point to each obstacle),
-//! which the [`Pipeline`] computes once per step. The pipeline then guards the output: no
-//! NaN or infinity ever leaves it, joints stay inside their position limits, and q̇ is
-//! scaled uniformly so no joint exceeds its velocity limit.
+//! which the [`Pipeline`] computes once per step, with every obstacle grown by the links'
+//! radius so every clearance is to the links' surface. The pipeline then guards the output:
+//! no NaN or infinity ever leaves it, joints stay inside their position limits, q̇ is scaled
+//! uniformly so no joint exceeds its velocity limit, the safety filter (if on) keeps every
+//! link clear of every obstacle, and every commanded step's swept clearance is certified.
 
 mod apf;
 mod dense_qp;
 mod pipeline;
 mod qp;
+mod safety;
 mod setup;
 mod stages;
 mod status;
@@ -18,7 +21,8 @@ mod tprr;
 pub use apf::{Apf, ApfConfig};
 pub use pipeline::{limit_velocity, Pipeline};
 pub use qp::{Qp, QpConfig};
-pub use setup::{ControllerConfig, ControllerKind, PipelineConfig, VelocityLimits};
+pub use safety::SafetyConfig;
+pub use setup::{ControllerConfig, ControllerKind, LinkRadius, PipelineConfig, VelocityLimits};
 pub use status::{StatusCode, StepReport};
 pub use tprr::{Alpha1, SpeedProfile, SrConfig, Tprr, TprrConfig};
 
@@ -239,7 +243,7 @@ impl Sensed {
 /// let mut qdot = [0.0; 8];
 /// let input = ControlInput { q: &q, goal, obstacles: &obstacles, dt: 1.0 };
 /// let report = tprr.compute(&input, &sensed, &mut qdot);
-/// assert!(report.avoidance_active && !report.failed && !report.clearance_at_risk);
+/// assert!(report.avoidance_active && !report.failed);
 /// assert!(report.sigma_min <= sensed.j1_svd.sigma_min());
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -251,9 +255,6 @@ pub struct ControllerReport {
     pub sigma_min: f64,
     /// The controller could not solve this step and returned zero velocity.
     pub failed: bool,
-    /// The step may bring a link closer to an obstacle than the controller's own clearance
-    /// rule allows: no safer step was found, so this one is sent and reported.
-    pub clearance_at_risk: bool,
 }
 
 /// A velocity-level controller.
@@ -273,7 +274,6 @@ pub struct ControllerReport {
 ///             avoidance_active: false,
 ///             sigma_min: sensed.j1_svd.sigma_min(),
 ///             failed: false,
-///             clearance_at_risk: false,
 ///         }
 ///     }
 /// }

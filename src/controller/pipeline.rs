@@ -1,9 +1,10 @@
 //! The pipeline around a controller: sense, solve, guard, as a sequence of named stages
 //! (see `stages.rs`).
 
+use super::safety::SafetyStage;
 use super::stages::{
-    check_input, classify, guard_non_finite, limit_positions, limit_velocities, sense, solve,
-    Facts, Limits,
+    check_input, classify, grow_obstacles, guard_non_finite, limit_positions, limit_velocities,
+    sense, solve, Facts, Limits,
 };
 use super::{
     Apf, ControlInput, Controller, ControllerConfig, ControllerKind, PipelineConfig, Qp, Sensed,
@@ -11,7 +12,7 @@ use super::{
 };
 use crate::arm::{ArmModel, ReachAnnulus};
 use crate::error::Error;
-use crate::geometry::{ClosestPoint, ClosestPointMethod};
+use crate::geometry::{ClosestPoint, ClosestPointMethod, Obstacle, MAX_OBSTACLES};
 
 pub use super::stages::limit_velocity;
 
@@ -47,6 +48,10 @@ pub struct Pipeline {
     singular_threshold: f64,
     reach: ReachAnnulus,
     hold_at_goal: bool,
+    link_radius: f64,
+    /// The step's obstacles grown by `link_radius` (what every later stage sees).
+    grown: Vec<Obstacle>,
+    safety: SafetyStage,
 }
 
 impl std::fmt::Debug for Pipeline {
@@ -100,9 +105,9 @@ impl Pipeline {
     /// The pipeline of `config` on `arm`.
     ///
     /// # Errors
-    /// None today: every configuration fits every arm. The `Result` is kept for stages
-    /// that check the arm against their options.
+    /// A link radius or safety-filter gain out of range, naming the field.
     pub fn new(arm: &ArmModel, config: &PipelineConfig) -> Result<Self, Error> {
+        check_config(arm, config)?;
         Ok(Self {
             kind: config.controller.kind(),
             controller: build_controller(arm, config),
@@ -116,6 +121,9 @@ impl Pipeline {
             singular_threshold: config.singular_threshold,
             reach: arm.reach_annulus(),
             hold_at_goal: config.hold_at_goal,
+            link_radius: config.link_radius.resolve(arm),
+            grown: Vec::with_capacity(MAX_OBSTACLES),
+            safety: SafetyStage::new(arm.dof(), config.safety_filter),
             arm: arm.clone(),
         })
     }
@@ -178,13 +186,37 @@ impl Pipeline {
         &self.sensed.closest
     }
 
+    /// The links' half-thickness every clearance is measured from [m].
+    ///
+    /// # Examples
+    /// ```
+    /// use arm8r::{ArmModel, ParamValue, Params, Pipeline};
+    /// let arm = ArmModel::default_arm();
+    /// let mut p = Params::new();
+    /// let pipeline = Pipeline::new(&arm, &p.settings().pipeline).unwrap();
+    /// assert_eq!(pipeline.link_radius(), 0.0); // the study's zero-width links
+    /// p.set("link_radius", ParamValue::Double(-1.0)).unwrap(); // the URDF's
+    /// let pipeline = Pipeline::new(&arm, &p.settings().pipeline).unwrap();
+    /// assert_eq!(pipeline.link_radius(), 0.025); // half its 0.05 m boxes
+    /// ```
+    pub fn link_radius(&self) -> f64 {
+        self.link_radius
+    }
+
     /// One control step: q̇ for `input` into `qdot`. The output is always finite, inside
-    /// the velocity limits and (if enabled) keeps every joint inside its position limits.
+    /// the velocity limits and (if enabled) keeps every joint inside its position limits;
+    /// with the safety filter on it is certified to keep every link's clearance (or the
+    /// report says why not). Every clearance is to the links' surface.
     pub fn step(&mut self, input: &ControlInput<'_>, qdot: &mut [f64]) -> StepReport {
         let mut report = StepReport::unknown();
         if let Err(status) = check_input(input, self.arm.dof(), qdot) {
             return halt(qdot, report, status);
         }
+        grow_obstacles(input.obstacles, self.link_radius, &mut self.grown);
+        let input = &ControlInput {
+            obstacles: &self.grown,
+            ..*input
+        };
         let sight = sense(&mut self.sensed, &self.arm, input, self.method);
         report.goal_error = sight.goal_error;
         report.min_clearance = sight.min_clearance;
@@ -195,24 +227,79 @@ impl Pipeline {
         let out = solve(ctrl, &mut self.sensed, input, hold, &self.limits, qdot);
         report.avoidance_active = out.avoidance_active;
         report.sigma_min = out.sigma_min;
-        if let Err(status) = guard_non_finite(&out, qdot) {
-            return halt(qdot, report, status);
+        // A failed controller commands zero, which the safety stage still checks (and, with
+        // the filter on, may move out of an approaching obstacle's way).
+        let failure = guard_non_finite(&out, qdot).err();
+        let (mut joint_limit, mut velocity_limited) = (false, false);
+        if failure.is_some() {
+            qdot.iter_mut().for_each(|v| *v = 0.0);
+        } else {
+            let position = limit_positions(qdot, input, self.limits.position.as_deref());
+            let velocity = limit_velocities(qdot, self.limits.velocity.as_deref());
+            report.velocity_scale = velocity.scale;
+            joint_limit = self.sensed.locked.iter().any(|l| *l) || position.status.is_some();
+            velocity_limited = velocity.status.is_some();
         }
-        let position = limit_positions(qdot, input, self.limits.position.as_deref());
-        let velocity = limit_velocities(qdot, self.limits.velocity.as_deref());
-        report.velocity_scale = velocity.scale;
-        report.status = classify(&Facts {
-            clearance_at_risk: out.clearance_at_risk,
-            joint_limit: self.sensed.locked.iter().any(|l| *l) || position.status.is_some(),
-            sigma_min: out.sigma_min,
-            singular_threshold: self.singular_threshold,
-            at_goal,
-            reachable: self.reach.contains(input.goal),
-            avoiding: out.avoidance_active,
-            velocity_limited: velocity.status.is_some(),
-        });
+        let safety = self
+            .safety
+            .run(&self.arm, &self.sensed.pose, input, &self.limits, qdot);
+        report.min_swept_clearance = safety.lower;
+        report.safety_correction = safety.correction;
+        let collision = safety.contact.is_collision() || sight.min_clearance <= 0.0;
+        report.status = match failure {
+            Some(status) if !collision => status,
+            _ => classify(&Facts {
+                collision,
+                safety: safety.action,
+                joint_limit,
+                sigma_min: out.sigma_min,
+                singular_threshold: self.singular_threshold,
+                at_goal,
+                reachable: self.reach.contains(input.goal),
+                avoiding: out.avoidance_active,
+                velocity_limited,
+            }),
+        };
         report
     }
+}
+
+/// The options the pipeline checks against the arm: a finite link radius ≥ 0, and the
+/// safety filter's gains in range.
+fn check_config(arm: &ArmModel, config: &PipelineConfig) -> Result<(), Error> {
+    let r = config.link_radius.resolve(arm);
+    if !(r.is_finite() && r >= 0.0) {
+        return Err(Error::config(
+            "link_radius",
+            format!("must be finite and ≥ 0, got {r}"),
+        ));
+    }
+    if let Some(c) = config.safety_filter {
+        let checks = [
+            (
+                "safety_distance",
+                c.safety_distance,
+                c.safety_distance.is_finite() && c.safety_distance >= 0.0,
+                "finite and ≥ 0",
+            ),
+            (
+                "safety_gain",
+                c.gain,
+                c.gain.is_finite() && c.gain > 0.0,
+                "finite and > 0",
+            ),
+            (
+                "safety_step_fraction",
+                c.step_fraction,
+                c.step_fraction > 0.0 && c.step_fraction <= 1.0,
+                "in (0, 1]",
+            ),
+        ];
+        if let Some((name, v, _, want)) = checks.iter().find(|c| !c.2) {
+            return Err(Error::config(*name, format!("must be {want}, got {v}")));
+        }
+    }
+    Ok(())
 }
 
 /// Zero velocity, and the report says why.

@@ -5,7 +5,7 @@
 use std::fmt;
 use std::str::FromStr;
 
-use super::{ApfConfig, QpConfig, SrConfig, TprrConfig};
+use super::{ApfConfig, QpConfig, SafetyConfig, SrConfig, TprrConfig};
 use crate::error::Error;
 use crate::geometry::ClosestPointMethod;
 
@@ -146,11 +146,41 @@ pub enum VelocityLimits {
     Uniform(f64),
 }
 
+/// Where the links' half-thickness comes from.
+///
+/// # Examples
+/// ```
+/// use arm8r::{ArmModel, LinkRadius};
+/// let arm = ArmModel::default_arm();
+/// assert_eq!(LinkRadius::Arm.resolve(&arm), 0.025); // the URDF's 0.05 m boxes
+/// assert_eq!(LinkRadius::Fixed(0.0).resolve(&arm), 0.0); // the study's zero-width links
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum LinkRadius {
+    /// The arm model's, from the URDF's collision geometry ([`ArmModel::link_radius`](crate::ArmModel::link_radius)).
+    Arm,
+    /// This radius for every link [m], ≥ 0.
+    Fixed(f64),
+}
+
+impl LinkRadius {
+    /// The radius for `arm` [m].
+    pub fn resolve(self, arm: &crate::arm::ArmModel) -> f64 {
+        match self {
+            Self::Arm => arm.link_radius,
+            Self::Fixed(r) => r,
+        }
+    }
+}
+
 /// Everything a [`Pipeline`](super::Pipeline) is built from.
 ///
 /// # Examples
 /// ```
-/// use arm8r::{ClosestPointMethod, ControllerConfig, PipelineConfig, QpConfig, VelocityLimits};
+/// use arm8r::{
+///     ClosestPointMethod, ControllerConfig, LinkRadius, PipelineConfig, QpConfig, SafetyConfig,
+///     VelocityLimits,
+/// };
 /// let config = PipelineConfig {
 ///     controller: ControllerConfig::Qp(QpConfig::default()),
 ///     closest_point: ClosestPointMethod::Exact,
@@ -159,6 +189,8 @@ pub enum VelocityLimits {
 ///     position_limit_margin: Some(0.05),
 ///     singular_threshold: 0.05,
 ///     hold_at_goal: false,
+///     link_radius: LinkRadius::Arm,
+///     safety_filter: Some(SafetyConfig::default()),
 /// };
 /// assert_eq!(config.controller.kind().name(), "qp");
 /// ```
@@ -182,4 +214,10 @@ pub struct PipelineConfig {
     /// instead of letting the controller keep correcting (the node holds the arm this way;
     /// the simulator stops instead).
     pub hold_at_goal: bool,
+    /// The links' half-thickness: every clearance the pipeline senses, reports and
+    /// certifies is to the links' surface (the capsule of this radius around each segment).
+    pub link_radius: LinkRadius,
+    /// The safety filter under the controller (`None`: off). Off or on, every commanded
+    /// step's swept clearance is certified and reported.
+    pub safety_filter: Option<SafetyConfig>,
 }

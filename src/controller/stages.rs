@@ -5,9 +5,10 @@
 
 use nalgebra::Vector2;
 
+use super::safety::Action;
 use super::{ControlInput, Controller, ControllerReport, Sensed, StatusCode};
 use crate::arm::ArmModel;
-use crate::geometry::ClosestPointMethod;
+use crate::geometry::{ClosestPointMethod, Obstacle};
 
 /// What a limiting stage did to q̇: the uniform factor it scaled q̇ by (1: none) and the
 /// condition it reports, if any.
@@ -109,7 +110,6 @@ pub(super) fn solve(
             avoidance_active: false,
             sigma_min: sensed.j1_svd.sigma_min(),
             failed: false,
-            clearance_at_risk: false,
         }
     } else {
         controller.compute(input, sensed, qdot)
@@ -243,15 +243,31 @@ fn velocity_scale(qdot: &[f64], limits: &[f64]) -> f64 {
 
 /// The joint velocities that keep `q` inside `[lo, hi]` over one step: both bounds include
 /// 0, so a joint outside may only move back in.
-fn limit_rates(q: f64, lo: f64, hi: f64, dt: f64) -> (f64, f64) {
+pub(super) fn limit_rates(q: f64, lo: f64, hi: f64, dt: f64) -> (f64, f64) {
     (((lo - q) / dt).min(0.0), ((hi - q) / dt).max(0.0))
+}
+
+/// Grows every obstacle by the links' radius into `out`, so every clearance measured to
+/// the grown obstacle's surface from a link's segment is the clearance between the two
+/// surfaces. The one place link thickness enters: sensing, every controller, the reported
+/// closest points and the swept check all see these. Allocates nothing for up to
+/// [`MAX_OBSTACLES`](crate::MAX_OBSTACLES) obstacles.
+pub(super) fn grow_obstacles(obstacles: &[Obstacle], link_radius: f64, out: &mut Vec<Obstacle>) {
+    out.clear();
+    out.extend(obstacles.iter().map(|o| Obstacle {
+        radius: o.radius + link_radius,
+        ..*o
+    }));
 }
 
 /// What the status of a step is decided from.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(super) struct Facts {
-    /// The controller sent a step it could not prove keeps every link's clearance.
-    pub clearance_at_risk: bool,
+    /// The commanded step may touch an obstacle (certified swept clearance ≤ 0), or a
+    /// clearance is ≤ 0 now.
+    pub collision: bool,
+    /// What the safety stage did.
+    pub safety: Action,
     /// A joint was locked or clamped at its position limit.
     pub joint_limit: bool,
     /// The smallest singular value the controller inverted.
@@ -270,14 +286,22 @@ pub(super) struct Facts {
 
 /// The most important condition of a step, most important first.
 pub(super) fn classify(f: &Facts) -> StatusCode {
-    if f.clearance_at_risk {
+    if f.collision {
+        StatusCode::InCollision
+    } else if f.safety == Action::Halted {
+        StatusCode::NoSafeMotion
+    } else if f.safety == Action::AtRisk {
         StatusCode::ClearanceAtRisk
+    } else if f.safety == (Action::Modified { cut: true }) {
+        StatusCode::SafetyLimited
     } else if f.joint_limit {
         StatusCode::JointLimit
     } else if f.sigma_min < f.singular_threshold && !f.at_goal {
         StatusCode::NearSingularity
     } else if !f.reachable {
         StatusCode::UnreachableGoal
+    } else if f.safety == (Action::Modified { cut: false }) {
+        StatusCode::SafetyModified
     } else if f.avoiding {
         StatusCode::AvoidingObstacle
     } else if f.velocity_limited {
@@ -295,7 +319,8 @@ mod tests {
 
     fn facts() -> Facts {
         Facts {
-            clearance_at_risk: false,
+            collision: false,
+            safety: Action::Passed,
             joint_limit: false,
             sigma_min: 1.0,
             singular_threshold: 0.05,
@@ -308,7 +333,10 @@ mod tests {
 
     #[test]
     fn classification_keeps_its_priority_order() {
-        let all = Facts {
+        // Every condition at once, then the most important one taken away at each step.
+        let mut f = Facts {
+            collision: true,
+            safety: Action::Halted,
             joint_limit: true,
             sigma_min: 0.0,
             at_goal: false,
@@ -317,30 +345,33 @@ mod tests {
             velocity_limited: true,
             ..facts()
         };
-        assert_eq!(classify(&all), StatusCode::JointLimit);
-        let f = Facts {
-            joint_limit: false,
-            ..all
-        };
-        assert_eq!(classify(&f), StatusCode::NearSingularity);
-        // At the goal a small σ is no news.
-        let f = Facts { at_goal: true, ..f };
-        assert_eq!(classify(&f), StatusCode::UnreachableGoal);
-        let f = Facts {
-            reachable: true,
-            ..f
-        };
-        assert_eq!(classify(&f), StatusCode::AvoidingObstacle);
-        let f = Facts {
-            avoiding: false,
-            ..f
-        };
-        assert_eq!(classify(&f), StatusCode::VelocityLimited);
-        let f = Facts {
-            velocity_limited: false,
-            ..f
-        };
-        assert_eq!(classify(&f), StatusCode::GoalReached);
+        type Step = (StatusCode, fn(&mut Facts));
+        let order: [Step; 11] = [
+            (StatusCode::InCollision, |f| f.collision = false),
+            (StatusCode::NoSafeMotion, |f| f.safety = Action::AtRisk),
+            (StatusCode::ClearanceAtRisk, |f| {
+                f.safety = Action::Modified { cut: true }
+            }),
+            (StatusCode::SafetyLimited, |f| {
+                f.safety = Action::Modified { cut: false }
+            }),
+            (StatusCode::JointLimit, |f| f.joint_limit = false),
+            // At the goal a small σ is no news.
+            (StatusCode::NearSingularity, |f| f.at_goal = true),
+            (StatusCode::UnreachableGoal, |f| f.reachable = true),
+            (StatusCode::SafetyModified, |f| f.safety = Action::Passed),
+            (StatusCode::AvoidingObstacle, |f| f.avoiding = false),
+            (StatusCode::VelocityLimited, |f| f.velocity_limited = false),
+            (StatusCode::GoalReached, |f| {
+                f.at_goal = false;
+                f.sigma_min = 1.0;
+            }),
+        ];
+        for (want, next) in order {
+            assert_eq!(classify(&f), want, "{f:?}");
+            next(&mut f);
+        }
+        assert_eq!(classify(&f), StatusCode::Ok);
         assert_eq!(classify(&facts()), StatusCode::Ok);
     }
 
@@ -398,7 +429,6 @@ mod tests {
             avoidance_active: false,
             sigma_min: 1.0,
             failed: false,
-            clearance_at_risk: false,
         };
         assert_eq!(guard_non_finite(&report, &[0.0, 1.0]), Ok(()));
         assert_eq!(

@@ -33,9 +33,22 @@ pub enum StatusCode {
     InvalidInput,
     /// The controller's solver failed: zero velocity is commanded.
     SolverFailure,
-    /// No step was found that keeps the clearance the controller allows; the closest one
-    /// is commanded.
+    /// No step was found that keeps every link's safety clearance (the safety filter could
+    /// not certify one, and stopping would not be safe either); the safest one found is
+    /// commanded.
     ClearanceAtRisk,
+    /// A link touches an obstacle, or a touch over the commanded step cannot be excluded
+    /// (its certified swept clearance is ≤ 0), or the clearance now is ≤ 0.
+    InCollision,
+    /// The safety filter changed the controller's command, keeping at least half of it
+    /// along its direction (or moving an arm the controller held still out of the way).
+    SafetyModified,
+    /// The safety filter cut the controller's command by more than half along its
+    /// direction (or reversed it) to keep the safety clearance.
+    SafetyLimited,
+    /// The safety filter found no motion it could certify but standing still: zero velocity
+    /// is commanded.
+    NoSafeMotion,
 }
 
 impl StatusCode {
@@ -53,19 +66,31 @@ impl StatusCode {
             StatusCode::InvalidInput => 8,
             StatusCode::SolverFailure => 9,
             StatusCode::ClearanceAtRisk => 10,
+            StatusCode::InCollision => 11,
+            StatusCode::SafetyModified => 12,
+            StatusCode::SafetyLimited => 13,
+            StatusCode::NoSafeMotion => 14,
         }
     }
 
     /// diagnostic_msgs/DiagnosticStatus level: 0 OK, 1 WARN, 2 ERROR.
     pub fn level(&self) -> u8 {
         match self {
-            StatusCode::Ok | StatusCode::GoalReached | StatusCode::AvoidingObstacle => 0,
+            StatusCode::Ok
+            | StatusCode::GoalReached
+            | StatusCode::AvoidingObstacle
+            | StatusCode::SafetyModified => 0,
             StatusCode::UnreachableGoal
             | StatusCode::NearSingularity
             | StatusCode::JointLimit
             | StatusCode::VelocityLimited
-            | StatusCode::ClearanceAtRisk => 1,
-            StatusCode::StaleState | StatusCode::InvalidInput | StatusCode::SolverFailure => 2,
+            | StatusCode::ClearanceAtRisk
+            | StatusCode::SafetyLimited => 1,
+            StatusCode::StaleState
+            | StatusCode::InvalidInput
+            | StatusCode::SolverFailure
+            | StatusCode::InCollision
+            | StatusCode::NoSafeMotion => 2,
         }
     }
 
@@ -85,6 +110,10 @@ impl StatusCode {
             StatusCode::ClearanceAtRisk => {
                 "clearance at risk: no step keeps the allowed obstacle distance"
             }
+            StatusCode::InCollision => "in collision: a link touches an obstacle",
+            StatusCode::SafetyModified => "modified by the safety filter",
+            StatusCode::SafetyLimited => "cut by the safety filter to keep the safety distance",
+            StatusCode::NoSafeMotion => "halted: no safe motion",
         }
     }
 }
@@ -107,8 +136,18 @@ impl StatusCode {
 pub struct StepReport {
     /// End-effector distance from the goal before the step [m].
     pub goal_error: f64,
-    /// Smallest clearance to any obstacle's surface (exact or as configured) [m]; ∞ without obstacles.
+    /// Smallest clearance of any link's surface to any obstacle's surface at the start of
+    /// the step (exact or as configured) [m]; ∞ without obstacles.
     pub min_clearance: f64,
+    /// Certified lower bound on the smallest link-to-obstacle clearance over the commanded
+    /// step (joints moving linearly by q̇·dt, obstacles by their velocity) [m]: never above
+    /// the truth, and within 0.1 mm of it where it is below the largest influence distance
+    /// (beyond, only known to exceed it). ∞ without obstacles, NaN if no step was
+    /// commanded (invalid input).
+    pub min_swept_clearance: f64,
+    /// How much the safety filter changed the controller's command, ‖q̇ − q̇_nominal‖
+    /// [rad/s] (0 if it did not, or is off).
+    pub safety_correction: f64,
     /// Index of the obstacle with the smallest clearance.
     pub nearest_obstacle: Option<usize>,
     /// Whether the avoidance acted.
@@ -135,6 +174,8 @@ impl StepReport {
         Self {
             goal_error: f64::NAN,
             min_clearance: f64::INFINITY,
+            min_swept_clearance: f64::NAN,
+            safety_correction: 0.0,
             nearest_obstacle: None,
             avoidance_active: false,
             sigma_min: 0.0,

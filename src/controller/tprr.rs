@@ -441,7 +441,6 @@ impl Controller for Tprr {
             avoidance_active: !self.order.is_empty(),
             sigma_min,
             failed: false,
-            clearance_at_risk: false,
         }
     }
 }

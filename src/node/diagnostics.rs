@@ -123,6 +123,7 @@ pub fn build(stamp: Time, frame: &str, s: &Snapshot, stats: &LoopStats) -> Diagn
         kv("goal", format!("{} {}", num(s.goal.x), num(s.goal.y))),
         kv("error", num(r.goal_error)),
         kv("min_clearance", num(r.min_clearance)),
+        kv("min_swept_clearance", num(r.min_swept_clearance)),
         kv("avoidance_active", r.avoidance_active),
         kv(
             "converged",

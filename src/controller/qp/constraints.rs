@@ -28,7 +28,6 @@ impl Qp {
         let n = self.lo.len();
         self.damper_a.clear();
         self.damper_b.clear();
-        self.damper_of.clear();
         for (k, o) in input.obstacles.iter().enumerate() {
             // One damper per link in range (as NEO does), not only at the arm's closest
             // point: otherwise a second link may close in unconstrained while the first
@@ -42,13 +41,7 @@ impl Qp {
     }
 
     /// Appends the damper of `link` against obstacle `k` at the sensed pose.
-    pub(super) fn push_damper(
-        &mut self,
-        input: &ControlInput<'_>,
-        sensed: &Sensed,
-        k: usize,
-        link: usize,
-    ) {
+    fn push_damper(&mut self, input: &ControlInput<'_>, sensed: &Sensed, k: usize, link: usize) {
         let n = self.lo.len();
         let o = &input.obstacles[k];
         let (clearance, sp) = link_clearance(&sensed.pose, link, o);
@@ -62,7 +55,6 @@ impl Qp {
         let approach = o.velocity.dot(&nh).max(0.0);
         self.damper_b
             .push(self.gain(input.dt) * (clearance - self.config.safety_distance) - approach);
-        self.damper_of.push((k, link));
     }
 
     /// Whether `qdot` satisfies every inequality (exactly).

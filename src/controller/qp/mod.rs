@@ -15,11 +15,12 @@
 //! (at most 1/(2·dt)) and d_s the safety distance. The box keeps q̇ = 0 feasible.
 //!
 //! Solved by the exact unconstrained optimum where that is feasible, else by the dense
-//! active-set solver ([`super::dense_qp`]), with clarabel as the fallback. Each step's
-//! clearance is then predicted exactly and the step re-solved or shortened where a link
-//! would fall short; a step nothing makes safe is sent with `clearance_at_risk`. A failed
-//! solve is zero velocity with `failed: true`, never NaN. Derivations, the measured
-//! trade-offs and the costs are in `docs/qp.md`.
+//! active-set solver ([`super::dense_qp`]), with clarabel as the fallback. The dampers are
+//! the controller's own formulation of avoidance; that the step they give keeps every link
+//! clear over the whole step is the pipeline's shared safety stage's business (the
+//! certified swept check, and the safety filter if it is on). A failed solve is zero
+//! velocity with `failed: true`, never NaN. Derivations, the measured trade-offs and the
+//! costs are in `docs/qp.md`.
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSettingsBuilder};
@@ -28,10 +29,8 @@ use nalgebra::{Matrix2xX, Vector2};
 use super::dense_qp::{DenseQp, DenseQpError};
 use super::{ControlInput, Controller, ControllerReport, Sensed};
 use crate::geometry::MAX_OBSTACLES;
-use crate::kinematics::ArmPose;
 
 mod constraints;
-mod safety;
 mod solve;
 #[cfg(test)]
 mod tests;
@@ -111,12 +110,6 @@ pub struct Qp {
     /// Damper rows −n̂ᵀJ2, N per active obstacle.
     damper_a: Vec<f64>,
     damper_b: Vec<f64>,
-    /// (obstacle, link) of each damper row.
-    damper_of: Vec<(usize, usize)>,
-    /// The pose after the step, the per (obstacle, link) shortfall, the step before a change.
-    next: ArmPose,
-    shortfall: Vec<f64>,
-    saved: Vec<f64>,
     // Problem data, reused between steps.
     p: CscMatrix<f64>,
     q: Vec<f64>,
@@ -190,10 +183,6 @@ impl Qp {
             hi: vec![0.0; n],
             damper_a: Vec::with_capacity(rows * n),
             damper_b: Vec::with_capacity(rows),
-            damper_of: Vec::with_capacity(rows),
-            next: ArmPose::new(n),
-            shortfall: Vec::with_capacity(rows),
-            saved: vec![0.0; n],
             p: CscMatrix::identity(n + 2),
             q: vec![0.0; n + 2],
             colptr: Vec::with_capacity(n + 3),
@@ -404,10 +393,6 @@ impl Controller for Qp {
             self.solver_calls += 1;
             ok = self.solve_constrained(&sensed.j1, xdot, qdot);
         }
-        // A step that no re-solve or shortening makes safe is still sent, since stopping
-        // is no safer against a moving obstacle, but it is reported.
-        let clearance_at_risk =
-            ok && !input.obstacles.is_empty() && !self.make_step_safe(input, sensed, xdot, qdot);
         if !ok {
             qdot.iter_mut().for_each(|v| *v = 0.0);
         }
@@ -415,7 +400,6 @@ impl Controller for Qp {
             avoidance_active,
             sigma_min,
             failed: !ok,
-            clearance_at_risk,
         }
     }
 }

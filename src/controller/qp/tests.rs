@@ -101,14 +101,8 @@ proptest! {
                 let next = qi + v * dt;
                 prop_assert!(next <= lim.upper - 0.05 + 1e-9 && next >= lim.lower + 0.05 - 1e-9);
             }
-            // One step, taken exactly, keeps every link at the safety distance.
-            let next: Vec<f64> = q.iter().zip(&qdot).map(|(qi, v)| qi + v * dt).collect();
-            let mut after = crate::kinematics::ArmPose::new(N);
-            forward_kinematics(&arm, &next, &mut after);
-            if all_clear {
-                let c = crate::geometry::min_clearance(&after, &obstacles);
-                prop_assert!(c >= config.safety_distance - 1e-9, "clearance after the step {c}");
-            }
+            // That the whole step keeps the safety distance beyond the dampers'
+            // linearisation is the pipeline's safety stage's to certify (tests/safety.rs).
         } else {
             prop_assert!(qdot.iter().all(|v| *v == 0.0));
         }
@@ -276,66 +270,6 @@ fn dampers_leave_the_locked_joints_out() {
     assert_eq!((qdot[1], qdot[4]), (0.0, 0.0), "{qdot:?}");
 }
 
-proptest! {
-    #![proptest_config(ProptestConfig::with_cases(300))]
-    /// A step the QP sends keeps, for every link and every obstacle (moved by its
-    /// velocity), the clearance one damper step allows — checked on the exact pose after
-    /// the step — unless it reports the clearance at risk, which it does only then.
-    #[test]
-    fn a_step_keeps_every_links_one_step_allowance_or_says_so(
-        q in prop::collection::vec(-2.5f64..2.5, N),
-        picks in prop::collection::vec((0usize..N, 0.1f64..1.0, -3.2f64..3.2, 0.0f64..0.4, 0.0f64..1.5, -3.2f64..3.2), 1..4),
-        goal in (-6.0f64..6.0, -6.0f64..6.0),
-        dt in prop::sample::select(vec![0.05, 0.2]),
-    ) {
-        let arm = ArmModel::uniform(N, 1.0, 1.5).unwrap();
-        let config = QpConfig::default();
-        let mut pose = crate::kinematics::ArmPose::new(N);
-        forward_kinematics(&arm, &q, &mut pose);
-        let obstacles: Vec<Obstacle> = picks
-            .iter()
-            .map(|&(link, s, angle, clearance, speed, heading)| {
-                let d = Vector2::new(angle.cos(), angle.sin());
-                let c = pose.point_on_link(link, s) + d * (0.1 + clearance);
-                let mut o = Obstacle::disc(c.x, c.y, 0.1, 0.3);
-                o.velocity = Vector2::new(heading.cos(), heading.sin()) * speed;
-                o
-            })
-            .collect();
-        let goal = Vector2::new(goal.0, goal.1);
-        let sensed = sense(&arm, &q, goal, &obstacles);
-        let mut ctrl = qp(&arm, config);
-        let input = ControlInput { q: &q, goal, obstacles: &obstacles, dt };
-        let mut qdot = vec![f64::NAN; N];
-        let report = ctrl.compute(&input, &sensed, &mut qdot);
-        prop_assert!(qdot.iter().all(|v| v.is_finite()));
-        if report.failed {
-            prop_assert!(qdot.iter().all(|v| *v == 0.0));
-            return Ok(());
-        }
-        let next: Vec<f64> = q.iter().zip(&qdot).map(|(qi, v)| qi + v * dt).collect();
-        let mut after = crate::kinematics::ArmPose::new(N);
-        forward_kinematics(&arm, &next, &mut after);
-        let keep = 1.0 - config.damper_gain.min(0.5 / dt) * dt;
-        let ds = config.safety_distance;
-        let mut worst = f64::NEG_INFINITY;
-        for o in &obstacles {
-            let moved = Obstacle { center: o.center + o.velocity * dt, ..*o };
-            for link in 0..N {
-                let now = crate::geometry::link_clearance(&pose, link, o).0;
-                let then = crate::geometry::link_clearance(&after, link, &moved).0;
-                let allowed = ds + keep * (now.min(o.influence) - ds);
-                worst = worst.max(allowed - then);
-            }
-        }
-        if report.clearance_at_risk {
-            prop_assert!(worst > 1e-10, "reported at risk, but short by only {worst}");
-        } else {
-            prop_assert!(worst <= 1e-8, "a link falls short by {worst}");
-        }
-    }
-}
-
 /// A random pose (joints within ±`q_max`) and one disc of `radius` just beyond a random
 /// link, moving across the arm at up to `speed`.
 fn moving_scene(
@@ -358,11 +292,10 @@ fn moving_scene(
 }
 
 #[test]
-fn clarabel_only_never_calls_the_dense_solver_even_when_re_solving() {
+fn clarabel_only_never_calls_the_dense_solver() {
     use rand::{Rng, SeedableRng};
     let arm = ArmModel::uniform(N, 1.0, 1.5).unwrap();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
-    let mut re_solved = 0;
     for _ in 0..200 {
         let (q, obstacles) = moving_scene(&arm, &mut rng, 2.5, 0.05, 1.5);
         let goal = Vector2::new(rng.gen_range(-6.0..6.0), rng.gen_range(-6.0..6.0));
@@ -377,8 +310,7 @@ fn clarabel_only_never_calls_the_dense_solver_even_when_re_solving() {
         let mut dense = qp(&arm, QpConfig::default());
         dense.set_always_solve(true);
         dense.compute(&input, &sensed, &mut qdot);
-        // More dense solves than steps: the one-step check solved again.
-        re_solved += usize::from(dense.dense_calls > dense.solver_calls());
+        assert_eq!(dense.dense_calls, dense.solver_calls());
         let mut only = qp(&arm, QpConfig::default());
         only.set_always_solve(true);
         only.set_clarabel_only(true);
@@ -386,52 +318,4 @@ fn clarabel_only_never_calls_the_dense_solver_even_when_re_solving() {
         assert_eq!(only.dense_calls, 0);
         assert!(only.clarabel_calls() >= 1);
     }
-    assert!(
-        re_solved > 0,
-        "some scenes make the one-step check solve again"
-    );
-}
-
-#[test]
-fn a_step_at_risk_reaches_the_pipeline_status() {
-    // Scenes with obstacles moving across the arm: some leave no step that keeps every
-    // link's allowance; the pipeline must say so while still commanding that step.
-    use crate::controller::StatusCode;
-    use rand::SeedableRng;
-    let arm = ArmModel::uniform(N, 1.0, 1.5).unwrap();
-    let config = crate::controller::PipelineConfig {
-        controller: crate::controller::ControllerConfig::Qp(QpConfig::default()),
-        closest_point: ClosestPointMethod::Exact,
-        eps: 0.01,
-        velocity_limits: crate::controller::VelocityLimits::Arm,
-        position_limit_margin: Some(0.05),
-        singular_threshold: 0.05,
-        hold_at_goal: false,
-    };
-    let mut pipeline = crate::controller::Pipeline::new(&arm, &config).unwrap();
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
-    let mut at_risk = 0;
-    for _ in 0..300 {
-        let (q, obstacles) = moving_scene(&arm, &mut rng, 1.5, 0.1, 1.0);
-        let goal = Vector2::new(3.0, 1.0);
-        let input = ControlInput {
-            q: &q,
-            goal,
-            obstacles: &obstacles,
-            dt: 0.2,
-        };
-        let sensed = sense(&arm, &q, goal, &obstacles);
-        let mut alone = qp(&arm, QpConfig::default());
-        let (mut a, mut b) = (vec![0.0; N], vec![0.0; N]);
-        let risky = alone.compute(&input, &sensed, &mut a).clearance_at_risk;
-        let report = pipeline.step(&input, &mut b);
-        if risky && report.status == StatusCode::ClearanceAtRisk {
-            at_risk += 1;
-            assert!(b.iter().any(|v| *v != 0.0), "the step is still commanded");
-        }
-        if report.status == StatusCode::ClearanceAtRisk {
-            assert!(b.iter().all(|v| v.is_finite()));
-        }
-    }
-    assert!(at_risk > 0, "some scenes leave the clearance at risk");
 }

@@ -1,0 +1,149 @@
+//! Certifying the filter's answer by the swept clearance of the whole step: tightening the
+//! rows of the pairs that fall short, shortening the step, and what is sent when nothing
+//! certifies.
+
+use super::{Action, Best, Outcome, SafetyStage, UNCHECKED};
+use crate::arm::ArmModel;
+use crate::controller::ControlInput;
+use crate::swept::{SweptOptions, SweptReport};
+
+/// Re-solves with tightened rows per step, at most.
+const REFINE_ROUNDS: usize = 3;
+/// Tighten by this fraction more than the shortfall (the shortfall shrinks with the step).
+const REFINE_MARGIN: f64 = 0.1;
+/// Halvings of the step, at most, when re-solving did not certify it.
+const HALVINGS: usize = 8;
+
+impl SafetyStage {
+    /// The swept check of `self.candidate`: whether every pair keeps its floor, and the
+    /// smallest margin (swept lower − floor) over the pairs. Keeps the best uncertified
+    /// candidate in `self.best_step`.
+    fn certify(
+        &mut self,
+        arm: &ArmModel,
+        input: &ControlInput<'_>,
+        opts: &SweptOptions,
+    ) -> (bool, SweptReport) {
+        let step = std::mem::take(&mut self.candidate);
+        let checked = self
+            .swept
+            .check(arm, input.q, &step, input.dt, input.obstacles, opts);
+        let (margin, report) = match checked {
+            Ok(report) => {
+                let margin = self
+                    .swept
+                    .pairs()
+                    .iter()
+                    .zip(&self.pairs)
+                    .map(|(s, p)| s.lower - p.floor)
+                    .fold(f64::INFINITY, f64::min);
+                (margin, report)
+            }
+            // The pipeline validated everything the check does; if it still refuses, the
+            // step is not certified.
+            Err(_) => (f64::NEG_INFINITY, UNCHECKED),
+        };
+        let ok = margin >= 0.0;
+        if !ok && self.best.is_none_or(|b| margin > b.margin) {
+            self.best = Some(Best { margin, report });
+            self.best_step.copy_from_slice(&step);
+        }
+        self.candidate = step;
+        (ok, report)
+    }
+
+    /// Certifies the QP's answer in `self.x`: where a pair falls short of its floor, its
+    /// row is tightened by the shortfall (made a row if it was none) and the QP solved
+    /// again; then the step is shortened by halves. The outcome if a step certified.
+    pub(super) fn refine(
+        &mut self,
+        arm: &ArmModel,
+        input: &ControlInput<'_>,
+        opts: &SweptOptions,
+        mut soft: bool,
+        qdot: &mut [f64],
+    ) -> Option<Outcome> {
+        let n = self.n;
+        let dt = input.dt;
+        for round in 0..=REFINE_ROUNDS {
+            self.candidate.copy_from_slice(&self.x[..n]);
+            let (ok, report) = self.certify(arm, input, opts);
+            if ok {
+                let step = std::mem::take(&mut self.candidate);
+                let outcome = self.accept(&step, &report, qdot);
+                self.candidate = step;
+                return Some(outcome);
+            }
+            if round == REFINE_ROUNDS {
+                break;
+            }
+            self.tighten(dt);
+            if !self.project(soft, true) {
+                if soft || !self.project(true, true) {
+                    break;
+                }
+                soft = true;
+            }
+        }
+        // Shorter steps of the last answer: the linearisation's error shrinks as h².
+        for k in 1..=HALVINGS {
+            let s = 0.5f64.powi(k as i32);
+            for i in 0..n {
+                self.candidate[i] = self.x[i] * s;
+            }
+            let (ok, report) = self.certify(arm, input, opts);
+            if ok {
+                let step = std::mem::take(&mut self.candidate);
+                let outcome = self.accept(&step, &report, qdot);
+                self.candidate = step;
+                return Some(outcome);
+            }
+        }
+        None
+    }
+
+    /// Every pair whose swept lower bound falls short of its floor gets its row's
+    /// right-hand side lowered below its current closing speed by the shortfall per dt.
+    fn tighten(&mut self, dt: f64) {
+        self.prefix_sums();
+        for k in 0..self.pairs.len() {
+            let short = self.pairs[k].floor - self.swept.pairs()[k].lower;
+            if short <= 0.0 {
+                continue;
+            }
+            let tightened = self.closing_speed(k) - (1.0 + REFINE_MARGIN) * short / dt;
+            let rhs = self.pairs[k].rhs.min(tightened);
+            self.pairs[k].rhs = rhs;
+            match self.pairs[k].row {
+                Some(r) => self.rhs[r] = rhs,
+                None => self.add_row(k),
+            }
+        }
+    }
+
+    /// Nothing certified: standing still if that is certified, else the best step tried.
+    pub(super) fn fall_back(
+        &mut self,
+        arm: &ArmModel,
+        input: &ControlInput<'_>,
+        opts: &SweptOptions,
+        qdot: &mut [f64],
+    ) -> Outcome {
+        self.candidate.iter_mut().for_each(|v| *v = 0.0);
+        let (ok, report) = self.certify(arm, input, opts);
+        if ok {
+            let step = std::mem::take(&mut self.candidate);
+            let mut outcome = self.accept(&step, &report, qdot);
+            self.candidate = step;
+            outcome.action = Action::Halted;
+            return outcome;
+        }
+        // `certify` kept the best of everything tried, zero included.
+        let best = self.best.expect("an uncertified candidate was kept");
+        let step = std::mem::take(&mut self.best_step);
+        let mut outcome = self.accept(&step, &best.report, qdot);
+        self.best_step = step;
+        outcome.action = Action::AtRisk;
+        outcome
+    }
+}

@@ -1,0 +1,76 @@
+//! The one boundary between the safety filter and a QP solver, so the solver can be
+//! swapped: the filter states its problem in the shape every step has (a diagonal Hessian,
+//! bounds, a few inequality rows) and any solver of that shape answers it.
+
+use crate::controller::dense_qp::{DenseQp, DenseQpError};
+
+/// One QP of the filter:
+///
+/// ```text
+/// minimise   ½·Σ dᵢxᵢ² + gᵀx        (every dᵢ > 0)
+/// subject to lo ≤ x ≤ hi            (lo = hi fixes a variable)
+///            rows·x ≤ rhs           (row-major, x.len() entries each)
+/// ```
+#[derive(Debug, Clone, Copy)]
+pub(super) struct BarrierProblem<'a> {
+    pub d: &'a [f64],
+    pub g: &'a [f64],
+    pub lo: &'a [f64],
+    pub hi: &'a [f64],
+    pub rows: &'a [f64],
+    pub rhs: &'a [f64],
+}
+
+/// Why a solve gave no answer.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) enum BarrierError {
+    /// The rows and bounds leave no x (a certificate, not a guess).
+    Infeasible,
+    /// The solver gave up (budget, degeneracy, rounding): no verdict.
+    Failed,
+}
+
+/// A solver of [`BarrierProblem`]s for a fixed number of variables. Must not allocate in
+/// `solve` for up to the rows it was built for.
+pub(super) trait BarrierSolver: Send {
+    /// The optimum into `x` (entries as `d`).
+    fn solve(&mut self, p: &BarrierProblem<'_>, x: &mut [f64]) -> Result<(), BarrierError>;
+}
+
+/// The dense Goldfarb–Idnani solver with H = diag(d) (its diagonal fast path factors that
+/// in O(n); each active-set change is O(n²)).
+#[derive(Debug, Clone)]
+pub(super) struct DenseBarrier {
+    qp: DenseQp,
+    h: Vec<f64>,
+    d: Vec<f64>,
+}
+
+impl DenseBarrier {
+    /// For `n` variables and up to `rows` rows without allocating.
+    pub fn new(n: usize, rows: usize) -> Self {
+        Self {
+            qp: DenseQp::new(n, rows),
+            h: vec![0.0; n * n],
+            d: vec![0.0; n],
+        }
+    }
+}
+
+impl BarrierSolver for DenseBarrier {
+    fn solve(&mut self, p: &BarrierProblem<'_>, x: &mut [f64]) -> Result<(), BarrierError> {
+        let n = self.d.len();
+        if p.d != self.d.as_slice() {
+            self.d.copy_from_slice(p.d);
+            for (i, v) in p.d.iter().enumerate() {
+                self.h[i * n + i] = *v;
+            }
+        }
+        self.qp
+            .solve(&self.h, p.g, p.lo, p.hi, p.rows, p.rhs, x)
+            .map_err(|e| match e {
+                DenseQpError::Infeasible => BarrierError::Infeasible,
+                _ => BarrierError::Failed,
+            })
+    }
+}
