@@ -21,6 +21,7 @@ mod linalg;
 #[cfg(feature = "node")]
 pub mod node;
 mod render;
+pub mod share;
 mod sim;
 pub mod study;
 mod swept;
@@ -38,6 +39,7 @@ pub use controller::{
     SafetyConfig, Sensed, SpeedProfile, SrConfig, StatusCode, StepReport, Tprr, TprrConfig,
     VelocityLimits,
 };
+pub use controller::{DiagQp, DiagQpError, DiagQpInfo, DiagQpProblem, DiagQpStart};
 pub use error::Error;
 pub use geometry::{
     closest_point, link_clearance, min_clearance, segment_closest_point, ClosestPoint,
