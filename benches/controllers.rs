@@ -1,5 +1,6 @@
-//! Cost of one control step (sense + controller + guards) at 8, 32 and 128 joints, and of
-//! one whole `simulate` run of the study's appendix scenarios.
+//! Cost of one control step (sense + controller + guards + the safety stage) at 8, 32 and
+//! 128 joints, with the safety filter off (the swept check only) and on, and of one whole
+//! `simulate` run of the study's appendix scenarios.
 //!
 //! Run: `cargo bench --bench controllers` (figures in README.md).
 
@@ -9,21 +10,33 @@ use arm8r::{
 use criterion::{black_box, criterion_group, criterion_main, BenchmarkId, Criterion};
 use nalgebra::Vector2;
 
-fn params(controller: &str) -> Params {
+fn params(controller: &str, filter: bool) -> Params {
     let mut p = Params::new();
-    p.set("controller", ParamValue::String(controller.into()))
-        .unwrap();
+    p.set_many([
+        (
+            "controller".to_string(),
+            ParamValue::String(controller.into()),
+        ),
+        ("safety_filter".to_string(), ParamValue::Bool(filter)),
+        // The links' 0.025 m radius.
+        ("link_radius".to_string(), ParamValue::Double(-1.0)),
+    ])
+    .unwrap();
     p
 }
 
 fn step(c: &mut Criterion) {
     let mut group = c.benchmark_group("step");
-    for controller in ["tprr", "tprr_sr", "apf", "qp"] {
+    group.measurement_time(std::time::Duration::from_secs(3));
+    for (controller, filter) in ["tprr", "tprr_sr", "apf", "qp"]
+        .into_iter()
+        .flat_map(|c| [(c, false), (c, true)])
+    {
         for dof in [8usize, 32, 128] {
             // Links sized so every arm has the study's 8 m reach; a curled pose with the
             // obstacle inside the influence region, so the avoidance task is computed.
             let arm = ArmModel::uniform(dof, 8.0 / dof as f64, 1.5).unwrap();
-            let p = params(controller);
+            let p = params(controller, filter);
             let mut pipeline = Pipeline::new(&arm, &p.settings().pipeline).unwrap();
             let q: Vec<f64> = (0..dof).map(|i| if i == 0 { 1.2 } else { 0.15 }).collect();
             let mut pose = arm8r::ArmPose::new(dof);
@@ -38,7 +51,8 @@ fn step(c: &mut Criterion) {
                 dt: 0.01,
             };
             assert!(pipeline.step(&input, &mut qdot).avoidance_active);
-            group.bench_with_input(BenchmarkId::new(controller, dof), &dof, |b, _| {
+            let name = format!("{controller}/filter_{}", if filter { "on" } else { "off" });
+            group.bench_with_input(BenchmarkId::new(name, dof), &dof, |b, _| {
                 b.iter(|| pipeline.step(black_box(&input), black_box(&mut qdot)))
             });
         }

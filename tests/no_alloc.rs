@@ -65,21 +65,24 @@ fn obstacle_sets() -> [Vec<Obstacle>; 2] {
 #[test]
 fn pipeline_step_does_not_allocate() {
     let arm = default_arm();
+    let mut filtered_total = 0;
     for obstacles in obstacle_sets() {
         for controller in ["tprr", "tprr_sr", "apf", "qp"] {
-            for method in ["exact", "sampled"] {
+            for (method, filter) in [("exact", false), ("sampled", false), ("exact", true)] {
                 let p = with(
                     Params::new(),
                     &[
                         ("controller", ParamValue::String(controller.into())),
                         ("closest_point", ParamValue::String(method.into())),
+                        ("safety_filter", ParamValue::Bool(filter)),
+                        ("link_radius", ParamValue::Double(-1.0)),
                     ],
                 );
                 let mut pipeline = Pipeline::new(&arm, &p.settings().pipeline).unwrap();
                 let mut q = p.settings().initial_positions.clone();
                 let mut qdot = vec![0.0; 8];
                 let before = ALLOCATIONS.with(|c| c.get());
-                let mut active = 0;
+                let (mut active, mut filtered) = (0, 0);
                 for _ in 0..50 {
                     let input = ControlInput {
                         q: &q,
@@ -89,6 +92,7 @@ fn pipeline_step_does_not_allocate() {
                     };
                     let r = pipeline.step(&input, &mut qdot);
                     active += usize::from(r.avoidance_active);
+                    filtered += usize::from(r.safety_correction > 0.0);
                     for (qi, v) in q.iter_mut().zip(&qdot) {
                         *qi += v * 0.05;
                     }
@@ -104,9 +108,12 @@ fn pipeline_step_does_not_allocate() {
                     active > 0,
                     "{controller}/{method} with {k} obstacles: the avoidance path was exercised"
                 );
+                filtered_total += filtered;
             }
         }
     }
+    // The filter changed some commands (its QP, certification and fallbacks ran).
+    assert!(filtered_total > 0, "the safety filter was exercised");
 }
 
 #[test]

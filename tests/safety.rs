@@ -1,5 +1,6 @@
 //! The pipeline's guarantees on any input: finite output, velocity and position limits
-//! kept, bad input refused with the field named.
+//! kept (the safety filter on or off: it never takes a joint past its limits either), bad
+//! input refused with the field named. The filter's own guarantees: tests/safety_filter.rs.
 
 mod common;
 
@@ -29,25 +30,41 @@ fn params_for(controller: &str) -> Params {
 const CONTROLLERS: &[&str] = &["tprr", "tprr_sr", "apf"];
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(64))]
+    #![proptest_config(ProptestConfig::with_cases(128))]
 
     #[test]
     fn output_is_finite_and_inside_velocity_and_position_limits(
         q in prop::collection::vec(-3.0f64..3.0, 8),
         gx in -10.0f64..10.0, gy in -10.0f64..10.0,
-        obstacles in prop::collection::vec((-6.0f64..6.0, -6.0f64..6.0, 0.0f64..0.5), 0..4),
-        which in 0usize..3,
+        obstacles in prop::collection::vec((-6.0f64..6.0, -6.0f64..6.0, 0.0f64..0.5, -2.0f64..2.0, -2.0f64..2.0), 0..4),
+        which in 0usize..4,
+        filter in any::<bool>(),
     ) {
         let arm = default_arm();
-        let p = params_for(CONTROLLERS[which]);
+        let p = with(
+            params_for(["tprr", "tprr_sr", "apf", "qp"][which]),
+            &[("safety_filter", ParamValue::Bool(filter)), ("link_radius", ParamValue::Double(-1.0))],
+        );
         let mut pipeline = Pipeline::new(&arm, &p.settings().pipeline).unwrap();
-        let obstacles: Vec<Obstacle> = obstacles.iter().map(|&(x, y, r)| Obstacle::disc(x, y, r, 0.3)).collect();
+        let obstacles: Vec<Obstacle> = obstacles
+            .iter()
+            .map(|&(x, y, r, vx, vy)| {
+                let mut o = Obstacle::disc(x, y, r, 0.3);
+                o.velocity = Vector2::new(vx, vy);
+                o
+            })
+            .collect();
         let mut qdot = vec![0.0; 8];
         let dt = 0.05;
         let input = ControlInput { q: &q, goal: Vector2::new(gx, gy), obstacles: &obstacles, dt };
         let report = pipeline.step(&input, &mut qdot);
         prop_assert!(qdot.iter().all(|v| v.is_finite()));
         prop_assert!(report.sigma_min.is_finite());
+        prop_assert!(!report.min_swept_clearance.is_nan());
+        // OK is never shown for a step that may touch.
+        if report.min_swept_clearance <= 0.0 || report.min_clearance <= 0.0 {
+            prop_assert_eq!(report.status, StatusCode::InCollision);
+        }
         for (i, (v, lim)) in qdot.iter().zip(&arm.limits).enumerate() {
             prop_assert!(v.abs() <= lim.velocity * (1.0 + 1e-12), "joint {i}: {v}");
             let next = q[i] + v * dt;

@@ -9,6 +9,9 @@
 //! link clear of every obstacle, and every commanded step's swept clearance is certified.
 
 mod apf;
+// The dense Goldfarb–Idnani solver: the reference the structured solver and the safety
+// filter are tested against.
+#[cfg(test)]
 mod dense_qp;
 mod diag_qp;
 mod pipeline;

@@ -1,7 +1,7 @@
 //! The pipeline around a controller: sense, solve, guard, as a sequence of named stages
 //! (see `stages.rs`).
 
-use super::safety::SafetyStage;
+use super::safety::{Action, SafetyStage};
 use super::stages::{
     check_input, classify, grow_obstacles, guard_non_finite, limit_positions, limit_velocities,
     sense, solve, Facts, Limits,
@@ -246,8 +246,11 @@ impl Pipeline {
         report.min_swept_clearance = safety.lower;
         report.safety_correction = safety.correction;
         let collision = safety.contact.is_collision() || sight.min_clearance <= 0.0;
+        // A failed controller is the news unless the step may touch or the safety stage
+        // could not certify one (then that is what the command is).
+        let uncertified = matches!(safety.action, Action::AtRisk | Action::Halted);
         report.status = match failure {
-            Some(status) if !collision => status,
+            Some(status) if !collision && !uncertified => status,
             _ => classify(&Facts {
                 collision,
                 safety: safety.action,

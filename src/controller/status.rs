@@ -31,7 +31,8 @@ pub enum StatusCode {
     StaleState,
     /// Input contained NaN or infinity: zero velocity is commanded.
     InvalidInput,
-    /// The controller's solver failed: zero velocity is commanded.
+    /// The controller's solver failed: zero velocity is commanded (with the safety filter
+    /// on, moved only as far as it takes to evade an approaching obstacle).
     SolverFailure,
     /// No step was found that keeps every link's safety clearance (the safety filter could
     /// not certify one, and stopping would not be safe either); the safest one found is
@@ -106,7 +107,9 @@ impl StatusCode {
             StatusCode::VelocityLimited => "slowed to respect joint velocity limits",
             StatusCode::StaleState => "joint state is stale: commanding zero velocity",
             StatusCode::InvalidInput => "invalid input (NaN or infinity): commanding zero velocity",
-            StatusCode::SolverFailure => "controller failed: commanding zero velocity",
+            StatusCode::SolverFailure => {
+                "controller failed: commanding zero velocity (the safety filter may still evade)"
+            }
             StatusCode::ClearanceAtRisk => {
                 "clearance at risk: no step keeps the allowed obstacle distance"
             }

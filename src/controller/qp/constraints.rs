@@ -52,6 +52,8 @@ impl Qp {
             self.damper_a
                 .push(-(nh.x * self.j2[(0, c)] + nh.y * self.j2[(1, c)]));
         }
+        // The task slack δ does not enter a damper.
+        self.damper_a.extend([0.0, 0.0]);
         let approach = o.velocity.dot(&nh).max(0.0);
         self.damper_b
             .push(self.gain(input.dt) * (clearance - self.config.safety_distance) - approach);

@@ -14,8 +14,9 @@
 //! obstacle, n̂ the unit vector from the obstacle to it, c its clearance, ξ the damper gain
 //! (at most 1/(2·dt)) and d_s the safety distance. The box keeps q̇ = 0 feasible.
 //!
-//! Solved by the exact unconstrained optimum where that is feasible, else by the dense
-//! active-set solver ([`super::dense_qp`]), with clarabel as the fallback. The dampers are
+//! Solved by the exact unconstrained optimum where that is feasible, else by the
+//! structured dual active-set solver for diagonal Hessians ([`super::diag_qp`], on x =
+//! (q̇, δ) as stated, so nothing N×N is formed), with clarabel as the fallback. The dampers are
 //! the controller's own formulation of avoidance; that the step they give keeps every link
 //! clear over the whole step is the pipeline's shared safety stage's business (the
 //! certified swept check, and the safety filter if it is on). A failed solve is zero
@@ -26,7 +27,7 @@ use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSettingsBuilder};
 use nalgebra::{Matrix2xX, Vector2};
 
-use super::dense_qp::{DenseQp, DenseQpError};
+use super::diag_qp::DiagQp;
 use super::{ControlInput, Controller, ControllerReport, Sensed};
 use crate::geometry::MAX_OBSTACLES;
 
@@ -107,7 +108,8 @@ pub struct Qp {
     j2: Matrix2xX<f64>,
     lo: Vec<f64>,
     hi: Vec<f64>,
-    /// Damper rows −n̂ᵀJ2, N per active obstacle.
+    /// Damper rows (−n̂ᵀJ2, 0, 0): N + 2 entries each (zero in the slack's columns), one
+    /// per link in range of an obstacle.
     damper_a: Vec<f64>,
     damper_b: Vec<f64>,
     // Problem data, reused between steps.
@@ -117,14 +119,20 @@ pub struct Qp {
     rowval: Vec<usize>,
     nzval: Vec<f64>,
     b: Vec<f64>,
-    /// The dense solver and its problem: H = λ_q·I + w·J1ᵀJ1 (row-major), g = −w·J1ᵀẋ1*.
-    dense: DenseQp,
-    h: Vec<f64>,
+    /// The structured solver and its problem in x = (q̇, δ): D's diagonal, g = 0, the
+    /// task rows [J1 I] and ẋ1*, the box (δ free) and the answer.
+    diag: DiagQp,
+    d: Vec<f64>,
     g: Vec<f64>,
-    /// Use clarabel only (no dense solver; tests and benches).
+    eq: Vec<f64>,
+    eq_rhs: [f64; 2],
+    x_lo: Vec<f64>,
+    x_hi: Vec<f64>,
+    x: Vec<f64>,
+    /// Use clarabel only (no structured solver; tests and benches).
     clarabel_only: bool,
     solver_calls: u64,
-    dense_calls: u64,
+    diag_calls: u64,
     clarabel_calls: u64,
 }
 
@@ -181,7 +189,7 @@ impl Qp {
             j2: Matrix2xX::zeros(n),
             lo: vec![0.0; n],
             hi: vec![0.0; n],
-            damper_a: Vec::with_capacity(rows * n),
+            damper_a: Vec::with_capacity(rows * (n + 2)),
             damper_b: Vec::with_capacity(rows),
             p: CscMatrix::identity(n + 2),
             q: vec![0.0; n + 2],
@@ -189,12 +197,17 @@ impl Qp {
             rowval: Vec::with_capacity((n + 2) * 24),
             nzval: Vec::with_capacity((n + 2) * 24),
             b: Vec::with_capacity(2 + 16 + 2 * n),
-            dense: DenseQp::new(n, rows),
-            h: vec![0.0; n * n],
-            g: vec![0.0; n],
+            diag: DiagQp::new(n + 2, rows + 2),
+            d: vec![0.0; n + 2],
+            g: vec![0.0; n + 2],
+            eq: vec![0.0; 2 * (n + 2)],
+            eq_rhs: [0.0; 2],
+            x_lo: vec![f64::NEG_INFINITY; n + 2],
+            x_hi: vec![f64::INFINITY; n + 2],
+            x: vec![0.0; n + 2],
             clarabel_only: false,
             solver_calls: 0,
-            dense_calls: 0,
+            diag_calls: 0,
             clarabel_calls: 0,
         };
         qp.set_weights();
@@ -220,6 +233,7 @@ impl Qp {
                     self.config.slack_weight
                 };
         }
+        self.d.copy_from_slice(&self.p.nzval);
     }
 
     /// Call clarabel on every step, even where the unconstrained optimum is feasible.
@@ -244,7 +258,7 @@ impl Qp {
         self.always_solve = on;
     }
 
-    /// Solve every constrained step with clarabel instead of the dense solver.
+    /// Solve every constrained step with clarabel instead of the structured solver.
     ///
     /// # Examples
     /// ```
@@ -267,7 +281,7 @@ impl Qp {
         self.clarabel_only = on;
     }
 
-    /// How many steps needed a QP solver (the dense one or clarabel) so far.
+    /// How many steps needed a QP solver (the structured one or clarabel) so far.
     ///
     /// # Examples
     /// ```
@@ -291,7 +305,8 @@ impl Qp {
         self.solver_calls
     }
 
-    /// How many steps were solved by clarabel (the dense solver failed, or clarabel only).
+    /// How many steps were solved by clarabel (the structured solver failed, or clarabel
+    /// only).
     ///
     /// # Examples
     /// ```
@@ -307,7 +322,7 @@ impl Qp {
     /// let mut qp = Qp::new(8, QpConfig::default(), Some(vec![1.5; 8]), None);
     /// qp.set_always_solve(true);
     /// qp.compute(&input, &sensed, &mut qdot);
-    /// assert_eq!(qp.clarabel_calls(), 0); // the dense solver sufficed
+    /// assert_eq!(qp.clarabel_calls(), 0); // the structured solver sufficed
     /// ```
     pub fn clarabel_calls(&self) -> u64 {
         self.clarabel_calls
@@ -355,7 +370,10 @@ impl Qp {
     /// ```
     pub fn dampers(&self) -> impl Iterator<Item = (&[f64], f64)> {
         let n = self.lo.len();
-        self.damper_a.chunks(n).zip(self.damper_b.iter().copied())
+        self.damper_a
+            .chunks(n + 2)
+            .map(move |row| &row[..n])
+            .zip(self.damper_b.iter().copied())
     }
 
     /// The end-effector velocity the task asks for.

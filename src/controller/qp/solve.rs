@@ -7,7 +7,8 @@ use clarabel::solver::{
 };
 use nalgebra::{Matrix2xX, Vector2};
 
-use super::{DenseQpError, Qp, JOINT_WEIGHT, REGULARISATION};
+use super::{Qp, JOINT_WEIGHT, REGULARISATION};
+use crate::controller::diag_qp::{DiagQpError, DiagQpProblem, DiagQpStart};
 
 impl Qp {
     /// The unconstrained optimum: q̇ = J1ᵀ(J1J1ᵀ + λ_q/w·I)⁻¹ẋ / λ_q.
@@ -39,30 +40,30 @@ impl Qp {
         qdot.iter().all(|v| v.is_finite())
     }
 
-    /// Solves the constrained QP into `qdot`: by the dense solver (unless clarabel only),
-    /// by clarabel where that gives up short of a verdict; the answer put inside the box
-    /// exactly. False if neither found one.
+    /// Solves the constrained QP into `qdot`: by the structured solver (unless clarabel
+    /// only), by clarabel where that gives up short of a verdict; the answer put inside
+    /// the box exactly. False if neither found one.
     pub(super) fn solve_constrained(
         &mut self,
         j1: &Matrix2xX<f64>,
         xdot: Vector2<f64>,
         qdot: &mut [f64],
     ) -> bool {
-        let dense = if self.clarabel_only {
-            Err(DenseQpError::MaxIterations)
+        let structured = if self.clarabel_only {
+            Err(DiagQpError::MaxIterations(0))
         } else {
-            self.solve_dense(j1, xdot, qdot)
+            self.solve_diag(j1, xdot, qdot)
         };
-        let ok = match dense {
+        let ok = match structured {
             Ok(()) => true,
-            // A certificate (no primal or dual step left): no point asking clarabel.
-            Err(DenseQpError::Infeasible) => false,
+            // A certificate (a Farkas ray): no point asking clarabel.
+            Err(DiagQpError::Infeasible) => false,
             // Out of budget, degenerate or numerically troubled: clarabel decides.
             Err(_) => self.solve(j1, xdot, qdot),
         };
         if ok {
             // Interior-point solutions sit within the solver's tolerance of the box (the
-            // active-set one within rounding): put them inside it exactly.
+            // active-set one on it exactly): put them inside it exactly.
             for ((v, lo), hi) in qdot.iter_mut().zip(&self.lo).zip(&self.hi) {
                 *v = v.clamp(*lo, *hi);
             }
@@ -70,34 +71,37 @@ impl Qp {
         ok
     }
 
-    /// The QP with δ eliminated (δ = ẋ1* − J1q̇): min ½q̇ᵀHq̇ + gᵀq̇ over the box and the
-    /// dampers, by the dense dual active-set solver.
-    pub(super) fn solve_dense(
+    /// The QP as it is stated, x = (q̇, δ): D = diag(λ_q, …, λ_q, w, w), the task as two
+    /// equality rows [J1 I]·x = ẋ1*, the dampers (zero in the δ columns) and the box of q̇
+    /// (δ free), by the structured dual active-set solver, warm from the last step's
+    /// multipliers (consecutive steps' rows are in the same (obstacle, link) order).
+    /// O(N·rows) per iteration: no N×N matrix is formed.
+    pub(super) fn solve_diag(
         &mut self,
         j1: &Matrix2xX<f64>,
         xdot: Vector2<f64>,
         qdot: &mut [f64],
-    ) -> Result<(), DenseQpError> {
-        self.dense_calls += 1;
+    ) -> Result<(), DiagQpError> {
+        self.diag_calls += 1;
         let n = self.lo.len();
-        let wq = JOINT_WEIGHT + REGULARISATION;
-        let ws = self.config.slack_weight + REGULARISATION;
-        for r in 0..n {
-            for c in 0..=r {
-                let v = ws * (j1[(0, r)] * j1[(0, c)] + j1[(1, r)] * j1[(1, c)]);
-                self.h[r * n + c] = v + if r == c { wq } else { 0.0 };
+        let m = n + 2;
+        for r in 0..2 {
+            let row = &mut self.eq[r * m..(r + 1) * m];
+            for c in 0..n {
+                row[c] = j1[(r, c)];
             }
-            self.g[r] = -ws * (j1[(0, r)] * xdot.x + j1[(1, r)] * xdot.y);
+            row[n] = if r == 0 { 1.0 } else { 0.0 };
+            row[n + 1] = if r == 1 { 1.0 } else { 0.0 };
         }
-        self.dense.solve(
-            &self.h,
-            &self.g,
-            &self.lo,
-            &self.hi,
-            &self.damper_a,
-            &self.damper_b,
-            qdot,
-        )
+        self.eq_rhs = [xdot.x, xdot.y];
+        self.x_lo[..n].copy_from_slice(&self.lo);
+        self.x_hi[..n].copy_from_slice(&self.hi);
+        let problem = DiagQpProblem::new(&self.d, &self.g, &self.x_lo, &self.x_hi)
+            .with_eq(&self.eq, &self.eq_rhs)
+            .with_ineq(&self.damper_a, &self.damper_b);
+        self.diag.solve(&problem, DiagQpStart::Warm, &mut self.x)?;
+        qdot.copy_from_slice(&self.x[..n]);
+        Ok(())
     }
 
     /// Assembles A and b (CSC, column by column) and calls clarabel; the q̇ part into `qdot`.
@@ -124,7 +128,7 @@ impl Qp {
             self.nzval.extend([j1[(0, j)], j1[(1, j)]]);
             for k in 0..nd {
                 self.rowval.push(2 + k);
-                self.nzval.push(self.damper_a[k * n + j]);
+                self.nzval.push(self.damper_a[k * (n + 2) + j]);
             }
             if self.hi[j].is_finite() {
                 self.rowval.push(row);

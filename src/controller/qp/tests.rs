@@ -111,31 +111,38 @@ proptest! {
     }
 }
 
-/// ½q̇ᵀHq̇ + gᵀq̇ of the controller's last dense problem.
-fn objective(ctrl: &Qp, x: &[f64]) -> f64 {
-    let n = x.len();
-    let mut f = 0.0;
+/// The QP with δ eliminated (δ = ẋ1* − J1q̇): H = λ_q·I + w·J1ᵀJ1 (row-major), g = −w·J1ᵀẋ1*.
+fn eliminated(ctrl: &Qp, j1: &Matrix2xX<f64>, xdot: Vector2<f64>) -> (Vec<f64>, Vec<f64>) {
+    let n = j1.ncols();
+    let (wq, ws) = (ctrl.d[0], ctrl.d[n]);
+    let mut h = vec![0.0; n * n];
+    let mut g = vec![0.0; n];
     for r in 0..n {
-        f += ctrl.g[r] * x[r];
         for c in 0..n {
-            let h = if c <= r {
-                ctrl.h[r * n + c]
-            } else {
-                ctrl.h[c * n + r]
-            };
-            f += 0.5 * x[r] * h * x[c];
+            h[r * n + c] = ws * (j1[(0, r)] * j1[(0, c)] + j1[(1, r)] * j1[(1, c)])
+                + if r == c { wq } else { 0.0 };
         }
+        g[r] = -ws * (j1[(0, r)] * xdot.x + j1[(1, r)] * xdot.y);
     }
-    f
+    (h, g)
+}
+
+/// ½q̇ᵀHq̇ + gᵀq̇.
+fn objective(h: &[f64], g: &[f64], x: &[f64]) -> f64 {
+    let n = x.len();
+    (0..n)
+        .map(|r| g[r] * x[r] + 0.5 * x[r] * (0..n).map(|c| h[r * n + c] * x[c]).sum::<f64>())
+        .sum()
 }
 
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(500))]
-    /// The dense active-set solver returns clarabel's optimum on random problems of the
+    /// The structured solver on x = (q̇, δ) returns the optimum clarabel and the dense
+    /// active-set solver (on the problem with δ eliminated) find, on random problems of the
     /// controller's shape (random J1 and task, box containing 0, up to 6 damper rows),
     /// feasible or not.
     #[test]
-    fn dense_solver_matches_clarabel(
+    fn structured_solver_matches_clarabel_and_the_dense_solver(
         j1 in prop::collection::vec(-2.0f64..2.0, 2 * N),
         xdot in (-3.0f64..3.0, -3.0f64..3.0),
         lo in prop::collection::vec(prop_oneof![Just(f64::NEG_INFINITY), -1.0f64..0.0], N),
@@ -151,33 +158,43 @@ proptest! {
         ctrl.lo.copy_from_slice(&lo);
         ctrl.hi.copy_from_slice(&hi);
         let feasible_by_construction = rows.iter().all(|(_, b)| *b >= 0.0);
+        let mut flat = Vec::new();
         for (a, b) in &rows {
             ctrl.damper_a.extend_from_slice(a);
+            ctrl.damper_a.extend([0.0, 0.0]);
             ctrl.damper_b.push(*b);
+            flat.extend_from_slice(a);
         }
-        let mut xd = vec![0.0; N];
+        let (h, g) = eliminated(&ctrl, &j1, xdot);
+        let b: Vec<f64> = rows.iter().map(|r| r.1).collect();
+        let mut xs = vec![0.0; N];
         let mut xc = vec![0.0; N];
-        let dense_ok = ctrl.solve_dense(&j1, xdot, &mut xd).is_ok();
+        let mut xd = vec![0.0; N];
+        let structured = ctrl.solve_diag(&j1, xdot, &mut xs);
         let clarabel_ok = ctrl.solve(&j1, xdot, &mut xc);
+        let mut dense = crate::controller::dense_qp::DenseQp::new(N, rows.len());
+        let dense_ok = dense.solve(&h, &g, &lo, &hi, &flat, &b, &mut xd).is_ok();
         if feasible_by_construction {
-            prop_assert!(dense_ok, "dense solver failed on a feasible problem: {:?}", ctrl.dense);
-            prop_assert!(clarabel_ok);
+            prop_assert!(structured.is_ok(), "structured solver failed on a feasible problem: {structured:?}");
+            prop_assert!(clarabel_ok && dense_ok);
         }
-        if dense_ok {
-            prop_assert!(xd.iter().all(|v| v.is_finite()));
-            for ((v, l), h) in xd.iter().zip(&lo).zip(&hi) {
-                prop_assert!(*v >= l - 1e-9 && *v <= h + 1e-9);
+        if structured.is_ok() {
+            prop_assert!(xs.iter().all(|v| v.is_finite()));
+            for ((v, l), h) in xs.iter().zip(&lo).zip(&hi) {
+                prop_assert!(*v >= *l && *v <= *h);
             }
             for (row, rhs) in ctrl.dampers() {
-                let ax: f64 = row.iter().zip(&xd).map(|(a, v)| a * v).sum();
+                let ax: f64 = row.iter().zip(&xs).map(|(a, v)| a * v).sum();
                 prop_assert!(ax <= rhs + 1e-9, "row {ax} > {rhs}");
             }
         }
-        if dense_ok && clarabel_ok {
-            let (fd, fc) = (objective(&ctrl, &xd), objective(&ctrl, &xc));
-            prop_assert!(fd <= fc + 1e-6 * (1.0 + fc.abs()), "dense {fd} > clarabel {fc}");
-            for (a, b) in xd.iter().zip(&xc) {
-                prop_assert!((a - b).abs() <= 1e-4 * (1.0 + b.abs()), "{xd:?} vs {xc:?}");
+        for (ok, other, name) in [(clarabel_ok, &xc, "clarabel"), (dense_ok, &xd, "dense")] {
+            if structured.is_ok() && ok {
+                let (fs, fo) = (objective(&h, &g, &xs), objective(&h, &g, other));
+                prop_assert!(fs <= fo + 1e-6 * (1.0 + fo.abs()), "structured {fs} > {name} {fo}");
+                for (a, b) in xs.iter().zip(other) {
+                    prop_assert!((a - b).abs() <= 1e-4 * (1.0 + b.abs()), "{xs:?} vs {name} {other:?}");
+                }
             }
         }
     }
@@ -292,7 +309,7 @@ fn moving_scene(
 }
 
 #[test]
-fn clarabel_only_never_calls_the_dense_solver() {
+fn clarabel_only_never_calls_the_structured_solver() {
     use rand::{Rng, SeedableRng};
     let arm = ArmModel::uniform(N, 1.0, 1.5).unwrap();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
@@ -310,12 +327,12 @@ fn clarabel_only_never_calls_the_dense_solver() {
         let mut dense = qp(&arm, QpConfig::default());
         dense.set_always_solve(true);
         dense.compute(&input, &sensed, &mut qdot);
-        assert_eq!(dense.dense_calls, dense.solver_calls());
+        assert_eq!(dense.diag_calls, dense.solver_calls());
         let mut only = qp(&arm, QpConfig::default());
         only.set_always_solve(true);
         only.set_clarabel_only(true);
         only.compute(&input, &sensed, &mut qdot);
-        assert_eq!(only.dense_calls, 0);
+        assert_eq!(only.diag_calls, 0);
         assert!(only.clarabel_calls() >= 1);
     }
 }

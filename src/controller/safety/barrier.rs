@@ -36,6 +36,7 @@ impl SafetyStage {
         self.pairs.clear();
         self.rows.clear();
         self.rhs.clear();
+        self.solved_once = false;
         for o in input.obstacles {
             for link in 0..self.n {
                 let (a, b) = pose.link(link);
@@ -101,8 +102,9 @@ impl SafetyStage {
         let n = self.n;
         self.hi[n] = if soft { f64::INFINITY } else { 0.0 };
         let mut solve = solve_first || soft;
-        for _ in 0..LAZY_ROUNDS {
-            if solve && !self.solve() {
+        for round in 0..LAZY_ROUNDS {
+            // Within a step the rows only grow or tighten: the last multipliers fit.
+            if solve && !self.solve(round > 0 || self.solved_once) {
                 return false;
             }
             self.prefix_sums();
@@ -126,7 +128,7 @@ impl SafetyStage {
     }
 
     /// One QP solve into `self.x`; false on failure or a non-finite answer.
-    fn solve(&mut self) -> bool {
+    fn solve(&mut self, warm: bool) -> bool {
         let problem = BarrierProblem {
             d: &self.d,
             g: &self.g,
@@ -135,7 +137,8 @@ impl SafetyStage {
             rows: &self.rows,
             rhs: &self.rhs,
         };
-        let ok = self.solver.solve(&problem, &mut self.x).is_ok();
+        let ok = self.solver.solve(&problem, warm, &mut self.x).is_ok();
+        self.solved_once |= ok;
         if !ok || !self.x.iter().all(|v| v.is_finite()) {
             return false;
         }

@@ -47,7 +47,7 @@ use crate::arm::ArmModel;
 use crate::geometry::{Obstacle, MAX_OBSTACLES};
 use crate::kinematics::ArmPose;
 use crate::swept::{Contact, SweptClearance, SweptOptions, SweptReport};
-use solver::{BarrierSolver, DenseBarrier};
+use solver::{BarrierSolver, DiagBarrier};
 
 /// The safety filter's gains.
 ///
@@ -184,6 +184,8 @@ pub(super) struct SafetyStage {
     prefix_w: Vec<f64>,
     prefix_p: Vec<Vector2<f64>>,
     solver: Box<dyn BarrierSolver>,
+    /// A solve of this step succeeded: the next may start from its multipliers.
+    solved_once: bool,
 }
 
 impl std::fmt::Debug for SafetyStage {
@@ -203,6 +205,8 @@ impl SafetyStage {
         } else {
             (0, 0)
         };
+        // The solver takes a row for every pair the node can have; the row buffers grow
+        // past ROW_RESERVE rows only with that many barriers binding at once.
         let mut d = vec![1.0; m];
         d[n] = SLACK_WEIGHT;
         Self {
@@ -224,8 +228,16 @@ impl SafetyStage {
             rhs: Vec::with_capacity(rows),
             prefix_w: vec![0.0; n],
             prefix_p: vec![Vector2::zeros(); n],
-            solver: Box::new(DenseBarrier::new(m, rows)),
+            solver: Box::new(DiagBarrier::new(m, pairs.max(1))),
+            solved_once: false,
         }
+    }
+
+    /// The same stage with another QP solver (the tests compare solvers through it).
+    #[cfg(test)]
+    fn with_solver(mut self, solver: Box<dyn BarrierSolver>) -> Self {
+        self.solver = solver;
+        self
     }
 
     /// The swept check of `qdot` (or the filter, if on), which may change `qdot`. The

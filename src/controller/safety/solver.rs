@@ -2,7 +2,9 @@
 //! swapped: the filter states its problem in the shape every step has (a diagonal Hessian,
 //! bounds, a few inequality rows) and any solver of that shape answers it.
 
+#[cfg(test)]
 use crate::controller::dense_qp::{DenseQp, DenseQpError};
+use crate::controller::diag_qp::{DiagQp, DiagQpError, DiagQpProblem, DiagQpStart};
 
 /// One QP of the filter:
 ///
@@ -33,12 +35,57 @@ pub(super) enum BarrierError {
 /// A solver of [`BarrierProblem`]s for a fixed number of variables. Must not allocate in
 /// `solve` for up to the rows it was built for.
 pub(super) trait BarrierSolver: Send {
-    /// The optimum into `x` (entries as `d`).
-    fn solve(&mut self, p: &BarrierProblem<'_>, x: &mut [f64]) -> Result<(), BarrierError>;
+    /// The optimum into `x` (entries as `d`). `warm`: the problem is the last one with
+    /// rows appended or right-hand sides changed, so its multipliers are a good start.
+    fn solve(
+        &mut self,
+        p: &BarrierProblem<'_>,
+        warm: bool,
+        x: &mut [f64],
+    ) -> Result<(), BarrierError>;
 }
 
-/// The dense Goldfarb–Idnani solver with H = diag(d) (its diagonal fast path factors that
+/// The exact structured solver for diagonal Hessians ([`DiagQp`]): only the rows are
+/// dualised, so nothing n×n is formed (O(n·rows) per step).
+#[derive(Debug, Clone)]
+pub(super) struct DiagBarrier {
+    qp: DiagQp,
+}
+
+impl DiagBarrier {
+    /// For `n` variables and up to `rows` rows (it refuses more).
+    pub fn new(n: usize, rows: usize) -> Self {
+        Self {
+            qp: DiagQp::new(n, rows),
+        }
+    }
+}
+
+impl BarrierSolver for DiagBarrier {
+    fn solve(
+        &mut self,
+        p: &BarrierProblem<'_>,
+        warm: bool,
+        x: &mut [f64],
+    ) -> Result<(), BarrierError> {
+        let problem = DiagQpProblem::new(p.d, p.g, p.lo, p.hi).with_ineq(p.rows, p.rhs);
+        let start = if warm {
+            DiagQpStart::Warm
+        } else {
+            DiagQpStart::Cold
+        };
+        match self.qp.solve(&problem, start, x) {
+            Ok(_) => Ok(()),
+            Err(DiagQpError::Infeasible) => Err(BarrierError::Infeasible),
+            Err(_) => Err(BarrierError::Failed),
+        }
+    }
+}
+
+/// The dense Goldfarb–Idnani solver with H = diag(d) (the filter's first solver, kept as
+/// the independent reference the tests compare [`DiagBarrier`] with) (its diagonal fast path factors that
 /// in O(n); each active-set change is O(n²)).
+#[cfg(test)]
 #[derive(Debug, Clone)]
 pub(super) struct DenseBarrier {
     qp: DenseQp,
@@ -46,6 +93,7 @@ pub(super) struct DenseBarrier {
     d: Vec<f64>,
 }
 
+#[cfg(test)]
 impl DenseBarrier {
     /// For `n` variables and up to `rows` rows without allocating.
     pub fn new(n: usize, rows: usize) -> Self {
@@ -57,8 +105,14 @@ impl DenseBarrier {
     }
 }
 
+#[cfg(test)]
 impl BarrierSolver for DenseBarrier {
-    fn solve(&mut self, p: &BarrierProblem<'_>, x: &mut [f64]) -> Result<(), BarrierError> {
+    fn solve(
+        &mut self,
+        p: &BarrierProblem<'_>,
+        _warm: bool,
+        x: &mut [f64],
+    ) -> Result<(), BarrierError> {
         let n = self.d.len();
         if p.d != self.d.as_slice() {
             self.d.copy_from_slice(p.d);

@@ -140,3 +140,42 @@ fn an_obstacle_faster_than_the_arm_can_retreat_is_at_risk_or_in_collision() {
     // disc comes from above, so the link turns clockwise).
     assert!(qdot[0] < 0.0, "{qdot:?}");
 }
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig::with_cases(200))]
+    /// The filter's answer does not depend on the solver behind its one boundary: the
+    /// structured diagonal solver and the dense Goldfarb–Idnani one agree, on scenes where
+    /// discs sit next to random links and move.
+    #[test]
+    fn the_structured_and_the_dense_solver_give_the_same_filter(
+        q in proptest::collection::vec(-2.5f64..2.5, N),
+        nominal in proptest::collection::vec(-1.5f64..1.5, N),
+        picks in proptest::collection::vec((0usize..N, 0.0f64..1.0, -3.2f64..3.2, 0.0f64..0.25, 0.0f64..1.0, -3.2f64..3.2), 1..4),
+        dt in proptest::sample::select(vec![0.01, 0.05, 0.2]),
+    ) {
+        let arm = arm();
+        let mut pose = ArmPose::new(N);
+        forward_kinematics(&arm, &q, &mut pose);
+        let obstacles: Vec<Obstacle> = picks
+            .iter()
+            .map(|&(link, s, angle, gap, speed, heading)| {
+                let c = pose.point_on_link(link, s) + Vector2::new(angle.cos(), angle.sin()) * (0.1 + gap);
+                let mut o = Obstacle::disc(c.x, c.y, 0.1, 0.3);
+                o.velocity = Vector2::new(heading.cos(), heading.sin()) * speed;
+                o
+            })
+            .collect();
+        let input = ControlInput { q: &q, goal: Vector2::new(3.0, 1.0), obstacles: &obstacles, dt };
+        let config = Some(SafetyConfig::default());
+        let mut diag = SafetyStage::new(N, config);
+        let mut dense = SafetyStage::new(N, config)
+            .with_solver(Box::new(solver::DenseBarrier::new(N + 1, ROW_RESERVE)));
+        let (mut a, mut b) = (nominal.clone(), nominal.clone());
+        let oa = diag.run(&arm, &pose, &input, &limits(), &mut a);
+        let ob = dense.run(&arm, &pose, &input, &limits(), &mut b);
+        proptest::prop_assert_eq!(oa.action, ob.action);
+        for (x, y) in a.iter().zip(&b) {
+            proptest::prop_assert!((x - y).abs() < 1e-6, "{a:?} vs {b:?}");
+        }
+    }
+}
