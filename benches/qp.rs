@@ -1,8 +1,8 @@
 //! Control-step cost of the `qp` controller through the pipeline: far from everything (the
 //! unconstrained optimum is feasible, no solver call), near an obstacle (dampers in range,
-//! the unconstrained optimum feasible, the one-step clearance check) and against saturated
-//! velocity limits (the dense active-set solver with all 8 bounds active); then the
-//! controller alone with a solver forced, two dampers active: the dense solver, clarabel.
+//! the unconstrained optimum feasible, the pipeline's swept check) and against saturated
+//! velocity limits (the structured active-set solver with all 8 bounds active); then the
+//! controller alone with a solver forced, two dampers active: the structured solver, clarabel.
 //!
 //! Figures: docs/qp.md.
 
@@ -63,7 +63,7 @@ fn bench(c: &mut Criterion) {
         });
     }
     // The controller alone with a solver forced on every step, two dampers active: the
-    // dense active-set solver, then clarabel (the fallback).
+    // structured active-set solver, then clarabel (the fallback).
     let obstacles = [
         Obstacle::point(-0.5, 1.2, 0.3),
         Obstacle::disc(-1.3, 2.5, 0.1, 0.3),
@@ -92,7 +92,7 @@ fn bench(c: &mut Criterion) {
         dt: 0.05,
     };
     for (name, clarabel) in [
-        ("qp_dense_solve_2_obstacles", false),
+        ("qp_structured_solve_2_obstacles", false),
         ("qp_clarabel_solve_2_obstacles", true),
     ] {
         let mut qp = Qp::new(8, QpConfig::default(), Some(vel.clone()), Some(pos.clone()));

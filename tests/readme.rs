@@ -91,6 +91,10 @@ fn every_status_code_is_documented() {
         StatusCode::InvalidInput,
         StatusCode::SolverFailure,
         StatusCode::ClearanceAtRisk,
+        StatusCode::InCollision,
+        StatusCode::SafetyModified,
+        StatusCode::SafetyLimited,
+        StatusCode::NoSafeMotion,
     ] {
         let row = format!("| {} | {} |", code.code(), code.text());
         assert!(text.contains(&row), "README lacks the status row {row}");
