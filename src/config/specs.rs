@@ -325,7 +325,7 @@ pub(super) fn build_specs() -> Vec<ParamSpec> {
         ),
         p(
             "safety_gain",
-            d(5.0),
+            d(1.0),
             "1/s",
             &[Positive],
             "safety filter: barrier gain γ, a link approaches at most γ·(clearance − safety_distance)",

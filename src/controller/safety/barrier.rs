@@ -49,7 +49,9 @@ impl SafetyStage {
                     point: sp.point,
                     normal,
                     rhs: gamma * (clearance - ds) - approach,
+                    keep: ds.min(clearance),
                     floor: ds.min(clearance) - TOLERANCE,
+                    short: 0.0,
                     row: None,
                 });
             }

@@ -2,9 +2,11 @@
 //! rows of the pairs that fall short, shortening the step, and what is sent when nothing
 //! certifies.
 
-use super::{Action, Best, Outcome, SafetyStage, UNCHECKED};
+use super::{Action, Best, Outcome, SafetyStage, END_TOLERANCE, UNCHECKED};
 use crate::arm::ArmModel;
 use crate::controller::ControlInput;
+use crate::geometry::segment_closest_point;
+use crate::kinematics::{forward_kinematics_step, ArmPose};
 use crate::swept::{SweptOptions, SweptReport};
 
 /// Re-solves with tightened rows per step, at most.
@@ -15,12 +17,14 @@ const REFINE_MARGIN: f64 = 0.1;
 const HALVINGS: usize = 8;
 
 impl SafetyStage {
-    /// The swept check of `self.candidate`: whether every pair keeps its floor, and the
-    /// smallest margin (swept lower − floor) over the pairs. Keeps the best uncertified
-    /// candidate in `self.best_step`.
+    /// Checks `self.candidate`: every pair must end the step at least at the clearance it
+    /// keeps (exactly, to rounding) and stay within [`TOLERANCE`] of it over the whole step
+    /// (the swept bound). Records each pair's shortfall; keeps the best uncertified
+    /// candidate (largest smallest margin) in `self.best_step`.
     fn certify(
         &mut self,
         arm: &ArmModel,
+        pose: &ArmPose,
         input: &ControlInput<'_>,
         opts: &SweptOptions,
     ) -> (bool, SweptReport) {
@@ -30,18 +34,27 @@ impl SafetyStage {
             .check(arm, input.q, &step, input.dt, input.obstacles, opts);
         let (margin, report) = match checked {
             Ok(report) => {
-                let margin = self
-                    .swept
-                    .pairs()
-                    .iter()
-                    .zip(&self.pairs)
-                    .map(|(s, p)| s.lower - p.floor)
-                    .fold(f64::INFINITY, f64::min);
+                forward_kinematics_step(pose, &step, input.dt, &mut self.end);
+                let n = self.n;
+                let mut margin = f64::INFINITY;
+                for (k, (s, p)) in self.swept.pairs().iter().zip(&mut self.pairs).enumerate() {
+                    let o = &input.obstacles[k / n];
+                    let (a, b) = self.end.link(p.link);
+                    let end = segment_closest_point(a, b, o.center + o.velocity * input.dt)
+                        .distance()
+                        - o.radius;
+                    let m = (s.lower - p.floor).min(end - (p.keep - END_TOLERANCE));
+                    p.short = -m;
+                    margin = margin.min(m);
+                }
                 (margin, report)
             }
             // The pipeline validated everything the check does; if it still refuses, the
-            // step is not certified.
-            Err(_) => (f64::NEG_INFINITY, UNCHECKED),
+            // step is not certified (and nothing is known to tighten).
+            Err(_) => {
+                self.pairs.iter_mut().for_each(|p| p.short = 0.0);
+                (f64::NEG_INFINITY, UNCHECKED)
+            }
         };
         let ok = margin >= 0.0;
         if !ok && self.best.is_none_or(|b| margin > b.margin) {
@@ -52,12 +65,13 @@ impl SafetyStage {
         (ok, report)
     }
 
-    /// Certifies the QP's answer in `self.x`: where a pair falls short of its floor, its
+    /// Certifies the QP's answer in `self.x`: where a pair falls short, its
     /// row is tightened by the shortfall (made a row if it was none) and the QP solved
     /// again; then the step is shortened by halves. The outcome if a step certified.
     pub(super) fn refine(
         &mut self,
         arm: &ArmModel,
+        pose: &ArmPose,
         input: &ControlInput<'_>,
         opts: &SweptOptions,
         mut soft: bool,
@@ -67,7 +81,7 @@ impl SafetyStage {
         let dt = input.dt;
         for round in 0..=REFINE_ROUNDS {
             self.candidate.copy_from_slice(&self.x[..n]);
-            let (ok, report) = self.certify(arm, input, opts);
+            let (ok, report) = self.certify(arm, pose, input, opts);
             if ok {
                 let step = std::mem::take(&mut self.candidate);
                 let outcome = self.accept(&step, &report, qdot);
@@ -91,7 +105,7 @@ impl SafetyStage {
             for i in 0..n {
                 self.candidate[i] = self.x[i] * s;
             }
-            let (ok, report) = self.certify(arm, input, opts);
+            let (ok, report) = self.certify(arm, pose, input, opts);
             if ok {
                 let step = std::mem::take(&mut self.candidate);
                 let outcome = self.accept(&step, &report, qdot);
@@ -102,12 +116,12 @@ impl SafetyStage {
         None
     }
 
-    /// Every pair whose swept lower bound falls short of its floor gets its row's
-    /// right-hand side lowered below its current closing speed by the shortfall per dt.
+    /// Every pair that fell short gets its row's right-hand side lowered below its current
+    /// closing speed by the shortfall per dt.
     fn tighten(&mut self, dt: f64) {
         self.prefix_sums();
         for k in 0..self.pairs.len() {
-            let short = self.pairs[k].floor - self.swept.pairs()[k].lower;
+            let short = self.pairs[k].short;
             if short <= 0.0 {
                 continue;
             }
@@ -125,12 +139,13 @@ impl SafetyStage {
     pub(super) fn fall_back(
         &mut self,
         arm: &ArmModel,
+        pose: &ArmPose,
         input: &ControlInput<'_>,
         opts: &SweptOptions,
         qdot: &mut [f64],
     ) -> Outcome {
         self.candidate.iter_mut().for_each(|v| *v = 0.0);
-        let (ok, report) = self.certify(arm, input, opts);
+        let (ok, report) = self.certify(arm, pose, input, opts);
         if ok {
             let step = std::mem::take(&mut self.candidate);
             let mut outcome = self.accept(&step, &report, qdot);

@@ -54,7 +54,7 @@ use solver::{BarrierSolver, DiagBarrier};
 /// # Examples
 /// ```
 /// let c = arm8r::SafetyConfig::default();
-/// assert_eq!((c.safety_distance, c.gain, c.step_fraction), (0.05, 5.0, 0.5));
+/// assert_eq!((c.safety_distance, c.gain, c.step_fraction), (0.05, 1.0, 0.5));
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SafetyConfig {
@@ -71,15 +71,18 @@ impl Default for SafetyConfig {
     fn default() -> Self {
         Self {
             safety_distance: 0.05,
-            gain: 5.0,
+            gain: 1.0,
             step_fraction: 0.5,
         }
     }
 }
 
 /// How far the certified swept bound may lie below the true minimum, and how far below
-/// its floor a certified pair may come [m].
+/// the clearance it keeps a certified pair may come within the step [m].
 pub(super) const TOLERANCE: f64 = 1e-4;
+/// How far below the clearance it keeps a certified pair may end the step [m]: rounding
+/// only, so a pair inside the safety distance cannot creep closer step after step.
+pub(super) const END_TOLERANCE: f64 = 1e-9;
 /// Rows the buffers hold before they grow: every link against 8 obstacles at 8 joints.
 const ROW_RESERVE: usize = 8 * MAX_OBSTACLES;
 /// Weight of the one slack of the least-violating fallback, against the deviation's 1.
@@ -95,6 +98,16 @@ const UNCHECKED: SweptReport = SweptReport {
     worst: None,
     contact: Contact::Grazing,
     converged: false,
+    samples: 0,
+};
+
+/// The report of a step with no obstacle at all.
+const NOTHING_NEAR: SweptReport = SweptReport {
+    lower: f64::INFINITY,
+    sampled: f64::INFINITY,
+    worst: None,
+    contact: Contact::Clear,
+    converged: true,
     samples: 0,
 };
 
@@ -144,8 +157,12 @@ struct Pair {
     normal: Vector2<f64>,
     /// The barrier row's right-hand side: −n̂ᵀJ_p·q̇ ≤ rhs [m/s].
     rhs: f64,
-    /// The least swept clearance the step may keep [m].
+    /// The clearance the step must keep: min(safety distance, clearance now) [m].
+    keep: f64,
+    /// The least swept clearance the step may have (keep − [`TOLERANCE`]) [m].
     floor: f64,
+    /// How far the last candidate fell short of keeping it (≤ 0: it kept it) [m].
+    short: f64,
     /// Its row in the QP, if it is one.
     row: Option<usize>,
 }
@@ -153,7 +170,7 @@ struct Pair {
 /// The best uncertified candidate so far.
 #[derive(Debug, Clone, Copy)]
 struct Best {
-    /// Smallest (swept lower − floor) over the pairs.
+    /// The smallest margin over the pairs (−shortfall).
     margin: f64,
     report: SweptReport,
 }
@@ -178,6 +195,8 @@ pub(super) struct SafetyStage {
     pairs: Vec<Pair>,
     /// Joint positions at the sensed pose.
     joints: Vec<Vector2<f64>>,
+    /// The pose at the end of a candidate step.
+    end: ArmPose,
     rows: Vec<f64>,
     rhs: Vec<f64>,
     /// Prefix sums over the joints of q̇_j and q̇_j·p_j (the row values in O(1)).
@@ -224,6 +243,7 @@ impl SafetyStage {
             hi: vec![0.0; m],
             pairs: Vec::with_capacity(pairs),
             joints: vec![Vector2::zeros(); n],
+            end: ArmPose::new(n),
             rows: Vec::with_capacity(rows * m),
             rhs: Vec::with_capacity(rows),
             prefix_w: vec![0.0; n],
@@ -251,12 +271,19 @@ impl SafetyStage {
         qdot: &mut [f64],
     ) -> Outcome {
         if input.obstacles.is_empty() {
-            return Outcome {
-                action: Action::Passed,
-                lower: f64::INFINITY,
-                contact: Contact::Clear,
-                correction: 0.0,
-            };
+            if self.config.is_none() {
+                return Outcome::passed(&NOTHING_NEAR);
+            }
+            // Nothing to keep clear of: the bounds are all the filter keeps.
+            self.nominal.copy_from_slice(qdot);
+            self.bounds(input, limits);
+            for (i, v) in self.candidate.iter_mut().enumerate() {
+                *v = self.nominal[i].clamp(self.lo[i], self.hi[i]);
+            }
+            let step = std::mem::take(&mut self.candidate);
+            let outcome = self.accept(&step, &NOTHING_NEAR, qdot);
+            self.candidate = step;
+            return outcome;
         }
         let opts = swept_options(input.obstacles, self.config);
         match self.config {
@@ -333,11 +360,11 @@ impl SafetyStage {
             solved = self.project(true, true);
         }
         if solved {
-            if let Some(outcome) = self.refine(arm, input, opts, soft, qdot) {
+            if let Some(outcome) = self.refine(arm, pose, input, opts, soft, qdot) {
                 return outcome;
             }
         }
-        self.fall_back(arm, input, opts, qdot)
+        self.fall_back(arm, pose, input, opts, qdot)
     }
 
     /// Commands `step`, certified with `report`.

@@ -179,3 +179,42 @@ proptest::proptest! {
         }
     }
 }
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig::with_cases(300))]
+    /// Whatever the nominal (far beyond the limits included) and however the obstacles
+    /// come at the arm, the filter's output is finite and inside every joint's velocity
+    /// limit and position limits over the step: it never speeds a joint past its limits.
+    #[test]
+    fn the_filter_never_leaves_the_joint_bounds(
+        q in proptest::collection::vec(-3.05f64..3.05, N),
+        nominal in proptest::collection::vec(-100.0f64..100.0, N),
+        picks in proptest::collection::vec((0usize..N, 0.0f64..1.0, -3.2f64..3.2, 0.0f64..0.3, 0.0f64..5.0, -3.2f64..3.2), 0..4),
+        dt in proptest::sample::select(vec![0.01, 0.05, 0.5]),
+    ) {
+        let arm = arm();
+        let mut pose = ArmPose::new(N);
+        forward_kinematics(&arm, &q, &mut pose);
+        let obstacles: Vec<Obstacle> = picks
+            .iter()
+            .map(|&(link, s, angle, gap, speed, heading)| {
+                let c = pose.point_on_link(link, s) + Vector2::new(angle.cos(), angle.sin()) * gap;
+                let mut o = Obstacle::disc(c.x, c.y, 0.05, 0.3);
+                o.velocity = Vector2::new(heading.cos(), heading.sin()) * speed;
+                o
+            })
+            .collect();
+        let input = ControlInput { q: &q, goal: Vector2::new(3.0, 1.0), obstacles: &obstacles, dt };
+        let mut stage = SafetyStage::new(N, Some(SafetyConfig::default()));
+        let mut qdot = nominal.clone();
+        let lim = limits();
+        let out = stage.run(&arm, &pose, &input, &lim, &mut qdot);
+        proptest::prop_assert!(!out.lower.is_nan());
+        for (i, v) in qdot.iter().enumerate() {
+            let (lo, hi) = lim.position.as_ref().unwrap()[i];
+            let (rlo, rhi) = crate::controller::stages::limit_rates(q[i], lo, hi, dt);
+            proptest::prop_assert!(v.is_finite() && v.abs() <= 1.5, "joint {i}: {v}");
+            proptest::prop_assert!(*v >= rlo && *v <= rhi, "joint {i}: {v} outside [{rlo}, {rhi}]");
+        }
+    }
+}
