@@ -29,14 +29,15 @@ mod tracking;
 mod urdf;
 mod xml;
 
-pub use arm::{ArmModel, JointLimits, ReachAnnulus};
+pub use arm::{ArmModel, JointLimits, ReachAnnulus, DEFAULT_LINK_RADIUS};
 pub use config::{
     Check, Mode, NodeSettings, ParamSpec, ParamValue, Params, Settings, NODE_DEFAULT_YAML,
 };
 pub use controller::{
     limit_velocity, Alpha1, Apf, ApfConfig, ControlInput, Controller, ControllerConfig,
-    ControllerKind, ControllerReport, Pipeline, PipelineConfig, Qp, QpConfig, Sensed, SpeedProfile,
-    SrConfig, StatusCode, StepReport, Tprr, TprrConfig, VelocityLimits,
+    ControllerKind, ControllerReport, LinkRadius, Pipeline, PipelineConfig, Qp, QpConfig,
+    SafetyConfig, Sensed, SpeedProfile, SrConfig, StatusCode, StepReport, Tprr, TprrConfig,
+    VelocityLimits,
 };
 pub use controller::{DiagQp, DiagQpError, DiagQpInfo, DiagQpProblem, DiagQpStart};
 pub use error::Error;
@@ -47,7 +48,7 @@ pub use geometry::{
 pub use kinematics::{
     forward_kinematics, forward_kinematics_step, point_jacobian, tool_jacobian, ArmPose,
 };
-pub use linalg::{svd2, Damping, RowSvd};
+pub use linalg::{pinv_tolerance, svd2, Damping, RowSvd};
 #[cfg(feature = "cli")]
 pub use render::write_gif;
 pub use render::{svg_string, write_svg, RunPicture};

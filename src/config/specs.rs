@@ -333,5 +333,43 @@ pub(super) fn build_specs() -> Vec<ParamSpec> {
             &[up_to!(10.0)],
             "qp: clearance the velocity damper keeps",
         ),
+        p(
+            "link_radius",
+            d(0.0),
+            "m",
+            &[Range {
+                min: -1.0,
+                max: 1.0,
+            }],
+            "half-thickness of every link: all clearances are to the links' surface; -1 takes the URDF's collision geometry (half its boxes' width), 0 is the study's zero-width links",
+        ),
+        p(
+            "safety_filter",
+            Bool(false),
+            "",
+            &[],
+            "safety filter under every controller: the closest q̇ that keeps every link safety_distance from every obstacle, certified over the whole step",
+        ),
+        p(
+            "safety_distance",
+            d(0.05),
+            "m",
+            &[up_to!(10.0)],
+            "safety filter: clearance every link keeps from every obstacle",
+        ),
+        p(
+            "safety_gain",
+            d(1.0),
+            "1/s",
+            &[Positive, AtMost(1000.0)],
+            "safety filter: barrier gain γ, a link approaches at most γ·(clearance − safety_distance)",
+        ),
+        p(
+            "safety_step_fraction",
+            d(0.5),
+            "",
+            &[Positive, AtMost(1.0)],
+            "safety filter: one step closes at most this share of the clearance above safety_distance (γ·dt is capped at it)",
+        ),
     ]
 }
