@@ -34,6 +34,12 @@ pub struct NodeSettings {
     pub command_topic: String,
     /// External mode: stale-state timeout [s].
     pub state_timeout: f64,
+    /// Tick on and stamp with `/clock` instead of the wall clock.
+    pub use_sim_time: bool,
+    /// `SCHED_FIFO` priority of the control thread (0: normal scheduling).
+    pub realtime_priority: i64,
+    /// Lock the process's memory (`mlockall`).
+    pub lock_memory: bool,
 }
 
 /// The typed, validated view of [`Params`](super::Params).
@@ -266,6 +272,9 @@ impl Settings {
                 urdf: v.string("urdf")?.to_string(),
                 command_topic: v.string("command_topic")?.to_string(),
                 state_timeout: v.double("state_timeout")?,
+                use_sim_time: v.boolean("use_sim_time")?,
+                realtime_priority: v.integer("realtime.priority")?,
+                lock_memory: v.boolean("realtime.lock_memory")?,
             },
         })
     }

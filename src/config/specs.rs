@@ -6,7 +6,7 @@ use super::value::{Check, ParamSpec, ParamValue};
 use crate::controller::ControllerKind;
 use crate::study::study_start_pose;
 
-use Check::{AtLeast, AtMost, GreaterThan, NonNegative, OneOf, Positive};
+use Check::{AtLeast, AtMost, GreaterThan, NonNegative, OneOf, Positive, Range};
 
 /// A run-time settable parameter.
 fn p(
@@ -302,5 +302,29 @@ pub(super) fn build_specs() -> Vec<ParamSpec> {
             &[NonNegative],
             "qp: clearance the velocity damper keeps",
         ),
+        p(
+            "use_sim_time",
+            Bool(false),
+            "",
+            &[],
+            "tick on and stamp with /clock (rosgraph_msgs/Clock) instead of the wall clock; no tick before the first /clock",
+        )
+        .read_only(),
+        p(
+            "realtime.priority",
+            Integer(0),
+            "",
+            &[Range { min: 0.0, max: 99.0 }],
+            "SCHED_FIFO priority of the control thread; 0 is normal scheduling (a warning if refused)",
+        )
+        .read_only(),
+        p(
+            "realtime.lock_memory",
+            Bool(false),
+            "",
+            &[],
+            "lock the node's memory with mlockall (a warning if refused)",
+        )
+        .read_only(),
     ]
 }

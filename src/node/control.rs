@@ -1,5 +1,6 @@
 //! One control tick, free of DDS: read the shared inputs, run the pipeline, integrate (sim)
-//! or check the state's age (external), and say what to publish.
+//! or check the state's age (external), and say what to publish. When the ticks come is
+//! the runner's business (`runner.rs`); a tick is told how long it has been since the last.
 
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
@@ -18,6 +19,46 @@ pub fn build_pipeline(arm: &ArmModel, settings: &Settings) -> Result<Pipeline, E
     let mut pipeline = Pipeline::new(arm, &settings.pipeline)?;
     pipeline.set_hold_at_goal(true);
     Ok(pipeline)
+}
+
+/// The longest step one tick integrates (sim mode): however late a tick or slow the rate,
+/// the arm never moves in one jump by more than its velocity limits times this.
+pub const MAX_STEP: Duration = Duration::from_millis(100);
+
+/// The longest period the loop keeps (1e6 s): any slower `rate_hz` runs at this, so no rate
+/// ever overflows a duration.
+const MAX_PERIOD_NS: f64 = 1e15;
+
+/// The period of `rate_hz` in nanoseconds, at least 1 ns and at most 1e6 s (a NaN rate,
+/// which validation never lets through, gives the longest).
+pub fn period_ns(rate_hz: f64) -> i64 {
+    let p = 1e9 / rate_hz;
+    if p.is_nan() {
+        MAX_PERIOD_NS as i64
+    } else {
+        p.round().clamp(1.0, MAX_PERIOD_NS) as i64
+    }
+}
+
+/// `state_timeout` [s] as a duration (one conversion, so the tick and the timer between
+/// ticks agree to the nanosecond).
+fn timeout_duration(timeout: f64) -> Duration {
+    Duration::try_from_secs_f64(timeout).unwrap_or(Duration::MAX)
+}
+
+/// Whether a state `age` old (or none at all) is stale under `timeout` [s]: as old as the
+/// timeout already is.
+fn is_stale(age: Option<Duration>, timeout: f64) -> bool {
+    age.is_none_or(|age| age >= timeout_duration(timeout))
+}
+
+/// What the loop learns between ticks (`ControlLoop::between_ticks`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Between {
+    /// External mode: the state just went stale and the arm was commanded to stop.
+    pub stopped: bool,
+    /// External mode: when the state in hand goes stale (unless a newer one comes).
+    pub stale_at: Option<Instant>,
 }
 
 /// The control loop's state between ticks.
@@ -83,9 +124,33 @@ impl ControlLoop {
         })
     }
 
+    /// The loop period [ns].
+    pub fn period_ns(&self) -> i64 {
+        period_ns(self.settings.node.rate_hz)
+    }
+
     /// The loop period.
     pub fn period(&self) -> Duration {
-        Duration::from_secs_f64(1.0 / self.settings.node.rate_hz)
+        Duration::from_nanos(self.period_ns() as u64)
+    }
+
+    /// The longest step a tick integrates: two periods (so ordinary wake-up jitter is
+    /// integrated exactly and sim time keeps pace with the clock), at most [`MAX_STEP`].
+    pub fn max_step(&self) -> Duration {
+        self.period().saturating_mul(2).min(MAX_STEP)
+    }
+
+    /// The time step of a tick `elapsed` after the previous one (`None`: the first) [s].
+    /// Sim mode integrates the real elapsed time, bounded by [`ControlLoop::max_step`]: so
+    /// a late tick never moves the arm faster than its velocity limits in wall time, and
+    /// never by more than one bounded step. External mode commands a velocity the robot
+    /// holds until the next tick: the limit stages look one period ahead.
+    fn step_dt(&self, elapsed: Option<Duration>) -> f64 {
+        if self.settings.node.mode == Mode::External {
+            return self.period().as_secs_f64();
+        }
+        let dt = elapsed.unwrap_or(self.period()).min(self.max_step());
+        dt.max(Duration::from_micros(1)).as_secs_f64()
     }
 
     /// Name of the running controller.
@@ -147,17 +212,23 @@ impl ControlLoop {
         std::mem::replace(&mut self.pipeline, r.pipeline)
     }
 
-    /// One tick at `now`.
+    /// One tick at `now`, one period after the previous (a loop driven by hand).
     pub fn tick(&mut self, shared: &Mutex<Shared>, now: Instant) {
+        self.tick_elapsed(shared, now, None);
+    }
+
+    /// One tick at `now`, `elapsed` after the previous one (`None`: one period).
+    pub fn tick_elapsed(
+        &mut self,
+        shared: &Mutex<Shared>,
+        now: Instant,
+        elapsed: Option<Duration>,
+    ) {
         self.rate_changed = false;
         let state_age = self.sync(shared, now);
-        let dt = 1.0 / self.settings.node.rate_hz;
+        let dt = self.step_dt(elapsed);
         let external = self.settings.node.mode == Mode::External;
-        let stale = external
-            && match state_age {
-                Some(age) => age.as_secs_f64() > self.settings.node.state_timeout,
-                None => true,
-            };
+        let stale = external && is_stale(state_age, self.settings.node.state_timeout);
         forward_kinematics(&self.arm, &self.q, &mut self.pose);
         if stale {
             self.qdot.iter_mut().for_each(|v| *v = 0.0);
@@ -189,6 +260,43 @@ impl ControlLoop {
                 .then_some(&self.arm.limits[..]);
             integrate(&mut self.q, &self.qdot, dt, limits);
         }
+    }
+
+    /// The `rate_hz` of a parameter set waiting for the next tick, if it changes the rate
+    /// (so the runner can time that tick on the new period).
+    pub fn pending_rate(&self, shared: &Mutex<Shared>) -> Option<f64> {
+        let s = shared.lock().expect("shared state");
+        s.pending
+            .as_ref()
+            .map(|r| r.settings.node.rate_hz)
+            .filter(|r| *r != self.settings.node.rate_hz)
+    }
+
+    /// The check that may not wait for the next tick, at `now`: in external mode, a state
+    /// gone stale stops the arm at once (zero command, status stale), whatever the rate.
+    /// Reads the table in force, so a new `state_timeout` counts at once too.
+    pub fn between_ticks(&mut self, shared: &Mutex<Shared>, now: Instant) -> Between {
+        let mut out = Between {
+            stopped: false,
+            stale_at: None,
+        };
+        if self.settings.node.mode != Mode::External {
+            return out;
+        }
+        let s = shared.lock().expect("shared state");
+        let timeout = s.params.settings().node.state_timeout;
+        let arrival = s.joint_state.as_ref().map(|(_, at)| *at);
+        drop(s);
+        out.stale_at = arrival.and_then(|at| at.checked_add(timeout_duration(timeout)));
+        let age = arrival.map(|at| now.saturating_duration_since(at));
+        let moving = self.qdot.iter().any(|v| *v != 0.0);
+        if is_stale(age, timeout) && (moving || self.report.status != StatusCode::StaleState) {
+            self.qdot.iter_mut().for_each(|v| *v = 0.0);
+            self.report.status = StatusCode::StaleState;
+            self.report.velocity_scale = 0.0;
+            out.stopped = true;
+        }
+        out
     }
 }
 

@@ -14,6 +14,7 @@
 //! ticks up (`missed_ticks` in `/diagnostics`) rather than bursting. Why, and the figures
 //! behind it: docs/node-timing.md.
 
+pub mod clock;
 pub mod diagnostics;
 pub mod inputs;
 pub mod markers;
@@ -26,8 +27,10 @@ pub mod params;
 pub mod params_layering;
 pub mod publish;
 pub mod rcl_interfaces;
+pub mod realtime;
 pub mod ros_args;
 pub mod rosout;
+pub mod runner;
 pub mod share;
 pub mod shared;
 

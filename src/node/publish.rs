@@ -74,14 +74,15 @@ impl PublishQueue {
         })
     }
 
-    /// Hands `msg` to the thread without waiting; drops it if the thread is behind.
-    pub fn send(&self, msg: Outgoing) {
-        if let Some(tx) = &self.tx {
-            match tx.try_send(msg) {
-                Ok(()) => {}
-                Err(TrySendError::Full(_)) | Err(TrySendError::Disconnected(_)) => {
-                    self.stats.dropped.fetch_add(1, Ordering::Relaxed);
-                }
+    /// Hands `msg` to the thread without waiting; drops it (counted) if the thread is
+    /// behind. Returns whether it was handed over.
+    pub fn send(&self, msg: Outgoing) -> bool {
+        let Some(tx) = &self.tx else { return false };
+        match tx.try_send(msg) {
+            Ok(()) => true,
+            Err(TrySendError::Full(_)) | Err(TrySendError::Disconnected(_)) => {
+                self.stats.dropped.fetch_add(1, Ordering::Relaxed);
+                false
             }
         }
     }

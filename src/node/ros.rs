@@ -1,8 +1,8 @@
 //! DDS plumbing: participant (domain id and loopback from the environment), node,
-//! parameters, publishers, subscription tasks, the timed loop and a clean shutdown.
+//! parameters, publishers, subscription tasks, starting the control thread
+//! (`runner.rs`) and a clean shutdown.
 
 use std::net::Ipv4Addr;
-use std::sync::atomic::Ordering;
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
@@ -13,15 +13,14 @@ use rustdds::DomainParticipantBuilder;
 use serde::{de::DeserializeOwned, Serialize};
 use tokio::signal::unix::{signal, SignalKind};
 use tokio::task::JoinHandle;
-use tokio::time::MissedTickBehavior;
 
+use super::clock::{self, SimClock, TimeSource};
 use super::control::ControlLoop;
-use super::diagnostics::{self, LoopStats, Snapshot};
 use super::inputs;
-use super::markers::MarkerBuilder;
 use super::msgs::*;
 use super::params;
-use super::publish::{Outgoing, PublishQueue, Publishers};
+use super::publish::{PublishQueue, Publishers};
+use super::runner;
 use super::shared::{Shared, WarnLimiter};
 use super::NODE_NAME;
 use crate::{resolve_urdf, Error, Mode, Params};
@@ -250,34 +249,12 @@ fn spawn_inputs(
     Ok(tasks)
 }
 
-/// The loop's missed-tick policy: Burst (late ticks are caught up, so the average rate is
-/// exact even though tokio's timer has a 1 ms grain), bounded by [`CATCH_UP`].
-/// `ARM8R_MISSED_TICK=skip|delay` selects tokio's other policies (for benchmarking).
-fn missed_tick_behavior() -> MissedTickBehavior {
-    match std::env::var("ARM8R_MISSED_TICK").as_deref() {
-        Ok("skip") => MissedTickBehavior::Skip,
-        Ok("delay") => MissedTickBehavior::Delay,
-        _ => MissedTickBehavior::Burst,
-    }
-}
-
-/// A loop further behind than this gives the missed ticks up and restarts its grid from
-/// now, so a long stall never causes a long burst; shorter ones are caught up, which keeps
-/// the average rate (docs/node-timing.md).
-const CATCH_UP: Duration = Duration::from_millis(100);
-
-fn new_interval(period: Duration) -> tokio::time::Interval {
-    let mut i = tokio::time::interval(period);
-    i.set_missed_tick_behavior(missed_tick_behavior());
-    i
-}
-
 /// Builds the node and runs it until SIGINT/SIGTERM.
 pub async fn serve(params: Params) -> Result<(), Error> {
     let settings = params.settings().clone();
     let urdf = resolve_urdf(&settings.node.urdf)?;
     let arm = urdf.arm()?;
-    let mut control = ControlLoop::new(arm.clone(), &params)?;
+    let control = ControlLoop::new(arm.clone(), &params)?;
     let base = arm.base_frame.clone();
     let mode = settings.node.mode;
     let shared = Arc::new(Mutex::new(Shared::new(params.clone())));
@@ -376,112 +353,34 @@ pub async fn serve(params: Params) -> Result<(), Error> {
         urdf.origin
     );
 
-    let mode_name = match mode {
-        Mode::Sim => "sim",
-        Mode::External => "external",
+    // The loop runs on its own thread (src/node/runner.rs); this task only waits for a
+    // signal (or the loop thread's end) and then shuts down in order.
+    let (source, clock_task) = if settings.node.use_sim_time {
+        let sim = Arc::new(SimClock::new());
+        let task = clock::subscribe_clock(&mut node, sim.clone())?;
+        (TimeSource::Sim(sim), Some(task))
+    } else {
+        (TimeSource::Wall, None)
     };
-    let mut interval = new_interval(control.period());
-    let mut stats = LoopStats::new();
-    let mut markers = MarkerBuilder::default();
-    let marker_period = Duration::from_millis(40);
-    let mut next_markers = Instant::now();
-    let mut next_diag = Instant::now() + Duration::from_secs(1);
-    let mut last_status = None;
-    let mut last_status_log = Instant::now() - Duration::from_secs(2);
-    let signal_name = loop {
-        tokio::select! {
-            biased;
-            _ = sigint.recv() => break "SIGINT",
-            _ = sigterm.recv() => break "SIGTERM",
-            deadline = interval.tick() => {
-                let lag = Instant::now().saturating_duration_since(deadline.into_std());
-                let period = control.period();
-                if lag > CATCH_UP.max(period * 2) {
-                    stats.missed += (lag.as_secs_f64() / period.as_secs_f64()) as u64;
-                    interval.reset();
-                }
-            }
-        }
-        let t0 = Instant::now();
-        control.tick(&shared, t0);
-        let stamp = stamp_now();
-        if mode == Mode::Sim {
-            let msg = JointState {
-                header: Header::new(stamp, ""),
-                name: arm.joint_names.clone(),
-                position: control.q.clone(),
-                velocity: control.qdot.clone(),
-                effort: Vec::new(),
-            };
-            queue.send(Outgoing::JointState(msg));
-        } else {
-            let msg = Float64MultiArray::joint_velocities(&control.qdot);
-            queue.send(Outgoing::Command(msg));
-        }
-        if t0 >= next_markers {
-            next_markers = t0 + marker_period;
-            let msg = markers.build(
-                stamp,
-                &base,
-                &control.pose,
-                control.goal,
-                &control.obstacles,
-                control.closest_points(),
-            );
-            queue.send(Outgoing::Markers(msg));
-        }
-        // Status changes are logged at most once a second (statuses can flicker per tick).
-        if last_status != Some(control.report.status)
-            && t0.duration_since(last_status_log) >= Duration::from_secs(1)
-        {
-            last_status = Some(control.report.status);
-            last_status_log = t0;
-            tracing::info!(
-                "status: {} (error {:.4} m, clearance {:.4} m)",
-                control.report.status.text(),
-                control.report.goal_error,
-                control.report.min_clearance
-            );
-        }
-        if t0 >= next_diag {
-            next_diag = t0 + Duration::from_secs(1);
-            let snap = Snapshot {
-                controller: control.controller_name(),
-                mode: mode_name,
-                goal: control.goal,
-                report: &control.report,
-                eps: control.settings.pipeline.eps,
-                rate_target_hz: control.settings.node.rate_hz,
-                obstacles: control.obstacles.len(),
-                rejected_inputs: control.rejected_inputs,
-            };
-            let qs = &queue.stats;
-            stats.dropped = qs.dropped.load(Ordering::Relaxed) + qs.refused.load(Ordering::Relaxed);
-            stats.publish_max = Duration::from_micros(qs.take_max_us());
-            let msg = diagnostics::build(stamp, &base, &snap, &stats);
-            queue.send(Outgoing::Diagnostics(msg));
-            stats = LoopStats::new();
-        }
-        if control.rate_changed {
-            tracing::info!("loop rate now {} Hz", control.settings.node.rate_hz);
-            interval = new_interval(control.period());
-        }
-        stats.record(control.step_time, t0.elapsed());
+    let runner = runner::spawn(control, shared.clone(), queue, source, base.clone())
+        .map_err(rt("control thread"))?;
+    let signal_name = tokio::select! {
+        _ = sigint.recv() => "SIGINT",
+        _ = sigterm.recv() => "SIGTERM",
+        _ = runner.exited() => "the control thread's end",
     };
-
     let t_stop = Instant::now();
     tracing::info!("{signal_name}: shutting down");
-    if mode == Mode::External {
-        // Leave the robot commanded to stand still.
-        queue.send_blocking(Outgoing::Command(Float64MultiArray::stop(arm.dof())));
-    }
+    // The runner leaves the robot commanded to stand still (external mode) before it ends.
+    let queue = runner.stop();
+    let tasks: Vec<_> = tasks.into_iter().chain(clock_task).collect();
     for t in &tasks {
         t.abort();
     }
     for t in tasks {
         let _ = t.await;
     }
-    drop(queue.finish()); // publishes what is queued, then the publishers go
+    drop(queue.and_then(PublishQueue::finish)); // publishes what is queued, then the publishers go
     drop(description);
     drop(node); // signals the spinner to stop
     let _ = tokio::time::timeout(Duration::from_millis(300), spinner).await;
