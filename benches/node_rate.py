@@ -1,21 +1,26 @@
 #!/usr/bin/env python3
-"""Benchmark (not a test) of the arm8r node as an rclpy subscriber sees it: achieved
-JointState rate, inter-arrival jitter, stamp-to-callback latency, goal-to-reaction
-latency, and the node's own loop figures and CPU use, at each requested rate.
+"""Benchmark (not a test) of the arm8r node's timing as an rclpy subscriber sees it, next to
+a bare loop on the same machine in the same run: JointState stamp periods (spread, tail,
+longest), missed ticks, goal published -> first reacting JointState, dropped publishes and
+the node's CPU use, at each requested rate.
 
-    bash launch_scripts/bench_node.sh                 # builds release, 100 Hz and 1 kHz
+    bash launch_scripts/bench_node.sh                 # builds both, 100 Hz and 1 kHz
     .venv/bin/python benches/node_rate.py --bin target/release/arm8r \\
-        --rates 100 1000 --seconds 10 --trials 20
+        --bare target/bare_loop --rates 100 1000 --seconds 5 --rounds 4 --trials 40
 
-Jitter is the spread of the arrival intervals around the period (std and p99 of
-|interval − period|); reaction latency is the time from publishing a goal (the arm at rest
-at the previous one) to the first /joint_states whose velocity is non-zero, both measured
-on the rclpy side's monotonic clock.
+The bare loop (benches/bare_loop.c) only sleeps to absolute deadlines with
+clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME) and stamps each wake-up with the wall
+clock, as the node stamps its JointStates: its stamp periods are what this machine gives
+any loop, so node/bare is what the node adds. Rounds alternate (bare, node, node, bare, ...)
+so that the load of a shared machine falls on both alike; the load average is printed.
+
+Reaction latency is the time from publishing a goal (the arm at rest at the previous one)
+to the first /joint_states whose velocity is non-zero, both on the rclpy side's monotonic
+clock: it includes DDS both ways, the wait for the next tick, and rclpy's own latency.
 """
 
 import argparse
 import json
-import math
 import os
 import signal
 import statistics
@@ -51,26 +56,46 @@ def pct(xs, p):
     return s[min(len(s) - 1, int(round(p / 100 * (len(s) - 1))))]
 
 
+def period_figures(periods_ns, rate):
+    """Spread of stamp periods [ns] around the nominal period, in ms."""
+    t = 1e9 / rate
+    ms = [p * 1e-6 for p in periods_ns]
+    return {
+        "n": len(ms),
+        "sd_ms": statistics.pstdev(ms),
+        "dev_p99_ms": pct([abs(p - t * 1e-6) for p in ms], 99),
+        "max_ms": max(ms),
+    }
+
+
 def cpu_seconds(pid):
     with open(f"/proc/{pid}/stat") as f:
         fields = f.read().rsplit(")", 1)[1].split()
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
-def bench(binary, rate, seconds, trials, node, executor):
+def bare_round(bare, rate, seconds, spin_us, priority):
+    out = subprocess.run([bare, str(rate), str(seconds), str(spin_us), str(priority)],
+                         capture_output=True, text=True, check=True)
+    lines = out.stdout.split()
+    missed = int(lines[-1])
+    return [int(x) for x in lines[:-2]], missed
+
+
+def node_round(a, rate, trials, node, executor):
     params = dict(PARAMS, rate_hz=float(rate))
+    if a.realtime_priority:
+        params["realtime.priority"] = a.realtime_priority
     with tempfile.NamedTemporaryFile("w", suffix=".yaml", delete=False) as f:
         f.write("arm8r:\n  ros__parameters:\n" + "".join(f"    {k}: {json.dumps(v)}\n" for k, v in params.items()))
         pfile = f.name
-    env = dict(os.environ, RUST_LOG="warn")
+    env = dict(os.environ, RUST_LOG="warn", ARM8R_SPIN_US=str(a.spin_us))
     err = tempfile.TemporaryFile("w+")
-    proc = subprocess.Popen([binary, "node", "--params-file", pfile], cwd=REPO, env=env,
+    proc = subprocess.Popen([a.bin, "node", "--params-file", pfile], cwd=REPO, env=env,
                             stdout=subprocess.DEVNULL, stderr=err, text=True)
     js, diags = [], []
-    sub = node.create_subscription(JointState, "/joint_states",
-                                   lambda m: js.append((time.monotonic(), time.time(), m)), 1000)
-    dsub = node.create_subscription(DiagnosticArray, "/diagnostics",
-                                    lambda m: diags.append(a8.diag_values(m)), 10)
+    sub = node.create_subscription(JointState, "/joint_states", lambda m: js.append((time.monotonic(), m)), 1000)
+    dsub = node.create_subscription(DiagnosticArray, "/diagnostics", lambda m: diags.append(a8.diag_values(m)), 10)
     pub = node.create_publisher(PointStamped, "/goal", 10)
 
     def spin(sec):
@@ -83,49 +108,34 @@ def bench(binary, rate, seconds, trials, node, executor):
         spin(0.05)
     if not js:
         proc.kill()
-        raise SystemExit(f"no /joint_states from {binary} (exit {proc.poll()}): {(err.seek(0), err.read())[1][-2000:]}")
-    spin(2.0)  # settle (and reach the configured goal's neighbourhood)
+        raise SystemExit(f"no /joint_states from {a.bin} (exit {proc.poll()}): {(err.seek(0), err.read())[1][-2000:]}")
+    spin(1.5)  # settle (discovery done, the arm near the configured goal)
 
-    # 1. Rate, jitter, latency over `seconds`, and the node's CPU use.
+    # 1. Stamp periods over `seconds`, and the node's CPU use.
     js.clear()
     diags.clear()
     c0, t0 = cpu_seconds(proc.pid), time.monotonic()
-    spin(seconds)
+    spin(a.seconds)
     c1, t1 = cpu_seconds(proc.pid), time.monotonic()
-    arrivals = [a for a, _, _ in js]
-    period = 1.0 / rate
-    intervals = [b - a for a, b in zip(arrivals, arrivals[1:])]
-    dev = [abs(i - period) for i in intervals]
-    lat = [w - (m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec) for _, w, m in js]
-    node_kv = [d[2] for d in diags if d]
+    stamps = [m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec for _, m in js]
+    periods = [b - s for s, b in zip(stamps, stamps[1:])]
+    kv = [d[2] for d in diags if d]
     res = {
-        "rate_hz": rate,
-        "received_hz": (len(arrivals) - 1) / (arrivals[-1] - arrivals[0]),
-        "interval_std_ms": statistics.pstdev(intervals) * 1e3,
-        "jitter_p99_ms": pct(dev, 99) * 1e3,
-        "interval_max_ms": max(intervals) * 1e3,
-        "latency_median_ms": statistics.median(lat) * 1e3,
-        "latency_p99_ms": pct(lat, 99) * 1e3,
-        "node_rate_hz": statistics.mean(float(k["rate_achieved_hz"]) for k in node_kv) if node_kv else float("nan"),
-        "node_step_us_mean": statistics.mean(float(k["step_time_us_mean"]) for k in node_kv) if node_kv else float("nan"),
-        "node_tick_us_max": max(float(k["tick_time_us_max"]) for k in node_kv) if node_kv else float("nan"),
-        "node_publish_us_max": max(float(k.get("publish_us_max", "nan")) for k in node_kv) if node_kv else float("nan"),
-        "node_dropped": sum(int(k["publish_dropped"]) for k in node_kv),
-        "node_missed_ticks": sum(int(k.get("missed_ticks", 0)) for k in node_kv),
-        "load_avg_1min": os.getloadavg()[0],
-        "node_cpu_percent": 100 * (c1 - c0) / (t1 - t0),
+        "periods": periods,
+        "missed": sum(int(k.get("missed_ticks", 0)) for k in kv),
+        "cpu": 100 * (c1 - c0) / (t1 - t0),
+        "received_hz": (len(js) - 1) / (js[-1][0] - js[0][0]),
     }
 
     # 2. Goal-to-reaction latency: at rest, send a goal 5 cm away; first moving state.
     reactions = []
     goals = [(3.0, 1.0), (3.05, 1.0)]
     for k in range(trials):
-        # wait for rest: the last 5 states with zero velocity
         end = time.monotonic() + 5
         while time.monotonic() < end:
             spin(0.02)
             tail = js[-5:]
-            if len(tail) == 5 and all(max(abs(v) for v in m.velocity) == 0.0 for _, _, m in tail):
+            if len(tail) == 5 and all(max(abs(v) for v in m.velocity) == 0.0 for _, m in tail):
                 break
         else:
             continue
@@ -136,34 +146,101 @@ def bench(binary, rate, seconds, trials, node, executor):
         hit = None
         while hit is None and time.monotonic() < end:
             executor.spin_once(timeout_sec=0.0005)
-            for a, _, m in js[n0:]:
-                if a >= t_pub and max(abs(v) for v in m.velocity) > 0.0:
-                    hit = a
+            for t, m in js[n0:]:
+                if t >= t_pub and max(abs(v) for v in m.velocity) > 0.0:
+                    hit = t
                     break
         if hit is not None:
             reactions.append(hit - t_pub)
-    if reactions:
-        res["reaction_median_ms"] = statistics.median(reactions) * 1e3
-        res["reaction_p99_ms"] = pct(reactions, 99) * 1e3
-        res["reaction_max_ms"] = max(reactions) * 1e3
-        res["reaction_trials"] = len(reactions)
+    spin(1.1)  # one more diagnostics window: the dropped count covers the trials too
+    res["reactions"] = reactions
+    kv = [d[2] for d in diags if d]
+    # publish_dropped counts since start: the last value is the run's total.
+    res["dropped"] = max((int(k["publish_dropped"]) for k in kv), default=-1)
     node.destroy_subscription(sub)
     node.destroy_subscription(dsub)
     node.destroy_publisher(pub)
     proc.send_signal(signal.SIGINT)
-    t_stop = time.monotonic()
-    rc = proc.wait(5)
-    res["exit_code"], res["exit_s"] = rc, time.monotonic() - t_stop
+    res["exit_code"] = proc.wait(5)
     os.unlink(pfile)
     return res
+
+
+def bench_rate(a, rate, node, executor):
+    bare_periods, node_periods, reactions = [], [], []
+    bare_missed = node_missed = dropped = 0
+    cpu, loads, received = [], [], []
+    per_round = -(-a.trials // a.rounds)
+    for r in range(a.rounds):
+        order = ("bare", "node") if r % 2 == 0 else ("node", "bare")
+        for what in order:
+            loads.append(os.getloadavg()[0])
+            if what == "bare":
+                p, m = bare_round(a.bare, rate, a.seconds, a.spin_us, a.realtime_priority)
+                bare_periods += p
+                bare_missed += m
+            else:
+                res = node_round(a, rate, per_round, node, executor)
+                node_periods += res["periods"]
+                node_missed += res["missed"]
+                reactions += res["reactions"]
+                dropped += max(res["dropped"], 0)
+                cpu.append(res["cpu"])
+                received.append(res["received_hz"])
+                if res["exit_code"] != 0:
+                    print(f"warning: node exited with {res['exit_code']}", file=sys.stderr)
+    n, b = period_figures(node_periods, rate), period_figures(bare_periods, rate)
+    out = {
+        "rate_hz": rate,
+        "rounds": a.rounds,
+        "seconds_per_round": a.seconds,
+        "spin_us": a.spin_us,
+        "realtime_priority": a.realtime_priority,
+        "load_avg_1min": [min(loads), max(loads)],
+        "node": dict(n, missed=node_missed, dropped=dropped, cpu_percent=statistics.mean(cpu),
+                     received_hz=statistics.mean(received)),
+        "bare": dict(b, missed=bare_missed),
+        "sd_ratio": n["sd_ms"] / b["sd_ms"],
+    }
+    if reactions:
+        t = 1e3 / rate
+        out["reaction_ms"] = {"n": len(reactions), "p50": statistics.median(reactions) * 1e3,
+                              "p99": pct(reactions, 99) * 1e3, "max": max(reactions) * 1e3,
+                              "period_ms": t}
+    return out
+
+
+def report(o):
+    n, b = o["node"], o["bare"]
+    print(f"\n== {o['rate_hz']:g} Hz: {o['rounds']} rounds x {o['seconds_per_round']:g} s, node and bare loop "
+          f"interleaved; load average {o['load_avg_1min'][0]:.2f}-{o['load_avg_1min'][1]:.2f}"
+          + (f"; spin {o['spin_us']:g} us" if o["spin_us"] else "")
+          + (f"; SCHED_FIFO {o['realtime_priority']}" if o["realtime_priority"] else "") + " ==")
+    print(f"  {'':34s} {'node':>9s} {'bare loop':>10s} {'node/bare':>10s}")
+    for key, label in [("sd_ms", "stamp period sd [ms]"), ("dev_p99_ms", "|period - T| p99 [ms]"),
+                       ("max_ms", "longest period [ms]")]:
+        print(f"  {label:34s} {n[key]:9.4f} {b[key]:10.4f} {n[key] / b[key]:10.2f}")
+    print(f"  {'missed ticks':34s} {n['missed']:9d} {b['missed']:10d}")
+    print(f"  {'periods measured':34s} {n['n']:9d} {b['n']:10d}")
+    r = o.get("reaction_ms")
+    if r:
+        t = r["period_ms"]
+        print(f"  goal -> first reacting JointState: p50 {r['p50']:.2f} ms, p99 {r['p99']:.2f} ms "
+              f"({r['p50'] / t:.2f} / {r['p99'] / t:.2f} periods; max {r['max']:.2f} ms; {r['n']} trials)")
+    print(f"  dropped publishes {n['dropped']}; JointState received {n['received_hz']:.1f} Hz; "
+          f"node CPU {n['cpu_percent']:.1f} % of a core")
 
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--bin", default=os.path.join(REPO, "target/release/arm8r"))
+    ap.add_argument("--bare", default=os.path.join(REPO, "target/bare_loop"), help="benches/bare_loop.c compiled")
     ap.add_argument("--rates", type=float, nargs="+", default=[100, 1000])
-    ap.add_argument("--seconds", type=float, default=10)
-    ap.add_argument("--trials", type=int, default=20)
+    ap.add_argument("--seconds", type=float, default=5, help="of stamps per round, each side")
+    ap.add_argument("--rounds", type=int, default=4)
+    ap.add_argument("--trials", type=int, default=40, help="goal trials per rate (over all rounds)")
+    ap.add_argument("--spin-us", type=float, default=0, help="busy-wait before each deadline (node and bare)")
+    ap.add_argument("--realtime-priority", type=int, default=0, help="SCHED_FIFO for both (0: off)")
     ap.add_argument("--json", help="also write the figures here")
     a = ap.parse_args()
     rclpy.init()
@@ -171,12 +248,10 @@ def main():
     executor = rclpy.executors.SingleThreadedExecutor()
     executor.add_node(node)
     results = []
-    for r in a.rates:
-        res = bench(a.bin, r, a.seconds, a.trials, node, executor)
-        results.append(res)
-        print(f"\n== {r:g} Hz ({a.seconds:g} s, {res.get('reaction_trials', 0)} goal trials) ==")
-        for k, v in res.items():
-            print(f"  {k:20s} {v:.3f}" if isinstance(v, float) else f"  {k:20s} {v}")
+    for rate in a.rates:
+        o = bench_rate(a, rate, node, executor)
+        results.append(o)
+        report(o)
     node.destroy_node()
     rclpy.shutdown()
     if a.json:

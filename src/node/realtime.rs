@@ -107,6 +107,85 @@ mod tests {
         (policy, param.sched_priority)
     }
 
+    /// Drops `cap` from the calling thread's effective capabilities (Linux keeps them
+    /// per thread), so a privileged test run sees what an unprivileged user does.
+    fn drop_capability(cap: u32) {
+        #[repr(C)]
+        struct Header {
+            version: u32,
+            pid: i32,
+        }
+        #[repr(C)]
+        #[derive(Clone, Copy, Default)]
+        struct Data {
+            effective: u32,
+            permitted: u32,
+            inheritable: u32,
+        }
+        let mut h = Header {
+            version: 0x2008_0522, // _LINUX_CAPABILITY_VERSION_3
+            pid: 0,
+        };
+        let mut d = [Data::default(); 2];
+        // SAFETY: capget/capset with a v3 header and two data words, as the ABI asks.
+        unsafe {
+            assert_eq!(libc::syscall(libc::SYS_capget, &mut h, d.as_mut_ptr()), 0);
+            d[(cap / 32) as usize].effective &= !(1 << (cap % 32));
+            assert_eq!(libc::syscall(libc::SYS_capset, &mut h, d.as_ptr()), 0);
+        }
+    }
+
+    const CAP_IPC_LOCK: u32 = 14;
+    const CAP_SYS_NICE: u32 = 23;
+
+    #[test]
+    fn refusals_name_the_setting_and_the_errno() {
+        let out = std::thread::spawn(|| {
+            drop_capability(CAP_SYS_NICE);
+            drop_capability(CAP_IPC_LOCK);
+            // No rtprio or memlock allowance either (soft limits, put back at once), so
+            // both requests fail wherever the test runs.
+            let limits = [libc::RLIMIT_RTPRIO, libc::RLIMIT_MEMLOCK];
+            let mut old = [libc::rlimit {
+                rlim_cur: 0,
+                rlim_max: 0,
+            }; 2];
+            for (r, o) in limits.iter().zip(&mut old) {
+                let zero = |max| libc::rlimit {
+                    rlim_cur: 0,
+                    rlim_max: max,
+                };
+                // SAFETY: valid rlimit pointers.
+                unsafe {
+                    libc::getrlimit(*r, o);
+                    libc::setrlimit(*r, &zero(o.rlim_max));
+                }
+            }
+            let out = apply(50, true);
+            for (r, o) in limits.iter().zip(&old) {
+                // SAFETY: as above.
+                unsafe { libc::setrlimit(*r, o) };
+            }
+            (out, current())
+        })
+        .join()
+        .unwrap();
+        let (out, now) = out;
+        assert_eq!((out.priority, out.memory_locked), (0, false), "{out:?}");
+        assert_eq!(now.0, libc::SCHED_OTHER);
+        assert_eq!(out.warnings.len(), 2, "{out:?}");
+        let (fifo, lock) = (&out.warnings[0], &out.warnings[1]);
+        assert!(
+            fifo.starts_with("realtime.priority 50: SCHED_FIFO refused (EPERM"),
+            "{fifo}"
+        );
+        assert!(
+            lock.starts_with("realtime.lock_memory true: mlockall refused (E"),
+            "{lock}"
+        );
+        assert!(lock.contains("EPERM") || lock.contains("ENOMEM"), "{lock}");
+    }
+
     #[test]
     fn a_refused_or_granted_priority_is_reported_and_matches_the_kernel() {
         // On a thread of its own, so a granted SCHED_FIFO does not outlive the test.
