@@ -74,12 +74,17 @@ def cpu_seconds(pid):
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
-def bare_round(bare, rate, seconds, spin_us, priority):
-    out = subprocess.run([bare, str(rate), str(seconds), str(spin_us), str(priority)],
-                         capture_output=True, text=True, check=True)
-    lines = out.stdout.split()
-    missed = int(lines[-1])
-    return [int(x) for x in lines[:-2]], missed
+def start_bare(a, rate):
+    return subprocess.Popen([a.bare, str(rate), str(a.seconds), str(a.spin_us), str(a.realtime_priority)],
+                            stdout=subprocess.PIPE, text=True)
+
+
+def bare_result(proc):
+    out, _ = proc.communicate()
+    if proc.returncode != 0:
+        raise SystemExit(f"bare loop failed ({proc.returncode})")
+    lines = out.split()
+    return [int(x) for x in lines[:-2]], int(lines[-1])
 
 
 def node_round(a, rate, trials, node, executor):
@@ -111,12 +116,15 @@ def node_round(a, rate, trials, node, executor):
         raise SystemExit(f"no /joint_states from {a.bin} (exit {proc.poll()}): {(err.seek(0), err.read())[1][-2000:]}")
     spin(1.5)  # settle (discovery done, the arm near the configured goal)
 
-    # 1. Stamp periods over `seconds`, and the node's CPU use.
+    # 1. Stamp periods over `seconds`, and the node's CPU use; the bare loop alongside,
+    # over the same seconds, so it runs on the machine exactly as loaded as the node's.
     js.clear()
     diags.clear()
     c0, t0 = cpu_seconds(proc.pid), time.monotonic()
+    bare = start_bare(a, rate)
     spin(a.seconds)
     c1, t1 = cpu_seconds(proc.pid), time.monotonic()
+    res_bare = bare_result(bare)
     stamps = [m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec for _, m in js]
     periods = [b - s for s, b in zip(stamps, stamps[1:])]
     kv = [d[2] for d in diags if d]
@@ -125,6 +133,8 @@ def node_round(a, rate, trials, node, executor):
         "missed": sum(int(k.get("missed_ticks", 0)) for k in kv),
         "cpu": 100 * (c1 - c0) / (t1 - t0),
         "received_hz": (len(js) - 1) / (js[-1][0] - js[0][0]),
+        "bare_periods": res_bare[0],
+        "bare_missed": res_bare[1],
     }
 
     # 2. Goal-to-reaction latency: at rest, send a goal 5 cm away; first moving state.
@@ -167,8 +177,8 @@ def node_round(a, rate, trials, node, executor):
 
 
 def bench_rate(a, rate, node, executor):
-    bare_periods, node_periods, reactions = [], [], []
-    bare_missed = node_missed = dropped = 0
+    bare_periods, node_periods, reactions, along_periods = [], [], [], []
+    bare_missed = node_missed = dropped = along_missed = 0
     cpu, loads, received = [], [], []
     per_round = -(-a.trials // a.rounds)
     for r in range(a.rounds):
@@ -176,13 +186,15 @@ def bench_rate(a, rate, node, executor):
         for what in order:
             loads.append(os.getloadavg()[0])
             if what == "bare":
-                p, m = bare_round(a.bare, rate, a.seconds, a.spin_us, a.realtime_priority)
+                p, m = bare_result(start_bare(a, rate))
                 bare_periods += p
                 bare_missed += m
             else:
                 res = node_round(a, rate, per_round, node, executor)
                 node_periods += res["periods"]
                 node_missed += res["missed"]
+                along_periods += res["bare_periods"]
+                along_missed += res["bare_missed"]
                 reactions += res["reactions"]
                 dropped += max(res["dropped"], 0)
                 cpu.append(res["cpu"])
@@ -190,6 +202,7 @@ def bench_rate(a, rate, node, executor):
                 if res["exit_code"] != 0:
                     print(f"warning: node exited with {res['exit_code']}", file=sys.stderr)
     n, b = period_figures(node_periods, rate), period_figures(bare_periods, rate)
+    al = period_figures(along_periods, rate)
     out = {
         "rate_hz": rate,
         "rounds": a.rounds,
@@ -199,8 +212,10 @@ def bench_rate(a, rate, node, executor):
         "load_avg_1min": [min(loads), max(loads)],
         "node": dict(n, missed=node_missed, dropped=dropped, cpu_percent=statistics.mean(cpu),
                      received_hz=statistics.mean(received)),
-        "bare": dict(b, missed=bare_missed),
-        "sd_ratio": n["sd_ms"] / b["sd_ms"],
+        "bare_alongside": dict(al, missed=along_missed),
+        "bare_alone": dict(b, missed=bare_missed),
+        "sd_ratio_alongside": n["sd_ms"] / al["sd_ms"],
+        "sd_ratio_alone": n["sd_ms"] / b["sd_ms"],
     }
     if reactions:
         t = 1e3 / rate
@@ -211,17 +226,19 @@ def bench_rate(a, rate, node, executor):
 
 
 def report(o):
-    n, b = o["node"], o["bare"]
-    print(f"\n== {o['rate_hz']:g} Hz: {o['rounds']} rounds x {o['seconds_per_round']:g} s, node and bare loop "
-          f"interleaved; load average {o['load_avg_1min'][0]:.2f}-{o['load_avg_1min'][1]:.2f}"
+    n, al, b = o["node"], o["bare_alongside"], o["bare_alone"]
+    print(f"\n== {o['rate_hz']:g} Hz: {o['rounds']} rounds x {o['seconds_per_round']:g} s; "
+          f"load average {o['load_avg_1min'][0]:.2f}-{o['load_avg_1min'][1]:.2f}"
           + (f"; spin {o['spin_us']:g} us" if o["spin_us"] else "")
           + (f"; SCHED_FIFO {o['realtime_priority']}" if o["realtime_priority"] else "") + " ==")
-    print(f"  {'':34s} {'node':>9s} {'bare loop':>10s} {'node/bare':>10s}")
+    print("  bare loop alongside: in the same seconds as the node (the machine as loaded as the node's loop);")
+    print("  bare loop alone: in rounds of its own, interleaved (no node, no 1 kHz traffic for rclpy)")
+    print(f"  {'':26s} {'node':>8s} {'alongside':>10s} {'ratio':>6s} {'alone':>8s} {'ratio':>6s}")
     for key, label in [("sd_ms", "stamp period sd [ms]"), ("dev_p99_ms", "|period - T| p99 [ms]"),
                        ("max_ms", "longest period [ms]")]:
-        print(f"  {label:34s} {n[key]:9.4f} {b[key]:10.4f} {n[key] / b[key]:10.2f}")
-    print(f"  {'missed ticks':34s} {n['missed']:9d} {b['missed']:10d}")
-    print(f"  {'periods measured':34s} {n['n']:9d} {b['n']:10d}")
+        print(f"  {label:26s} {n[key]:8.4f} {al[key]:10.4f} {n[key] / al[key]:6.2f} {b[key]:8.4f} {n[key] / b[key]:6.2f}")
+    print(f"  {'missed ticks':26s} {n['missed']:8d} {al['missed']:10d} {'':6s} {b['missed']:8d}")
+    print(f"  {'periods measured':26s} {n['n']:8d} {al['n']:10d} {'':6s} {b['n']:8d}")
     r = o.get("reaction_ms")
     if r:
         t = r["period_ms"]

@@ -1,18 +1,19 @@
 //! The ROS 2 node: a thin shell around the core's [`Pipeline`](crate::Pipeline) and
 //! [`ObstacleSet`](crate::ObstacleSet): messages in and out, DDS, timing.
 //!
-//! One tokio runtime; the ros2-client spinner (parameter services, graph), one task per
-//! subscription, and the fixed-rate control loop in the main task. Inputs land in a small
-//! [`shared::Shared`] struct behind a mutex; the loop copies what it needs at the start
-//! of a tick and never waits on DDS: it hands its messages to a publishing thread over a
-//! bounded channel ([`publish`]); every publisher is reliable with `WhenFull::Fail`, so a
-//! full send window or a full channel drops that one sample (counted in `/diagnostics` as
-//! `publish_dropped`) instead of blocking the loop.
+//! One tokio runtime for DDS: the ros2-client spinner (parameter services, graph) and one
+//! task per subscription. The control loop runs on a thread of its own ([`runner`]),
+//! sleeping to absolute deadlines on the monotonic clock (or ticking on `/clock` with
+//! `use_sim_time`, [`clock`]). Inputs land in a small [`shared::Shared`] struct behind a
+//! mutex; the loop copies what it needs at the start of a tick and never waits on DDS: it
+//! hands its messages to a publishing thread over a bounded channel ([`publish`]); every
+//! publisher is reliable with `WhenFull::Fail`, so a full send window or a full channel
+//! drops that one sample (counted in `/diagnostics` as `publish_dropped`) instead of
+//! blocking the loop.
 //!
-//! The loop's interval catches late ticks up (bounded), so the average rate is exactly
-//! `rate_hz` and sim time keeps pace with the wall clock; a loop far behind gives those
-//! ticks up (`missed_ticks` in `/diagnostics`) rather than bursting. Why, and the figures
-//! behind it: docs/node-timing.md.
+//! A missed deadline is counted (`missed_ticks`) and given up, the grid kept: never a
+//! burst of catch-up ticks; a late tick integrates the real elapsed time, bounded. Why, and
+//! the figures behind it: docs/node-timing.md.
 
 pub mod clock;
 pub mod diagnostics;

@@ -372,7 +372,7 @@ pub async fn serve(params: Params) -> Result<(), Error> {
     let t_stop = Instant::now();
     tracing::info!("{signal_name}: shutting down");
     // The runner leaves the robot commanded to stand still (external mode) before it ends.
-    let queue = runner.stop();
+    let stopped = runner.stop();
     let tasks: Vec<_> = tasks.into_iter().chain(clock_task).collect();
     for t in &tasks {
         t.abort();
@@ -380,7 +380,7 @@ pub async fn serve(params: Params) -> Result<(), Error> {
     for t in tasks {
         let _ = t.await;
     }
-    drop(queue.and_then(PublishQueue::finish)); // publishes what is queued, then the publishers go
+    drop(stopped.queue.and_then(PublishQueue::finish)); // publishes what is queued, then the publishers go
     drop(description);
     drop(node); // signals the spinner to stop
     let _ = tokio::time::timeout(Duration::from_millis(300), spinner).await;
@@ -389,5 +389,8 @@ pub async fn serve(params: Params) -> Result<(), Error> {
         "left the graph in {:.0} ms",
         t_stop.elapsed().as_secs_f64() * 1e3
     );
+    if stopped.panicked {
+        return Err(Error::runtime("the control thread panicked"));
+    }
     Ok(())
 }

@@ -298,11 +298,6 @@ impl<T: Timebase, O: Outbox> Runner<T, O> {
         &self.out
     }
 
-    /// The clocks.
-    pub fn time_mut(&mut self) -> &mut T {
-        &mut self.time
-    }
-
     /// One thing: a tick if one is due, else the checks if due, else a wait for either.
     pub fn step(&mut self) {
         if let Some(now) = self.time.tick_now() {
@@ -322,10 +317,16 @@ impl<T: Timebase, O: Outbox> Runner<T, O> {
         self.time.wait(self.grid.next(), self.hk_next);
     }
 
-    /// Steps until `stop` is set, then (external mode) commands a stop; returns the outbox.
-    pub fn run(mut self, stop: &AtomicBool) -> O {
-        while !stop.load(Ordering::Acquire) {
-            self.step();
+    /// Steps until `stop` is set, then (external mode) commands a stop; returns the outbox
+    /// and whether the loop panicked (it then stops too, and still commands the stop).
+    pub fn run(mut self, stop: &AtomicBool) -> (O, bool) {
+        let stepping = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            while !stop.load(Ordering::Acquire) {
+                self.step();
+            }
+        }));
+        if stepping.is_err() {
+            tracing::error!("the control loop panicked: stopping the node");
         }
         if self.control.settings.node.mode == Mode::External {
             // Leave the robot commanded to stand still.
@@ -333,7 +334,7 @@ impl<T: Timebase, O: Outbox> Runner<T, O> {
             self.out
                 .send_blocking(Outgoing::Command(Float64MultiArray::stop(dof)));
         }
-        self.out
+        (self.out, stepping.is_err())
     }
 
     fn tick(&mut self, due: Due) {
@@ -411,7 +412,8 @@ impl<T: Timebase, O: Outbox> Runner<T, O> {
             .between_ticks(&self.shared, self.map.instant(wall));
         if b.stopped {
             tracing::warn!(
-                "joint state older than state_timeout: commanding zero velocity until a fresh one comes"
+                "joint state older than state_timeout: zero velocity commanded between ticks, \
+                 until a fresh state comes"
             );
         }
         if b.stopped || self.stop_unsent {
@@ -478,7 +480,7 @@ fn spin_ns_from_env() -> i64 {
         .map_or(0, |us| (us.min(1e6) * 1e3) as i64)
 }
 
-/// Notifies its waiters when dropped: when the control thread ends, also by a panic.
+/// Notifies its waiters when dropped: whenever the control thread ends.
 struct ExitGuard(Arc<tokio::sync::Notify>);
 
 impl Drop for ExitGuard {
@@ -491,7 +493,16 @@ impl Drop for ExitGuard {
 pub struct RunnerHandle {
     stop: Arc<AtomicBool>,
     exited: Arc<tokio::sync::Notify>,
-    thread: std::thread::JoinHandle<PublishQueue>,
+    thread: std::thread::JoinHandle<(PublishQueue, bool)>,
+}
+
+/// How the control thread ended.
+pub struct Stopped {
+    /// The publishing queue, the last command handed over (`None` only if even the
+    /// shutdown panicked).
+    pub queue: Option<PublishQueue>,
+    /// Whether the loop had panicked.
+    pub panicked: bool,
 }
 
 impl RunnerHandle {
@@ -500,12 +511,20 @@ impl RunnerHandle {
         self.exited.notified().await
     }
 
-    /// Stops the thread (within one [`HOUSEKEEPING`] period) and returns the publishing
-    /// queue, the last command handed over; `None` if the thread panicked.
-    pub fn stop(self) -> Option<PublishQueue> {
+    /// Stops the thread (within one [`HOUSEKEEPING`] period) and says how it ended.
+    pub fn stop(self) -> Stopped {
         self.stop.store(true, Ordering::Release);
         self.thread.thread().unpark();
-        self.thread.join().ok()
+        match self.thread.join() {
+            Ok((queue, panicked)) => Stopped {
+                queue: Some(queue),
+                panicked,
+            },
+            Err(_) => Stopped {
+                queue: None,
+                panicked: true,
+            },
+        }
     }
 }
 

@@ -43,6 +43,8 @@ struct FakeTime {
     t: Arc<AtomicI64>,
     stalls: Vec<(i64, i64)>,
     clock: Option<Vec<(i64, i64)>>,
+    /// A wait from this time on panics (a bug anywhere in the loop).
+    panic_at: Option<i64>,
 }
 
 impl FakeTime {
@@ -51,6 +53,7 @@ impl FakeTime {
             t: t.clone(),
             stalls: Vec::new(),
             clock: None,
+            panic_at: None,
         }
     }
 }
@@ -78,6 +81,7 @@ impl Timebase for FakeTime {
 
     fn wait(&mut self, tick_deadline: Option<i64>, wall_deadline: i64) {
         let now = self.wall();
+        assert!(self.panic_at.is_none_or(|at| now < at), "scripted panic");
         let mut target = wall_deadline;
         match &self.clock {
             None => target = target.min(tick_deadline.unwrap_or(i64::MAX)),
@@ -448,4 +452,39 @@ fn sim_time_coarser_than_the_period_ticks_once_per_clock_and_counts_the_rest() {
     assert!(stamps.iter().zip(&clock).all(|(s, c)| *s == c.1));
     // Every grid point of sim 0..=475 ms is either served or counted missed.
     assert_eq!(rig.runner.ticks + rig.runner.missed, 48);
+}
+
+#[test]
+fn a_panicking_loop_still_leaves_the_robot_commanded_to_stop() {
+    let p = params(&[
+        ("mode", ParamValue::String("external".into())),
+        ("state_timeout", ParamValue::Double(10.0)),
+    ]);
+    let rig = Rig::new(p, |t| FakeTime {
+        panic_at: Some(50 * MS),
+        ..FakeTime::wall_ticks(t)
+    });
+    let q = rig.runner.control().settings.initial_positions.clone();
+    rig.shared.lock().unwrap().joint_state = Some((q, rig.map.instant(0)));
+    let stop = AtomicBool::new(false);
+    let (out, panicked) = rig.runner.run(&stop);
+    assert!(panicked);
+    let cmds: Vec<Vec<f64>> = out
+        .msgs
+        .into_inner()
+        .into_iter()
+        .filter_map(|(_, m)| match m {
+            Outgoing::Command(c) => Some(c.data),
+            _ => None,
+        })
+        .collect();
+    assert!(
+        cmds.len() > 2 && cmds[0].iter().any(|v| *v != 0.0),
+        "{cmds:?}"
+    );
+    let last = cmds.last().unwrap();
+    assert!(
+        last.len() == 8 && last.iter().all(|v| *v == 0.0),
+        "{last:?}"
+    );
 }
