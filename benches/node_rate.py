@@ -120,10 +120,10 @@ def node_round(a, rate, trials, node, executor):
     # over the same seconds, so it runs on the machine exactly as loaded as the node's.
     js.clear()
     diags.clear()
-    c0, t0 = cpu_seconds(proc.pid), time.monotonic()
+    c0, t0, s0 = cpu_seconds(proc.pid), time.monotonic(), sum(os.times()[:2])
     bare = start_bare(a, rate)
     spin(a.seconds)
-    c1, t1 = cpu_seconds(proc.pid), time.monotonic()
+    c1, t1, s1 = cpu_seconds(proc.pid), time.monotonic(), sum(os.times()[:2])
     res_bare = bare_result(bare)
     stamps = [m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec for _, m in js]
     periods = [b - s for s, b in zip(stamps, stamps[1:])]
@@ -132,6 +132,7 @@ def node_round(a, rate, trials, node, executor):
         "periods": periods,
         "missed": sum(int(k.get("missed_ticks", 0)) for k in kv),
         "cpu": 100 * (c1 - c0) / (t1 - t0),
+        "rclpy_cpu": 100 * (s1 - s0) / (t1 - t0),
         "received_hz": (len(js) - 1) / (js[-1][0] - js[0][0]),
         "bare_periods": res_bare[0],
         "bare_missed": res_bare[1],
@@ -179,7 +180,7 @@ def node_round(a, rate, trials, node, executor):
 def bench_rate(a, rate, node, executor):
     bare_periods, node_periods, reactions, along_periods = [], [], [], []
     bare_missed = node_missed = dropped = along_missed = 0
-    cpu, loads, received = [], [], []
+    cpu, loads, received, rclpy_cpu = [], [], [], []
     per_round = -(-a.trials // a.rounds)
     for r in range(a.rounds):
         order = ("bare", "node") if r % 2 == 0 else ("node", "bare")
@@ -198,6 +199,7 @@ def bench_rate(a, rate, node, executor):
                 reactions += res["reactions"]
                 dropped += max(res["dropped"], 0)
                 cpu.append(res["cpu"])
+                rclpy_cpu.append(res["rclpy_cpu"])
                 received.append(res["received_hz"])
                 if res["exit_code"] != 0:
                     print(f"warning: node exited with {res['exit_code']}", file=sys.stderr)
@@ -212,6 +214,7 @@ def bench_rate(a, rate, node, executor):
         "load_avg_1min": [min(loads), max(loads)],
         "node": dict(n, missed=node_missed, dropped=dropped, cpu_percent=statistics.mean(cpu),
                      received_hz=statistics.mean(received)),
+        "rclpy_cpu_percent": statistics.mean(rclpy_cpu),
         "bare_alongside": dict(al, missed=along_missed),
         "bare_alone": dict(b, missed=bare_missed),
         "sd_ratio_alongside": n["sd_ms"] / al["sd_ms"],
@@ -245,7 +248,7 @@ def report(o):
         print(f"  goal -> first reacting JointState: p50 {r['p50']:.2f} ms, p99 {r['p99']:.2f} ms "
               f"({r['p50'] / t:.2f} / {r['p99'] / t:.2f} periods; max {r['max']:.2f} ms; {r['n']} trials)")
     print(f"  dropped publishes {n['dropped']}; JointState received {n['received_hz']:.1f} Hz; "
-          f"node CPU {n['cpu_percent']:.1f} % of a core")
+          f"node CPU {n['cpu_percent']:.1f} % of a core; the rclpy subscriber's {o['rclpy_cpu_percent']:.0f} %")
 
 
 def main():
