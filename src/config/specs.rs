@@ -371,5 +371,29 @@ pub(super) fn build_specs() -> Vec<ParamSpec> {
             &[Positive, AtMost(1.0)],
             "safety filter: one step closes at most this share of the clearance above safety_distance (γ·dt is capped at it)",
         ),
+        p(
+            "use_sim_time",
+            Bool(false),
+            "",
+            &[],
+            "tick on and stamp with /clock (rosgraph_msgs/Clock) instead of the wall clock; no tick before the first /clock",
+        )
+        .read_only(),
+        p(
+            "realtime.priority",
+            Integer(0),
+            "",
+            &[Range { min: 0.0, max: 99.0 }],
+            "SCHED_FIFO priority of the control thread; 0 is normal scheduling (a warning if refused)",
+        )
+        .read_only(),
+        p(
+            "realtime.lock_memory",
+            Bool(false),
+            "",
+            &[],
+            "lock the node's memory with mlockall (a warning if refused)",
+        )
+        .read_only(),
     ]
 }

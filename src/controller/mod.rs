@@ -9,9 +9,8 @@
 //! link clear of every obstacle, and every commanded step's swept clearance is certified.
 
 mod apf;
-// The dense Goldfarb–Idnani solver: the reference the structured solver and the safety
-// filter are tested against.
-#[cfg(test)]
+// The dense Goldfarb–Idnani solver: the safety filter's fallback where the structured
+// solver gives no verdict, and the reference both are tested against.
 mod dense_qp;
 mod diag_qp;
 mod pipeline;

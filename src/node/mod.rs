@@ -8,18 +8,19 @@
 //! `/rosout` besides stderr ([`rosout`]); what it declares on the graph is listed in
 //! [`interface`].
 //!
-//! One tokio runtime; the ros2-client spinner (graph), the parameter services, one task per
-//! subscription, and the fixed-rate control loop in the main task. Inputs land in a small
-//! [`shared::Shared`] struct behind a mutex; the loop copies what it needs at the start
-//! of a tick and never waits on DDS: it hands its messages to a publishing thread over a
-//! bounded channel ([`publish`]); every publisher is reliable with `WhenFull::Fail`, so a
-//! full send window or a full channel drops that one sample (counted in `/diagnostics` as
-//! `publish_dropped`) instead of blocking the loop.
+//! One tokio runtime for DDS: the ros2-client spinner (graph), the parameter services and
+//! one task per subscription. The control loop runs on a thread of its own ([`runner`]),
+//! sleeping to absolute deadlines on the monotonic clock (or ticking on `/clock` with
+//! `use_sim_time`, [`clock`]). Inputs land in a small [`shared::Shared`] struct behind a
+//! mutex; the loop copies what it needs at the start of a tick and never waits on DDS: it
+//! hands its messages to a publishing thread over a bounded channel ([`publish`]); every
+//! publisher is reliable with `WhenFull::Fail`, so a full send window or a full channel
+//! drops that one sample (counted in `/diagnostics` as `publish_dropped`) instead of
+//! blocking the loop.
 //!
-//! The loop's interval catches late ticks up (bounded), so the average rate is exactly
-//! `rate_hz` and sim time keeps pace with the wall clock; a loop far behind gives those
-//! ticks up (`missed_ticks` in `/diagnostics`) rather than bursting. Why, and the figures
-//! behind it: docs/node-timing.md.
+//! A missed deadline is counted (`missed_ticks`) and given up, the grid kept: never a
+//! burst of catch-up ticks; a late tick integrates the real elapsed time, bounded. Why, and
+//! the figures behind it: docs/node-timing.md.
 
 pub mod clock;
 pub mod diagnostics;
@@ -37,8 +38,10 @@ pub mod params_layering;
 pub mod peers;
 pub mod publish;
 pub mod rcl_interfaces;
+pub mod realtime;
 pub mod ros_args;
 pub mod rosout;
+pub mod runner;
 pub mod shared;
 pub mod startup;
 

@@ -2,7 +2,6 @@
 //! swapped: the filter states its problem in the shape every step has (a diagonal Hessian,
 //! bounds, a few inequality rows) and any solver of that shape answers it.
 
-#[cfg(test)]
 use crate::controller::dense_qp::{DenseQp, DenseQpError};
 use crate::controller::diag_qp::{DiagQp, DiagQpError, DiagQpProblem, DiagQpStart};
 
@@ -46,10 +45,14 @@ pub(super) trait BarrierSolver: Send {
 }
 
 /// The exact structured solver for diagonal Hessians ([`DiagQp`]): only the rows are
-/// dualised, so nothing n×n is formed (O(n·rows) per step).
+/// dualised, so nothing n×n is formed (O(n·rows) per step). Where it gives no verdict
+/// (residuals stalling on nearly dependent rows: the least-violating fallback's slack row
+/// with rows the refinement tightened shows it), the dense Goldfarb–Idnani solver answers
+/// the same problem: a primal active-set method that does not stall there.
 #[derive(Debug, Clone)]
 pub(super) struct DiagBarrier {
     qp: DiagQp,
+    dense: DenseBarrier,
 }
 
 impl DiagBarrier {
@@ -57,6 +60,7 @@ impl DiagBarrier {
     pub fn new(n: usize, rows: usize) -> Self {
         Self {
             qp: DiagQp::new(n, rows),
+            dense: DenseBarrier::new(n, rows),
         }
     }
 }
@@ -77,15 +81,14 @@ impl BarrierSolver for DiagBarrier {
         match self.qp.solve(&problem, start, x) {
             Ok(_) => Ok(()),
             Err(DiagQpError::Infeasible) => Err(BarrierError::Infeasible),
-            Err(_) => Err(BarrierError::Failed),
+            Err(_) => self.dense.solve(p, warm, x),
         }
     }
 }
 
-/// The dense Goldfarb–Idnani solver with H = diag(d) (the filter's first solver, kept as
-/// the independent reference the tests compare [`DiagBarrier`] with) (its diagonal fast path factors that
+/// The dense Goldfarb–Idnani solver with H = diag(d) (the filter's first solver: the
+/// structured one's fallback, and the independent reference the tests compare it with) (its diagonal fast path factors that
 /// in O(n); each active-set change is O(n²)).
-#[cfg(test)]
 #[derive(Debug, Clone)]
 pub(super) struct DenseBarrier {
     qp: DenseQp,
@@ -93,7 +96,6 @@ pub(super) struct DenseBarrier {
     d: Vec<f64>,
 }
 
-#[cfg(test)]
 impl DenseBarrier {
     /// For `n` variables and up to `rows` rows without allocating.
     pub fn new(n: usize, rows: usize) -> Self {
@@ -105,7 +107,6 @@ impl DenseBarrier {
     }
 }
 
-#[cfg(test)]
 impl BarrierSolver for DenseBarrier {
     fn solve(
         &mut self,

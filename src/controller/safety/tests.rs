@@ -175,7 +175,7 @@ proptest::proptest! {
         let ob = dense.run(&arm, &pose, &input, &limits(), &mut b);
         proptest::prop_assert_eq!(oa.action, ob.action);
         for (x, y) in a.iter().zip(&b) {
-            proptest::prop_assert!((x - y).abs() < 1e-6, "{a:?} vs {b:?}");
+            proptest::prop_assert!((x - y).abs() < 1e-6, "{a:?} vs {b:?}: {oa:?} {ob:?}");
         }
     }
 }

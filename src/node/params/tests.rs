@@ -106,10 +106,11 @@ fn read_only_types_and_unknown_names() {
 }
 
 #[test]
-fn use_sim_time_is_served_and_true_is_refused() {
+fn use_sim_time_is_served_and_fixed_after_start_up() {
     let (p, shared) = backend();
     assert!(p.names().iter().any(|n| n == "use_sim_time"));
     assert_eq!(value(&p, "use_sim_time"), RosValue::Bool(false));
+    assert!(p.describe("use_sim_time").unwrap().read_only);
     p.set_atomically(&[change("use_sim_time", RosValue::Bool(false))])
         .unwrap();
     let e = p
@@ -118,16 +119,9 @@ fn use_sim_time_is_served_and_true_is_refused() {
             change("use_sim_time", RosValue::Bool(true)),
         ])
         .unwrap_err();
-    assert!(
-        e.contains("use_sim_time") && e.contains("not supported"),
-        "{e}"
-    );
+    assert!(e.contains("use_sim_time") && e.contains("read-only"), "{e}");
     assert_eq!(value(&p, "eps"), d(0.001));
     assert_eq!(shared.lock().unwrap().params_generation, 0);
-    assert_eq!(
-        ClockSource::of(&shared.lock().unwrap().node_params),
-        ClockSource::Wall
-    );
 }
 
 #[test]
