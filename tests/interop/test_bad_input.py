@@ -218,11 +218,13 @@ def test_oversized_strings_are_refused_and_logged_short(arm8r):
 
 def test_a_huge_marker_array_is_capped_with_a_count(arm8r):
     w = watch(arm8r)
-    flood = [a8.obstacle_marker("flood", i, 0, 0, 0, action=2) for i in range(5000)]
+    # 4000 markers are 0.96 MB: under the 1 MiB sample cap (docs/dds-limits.md), so the node
+    # sees the message and caps it itself; a larger one DDS drops before decoding.
+    flood = [a8.obstacle_marker("flood", i, 0, 0, 0, action=2) for i in range(4000)]
     w.obstacles.publish(MarkerArray(markers=flood))
     kv = w.fresh_diag()
-    err = arm8r.node.wait_log("5000 markers; at most 1024 per message")
-    assert "5000 markers; at most 1024 per message" in err, err[-2000:]
+    err = arm8r.node.wait_log("4000 markers; at most 1024 per message")
+    assert "4000 markers; at most 1024 per message" in err, err[-2000:]
     assert float(kv["rate_achieved_hz"]) > 50
 
 

@@ -109,11 +109,12 @@ def test_set_parameters_applies_each_on_its_own_and_announces_it(arm8r, client):
     assert call(c.set_parameters([Parameter("influence_radius", value=0.3)])).results[0].successful
 
 
-def test_use_sim_time_is_declared_and_true_is_refused(client):
+def test_use_sim_time_is_declared_and_fixed_after_start_up(client):
+    # The loop's time source is chosen at start-up (test_sim_time.py runs on /clock).
     c, call = client
     assert get(client, "use_sim_time") == [False]
     (r,) = call(c.set_parameters([Parameter("use_sim_time", value=True)])).results
-    assert not r.successful and "not supported" in r.reason, r.reason
+    assert not r.successful and "read-only" in r.reason, r.reason
     assert get(client, "use_sim_time") == [False]
 
 
