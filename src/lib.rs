@@ -49,7 +49,10 @@ pub use linalg::{svd2, Damping, RowSvd};
 #[cfg(feature = "cli")]
 pub use render::write_gif;
 pub use render::{svg_string, write_svg, RunPicture};
-pub use sim::{integrate, simulate, Scenario, SimOptions, SimRun, SimSummary, StepRecord};
+pub use sim::{
+    integrate, simulate, FirstCollision, Outcome, RunFigures, RunMeter, Scenario, SimOptions,
+    SimRun, SimSummary, StepRecord, CRUISE_DISTANCE, STUCK_WINDOW_MIN_STEPS, STUCK_WINDOW_S,
+};
 pub use study::study_start_pose;
 pub use swept::{Contact, PairClearance, SweptClearance, SweptOptions, SweptReport};
 pub use tracking::{estimate_velocity, ObstacleSet, TrackedObstacle, CONFIG_NS, POINT_NS};

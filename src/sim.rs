@@ -1,5 +1,8 @@
 //! Kinematic simulation: q ← q + q̇·dt, as the study's driver.m runs it. [`integrate`] is
-//! the one joint integrator, used by [`simulate`] and by the node's sim mode.
+//! the one joint integrator, used by [`simulate`] and by the node's sim mode; [`RunMeter`]
+//! measures every step taken (swept clearance, speeds) and names the run's [`Outcome`].
+
+mod meter;
 
 use std::time::Instant;
 
@@ -8,10 +11,17 @@ use serde::Serialize;
 
 use crate::arm::{ArmModel, JointLimits};
 use crate::config::Settings;
-use crate::controller::{ControlInput, Pipeline};
+use crate::controller::{ControlInput, Pipeline, StatusCode};
 use crate::error::Error;
-use crate::geometry::{min_clearance, Obstacle};
+use crate::geometry::Obstacle;
 use crate::kinematics::{forward_kinematics, ArmPose};
+use crate::swept::{SweptClearance, SweptOptions};
+use meter::surface_clearance;
+
+pub use meter::{
+    FirstCollision, Outcome, RunFigures, RunMeter, CRUISE_DISTANCE, STUCK_WINDOW_MIN_STEPS,
+    STUCK_WINDOW_S,
+};
 
 /// Where a run starts and what it aims for.
 #[derive(Debug, Clone, PartialEq)]
@@ -93,6 +103,8 @@ pub struct SimOptions {
     /// Clamp q to the URDF position limits after each step (see [`integrate`]): set when
     /// the pipeline's position-limit stage is on.
     pub clamp_to_limits: bool,
+    /// Half-thickness of every link [m]: clearances are measured to the links' surface.
+    pub link_radius: f64,
 }
 
 impl SimOptions {
@@ -104,6 +116,8 @@ impl SimOptions {
             max_steps: s.max_steps,
             record,
             clamp_to_limits: s.pipeline.position_limit_margin.is_some(),
+            // The `link_radius` parameter is not there yet: zero-width links, as before.
+            link_radius: 0.0,
         }
     }
 }
@@ -142,7 +156,8 @@ pub fn integrate(q: &mut [f64], qdot: &[f64], dt: f64, limits: Option<&[JointLim
     }
 }
 
-/// One row of a recorded run (the state a step starts from).
+/// One row of a recorded run: the state a step starts from, or (the last row) the final
+/// configuration, which starts no step.
 #[derive(Debug, Clone, PartialEq)]
 pub struct StepRecord {
     /// Step index, from 0.
@@ -159,6 +174,11 @@ pub struct StepRecord {
     pub clearance: f64,
     /// End-effector distance from the goal.
     pub error: f64,
+    /// Certified lower bound on the clearance over the step from this row to the next
+    /// (every pair refined, links' surface) [m]; NaN on the final row, ∞ without obstacles.
+    pub swept_clearance: f64,
+    /// The pipeline's status for this step (None on the final row).
+    pub status: Option<StatusCode>,
 }
 
 /// The figures of one run.
@@ -168,20 +188,36 @@ pub struct SimSummary {
     pub controller: String,
     /// The goal error fell below ε within the step budget.
     pub converged: bool,
-    /// Steps taken (the study's "convergence time" with dt = 1).
+    /// Steps taken: loop iterations, the step after the ε test passed included (the
+    /// count of the study's Table 3).
     pub steps: usize,
+    /// Index of the first configuration within ε, `steps − 1` (the count of the study's
+    /// Table 2); null if the run did not converge.
+    pub goal_index: Option<usize>,
     /// Simulated time [s].
     pub sim_time: f64,
+    /// When the tool first was within ε, `goal_index · dt` [s]; null if never.
+    pub time_to_goal: Option<f64>,
     /// End-effector distance from the goal at the end [m].
     pub final_error: f64,
-    /// Smallest clearance over every configuration visited (exact) [m]; null without obstacles.
+    /// Smallest clearance over every configuration visited (exact, to the links' surface)
+    /// [m]; null without obstacles.
     pub min_clearance: f64,
-    /// Clearance at the end (exact) [m].
+    /// Clearance at the end (exact, to the links' surface) [m].
     pub final_clearance: f64,
+    /// The clearance the pipeline sensed (as configured: exact or sampled) at the
+    /// configuration the last step started from: the distance the study's driver prints
+    /// [m]; null without obstacles.
+    pub last_step_clearance: f64,
+    /// The link half-thickness the clearances were measured with [m].
+    pub link_radius: f64,
     /// Largest ‖Δq‖ of one step [rad].
     pub max_dq_norm: f64,
     /// Largest |Δq_i| of one joint in one step [rad].
     pub max_joint_step: f64,
+    /// What every step taken did: outcome, swept clearance, path, speeds.
+    #[serde(flatten)]
+    pub measured: RunFigures,
     /// The goal was outside the arm's reach.
     pub goal_out_of_reach: bool,
     /// Mean wall-clock cost of one control step [µs].
@@ -195,7 +231,8 @@ pub struct SimRun {
     pub summary: SimSummary,
     /// q at every step, the final configuration included (empty unless recorded).
     pub trajectory: Vec<Vec<f64>>,
-    /// One row per step (empty unless recorded).
+    /// One row per step and a last one for the final configuration (empty unless
+    /// recorded).
     pub records: Vec<StepRecord>,
 }
 
@@ -226,12 +263,19 @@ pub fn simulate(
     opts: SimOptions,
 ) -> SimRun {
     let n = arm.dof();
+    let lr = opts.link_radius;
     let mut q = scenario.q0.clone();
+    let mut q_next = q.clone();
     let mut qdot = vec![0.0; n];
     let mut pose = ArmPose::new(n);
     let mut trajectory = Vec::new();
     let mut records = Vec::new();
+    let mut meter = RunMeter::new(arm, opts.dt, opts.eps, lr);
+    // The CSV's per-step swept clearance refines every pair (no cutoff); it is a second,
+    // separate check so that recording never changes the summary.
+    let mut recorder = opts.record.then(|| (SweptClearance::new(n), vec![0.0; n]));
     let mut min_clear = f64::INFINITY;
+    let mut last_step_clearance = f64::INFINITY;
     let mut max_dq_norm: f64 = 0.0;
     let mut max_joint_step: f64 = 0.0;
     let mut converged = false;
@@ -250,16 +294,25 @@ pub fn simulate(
         let started = Instant::now();
         let report = pipeline.step(&input, &mut qdot);
         step_time += started.elapsed().as_secs_f64();
+        last_step_clearance = report.min_clearance;
         forward_kinematics(arm, &q, &mut pose);
-        min_clear = min_clear.min(min_clearance(&pose, &obstacles));
-        if opts.record {
-            let (cp, clearance) = match report.nearest_obstacle {
-                Some(k) => {
-                    let c = pipeline.closest_points()[k];
-                    (c.point, c.clearance)
-                }
-                None => (Vector2::new(f64::NAN, f64::NAN), f64::INFINITY),
+        min_clear = min_clear.min(surface_clearance(&pose, &obstacles, lr));
+        q_next.copy_from_slice(&q);
+        integrate(&mut q_next, &qdot, opts.dt, limits);
+        let halted = report.status.level() == 2 && qdot.iter().all(|v| *v == 0.0);
+        meter.step(arm, &q, &q_next, &obstacles, report.goal_error, halted);
+        if let Some((swept, taken)) = &mut recorder {
+            for ((v, a), b) in taken.iter_mut().zip(&q).zip(&q_next) {
+                *v = (b - a) / opts.dt;
+            }
+            let check = SweptOptions {
+                link_radius: lr,
+                ..SweptOptions::default()
             };
+            let swept_clearance = swept
+                .check(arm, &q, taken, opts.dt, &obstacles, &check)
+                .map_or(f64::NAN, |r| r.lower);
+            let (cp, clearance) = nearest(pipeline, report.nearest_obstacle);
             trajectory.push(q.clone());
             records.push(StepRecord {
                 step: steps,
@@ -269,6 +322,8 @@ pub fn simulate(
                 cp,
                 clearance,
                 error: report.goal_error,
+                swept_clearance,
+                status: Some(report.status),
             });
         }
         let mut norm2 = 0.0;
@@ -278,7 +333,7 @@ pub fn simulate(
             max_joint_step = max_joint_step.max(dq.abs());
         }
         max_dq_norm = max_dq_norm.max(norm2.sqrt());
-        integrate(&mut q, &qdot, opts.dt, limits);
+        q.copy_from_slice(&q_next);
         if moving {
             for o in &mut obstacles {
                 o.center += o.velocity * opts.dt;
@@ -291,22 +346,50 @@ pub fn simulate(
         }
     }
     forward_kinematics(arm, &q, &mut pose);
-    let final_clearance = min_clearance(&pose, &obstacles);
+    let final_clearance = surface_clearance(&pose, &obstacles, lr);
     min_clear = min_clear.min(final_clearance);
+    let final_error = (scenario.goal - pose.tool()).norm();
+    let measured = meter.finish(final_error, converged);
     if opts.record {
+        // What the pipeline senses at the final configuration; its command is not applied.
+        let input = ControlInput {
+            q: &q,
+            goal: scenario.goal,
+            obstacles: &obstacles,
+            dt: opts.dt,
+        };
+        let report = pipeline.step(&input, &mut qdot);
+        let (cp, clearance) = nearest(pipeline, report.nearest_obstacle);
         trajectory.push(q.clone());
+        records.push(StepRecord {
+            step: steps,
+            t: steps as f64 * opts.dt,
+            q: q.clone(),
+            ee: pose.tool(),
+            cp,
+            clearance,
+            error: report.goal_error,
+            swept_clearance: f64::NAN,
+            status: None,
+        });
     }
+    let goal_index = converged.then(|| steps - 1);
     SimRun {
         summary: SimSummary {
             controller: pipeline.controller_name().to_string(),
             converged,
             steps,
+            goal_index,
             sim_time: steps as f64 * opts.dt,
-            final_error: (scenario.goal - pose.tool()).norm(),
+            time_to_goal: goal_index.map(|k| k as f64 * opts.dt),
+            final_error,
             min_clearance: min_clear,
             final_clearance,
+            last_step_clearance,
+            link_radius: lr,
             max_dq_norm,
             max_joint_step,
+            measured,
             goal_out_of_reach: scenario.goal_out_of_reach(arm),
             mean_step_us: if steps > 0 {
                 1e6 * step_time / steps as f64
@@ -319,39 +402,17 @@ pub fn simulate(
     }
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::config::Params;
-
-    #[test]
-    fn moving_obstacles_advance_by_velocity_dt_each_step() {
-        let arm = ArmModel::uniform(2, 1.0, 1.5).unwrap();
-        let p = Params::new();
-        let mut pipeline = Pipeline::new(&arm, &p.settings().pipeline).unwrap();
-        let mut o = Obstacle::point(1.0, 1.0, 0.3);
-        // The goal is where the tool is: the run ends after one step.
-        let mut scenario = Scenario {
-            q0: vec![0.0, 0.0],
-            goal: Vector2::new(2.0, 0.0),
-            obstacles: vec![o],
-        };
-        let opts = SimOptions {
-            dt: 0.5,
-            eps: 0.01,
-            max_steps: 10,
-            record: false,
-            clamp_to_limits: false,
-        };
-        let run = simulate(&arm, &mut pipeline, &scenario, opts);
-        assert_eq!(run.summary.steps, 1);
-        assert!((run.summary.final_clearance - 1.0).abs() < 1e-12);
-        o.velocity = Vector2::new(0.0, 1.0);
-        scenario.obstacles = vec![o];
-        let run = simulate(&arm, &mut pipeline, &scenario, opts);
-        assert!((run.summary.final_clearance - 1.5).abs() < 1e-12);
-        assert!((run.summary.min_clearance - 1.0).abs() < 1e-12);
-        // The scenario itself is left as it was.
-        assert_eq!(scenario.obstacles[0].center, Vector2::new(1.0, 1.0));
+/// The arm's closest point to obstacle `k` and its clearance, as the pipeline sensed them
+/// (NaN and ∞ without obstacles).
+fn nearest(pipeline: &Pipeline, k: Option<usize>) -> (Vector2<f64>, f64) {
+    match k {
+        Some(k) => {
+            let c = pipeline.closest_points()[k];
+            (c.point, c.clearance)
+        }
+        None => (Vector2::new(f64::NAN, f64::NAN), f64::INFINITY),
     }
 }
+
+#[cfg(test)]
+mod tests;

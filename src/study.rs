@@ -1,18 +1,55 @@
 //! The source study's scenarios and result tables (TPRR Table 2, APF Table 3), so they can
-//! be rerun and compared figure by figure.
+//! be rerun and compared figure by figure, each table counted in its own convention.
 
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use crate::arm::ArmModel;
 use crate::config::{ParamValue, Params};
-use crate::controller::ControllerKind;
+use crate::controller::{ControllerKind, Pipeline};
 use crate::error::Error;
+use crate::sim::{simulate, Scenario, SimOptions, SimSummary};
+use crate::urdf::resolve_urdf;
+
+/// How a table counts the length of a run of the study's driver, which tests the error of
+/// the configuration a loop iteration starts from and still applies that iteration's step.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Count {
+    /// The index of the first configuration within ε, N − 1 for N loop iterations
+    /// (Table 2: the study's code rerun gives 145 where the loop runs 146 times).
+    FirstWithinEps,
+    /// The number of loop iterations N (Table 3: 258, 224, 273 are iteration counts).
+    Iterations,
+}
+
+impl Count {
+    /// A converged run's length in this convention; `None` if it did not converge.
+    ///
+    /// # Examples
+    /// ```
+    /// use arm8r::study::{table2, table3};
+    /// let (t2, t3) = (&table2()[0], &table3()[0]);
+    /// let run = t3.run(false).unwrap();
+    /// assert_eq!(t3.count.of(&run), Some(run.steps));
+    /// assert_eq!(t2.count.of(&run), Some(run.steps - 1));
+    /// ```
+    pub fn of(self, run: &SimSummary) -> Option<usize> {
+        match self {
+            Count::FirstWithinEps => run.goal_index,
+            Count::Iterations => run.converged.then_some(run.steps),
+        }
+    }
+}
 
 /// What the paper printed for one trial.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PaperResult {
-    /// Closest distance to the obstacle at the end [unit].
+    /// Closest distance to the obstacle at the end [unit]: the driver's `dist2obstacle`,
+    /// sensed at the configuration its last loop iteration started from.
     pub distance: f64,
     /// Converged?
     pub converged: bool,
-    /// Convergence time [steps of dt = 1 s]; None for "inf".
+    /// Convergence time [steps of dt = 1 s] in the table's [`Count`]; None for "inf".
     pub steps: Option<usize>,
 }
 
@@ -27,8 +64,74 @@ pub struct Trial {
     pub tuning: String,
     /// The parameters of the trial, on top of the study's table scenario.
     pub overrides: Vec<(&'static str, ParamValue)>,
+    /// How the paper's table counts steps.
+    pub count: Count,
     /// The paper's figures.
     pub paper: PaperResult,
+}
+
+/// Perturbations of q0 by [`PERTURBATION`] that [`Trial::sensitivity`] runs by default.
+pub const PERTURBATIONS: usize = 16;
+/// The largest change of each start angle in a perturbed rerun [rad]: a few units in the
+/// last place of the study's angles (π/2 has an ulp of 2.2e-16).
+pub const PERTURBATION: f64 = 1e-15;
+
+/// A trial's count under rounding-level changes of its start: q0 itself and
+/// `perturbed.len()` starts moved by up to [`PERTURBATION`] per joint.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Sensitivity {
+    /// The count of the start as given (None: did not converge).
+    pub nominal: Option<usize>,
+    /// The counts of the perturbed starts.
+    pub perturbed: Vec<Option<usize>>,
+}
+
+impl Sensitivity {
+    /// Smallest and largest count of the converged runs, nominal included.
+    pub fn range(&self) -> Option<(usize, usize)> {
+        let all = std::iter::once(&self.nominal).chain(&self.perturbed);
+        let counts: Vec<usize> = all.filter_map(|c| *c).collect();
+        Some((*counts.iter().min()?, *counts.iter().max()?))
+    }
+
+    /// Whether rounding decides the count: the perturbed runs do not all agree with the
+    /// nominal one.
+    pub fn is_chaotic(&self) -> bool {
+        self.perturbed.iter().any(|c| *c != self.nominal)
+    }
+
+    /// The count as the tables print it: `145`, `inf`, or for a chaotic trial the range
+    /// measured, `≈2645–2837` (with `|inf` if some perturbed runs never converge).
+    ///
+    /// # Examples
+    /// ```
+    /// use arm8r::study::Sensitivity;
+    /// let steady = Sensitivity { nominal: Some(145), perturbed: vec![Some(145); 4] };
+    /// assert_eq!((steady.shown(), steady.is_chaotic()), ("145".to_string(), false));
+    /// let chaotic = Sensitivity { nominal: Some(2793), perturbed: vec![Some(2645), Some(2837)] };
+    /// assert_eq!(chaotic.shown(), "≈2645–2837");
+    /// let never = Sensitivity { nominal: None, perturbed: vec![None, Some(4000)] };
+    /// assert_eq!(never.shown(), "≈4000|inf");
+    /// ```
+    pub fn shown(&self) -> String {
+        let all = || std::iter::once(&self.nominal).chain(&self.perturbed);
+        let some_inf = all().any(|c| c.is_none());
+        match (self.is_chaotic(), self.range()) {
+            (false, _) | (true, None) => self.nominal.map_or("inf".into(), |c| c.to_string()),
+            (true, Some((a, b))) => {
+                let span = if a == b {
+                    format!("≈{a}")
+                } else {
+                    format!("≈{a}–{b}")
+                };
+                if some_inf {
+                    format!("{span}|inf")
+                } else {
+                    span
+                }
+            }
+        }
+    }
 }
 
 impl Trial {
@@ -51,6 +154,83 @@ impl Trial {
         p.set_many(changes)
             .map_err(|e| e.in_file(&format!("table {} trial {}", self.table, self.number)))?;
         Ok(p)
+    }
+
+    /// The trial's parameters with the improvement of its table switched on when
+    /// `improved`: `tprr_sr` for Table 2, the settling APF (`apf.settle_distance` 0.1) for
+    /// Table 3.
+    pub fn variant(&self, improved: bool) -> Result<Params, Error> {
+        let mut p = self.params()?;
+        if improved {
+            match self.table {
+                2 => p.set("controller", ParamValue::String("tprr_sr".into()))?,
+                _ => p.set("apf.settle_distance", ParamValue::Double(0.1))?,
+            }
+        }
+        Ok(p)
+    }
+
+    /// Runs the trial (or its improved variant) as the study's driver did.
+    ///
+    /// # Examples
+    /// ```
+    /// let t = &arm8r::study::table3()[0];
+    /// let run = t.run(false).unwrap();
+    /// assert_eq!(t.count.of(&run), t.paper.steps); // 258, as printed
+    /// ```
+    pub fn run(&self, improved: bool) -> Result<SimSummary, Error> {
+        Ok(self.run_from(improved, None)?.0)
+    }
+
+    /// The count under rounding-level changes of q0: the nominal run and `perturbations`
+    /// reruns from q0 moved by a uniform random amount in ±[`PERTURBATION`] per joint
+    /// (seeded: perturbation j uses ChaCha8 seed j).
+    ///
+    /// # Examples
+    /// ```
+    /// let t = &arm8r::study::table3()[0];
+    /// let s = t.sensitivity(false, 2).unwrap();
+    /// assert_eq!((s.nominal, s.is_chaotic()), (Some(258), false));
+    /// ```
+    pub fn sensitivity(&self, improved: bool, perturbations: usize) -> Result<Sensitivity, Error> {
+        let (nominal, q0) = self.run_from(improved, None)?;
+        let perturbed = (0..perturbations as u64)
+            .map(|j| {
+                let mut rng = ChaCha8Rng::seed_from_u64(j);
+                let q: Vec<f64> = q0
+                    .iter()
+                    .map(|q| q + rng.gen_range(-PERTURBATION..=PERTURBATION))
+                    .collect();
+                Ok(self.count.of(&self.run_from(improved, Some(q))?.0))
+            })
+            .collect::<Result<_, Error>>()?;
+        Ok(Sensitivity {
+            nominal: self.count.of(&nominal),
+            perturbed,
+        })
+    }
+
+    /// One run, from `q0` if given; also returns the start it used.
+    fn run_from(
+        &self,
+        improved: bool,
+        q0: Option<Vec<f64>>,
+    ) -> Result<(SimSummary, Vec<f64>), Error> {
+        let params = self.variant(improved)?;
+        let s = params.settings();
+        let arm: ArmModel = resolve_urdf(&s.node.urdf)?.arm()?;
+        let mut scenario = Scenario::from_settings(&arm, s)?;
+        if let Some(q0) = q0 {
+            scenario.q0 = q0;
+        }
+        let mut pipeline = Pipeline::new(&arm, &s.pipeline)?;
+        let run = simulate(
+            &arm,
+            &mut pipeline,
+            &scenario,
+            SimOptions::from_settings(s, false),
+        );
+        Ok((run.summary, scenario.q0))
     }
 }
 
@@ -89,6 +269,11 @@ fn trial(
         number,
         tuning: tuning.to_string(),
         overrides,
+        count: if table == 2 {
+            Count::FirstWithinEps
+        } else {
+            Count::Iterations
+        },
         paper: PaperResult {
             distance: paper.0,
             converged: paper.1,

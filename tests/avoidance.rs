@@ -20,6 +20,7 @@ fn rates_with(
         obstacles,
         moving,
         overrides: overrides.map(|t| ("test overrides".to_string(), t.to_string())),
+        ..Default::default()
     };
     let report = compare(&opts, &|| {}).unwrap();
     report

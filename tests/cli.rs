@@ -73,9 +73,22 @@ fn simulate_writes_summary_json_csv_and_pictures() {
     let mut lines = text.lines();
     assert_eq!(
         lines.next().unwrap(),
-        "step,t,q1,q2,q3,q4,q5,q6,q7,q8,ee_x,ee_y,cp_x,cp_y,clearance,error"
+        "step,t,q1,q2,q3,q4,q5,q6,q7,q8,ee_x,ee_y,cp_x,cp_y,clearance,error,swept_clearance,status"
     );
-    assert_eq!(lines.count() as u64, v["steps"].as_u64().unwrap());
+    // One row per step, then the final configuration (no swept clearance, no status).
+    let rows: Vec<&str> = lines.collect();
+    let steps = v["steps"].as_u64().unwrap() as usize;
+    assert_eq!(rows.len(), steps + 1);
+    let last: Vec<&str> = rows[steps].split(',').collect();
+    assert_eq!(last[0], steps.to_string());
+    assert!(
+        last[last.len() - 2].is_empty() && last[last.len() - 1].is_empty(),
+        "{last:?}"
+    );
+    let error: f64 = last[last.len() - 3].parse().unwrap();
+    assert!((error - v["final_error"].as_f64().unwrap()).abs() < 1e-12);
+    assert_eq!(v["outcome"], "reached");
+    assert!(v["scenario"]["q0"].as_array().unwrap().len() == 8);
     assert!(
         std::fs::read_to_string(&svg).unwrap().starts_with("<?xml")
             || std::fs::read_to_string(&svg).unwrap().starts_with("<svg")
@@ -155,15 +168,117 @@ fn unreachable_goal_warns_and_still_runs() {
 
 #[test]
 fn reproduce_prints_both_tables_with_the_papers_figures() {
-    let out = arm8r(&["reproduce"]);
+    let out = arm8r(&["reproduce", "--perturbations", "3"]);
     assert!(out.status.success());
     let s = String::from_utf8(out.stdout).unwrap();
     assert!(
         s.contains("Table 2: TPRR") && s.contains("Table 3: APF"),
         "{s}"
     );
-    // The paper's figures are printed beside ours (e.g. Table 3 trial 1's 258 steps).
-    assert!(s.contains("258 |"), "{s}");
+    // The paper's figures are printed beside ours, each table in its own count: Table 2
+    // trial 1 as the index of the first configuration within ε, Table 3 trial 1 in loop
+    // iterations.
+    let line = |table: &str, n: &str| {
+        let from = s.find(table).unwrap();
+        s[from..]
+            .lines()
+            .find(|l| l.starts_with(n))
+            .unwrap()
+            .to_string()
+    };
+    assert!(line("Table 2", "1 ").contains("145 | 145 "), "{s}");
+    assert!(line("Table 3", "1 ").contains("258 | 258 "), "{s}");
+    // Trial 3.6's count is a measured range, marked as decided by rounding.
+    let t36 = line("Table 3", "6 ");
+    assert!(t36.contains("inf | ≈"), "{t36}");
+    assert!(s.contains("rounding-chaotic"), "{s}");
+}
+
+fn json_of(path: &std::path::Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+#[test]
+fn simulate_scene_reproduces_the_comparisons_record_exactly() {
+    let (cmp, csv) = (tmp("cmp.json"), tmp("cmp.csv"));
+    let out = arm8r(&[
+        "compare",
+        "--scenes",
+        "4",
+        "--seed",
+        "11",
+        "--obstacles",
+        "2",
+        "--moving",
+        "--json",
+        cmp.to_str().unwrap(),
+        "--csv",
+        csv.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let report = json_of(&cmp);
+    let records = report["records"].as_array().unwrap();
+    assert_eq!(records.len(), 4 * 4);
+    let text = std::fs::read_to_string(&csv).unwrap();
+    assert_eq!(text.lines().count(), 1 + 16);
+    assert!(text.starts_with(arm8r::compare::RECORDS_CSV_HEADER));
+    for record in [&records[3 * 4 + 3], &records[2 * 4]] {
+        let (controller, scene) = (
+            record["controller"].as_str().unwrap(),
+            record["scene"].as_u64().unwrap(),
+        );
+        let sim = tmp(&format!("scene-{controller}-{scene}.json"));
+        let out = arm8r(&[
+            "simulate",
+            "--scene",
+            &format!("11:{scene}"),
+            "--controller",
+            controller,
+            "--obstacles",
+            "2",
+            "--moving",
+            "--json",
+            sim.to_str().unwrap(),
+        ]);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let rerun = json_of(&sim);
+        assert_eq!(&rerun["record"], record);
+        // The scene is named in full: start, goal, every obstacle with its velocity.
+        let scenario = &rerun["scenario"];
+        assert_eq!(scenario["q0"].as_array().unwrap().len(), 8);
+        assert_eq!(scenario["goal"].as_array().unwrap().len(), 2);
+        for o in scenario["obstacles"].as_array().unwrap() {
+            for key in ["center", "radius", "velocity", "influence"] {
+                assert!(o.get(key).is_some(), "missing {key}: {o}");
+            }
+            assert!(
+                o["velocity"][0].as_f64().unwrap() != 0.0
+                    || o["velocity"][1].as_f64().unwrap() != 0.0
+            );
+        }
+        assert_eq!(rerun["scene"]["avoidable"], record["avoidable"]);
+    }
+}
+
+#[test]
+fn a_scene_sets_its_own_start_goal_and_obstacles() {
+    let out = arm8r(&["simulate", "--scene", "1:0", "--goal", "1,1"]);
+    let err = String::from_utf8(out.stderr).unwrap();
+    assert!(!out.status.success() && err.contains("--goal"), "{err}");
+    let out = arm8r(&["simulate", "--scene", "1"]);
+    let err = String::from_utf8(out.stderr).unwrap();
+    assert!(!out.status.success() && err.contains("SEED:INDEX"), "{err}");
+    let out = arm8r(&["compare", "--scenes", "1", "--filter", "sometimes"]);
+    let err = String::from_utf8(out.stderr).unwrap();
+    assert!(!out.status.success() && err.contains("--filter"), "{err}");
 }
 
 #[test]

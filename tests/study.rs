@@ -3,7 +3,7 @@
 
 mod common;
 
-use arm8r::study::{table2, table3};
+use arm8r::study::{table2, table3, Count};
 use arm8r::{simulate, ArmModel, ParamValue, Pipeline, Scenario, SimOptions};
 use common::{preset, run, with};
 
@@ -118,4 +118,57 @@ fn qp_reaches_the_appendix_goal_without_collision() {
     assert!(r.converged, "{r:?}");
     assert!(r.min_clearance >= 0.0, "{r:?}");
     assert!(r.final_error <= s.pipeline.eps);
+}
+
+#[test]
+fn each_table_counts_in_its_own_convention_and_matches_the_paper_where_the_code_does() {
+    // Table 2 prints the index of the first configuration within ε, Table 3 the loop
+    // iterations; in those conventions the study's rerun code and ours agree with the
+    // paper on Table 2 trials 1, 2, 3, 5 and Table 3 trials 1, 2, 7.
+    for (table, trials) in [(table2(), [1, 2, 3, 5].as_slice()), (table3(), &[1, 2, 7])] {
+        for t in table.iter().filter(|t| trials.contains(&t.number)) {
+            let run = t.run(false).unwrap();
+            assert_eq!(
+                t.count.of(&run),
+                t.paper.steps,
+                "table {} trial {}",
+                t.table,
+                t.number
+            );
+            let n = run.steps;
+            let expected = match t.count {
+                Count::FirstWithinEps => n - 1,
+                Count::Iterations => n,
+            };
+            assert_eq!(t.count.of(&run), Some(expected));
+        }
+    }
+}
+
+#[test]
+fn table3_distances_at_the_drivers_step_match_the_paper() {
+    // The driver prints the distance sensed at the start of its last iteration; measured
+    // there, ours round to the paper's two decimals in 7 of the 8 trials.
+    let matching = table3()
+        .iter()
+        .filter(|t| {
+            let d = t.run(false).unwrap().last_step_clearance;
+            (d * 100.0).round() == (t.paper.distance * 100.0).round()
+        })
+        .count();
+    assert!(matching >= 7, "{matching} of 8");
+}
+
+#[test]
+fn trial_3_6_counts_are_decided_by_rounding_and_the_others_are_not() {
+    let t3 = table3();
+    let chaotic = t3[5].sensitivity(false, 4).unwrap();
+    assert!(chaotic.is_chaotic(), "{chaotic:?}");
+    let (lo, hi) = chaotic.range().unwrap();
+    assert!(hi > lo + 50, "{chaotic:?}");
+    assert!(chaotic.shown().starts_with('≈'));
+    for t in [&t3[0], &table2()[0]] {
+        let s = t.sensitivity(false, 4).unwrap();
+        assert!(!s.is_chaotic(), "trial {}.{}: {s:?}", t.table, t.number);
+    }
 }

@@ -3,7 +3,7 @@
 use std::io::IsTerminal;
 use std::path::PathBuf;
 
-use arm8r::compare::{compare, CompareOptions};
+use arm8r::compare::{compare, records_csv, CompareOptions};
 use arm8r::Error;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
@@ -24,9 +24,16 @@ pub struct CompareArgs {
     /// Give each obstacle a constant velocity toward the arm.
     #[arg(long)]
     moving: bool,
-    /// Write the figures as JSON.
+    /// Run every controller with the safety filter on, off, or both (the parameter
+    /// `safety_filter`); default: as the tuning sets it.
+    #[arg(long, value_name = "on|off|both")]
+    filter: Option<String>,
+    /// Write the figures and one record per run as JSON.
     #[arg(long)]
     json: Option<PathBuf>,
+    /// Write one record per run as CSV (rounded; docs/data/ holds these).
+    #[arg(long)]
+    csv: Option<PathBuf>,
     /// A ROS 2 parameter file applied on top of the comparison's tuning (e.g. `dt`).
     #[arg(long)]
     config: Option<PathBuf>,
@@ -46,6 +53,10 @@ pub fn run(a: CompareArgs) -> Result<(), Error> {
             .collect::<Result<_, _>>()?,
         obstacles: a.obstacles,
         moving: a.moving,
+        filter: match &a.filter {
+            Some(f) => f.parse()?,
+            None => arm8r::compare::FilterChoice::Configured,
+        },
         overrides: match &a.config {
             Some(p) => {
                 let shown = p.display().to_string();
@@ -75,6 +86,10 @@ pub fn run(a: CompareArgs) -> Result<(), Error> {
         let shown = p.display().to_string();
         let text = serde_json::to_string_pretty(&report).map_err(|e| Error::file(&shown, e))?;
         std::fs::write(p, text + "\n").map_err(|e| Error::file(&shown, e))?;
+    }
+    if let Some(p) = &a.csv {
+        let shown = p.display().to_string();
+        std::fs::write(p, records_csv(&report.records)).map_err(|e| Error::file(&shown, e))?;
     }
     if let Some(dir) = &a.svg_dir {
         std::fs::create_dir_all(dir).map_err(|e| Error::file(dir.display().to_string(), e))?;

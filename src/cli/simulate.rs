@@ -3,6 +3,7 @@
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
+use arm8r::compare::{compare_arm, comparison_scene, filter_setting, ComparisonScene, RunRecord};
 use arm8r::{
     resolve_urdf, simulate, write_gif, write_svg, ArmModel, Error, ParamValue, Params, Pipeline,
     RunPicture, Scenario, SimOptions, SimRun,
@@ -13,8 +14,21 @@ use super::{parse_list, List};
 #[derive(clap::Args, Debug)]
 pub struct SimulateArgs {
     /// ROS 2 parameter file (e.g. config/seed_tprr.yaml); defaults are the study's values.
+    /// With --scene it goes on top of the comparison's tuning, as `compare --config`.
     #[arg(long)]
     config: Option<PathBuf>,
+    /// Rerun scene INDEX of the comparison with seed SEED (as `compare` ran it).
+    #[arg(long, value_name = "SEED:INDEX", value_parser = parse_scene)]
+    scene: Option<(u64, u64)>,
+    /// With --scene: obstacles per scene, as given to `compare`.
+    #[arg(long, default_value_t = 1, requires = "scene")]
+    obstacles: usize,
+    /// With --scene: the obstacles move, as `compare --moving`.
+    #[arg(long, requires = "scene")]
+    moving: bool,
+    /// With --scene: the safety filter on or off, as `compare --filter`.
+    #[arg(long, value_name = "on|off", requires = "scene")]
+    filter: Option<String>,
     /// Controller: tprr, tprr_sr, apf or qp.
     #[arg(long)]
     controller: Option<String>,
@@ -45,6 +59,13 @@ pub struct SimulateArgs {
     /// Animate the run.
     #[arg(long)]
     gif: Option<PathBuf>,
+}
+
+fn parse_scene(s: &str) -> Result<(u64, u64), String> {
+    let parsed = s
+        .split_once(':')
+        .and_then(|(a, b)| Some((a.trim().parse().ok()?, b.trim().parse().ok()?)));
+    parsed.ok_or_else(|| format!("expected SEED:INDEX (two whole numbers), got '{s}'"))
 }
 
 /// The arm of the URDF a parameter table names (see [`resolve_urdf`]).
@@ -83,11 +104,15 @@ fn overrides(a: &SimulateArgs) -> Vec<(String, ParamValue)> {
     out
 }
 
-pub fn run(a: SimulateArgs) -> Result<(), Error> {
-    let mut params = match &a.config {
-        Some(p) => Params::from_yaml_file(p)?,
-        None => Params::new(),
-    };
+/// What to run: a parameter table and its scenario, or a comparison scene.
+struct Setup {
+    params: Params,
+    arm: ArmModel,
+    scenario: Scenario,
+    scene: Option<((u64, u64), ComparisonScene)>,
+}
+
+fn setup(a: &SimulateArgs) -> Result<Setup, Error> {
     for List(o) in &a.obstacle {
         if !(o.len() == 2 || o.len() == 3) {
             return Err(Error::input(
@@ -96,15 +121,89 @@ pub fn run(a: SimulateArgs) -> Result<(), Error> {
             ));
         }
     }
-    params.set_many(overrides(&a))?;
-    let arm = arm_for(&params)?;
+    let Some((seed, index)) = a.scene else {
+        let mut params = match &a.config {
+            Some(p) => Params::from_yaml_file(p)?,
+            None => Params::new(),
+        };
+        params.set_many(overrides(a))?;
+        let arm = arm_for(&params)?;
+        let scenario = Scenario::from_settings(&arm, params.settings())?;
+        return Ok(Setup {
+            params,
+            arm,
+            scenario,
+            scene: None,
+        });
+    };
+    for (flag, given) in [
+        ("--goal", a.goal.is_some()),
+        ("--obstacle", !a.obstacle.is_empty()),
+        ("--q0", a.q0.is_some()),
+    ] {
+        if given {
+            return Err(Error::input(
+                flag,
+                "the scene of --scene sets it; leave it out",
+            ));
+        }
+    }
+    let controller = a.controller.as_deref().unwrap_or("tprr").parse()?;
+    let filter = match a.filter.as_deref() {
+        None => None,
+        Some("on") => Some(true),
+        Some("off") => Some(false),
+        Some(other) => {
+            return Err(Error::input(
+                "--filter",
+                format!("expected on or off, got '{other}'"),
+            ))
+        }
+    };
+    let file = match &a.config {
+        Some(p) => {
+            let shown = p.display().to_string();
+            let text = std::fs::read_to_string(p).map_err(|e| Error::file(&shown, e))?;
+            Some((shown, text))
+        }
+        None => None,
+    };
+    let mut scene = comparison_scene(
+        seed,
+        index,
+        controller,
+        file.as_ref(),
+        filter,
+        a.obstacles,
+        a.moving,
+    )?;
+    // --eps and --max-steps still apply (the run then differs from the comparison's).
+    let extra: Vec<_> = overrides(a)
+        .into_iter()
+        .filter(|(k, _)| k == "eps" || k == "max_steps")
+        .collect();
+    scene.params.set_many(extra)?;
+    Ok(Setup {
+        params: scene.params.clone(),
+        arm: compare_arm(),
+        scenario: scene.scenario.clone(),
+        scene: Some(((seed, index), scene)),
+    })
+}
+
+pub fn run(a: SimulateArgs) -> Result<(), Error> {
+    let Setup {
+        params,
+        arm,
+        scenario,
+        scene,
+    } = setup(&a)?;
     let s = params.settings();
-    let scenario = Scenario::from_settings(&arm, s)?;
     if scenario.goal_out_of_reach(&arm) {
         eprintln!(
             "arm8r: warning: goal [{}, {}] is outside the arm's reach ({} m); the arm will stretch toward it",
-            s.goal.x,
-            s.goal.y,
+            scenario.goal.x,
+            scenario.goal.y,
             arm.reach()
         );
     }
@@ -118,7 +217,24 @@ pub fn run(a: SimulateArgs) -> Result<(), Error> {
     );
     print_summary(&run);
     if let Some(p) = &a.json {
-        let text = serde_json::to_string_pretty(&run.summary)
+        let mut json = serde_json::to_value(&run.summary)
+            .map_err(|e| Error::file(p.display().to_string(), e))?;
+        json["scenario"] = scenario_json(&scenario);
+        if let Some(((seed, index), sc)) = &scene {
+            json["scene"] = serde_json::json!({
+                "seed": seed, "index": index, "options": sc.options, "avoidable": sc.avoidable,
+            });
+            let rec = RunRecord::new(
+                *seed,
+                *index,
+                filter_setting(&params),
+                sc.avoidable,
+                &run.summary,
+            );
+            json["record"] =
+                serde_json::to_value(rec).map_err(|e| Error::file(p.display().to_string(), e))?;
+        }
+        let text = serde_json::to_string_pretty(&json)
             .map_err(|e| Error::file(p.display().to_string(), e))?;
         std::fs::write(p, text + "\n").map_err(|e| Error::file(p.display().to_string(), e))?;
     }
@@ -127,13 +243,7 @@ pub fn run(a: SimulateArgs) -> Result<(), Error> {
     }
     let title = format!(
         "{}: {} in {} steps",
-        run.summary.controller,
-        if run.summary.converged {
-            "converged"
-        } else {
-            "not converged"
-        },
-        run.summary.steps
+        run.summary.controller, run.summary.measured.outcome, run.summary.steps
     );
     let pic = RunPicture {
         arm: &arm,
@@ -151,15 +261,60 @@ pub fn run(a: SimulateArgs) -> Result<(), Error> {
     Ok(())
 }
 
+/// The scenario as numbers anyone can recompute clearances from: the start pose, the goal
+/// and each obstacle's centre, radius, influence and velocity at t = 0.
+fn scenario_json(sc: &Scenario) -> serde_json::Value {
+    let obstacles: Vec<_> = sc
+        .obstacles
+        .iter()
+        .map(|o| {
+            serde_json::json!({
+                "center": [o.center.x, o.center.y], "radius": o.radius,
+                "influence": o.influence, "velocity": [o.velocity.x, o.velocity.y],
+            })
+        })
+        .collect();
+    serde_json::json!({
+        "q0": sc.q0, "goal": [sc.goal.x, sc.goal.y], "obstacles": obstacles,
+    })
+}
+
 fn print_summary(run: &SimRun) {
     let s = &run.summary;
+    let m = &s.measured;
+    let opt = |v: Option<f64>, unit: &str| v.map_or("-".to_string(), |v| format!("{v:.3} {unit}"));
     println!("controller        {}", s.controller);
+    println!("outcome           {}", m.outcome);
     println!("converged         {}", s.converged);
     println!("steps             {}", s.steps);
     println!("simulated time    {:.3} s", s.sim_time);
+    println!("time to goal      {}", opt(s.time_to_goal, "s"));
     println!("final error       {:.3e} m", s.final_error);
     println!("min clearance     {:.4} m", s.min_clearance);
+    println!("min swept clr.    {:.4} m", m.min_swept_clearance);
+    if let Some(c) = &m.first_collision {
+        println!(
+            "first collision   step {}, link {}, obstacle {} ({})",
+            c.step,
+            c.link + 1,
+            c.obstacle,
+            if c.certain {
+                "touching"
+            } else {
+                "not excluded"
+            }
+        );
+    }
     println!("final clearance   {:.4} m", s.final_clearance);
+    println!("tool path         {:.3} m", m.path_length);
+    println!(
+        "tool speed        {} cruise, {:.3} m/s peak",
+        opt(m.cruise_tool_speed, "m/s"),
+        m.peak_tool_speed
+    );
+    println!("peak joint speed  {:.3} rad/s", m.peak_joint_speed);
+    println!("peak joint accel. {:.4e} rad/s²", m.peak_joint_acceleration);
+    println!("peak jerk         {:.4e} rad/s³", m.peak_jerk);
     println!("largest ‖Δq‖      {:.4e} rad", s.max_dq_norm);
     println!("largest |Δq_i|    {:.4e} rad", s.max_joint_step);
     println!("mean step cost    {:.2} µs", s.mean_step_us);
@@ -177,7 +332,7 @@ fn write_csv(path: &Path, run: &SimRun) -> Result<(), Error> {
     for i in 1..=n {
         header.push_str(&format!(",q{i}"));
     }
-    header.push_str(",ee_x,ee_y,cp_x,cp_y,clearance,error");
+    header.push_str(",ee_x,ee_y,cp_x,cp_y,clearance,error,swept_clearance,status");
     let io = |e: std::io::Error| Error::file(&shown, e);
     writeln!(w, "{header}").map_err(io)?;
     for r in &run.records {
@@ -193,13 +348,15 @@ fn write_csv(path: &Path, run: &SimRun) -> Result<(), Error> {
             }
         };
         line.push_str(&format!(
-            ",{},{},{},{},{},{}",
+            ",{},{},{},{},{},{},{},{}",
             r.ee.x,
             r.ee.y,
             num(r.cp.x),
             num(r.cp.y),
             num(r.clearance),
-            r.error
+            r.error,
+            num(r.swept_clearance),
+            r.status.map_or(String::new(), |s| s.code().to_string()),
         ));
         writeln!(w, "{line}").map_err(io)?;
     }

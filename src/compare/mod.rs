@@ -5,6 +5,8 @@
 //! on how many threads. Every controller runs on the same scenes with the gains of
 //! [`COMPARE_YAML`] (physical units: dt = 0.05 s, velocity and position limits on).
 
+use std::str::FromStr;
+
 use rayon::prelude::*;
 use serde::Serialize;
 
@@ -12,20 +14,25 @@ use crate::arm::ArmModel;
 use crate::config::{ParamValue, Params, Settings};
 use crate::controller::{ControllerKind, Pipeline};
 use crate::error::Error;
-use crate::sim::{simulate, SimOptions, SimSummary};
+use crate::sim::{simulate, Scenario, SimOptions, SimSummary};
 use stats::stats;
 
 mod plots;
+mod record;
 mod scene;
 mod stats;
 
 pub use plots::box_plot_svg;
-pub use scene::generate_scene;
-pub use stats::{quantile, succeeded, ControllerStats};
+pub use record::{records_csv, RunRecord, RECORDS_CSV_HEADER};
+pub use scene::{avoidable, generate_scene, SceneOptions};
+pub use stats::{quantile, ControllerStats, Spread};
 
 /// The comparison's tuning, a ROS 2 parameter file applied on top of the defaults
 /// (`config/compare.yaml`; docs/compare.md tells how its gains were picked).
 pub const COMPARE_YAML: &str = include_str!("../../config/compare.yaml");
+
+/// The parameter that switches the safety filter under every controller.
+pub const SAFETY_FILTER: &str = "safety_filter";
 
 /// The tuning's parameters without the file's leading comment.
 fn tuning_parameters() -> &'static str {
@@ -34,6 +41,57 @@ fn tuning_parameters() -> &'static str {
         rest = rest.split_once('\n').map_or("", |(_, tail)| tail);
     }
     rest
+}
+
+/// Which safety-filter settings to run every controller with.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FilterChoice {
+    /// As the tuning (and `--config`) set it.
+    Configured,
+    /// `safety_filter: true`.
+    On,
+    /// `safety_filter: false`.
+    Off,
+    /// Each controller twice, off then on.
+    Both,
+}
+
+impl FilterChoice {
+    /// The values of [`SAFETY_FILTER`] to run with; `None` leaves the parameter alone.
+    pub fn values(self) -> &'static [Option<bool>] {
+        match self {
+            FilterChoice::Configured => &[None],
+            FilterChoice::On => &[Some(true)],
+            FilterChoice::Off => &[Some(false)],
+            FilterChoice::Both => &[Some(false), Some(true)],
+        }
+    }
+}
+
+impl FromStr for FilterChoice {
+    type Err = Error;
+
+    /// `on`, `off`, `both` or `configured`.
+    ///
+    /// # Examples
+    /// ```
+    /// use arm8r::compare::FilterChoice;
+    /// assert_eq!("both".parse::<FilterChoice>().unwrap(), FilterChoice::Both);
+    /// assert!("maybe".parse::<FilterChoice>().unwrap_err().to_string().contains("--filter"));
+    /// ```
+    fn from_str(s: &str) -> Result<Self, Error> {
+        match s {
+            "configured" => Ok(FilterChoice::Configured),
+            "on" => Ok(FilterChoice::On),
+            "off" => Ok(FilterChoice::Off),
+            "both" => Ok(FilterChoice::Both),
+            _ => Err(Error::input(
+                "--filter",
+                format!("expected on, off, both or configured, got '{s}'"),
+            )),
+        }
+    }
 }
 
 /// What to compare.
@@ -49,6 +107,8 @@ pub struct CompareOptions {
     pub obstacles: usize,
     /// Obstacles move at a constant velocity.
     pub moving: bool,
+    /// The safety filter's settings to run every controller with.
+    pub filter: FilterChoice,
     /// A ROS 2 parameter file's text applied on top of [`COMPARE_YAML`] for every
     /// controller (e.g. another dt or gains), with the name to report errors under.
     pub overrides: Option<(String, String)>,
@@ -62,6 +122,7 @@ impl Default for CompareOptions {
             controllers: ControllerKind::ALL.to_vec(),
             obstacles: 1,
             moving: false,
+            filter: FilterChoice::Configured,
             overrides: None,
         }
     }
@@ -89,14 +150,16 @@ pub fn compare_arm() -> ArmModel {
 /// assert_eq!(p.settings().pipeline.controller.kind(), ControllerKind::Qp);
 /// ```
 pub fn compare_params(controller: ControllerKind) -> Result<Params, Error> {
-    compare_params_with(controller, None)
+    compare_params_with(controller, None, None)
 }
 
 /// The comparison's parameter table for `controller` with a parameter file's
-/// `(source, text)` on top.
+/// `(source, text)` on top and, if given, the safety filter switched on or off (an error
+/// naming [`SAFETY_FILTER`] where the build has no such parameter).
 pub fn compare_params_with(
     controller: ControllerKind,
     overrides: Option<&(String, String)>,
+    filter: Option<bool>,
 ) -> Result<Params, Error> {
     let mut p = Params::from_yaml_str(COMPARE_YAML, "config/compare.yaml")?;
     if let Some((source, text)) = overrides {
@@ -106,7 +169,87 @@ pub fn compare_params_with(
         "controller",
         ParamValue::String(controller.name().to_string()),
     )?;
+    if let Some(on) = filter {
+        p.set(SAFETY_FILTER, ParamValue::Bool(on))?;
+    }
     Ok(p)
+}
+
+/// The value of [`SAFETY_FILTER`] in `params`; `None` where the build has no such
+/// parameter.
+pub fn filter_setting(params: &Params) -> Option<bool> {
+    match params.get(SAFETY_FILTER) {
+        Some(ParamValue::Bool(on)) => Some(*on),
+        _ => None,
+    }
+}
+
+/// The scenes' make-up under `settings`: their influence radius and the links' thickness.
+pub fn scene_options(settings: &Settings, obstacles: usize, moving: bool) -> SceneOptions {
+    SceneOptions {
+        obstacles,
+        moving,
+        influence: settings.influence_radius,
+        link_radius: SimOptions::from_settings(settings, false).link_radius,
+    }
+}
+
+/// The time a run may take, the horizon of [`avoidable`] [s].
+pub fn horizon(settings: &Settings) -> f64 {
+    settings.max_steps as f64 * settings.dt
+}
+
+/// One comparison scene, ready to run or rerun: what `arm8r simulate --scene` runs.
+#[derive(Debug, Clone)]
+pub struct ComparisonScene {
+    /// The run's parameter table (the tuning, overrides, controller, filter).
+    pub params: Params,
+    /// Start, goal and obstacles.
+    pub scenario: Scenario,
+    /// What the scene was generated from.
+    pub options: SceneOptions,
+    /// See [`avoidable`].
+    pub avoidable: bool,
+}
+
+/// Scene `index` of `seed` as `compare` runs it for `controller`.
+///
+/// # Examples
+/// ```
+/// use arm8r::compare::comparison_scene;
+/// use arm8r::ControllerKind;
+/// let s = comparison_scene(1, 9, ControllerKind::Tprr, None, None, 1, false).unwrap();
+/// assert_eq!(s.scenario.obstacles.len(), 1);
+/// assert!(s.avoidable); // static obstacles start clear of the arm, base included
+/// ```
+pub fn comparison_scene(
+    seed: u64,
+    index: u64,
+    controller: ControllerKind,
+    overrides: Option<&(String, String)>,
+    filter: Option<bool>,
+    obstacles: usize,
+    moving: bool,
+) -> Result<ComparisonScene, Error> {
+    let params = compare_params_with(controller, overrides, filter)?;
+    let s = params.settings();
+    let options = scene_options(s, obstacles, moving);
+    let arm = compare_arm();
+    let scenario = generate_scene(&arm, seed, index, &options);
+    let avoidable = avoidable(&scenario, options.link_radius, horizon(s));
+    Ok(ComparisonScene {
+        params,
+        scenario,
+        options,
+        avoidable,
+    })
+}
+
+/// One controller and safety-filter setting of a comparison.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct Variant {
+    controller: ControllerKind,
+    filter: Option<bool>,
 }
 
 /// The outcome of a comparison.
@@ -114,19 +257,24 @@ pub fn compare_params_with(
 pub struct CompareReport {
     /// What was compared.
     pub options: CompareOptions,
+    /// What the scenes were made of.
+    pub scene_options: SceneOptions,
     /// The tuning's parameters (ROS 2 parameter-file text).
     pub tuning: String,
-    /// Per controller, in the order asked.
+    /// Per controller (and filter setting), in the order asked.
     pub controllers: Vec<ControllerStats>,
     /// Wall-clock time of the runs [s].
     pub wall_time_s: f64,
-    /// Per run, `runs[scene][controller]`.
+    /// Every run, scene-major: `records[scene * controllers.len() + c]`.
+    pub records: Vec<RunRecord>,
+    /// Every run's full summary, timing included, in the order of `records`.
     #[serde(skip)]
-    pub runs: Vec<Vec<SimSummary>>,
+    pub runs: Vec<SimSummary>,
 }
 
 /// Runs every controller of `opts` on every scene, in parallel over the scenes;
-/// `on_scene` is called once per finished scene (for a progress bar).
+/// `on_scene` is called once per finished scene (for a progress bar). Every run gets a
+/// fresh pipeline, so a run depends only on its scene and tuning.
 ///
 /// # Examples
 /// ```
@@ -135,7 +283,8 @@ pub struct CompareReport {
 /// let opts = CompareOptions { scenes: 2, controllers: vec![ControllerKind::Qp], ..Default::default() };
 /// let report = compare(&opts, &|| {}).unwrap();
 /// assert_eq!(report.controllers[0].controller, "qp");
-/// assert_eq!(report.runs.len(), 2);
+/// assert_eq!(report.records.len(), 2);
+/// assert_eq!(report.records[1].scene, 1);
 /// ```
 pub fn compare(
     opts: &CompareOptions,
@@ -145,53 +294,89 @@ pub fn compare(
         return Err(Error::input("--controllers", "no controller given"));
     }
     let arm = compare_arm();
-    let settings: Vec<Settings> = opts
+    let variants: Vec<Variant> = opts
         .controllers
         .iter()
-        .map(|&c| compare_params_with(c, opts.overrides.as_ref()).map(|p| p.settings().clone()))
+        .flat_map(|&controller| {
+            opts.filter
+                .values()
+                .iter()
+                .map(move |&filter| Variant { controller, filter })
+        })
+        .collect();
+    let params: Vec<Params> = variants
+        .iter()
+        .map(|v| compare_params_with(v.controller, opts.overrides.as_ref(), v.filter))
         .collect::<Result<_, _>>()?;
+    let settings: Vec<&Settings> = params.iter().map(|p| p.settings()).collect();
     // Fail early rather than inside a worker.
     for s in &settings {
         Pipeline::new(&arm, &s.pipeline)?;
     }
-    let influence = settings[0].influence_radius;
+    let scene_opts = scene_options(settings[0], opts.obstacles, opts.moving);
+    let horizon = horizon(settings[0]);
     let started = std::time::Instant::now();
-    let runs: Vec<Vec<SimSummary>> = (0..opts.scenes)
+    let per_scene: Vec<(bool, Vec<SimSummary>)> = (0..opts.scenes as u64)
         .into_par_iter()
-        .map_init(
-            || {
-                settings
-                    .iter()
-                    .map(|s| Pipeline::new(&arm, &s.pipeline).expect("checked above"))
-                    .collect::<Vec<_>>()
-            },
-            |pipelines, i| {
-                let scene = generate_scene(
-                    &arm,
-                    opts.seed,
-                    i as u64,
-                    opts.obstacles,
-                    opts.moving,
-                    influence,
-                );
-                let out = pipelines
-                    .iter_mut()
-                    .zip(&settings)
-                    .map(|(p, s)| {
-                        simulate(&arm, p, &scene, SimOptions::from_settings(s, false)).summary
-                    })
-                    .collect();
-                on_scene();
-                out
-            },
-        )
+        .map(|i| {
+            let scene = generate_scene(&arm, opts.seed, i, &scene_opts);
+            let runs = settings
+                .iter()
+                .map(|s| {
+                    let mut pipeline = Pipeline::new(&arm, &s.pipeline).expect("checked above");
+                    simulate(
+                        &arm,
+                        &mut pipeline,
+                        &scene,
+                        SimOptions::from_settings(s, false),
+                    )
+                    .summary
+                })
+                .collect();
+            on_scene();
+            (avoidable(&scene, scene_opts.link_radius, horizon), runs)
+        })
         .collect();
     let wall_time_s = started.elapsed().as_secs_f64();
-    let controllers = (0..opts.controllers.len())
-        .map(|c| stats(opts.controllers[c].name(), runs.iter().map(|r| &r[c])))
+    let filters: Vec<Option<bool>> = params.iter().map(filter_setting).collect();
+    let mut records = Vec::with_capacity(opts.scenes * variants.len());
+    let mut runs = Vec::with_capacity(records.capacity());
+    for (i, (avoidable, summaries)) in per_scene.into_iter().enumerate() {
+        for (v, summary) in summaries.into_iter().enumerate() {
+            records.push(RunRecord::new(
+                opts.seed, i as u64, filters[v], avoidable, &summary,
+            ));
+            runs.push(summary);
+        }
+    }
+    let k = variants.len();
+    let controllers = variants
+        .iter()
+        .enumerate()
+        .map(|(v, variant)| {
+            let label = match variant.filter {
+                None => variant.controller.name().to_string(),
+                Some(on) => format!("{}/{}", variant.controller, if on { "on" } else { "off" }),
+            };
+            let pick = |i: usize| i % k == v;
+            stats(
+                label,
+                filters[v],
+                records
+                    .iter()
+                    .enumerate()
+                    .filter(|(i, _)| pick(*i))
+                    .map(|(_, r)| r),
+                runs.iter()
+                    .enumerate()
+                    .filter(|(i, _)| pick(*i))
+                    .map(|(_, r)| r),
+            )
+        })
         .collect();
     Ok(CompareReport {
         options: opts.clone(),
+        scene_options: scene_opts,
         tuning: match &opts.overrides {
             Some((source, text)) => {
                 format!("{}# overrides from {source}:\n{text}", tuning_parameters())
@@ -200,137 +385,10 @@ pub fn compare(
         },
         controllers,
         wall_time_s,
+        records,
         runs,
     })
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-    use proptest::prelude::*;
-
-    #[test]
-    fn small_compare_reports_every_figure() {
-        let opts = CompareOptions {
-            scenes: 20,
-            seed: 3,
-            moving: true,
-            overrides: None,
-            ..Default::default()
-        };
-        let report = compare(&opts, &|| {}).unwrap();
-        assert_eq!(report.runs.len(), 20);
-        let json = serde_json::to_value(&report).unwrap();
-        let cs = json["controllers"].as_array().unwrap();
-        assert_eq!(cs.len(), 4);
-        for key in [
-            "controller",
-            "runs",
-            "success_rate",
-            "collision_rate",
-            "min_clearance_min",
-            "min_clearance_p5",
-            "min_clearance_median",
-            "time_to_goal_median",
-            "time_to_goal_p90",
-            "joint_step_max",
-            "joint_step_p99",
-            "step_cost_mean_us",
-        ] {
-            assert!(cs[0].get(key).is_some(), "missing {key}");
-        }
-        assert!(json["wall_time_s"].is_number());
-        assert_eq!(json["options"]["scenes"], 20);
-        let names: Vec<_> = cs
-            .iter()
-            .map(|c| c["controller"].as_str().unwrap())
-            .collect();
-        assert_eq!(names, ["tprr", "tprr_sr", "apf", "qp"]);
-        // Same seed, same figures (timing aside).
-        let again = compare(&opts, &|| {}).unwrap();
-        for (a, b) in report
-            .runs
-            .iter()
-            .flatten()
-            .zip(again.runs.iter().flatten())
-        {
-            assert_eq!(
-                (a.converged, a.steps, a.min_clearance),
-                (b.converged, b.steps, b.min_clearance)
-            );
-        }
-        for (name, svg) in report.svg_plots() {
-            assert!(
-                svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"),
-                "{name}"
-            );
-            assert!(!svg.contains("NaN") && !svg.contains("inf"), "{name}");
-        }
-        assert!(report.table().contains("qp"));
-    }
-
-    #[test]
-    fn the_report_carries_the_tuning_and_bad_overrides_name_their_file() {
-        let tuning = tuning_parameters();
-        assert!(
-            tuning.starts_with("arm8r:\n  ros__parameters:\n"),
-            "{tuning}"
-        );
-        assert!(COMPARE_YAML.ends_with(tuning) && COMPARE_YAML.len() > tuning.len());
-        let opts = CompareOptions {
-            scenes: 1,
-            overrides: Some((
-                "mine.yaml".into(),
-                "arm8r:\n  ros__parameters:\n    dt: 0.0\n".into(),
-            )),
-            ..Default::default()
-        };
-        let e = compare(&opts, &|| {}).unwrap_err().to_string();
-        assert!(e.contains("mine.yaml") && e.contains("dt"), "{e}");
-        let opts = CompareOptions {
-            controllers: vec![],
-            ..opts
-        };
-        assert!(compare(&opts, &|| {}).is_err());
-    }
-
-    proptest! {
-        #![proptest_config(ProptestConfig::with_cases(24))]
-        #[test]
-        fn no_nan_on_random_scenes(
-            seed in any::<u64>(),
-            index in 0u64..1_000_000,
-            k in 0usize..4,
-            moving in any::<bool>(),
-        ) {
-            let arm = compare_arm();
-            let scene = generate_scene(&arm, seed, index, k, moving, 0.3);
-            for c in ControllerKind::ALL {
-                let p = compare_params(c).unwrap();
-                let s = p.settings();
-                let mut pipeline = Pipeline::new(&arm, &s.pipeline).unwrap();
-                let mut opts = SimOptions::from_settings(s, true);
-                opts.max_steps = 150;
-                let run = simulate(&arm, &mut pipeline, &scene, opts);
-                for q in &run.trajectory {
-                    prop_assert!(q.iter().all(|v| v.is_finite()), "{c}: non-finite q");
-                }
-                // q̇ = Δq/dt along the trajectory.
-                for w in run.trajectory.windows(2) {
-                    for (a, b) in w[0].iter().zip(&w[1]) {
-                        let qdot = (b - a) / s.dt;
-                        prop_assert!(qdot.is_finite() && qdot.abs() <= 1.5 + 1e-9, "{c}: q̇ = {qdot}");
-                    }
-                }
-                let r = &run.summary;
-                for v in [r.sim_time, r.final_error, r.max_dq_norm, r.max_joint_step, r.mean_step_us] {
-                    prop_assert!(v.is_finite(), "{c}: {r:?}");
-                }
-                prop_assert!(!r.min_clearance.is_nan() && !r.final_clearance.is_nan(), "{c}: {r:?}");
-                if k > 0 {
-                    prop_assert!(r.min_clearance.is_finite());
-                }
-            }
-        }
-    }
-}
+mod tests;

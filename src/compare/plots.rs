@@ -2,37 +2,48 @@
 
 use std::fmt::Write as _;
 
-use super::stats::{quantile, sorted, succeeded};
-use super::CompareReport;
-use crate::sim::SimSummary;
+use super::stats::{quantile, sorted};
+use super::{CompareReport, RunRecord};
 use crate::xml::escape;
 
 impl CompareReport {
-    /// SVG box plots (file name, document): minimum clearance, time to goal of the
-    /// successful runs, largest joint step, and control-step cost per run.
+    /// SVG box plots (file name, document), one series per controller (and filter
+    /// setting): certified minimum swept clearance, time to goal of the successful runs,
+    /// cruise and peak tool speed, peak joint acceleration, and control-step cost per run.
     pub fn svg_plots(&self) -> Vec<(&'static str, String)> {
-        let series = |f: &dyn Fn(&SimSummary) -> Option<f64>| -> Vec<(String, Vec<f64>)> {
-            self.options
-                .controllers
+        let k = self.controllers.len();
+        let series = |f: &dyn Fn(&RunRecord) -> Option<f64>| -> Vec<(String, Vec<f64>)> {
+            self.controllers
                 .iter()
                 .enumerate()
-                .map(|(c, name)| {
+                .map(|(c, stats)| {
                     let v = self
-                        .runs
+                        .records
                         .iter()
-                        .filter_map(|r| f(&r[c]))
+                        .skip(c)
+                        .step_by(k)
+                        .filter_map(f)
                         .filter(|v| v.is_finite());
-                    (name.to_string(), sorted(v.collect()))
+                    (stats.controller.clone(), sorted(v.collect()))
                 })
                 .collect()
         };
+        let cost: Vec<(String, Vec<f64>)> = self
+            .controllers
+            .iter()
+            .enumerate()
+            .map(|(c, stats)| {
+                let v = self.runs.iter().skip(c).step_by(k).map(|r| r.mean_step_us);
+                (stats.controller.clone(), sorted(v.collect()))
+            })
+            .collect();
         vec![
             (
-                "min_clearance.svg",
+                "min_swept_clearance.svg",
                 box_plot_svg(
-                    "Minimum clearance over a run",
+                    "Minimum swept clearance of a run (certified)",
                     "m",
-                    &series(&|r| Some(r.min_clearance)),
+                    &series(&|r| Some(r.min_swept_clearance)),
                     Some(0.0),
                 ),
             ),
@@ -41,34 +52,47 @@ impl CompareReport {
                 box_plot_svg(
                     "Time to goal (successful runs)",
                     "s",
-                    &series(&|r| succeeded(r).then_some(r.sim_time)),
+                    &series(&|r| r.outcome.is_success().then_some(r.time_to_goal).flatten()),
                     None,
                 ),
             ),
             (
-                "joint_step.svg",
+                "cruise_tool_speed.svg",
                 box_plot_svg(
-                    "Largest joint step |Δq_i| of a run",
-                    "rad",
-                    &series(&|r| Some(r.max_joint_step)),
+                    "Tool speed farther than 0.5 m from the goal (mean of a run)",
+                    "m/s",
+                    &series(&|r| r.cruise_tool_speed),
+                    Some(0.5),
+                ),
+            ),
+            (
+                "peak_tool_speed.svg",
+                box_plot_svg(
+                    "Peak tool speed of a run",
+                    "m/s",
+                    &series(&|r| Some(r.peak_tool_speed)),
+                    Some(0.5),
+                ),
+            ),
+            (
+                "peak_joint_acceleration.svg",
+                box_plot_svg(
+                    "Peak joint acceleration of a run",
+                    "rad/s²",
+                    &series(&|r| Some(r.peak_joint_acceleration)),
                     None,
                 ),
             ),
             (
                 "step_cost.svg",
-                box_plot_svg(
-                    "Mean control-step cost of a run",
-                    "µs",
-                    &series(&|r| Some(r.mean_step_us)),
-                    None,
-                ),
+                box_plot_svg("Mean control-step cost of a run", "µs", &cost, None),
             ),
         ]
     }
 }
 
-const COLORS: [&str; 6] = [
-    "#1f5fa8", "#f28e00", "#2ca02c", "#d62728", "#7b4fa8", "#8c564b",
+const COLORS: [&str; 8] = [
+    "#1f5fa8", "#f28e00", "#2ca02c", "#d62728", "#7b4fa8", "#8c564b", "#e377c2", "#17becf",
 ];
 
 /// A hand-written SVG box plot: per series a box from p25 to p75, the median, whiskers to

@@ -6,6 +6,8 @@ use nalgebra::Vector2;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
+use serde::Serialize;
+
 use crate::arm::ArmModel;
 use crate::geometry::{min_clearance, Obstacle};
 use crate::kinematics::{forward_kinematics, ArmPose};
@@ -20,18 +22,41 @@ const START_MARGIN: f64 = 0.05;
 /// Speed range of a moving obstacle [m/s].
 const OBSTACLE_SPEED: (f64, f64) = (0.05, 0.25);
 
-/// Scene `index` of `seed`: a collision-free random start, a goal in reach and `obstacles`
-/// obstacles (points or discs) clear of the start pose by more than their influence, the
-/// goal outside every body by [`GOAL_MARGIN`]. With `moving`, each obstacle drifts toward
-/// the arm at a constant speed.
-pub fn generate_scene(
-    arm: &ArmModel,
-    seed: u64,
-    index: u64,
-    obstacles: usize,
-    moving: bool,
-    influence: f64,
-) -> Scenario {
+/// What the scenes of a comparison are made of.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct SceneOptions {
+    /// Obstacles per scene.
+    pub obstacles: usize,
+    /// Obstacles move at a constant velocity.
+    pub moving: bool,
+    /// Influence radius given to every obstacle [m].
+    pub influence: f64,
+    /// Half-thickness of the links [m]: the start clearance and the goal margin are
+    /// measured to the links' surface.
+    pub link_radius: f64,
+}
+
+/// Scene `index` of `seed`: a collision-free random start, a goal in reach and
+/// `opts.obstacles` obstacles (points or discs) clear of the start pose's surface by more
+/// than their influence, the goal outside every body by [`GOAL_MARGIN`]. With `moving`,
+/// each obstacle drifts toward the arm at a constant speed.
+///
+/// # Examples
+/// ```
+/// use arm8r::compare::{compare_arm, generate_scene, SceneOptions};
+/// let arm = compare_arm();
+/// let opts = SceneOptions { obstacles: 2, moving: true, influence: 0.3, link_radius: 0.0 };
+/// let scene = generate_scene(&arm, 1, 7, &opts);
+/// assert_eq!(scene, generate_scene(&arm, 1, 7, &opts)); // (seed, index) decide it
+/// assert_eq!(scene.obstacles.len(), 2);
+/// ```
+pub fn generate_scene(arm: &ArmModel, seed: u64, index: u64, opts: &SceneOptions) -> Scenario {
+    let SceneOptions {
+        obstacles,
+        moving,
+        influence,
+        link_radius,
+    } = *opts;
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     rng.set_stream(index);
     let n = arm.dof();
@@ -80,9 +105,9 @@ pub fn generate_scene(
                 let speed = rng.gen_range(OBSTACLE_SPEED.0..OBSTACLE_SPEED.1);
                 o.velocity = Vector2::new(heading.cos(), heading.sin()) * speed;
             }
-            let clear_start =
-                min_clearance(&pose, std::slice::from_ref(&o)) > influence + START_MARGIN;
-            let goal_free = (goal - center).norm() > radius + GOAL_MARGIN;
+            let clear_start = min_clearance(&pose, std::slice::from_ref(&o)) - link_radius
+                > influence + START_MARGIN;
+            let goal_free = (goal - center).norm() > radius + link_radius + GOAL_MARGIN;
             if clear_start && goal_free {
                 placed.push(o);
             }
@@ -97,6 +122,35 @@ pub fn generate_scene(
     }
 }
 
+/// Whether a collision can be avoided at all within `horizon` seconds: no obstacle's body,
+/// moving on its straight path, comes within its radius + `link_radius` of the arm's base
+/// (joint 1 at the origin, which no joint can move). A scene that fails this is
+/// unavoidable: the obstacle reaches the base's capsule whatever the arm does.
+///
+/// # Examples
+/// ```
+/// use arm8r::compare::avoidable;
+/// use arm8r::{Obstacle, Scenario};
+/// let mut disc = Obstacle::disc(2.0, 0.5, 0.2, 0.3);
+/// disc.velocity = nalgebra::Vector2::new(-0.1, 0.0); // passes 0.5 m above the base
+/// let scene = Scenario { q0: vec![0.0; 8], goal: [3.0, 1.0].into(), obstacles: vec![disc] };
+/// assert!(avoidable(&scene, 0.0, 30.0));
+/// assert!(!avoidable(&scene, 0.3, 30.0)); // thicker links: 0.5 ≤ 0.2 + 0.3
+/// assert!(avoidable(&scene, 0.3, 5.0)); // but only after 20 s
+/// ```
+pub fn avoidable(scene: &Scenario, link_radius: f64, horizon: f64) -> bool {
+    scene.obstacles.iter().all(|o| {
+        // Closest approach of c + v·t to the origin over t ∈ [0, horizon].
+        let v2 = o.velocity.norm_squared();
+        let t = if v2 > 0.0 {
+            (-o.center.dot(&o.velocity) / v2).clamp(0.0, horizon)
+        } else {
+            0.0
+        };
+        (o.center + o.velocity * t).norm() > o.radius + link_radius
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -106,9 +160,15 @@ mod tests {
     fn scenes_are_reproducible_and_feasible() {
         let arm = compare_arm();
         for moving in [false, true] {
+            let opts = SceneOptions {
+                obstacles: 3,
+                moving,
+                influence: 0.3,
+                link_radius: 0.0,
+            };
             for i in 0..200 {
-                let a = generate_scene(&arm, 7, i, 3, moving, 0.3);
-                let b = generate_scene(&arm, 7, i, 3, moving, 0.3);
+                let a = generate_scene(&arm, 7, i, &opts);
+                let b = generate_scene(&arm, 7, i, &opts);
                 assert_eq!(a, b);
                 a.validate(&arm).unwrap();
                 assert!(!a.goal_out_of_reach(&arm));
@@ -128,8 +188,75 @@ mod tests {
             }
         }
         // Different indices and seeds give different scenes.
-        let a = generate_scene(&arm, 7, 0, 1, false, 0.3);
-        assert_ne!(a, generate_scene(&arm, 7, 1, 1, false, 0.3));
-        assert_ne!(a, generate_scene(&arm, 8, 0, 1, false, 0.3));
+        let one = SceneOptions {
+            obstacles: 1,
+            moving: false,
+            influence: 0.3,
+            link_radius: 0.0,
+        };
+        let a = generate_scene(&arm, 7, 0, &one);
+        assert_ne!(a, generate_scene(&arm, 7, 1, &one));
+        assert_ne!(a, generate_scene(&arm, 8, 0, &one));
+    }
+
+    #[test]
+    fn thick_links_start_clear_of_the_influence_region() {
+        let arm = compare_arm();
+        let opts = SceneOptions {
+            obstacles: 2,
+            moving: false,
+            influence: 0.3,
+            link_radius: 0.1,
+        };
+        let mut pose = ArmPose::new(arm.dof());
+        for i in 0..100 {
+            let s = generate_scene(&arm, 3, i, &opts);
+            forward_kinematics(&arm, &s.q0, &mut pose);
+            for o in &s.obstacles {
+                let surface = min_clearance(&pose, std::slice::from_ref(o)) - 0.1;
+                assert!(surface > 0.3, "scene {i}: {surface}");
+            }
+        }
+    }
+
+    fn crossing(center: (f64, f64), velocity: (f64, f64), radius: f64) -> Scenario {
+        let mut o = Obstacle::disc(center.0, center.1, radius, 0.3);
+        o.velocity = Vector2::new(velocity.0, velocity.1);
+        Scenario {
+            q0: vec![0.0; 8],
+            goal: Vector2::new(3.0, 1.0),
+            obstacles: vec![Obstacle::point(5.0, 5.0, 0.3), o],
+        }
+    }
+
+    #[test]
+    fn an_obstacle_crossing_the_base_is_unavoidable() {
+        // Straight over the base: unavoidable, even as a point with zero-width links.
+        assert!(!avoidable(
+            &crossing((3.0, 0.0), (-0.2, 0.0), 0.0),
+            0.0,
+            30.0
+        ));
+        // Passing 0.25 m from the base: a 0.2 m disc misses a bare base, not a 0.05 m link.
+        let near = crossing((3.0, 0.25), (-0.2, 0.0), 0.2);
+        assert!(avoidable(&near, 0.0, 30.0));
+        assert!(!avoidable(&near, 0.05, 30.0));
+        // Heading away, or arriving after the horizon: avoidable.
+        assert!(avoidable(
+            &crossing((3.0, 0.0), (0.2, 0.0), 0.3),
+            0.05,
+            30.0
+        ));
+        assert!(avoidable(
+            &crossing((3.0, 0.0), (-0.2, 0.0), 0.3),
+            0.05,
+            10.0
+        ));
+        // A static obstacle is judged where it is.
+        assert!(!avoidable(
+            &crossing((0.1, 0.0), (0.0, 0.0), 0.2),
+            0.0,
+            30.0
+        ));
     }
 }

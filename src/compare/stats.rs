@@ -1,44 +1,108 @@
-//! Per-controller figures over every scene: quantiles and the plain-text table.
+//! Per-controller figures over every scene: outcome rates, quantiles, the plain-text tables.
 
 use std::fmt::Write as _;
 
 use serde::Serialize;
 
-use super::CompareReport;
-use crate::sim::SimSummary;
+use super::{CompareReport, RunRecord};
+use crate::sim::{Outcome, SimSummary};
 
-/// The figures of one controller over every scene.
+/// Quantiles of one figure over runs (nearest rank); NaN (null in JSON) over no run.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Spread {
+    /// Runs the figure is taken over.
+    pub n: usize,
+    /// Smallest.
+    pub min: f64,
+    /// 5th percentile.
+    pub p5: f64,
+    /// Median.
+    pub median: f64,
+    /// 90th percentile.
+    pub p90: f64,
+    /// 95th percentile.
+    pub p95: f64,
+    /// Largest.
+    pub max: f64,
+}
+
+impl Spread {
+    /// The spread of `values` (non-finite ones left out).
+    ///
+    /// # Examples
+    /// ```
+    /// let s = arm8r::compare::Spread::of([3.0, 1.0, 2.0, f64::INFINITY]);
+    /// assert_eq!((s.n, s.min, s.median, s.max), (3, 1.0, 2.0, 3.0));
+    /// ```
+    pub fn of(values: impl IntoIterator<Item = f64>) -> Self {
+        let v = sorted(values.into_iter().filter(|v| v.is_finite()).collect());
+        Self {
+            n: v.len(),
+            min: quantile(&v, 0.0),
+            p5: quantile(&v, 0.05),
+            median: quantile(&v, 0.5),
+            p90: quantile(&v, 0.9),
+            p95: quantile(&v, 0.95),
+            max: quantile(&v, 1.0),
+        }
+    }
+}
+
+/// The figures of one controller (and safety-filter setting) over every scene.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ControllerStats {
-    /// Controller name.
+    /// Controller name, with `/on` or `/off` when the filter was set for the comparison.
     pub controller: String,
+    /// The `safety_filter` parameter of its runs (null where the build has none).
+    pub safety_filter: Option<bool>,
     /// Runs.
     pub runs: usize,
-    /// Converged without collision, fraction of runs.
+    /// Reached the goal without a collision (outcome `reached`), fraction of runs.
     pub success_rate: f64,
-    /// Minimum clearance < 0 at some step, fraction of runs.
+    /// Touched an obstacle at some step (outcome `collided`), fraction of runs.
     pub collision_rate: f64,
-    /// Converged (with or without collision), fraction of runs.
+    /// Outcome `halted`, fraction of runs.
+    pub halted_rate: f64,
+    /// Outcome `stuck`, fraction of runs.
+    pub stuck_rate: f64,
+    /// Outcome `timed_out`, fraction of runs.
+    pub timed_out_rate: f64,
+    /// Came within ε of the goal, with or without a collision, fraction of runs.
     pub converged_rate: f64,
-    /// Minimum clearance over the run: smallest over runs [m].
-    pub min_clearance_min: f64,
-    /// 5th percentile [m].
-    pub min_clearance_p5: f64,
-    /// Median [m].
-    pub min_clearance_median: f64,
-    /// Time to goal of the successful runs: median [s].
-    pub time_to_goal_median: f64,
-    /// 90th percentile [s].
-    pub time_to_goal_p90: f64,
-    /// Largest |Δq_i| of a step: largest over runs [rad].
-    pub joint_step_max: f64,
-    /// 99th percentile over runs [rad].
-    pub joint_step_p99: f64,
+    /// Runs on avoidable scenes (no obstacle crosses the fixed base).
+    pub avoidable_runs: usize,
+    /// Collisions among the runs on avoidable scenes, fraction of them.
+    pub avoidable_collision_rate: f64,
+    /// Collisions among the runs on unavoidable scenes, fraction of them.
+    pub unavoidable_collision_rate: f64,
+    /// Certified minimum swept clearance of a run [m].
+    pub min_swept_clearance: Spread,
+    /// Time to goal of the successful runs [s].
+    pub time_to_goal: Spread,
+    /// Tool path length of the successful runs [m].
+    pub path_length: Spread,
+    /// Mean tool speed while farther than 0.5 m from the goal [m/s].
+    pub cruise_tool_speed: Spread,
+    /// Largest tool speed of a run [m/s].
+    pub peak_tool_speed: Spread,
+    /// Largest joint speed of a run [rad/s].
+    pub peak_joint_speed: Spread,
+    /// Largest joint acceleration of a run [rad/s²].
+    pub peak_joint_acceleration: Spread,
+    /// Largest joint jerk of a run [rad/s³].
+    pub peak_jerk: Spread,
     /// Mean control-step cost over every step of every run [µs].
     pub step_cost_mean_us: f64,
 }
 
 /// The `p`-quantile (0..=1) of sorted values by nearest rank; NaN if empty.
+///
+/// # Examples
+/// ```
+/// use arm8r::compare::quantile;
+/// assert_eq!(quantile(&[1.0, 2.0, 3.0, 4.0], 0.5), 2.0);
+/// assert!(quantile(&[], 0.5).is_nan());
+/// ```
 pub fn quantile(sorted: &[f64], p: f64) -> f64 {
     if sorted.is_empty() {
         return f64::NAN;
@@ -52,41 +116,51 @@ pub(super) fn sorted(mut v: Vec<f64>) -> Vec<f64> {
     v
 }
 
-/// Whether a run reached the goal without touching an obstacle.
-pub fn succeeded(s: &SimSummary) -> bool {
-    s.converged && s.min_clearance >= 0.0
-}
-
 pub(super) fn stats<'a>(
-    name: &str,
-    runs: impl Iterator<Item = &'a SimSummary> + Clone,
+    name: String,
+    safety_filter: Option<bool>,
+    records: impl Iterator<Item = &'a RunRecord> + Clone,
+    runs: impl Iterator<Item = &'a SimSummary>,
 ) -> ControllerStats {
-    let n = runs.clone().count();
-    let frac = |k: usize| if n > 0 { k as f64 / n as f64 } else { f64::NAN };
-    let clear = sorted(runs.clone().map(|r| r.min_clearance).collect());
-    let time = sorted(
-        runs.clone()
-            .filter(|r| succeeded(r))
-            .map(|r| r.sim_time)
-            .collect(),
-    );
-    let step = sorted(runs.clone().map(|r| r.max_joint_step).collect());
-    let (cost, steps) = runs.clone().fold((0.0, 0usize), |(c, s), r| {
+    let frac = |k: usize, n: usize| if n > 0 { k as f64 / n as f64 } else { f64::NAN };
+    let n = records.clone().count();
+    let count = |o: Outcome| records.clone().filter(|r| r.outcome == o).count();
+    let avoidable = records.clone().filter(|r| r.avoidable).count();
+    let collided_where = |a: bool| {
+        records
+            .clone()
+            .filter(|r| r.avoidable == a && r.outcome == Outcome::Collided)
+            .count()
+    };
+    let success = || records.clone().filter(|r| r.outcome.is_success());
+    let spread = |f: fn(&RunRecord) -> f64| Spread::of(records.clone().map(f));
+    let (cost, steps) = runs.fold((0.0, 0usize), |(c, s), r| {
         (c + r.mean_step_us * r.steps as f64, s + r.steps)
     });
     ControllerStats {
-        controller: name.to_string(),
+        controller: name,
+        safety_filter,
         runs: n,
-        success_rate: frac(runs.clone().filter(|r| succeeded(r)).count()),
-        collision_rate: frac(runs.clone().filter(|r| r.min_clearance < 0.0).count()),
-        converged_rate: frac(runs.clone().filter(|r| r.converged).count()),
-        min_clearance_min: quantile(&clear, 0.0),
-        min_clearance_p5: quantile(&clear, 0.05),
-        min_clearance_median: quantile(&clear, 0.5),
-        time_to_goal_median: quantile(&time, 0.5),
-        time_to_goal_p90: quantile(&time, 0.9),
-        joint_step_max: quantile(&step, 1.0),
-        joint_step_p99: quantile(&step, 0.99),
+        success_rate: frac(count(Outcome::Reached), n),
+        collision_rate: frac(count(Outcome::Collided), n),
+        halted_rate: frac(count(Outcome::Halted), n),
+        stuck_rate: frac(count(Outcome::Stuck), n),
+        timed_out_rate: frac(count(Outcome::TimedOut), n),
+        converged_rate: frac(
+            records.clone().filter(|r| r.time_to_goal.is_some()).count(),
+            n,
+        ),
+        avoidable_runs: avoidable,
+        avoidable_collision_rate: frac(collided_where(true), avoidable),
+        unavoidable_collision_rate: frac(collided_where(false), n - avoidable),
+        min_swept_clearance: spread(|r| r.min_swept_clearance),
+        time_to_goal: Spread::of(success().filter_map(|r| r.time_to_goal)),
+        path_length: Spread::of(success().map(|r| r.path_length)),
+        cruise_tool_speed: Spread::of(records.clone().filter_map(|r| r.cruise_tool_speed)),
+        peak_tool_speed: spread(|r| r.peak_tool_speed),
+        peak_joint_speed: spread(|r| r.peak_joint_speed),
+        peak_joint_acceleration: spread(|r| r.peak_joint_acceleration),
+        peak_jerk: spread(|r| r.peak_jerk),
         step_cost_mean_us: if steps > 0 {
             cost / steps as f64
         } else {
@@ -95,57 +169,123 @@ pub(super) fn stats<'a>(
     }
 }
 
+fn fixed(v: f64, d: usize) -> String {
+    if v.is_finite() {
+        format!("{v:.d$}")
+    } else {
+        "-".to_string()
+    }
+}
+
+fn pct(v: f64) -> String {
+    if v.is_finite() {
+        format!("{:.1}%", 100.0 * v)
+    } else {
+        "-".to_string()
+    }
+}
+
 impl CompareReport {
-    /// The figures as a plain-text table.
+    /// The figures as two plain-text tables: how the runs ended, then how they moved.
     pub fn table(&self) -> String {
-        let f = |v: f64, d: usize| {
-            if v.is_finite() {
-                format!("{v:.d$}")
-            } else {
-                "-".to_string()
-            }
-        };
+        let w = self
+            .controllers
+            .iter()
+            .map(|c| c.controller.len())
+            .max()
+            .unwrap_or(0)
+            .max(8);
         let mut out = String::new();
         let _ = writeln!(
             out,
-            "{:<8} {:>7} {:>7} {:>8} {:>8} {:>8} {:>7} {:>7} {:>8} {:>8} {:>8}",
+            "{:<w$} {:>7} {:>8} {:>7} {:>7} {:>7} {:>8} | {:>9} {:>8} {:>10}",
             "",
             "success",
-            "collide",
-            "clr min",
-            "clr p5",
-            "clr med",
-            "t med",
-            "t p90",
-            "dq max",
-            "dq p99",
-            "step µs"
+            "collided",
+            "stuck",
+            "halted",
+            "timeout",
+            "converged",
+            "avoidable",
+            "collided",
+            "unavoid. c"
         );
         for c in &self.controllers {
             let _ = writeln!(
                 out,
-                "{:<8} {:>6.1}% {:>6.1}% {:>8} {:>8} {:>8} {:>7} {:>7} {:>8} {:>8} {:>8}",
+                "{:<w$} {:>7} {:>8} {:>7} {:>7} {:>7} {:>8} | {:>9} {:>8} {:>10}",
                 c.controller,
-                100.0 * c.success_rate,
-                100.0 * c.collision_rate,
-                f(c.min_clearance_min, 3),
-                f(c.min_clearance_p5, 3),
-                f(c.min_clearance_median, 3),
-                f(c.time_to_goal_median, 2),
-                f(c.time_to_goal_p90, 2),
-                f(c.joint_step_max, 3),
-                f(c.joint_step_p99, 3),
-                f(c.step_cost_mean_us, 2),
+                pct(c.success_rate),
+                pct(c.collision_rate),
+                pct(c.stuck_rate),
+                pct(c.halted_rate),
+                pct(c.timed_out_rate),
+                pct(c.converged_rate),
+                c.avoidable_runs,
+                pct(c.avoidable_collision_rate),
+                pct(c.unavoidable_collision_rate),
             );
         }
+        out.push('\n');
         let _ = writeln!(
             out,
-            "{} scenes × {} controllers, {} obstacle(s){}, seed {}: {:.2} s wall",
-            self.options.scenes,
-            self.options.controllers.len(),
-            self.options.obstacles,
-            if self.options.moving { ", moving" } else { "" },
-            self.options.seed,
+            "{:<w$} {:>7} {:>7} {:>7} {:>6} {:>6} | {:>5} {:>5} {:>5} {:>6} {:>6} | {:>6} {:>6} {:>7} {:>7} | {:>7}",
+            "",
+            "swpt mn",
+            "swpt p5",
+            "swpt md",
+            "t med",
+            "t p90",
+            "v med",
+            "v p95",
+            "v max",
+            "vpk 95",
+            "vpk mx",
+            "q̈ p95",
+            "q̈ max",
+            "jerk 95",
+            "jerk mx",
+            "step µs"
+        );
+        for c in &self.controllers {
+            let (s, t, v, p) = (
+                &c.min_swept_clearance,
+                &c.time_to_goal,
+                &c.cruise_tool_speed,
+                &c.peak_tool_speed,
+            );
+            let (a, j) = (&c.peak_joint_acceleration, &c.peak_jerk);
+            let _ = writeln!(
+                out,
+                "{:<w$} {:>7} {:>7} {:>7} {:>6} {:>6} | {:>5} {:>5} {:>5} {:>6} {:>6} | {:>6} {:>6} {:>7} {:>7} | {:>7}",
+                c.controller,
+                fixed(s.min, 3),
+                fixed(s.p5, 3),
+                fixed(s.median, 3),
+                fixed(t.median, 2),
+                fixed(t.p90, 2),
+                fixed(v.median, 2),
+                fixed(v.p95, 2),
+                fixed(v.max, 2),
+                fixed(p.p95, 2),
+                fixed(p.max, 2),
+                fixed(a.p95, 1),
+                fixed(a.max, 1),
+                fixed(j.p95, 0),
+                fixed(j.max, 0),
+                fixed(c.step_cost_mean_us, 2),
+            );
+        }
+        let o = &self.options;
+        let _ = writeln!(
+            out,
+            "{} scenes × {} runs each, {} obstacle(s){}, seed {}, link radius {} m: {:.2} s wall",
+            o.scenes,
+            self.controllers.len(),
+            o.obstacles,
+            if o.moving { ", moving" } else { "" },
+            o.seed,
+            self.scene_options.link_radius,
             self.wall_time_s
         );
         out
@@ -164,5 +304,8 @@ mod tests {
         assert_eq!(quantile(&v, 0.9), 4.0);
         assert_eq!(quantile(&v, 1.0), 4.0);
         assert!(quantile(&[], 0.5).is_nan());
+        let s = Spread::of([]);
+        assert_eq!(s.n, 0);
+        assert!(s.median.is_nan());
     }
 }

@@ -1,0 +1,144 @@
+//! One record per (scene, controller): what `compare --json` lists and `simulate --scene`
+//! reproduces, and its compact CSV form (docs/data/).
+
+use std::fmt::Write as _;
+
+use serde::Serialize;
+
+use crate::sim::{FirstCollision, Outcome, SimSummary};
+
+/// One run of one controller on one comparison scene: every figure is a function of the
+/// scene and the tuning alone (no timing), so a rerun reproduces it exactly.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RunRecord {
+    /// Seed of the scene generator.
+    pub seed: u64,
+    /// Scene index.
+    pub scene: u64,
+    /// Controller name.
+    pub controller: String,
+    /// The `safety_filter` parameter of the run; null where the build has none.
+    pub safety_filter: Option<bool>,
+    /// No obstacle passes within its radius + the link radius of the fixed base
+    /// ([`avoidable`](super::avoidable)).
+    pub avoidable: bool,
+    /// How the run ended.
+    pub outcome: Outcome,
+    /// Loop iterations.
+    pub steps: usize,
+    /// When the tool first was within ε [s]; null if never.
+    pub time_to_goal: Option<f64>,
+    /// Tool distance from the goal at the end [m].
+    pub final_error: f64,
+    /// Certified lower bound on the smallest link-surface clearance over the run [m].
+    pub min_swept_clearance: f64,
+    /// Smallest clearance of the configurations visited (the end poses of the steps) [m].
+    pub min_clearance: f64,
+    /// The first step that touched, if any.
+    pub first_collision: Option<FirstCollision>,
+    /// Tool path length [m].
+    pub path_length: f64,
+    /// Mean tool speed while farther than 0.5 m from the goal [m/s].
+    pub cruise_tool_speed: Option<f64>,
+    /// Largest tool speed of a step [m/s].
+    pub peak_tool_speed: f64,
+    /// Largest joint speed [rad/s].
+    pub peak_joint_speed: f64,
+    /// Largest joint acceleration between steps [rad/s²].
+    pub peak_joint_acceleration: f64,
+    /// Largest joint jerk [rad/s³].
+    pub peak_jerk: f64,
+}
+
+impl RunRecord {
+    /// The record of `run` on scene `scene` of `seed`.
+    pub fn new(
+        seed: u64,
+        scene: u64,
+        safety_filter: Option<bool>,
+        avoidable: bool,
+        run: &SimSummary,
+    ) -> Self {
+        let m = &run.measured;
+        Self {
+            seed,
+            scene,
+            controller: run.controller.clone(),
+            safety_filter,
+            avoidable,
+            outcome: m.outcome,
+            steps: run.steps,
+            time_to_goal: run.time_to_goal,
+            final_error: run.final_error,
+            min_swept_clearance: m.min_swept_clearance,
+            min_clearance: run.min_clearance,
+            first_collision: m.first_collision,
+            path_length: m.path_length,
+            cruise_tool_speed: m.cruise_tool_speed,
+            peak_tool_speed: m.peak_tool_speed,
+            peak_joint_speed: m.peak_joint_speed,
+            peak_joint_acceleration: m.peak_joint_acceleration,
+            peak_jerk: m.peak_jerk,
+        }
+    }
+}
+
+/// The CSV header of [`records_csv`].
+pub const RECORDS_CSV_HEADER: &str = "seed,scene,controller,safety_filter,avoidable,outcome,steps,\
+time_to_goal,final_error,min_swept_clearance,min_clearance,first_collision_step,path_length,\
+cruise_tool_speed,peak_tool_speed,peak_joint_speed,peak_joint_acceleration,peak_jerk";
+
+/// The records as CSV, rounded so the file stays small: lengths and clearances to 10 µm
+/// (the swept bound is certified to 1 mm), times to 1 ms, speeds to 1e-4, accelerations
+/// to 1e-3, jerks to 0.1. An empty field is a null (no goal reached, no collision, no
+/// obstacle, never far from the goal).
+///
+/// # Examples
+/// ```
+/// use arm8r::compare::{compare, records_csv, CompareOptions, RECORDS_CSV_HEADER};
+/// use arm8r::ControllerKind;
+/// let opts = CompareOptions { scenes: 2, controllers: vec![ControllerKind::Qp], ..Default::default() };
+/// let csv = records_csv(&compare(&opts, &|| {}).unwrap().records);
+/// let mut lines = csv.lines();
+/// assert_eq!(lines.next(), Some(RECORDS_CSV_HEADER));
+/// assert!(lines.next().unwrap().starts_with("1,0,qp,"));
+/// ```
+pub fn records_csv(records: &[RunRecord]) -> String {
+    let num = |v: f64, d: usize| {
+        if v.is_finite() {
+            format!("{v:.d$}")
+        } else {
+            String::new()
+        }
+    };
+    let opt = |v: Option<f64>, d: usize| v.map_or(String::new(), |v| num(v, d));
+    let mut out = String::with_capacity(120 * (records.len() + 1));
+    out.push_str(RECORDS_CSV_HEADER);
+    out.push('\n');
+    for r in records {
+        let _ = writeln!(
+            out,
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            r.seed,
+            r.scene,
+            r.controller,
+            r.safety_filter.map_or(String::new(), |f| f.to_string()),
+            u8::from(r.avoidable),
+            r.outcome,
+            r.steps,
+            opt(r.time_to_goal, 3),
+            num(r.final_error, 5),
+            num(r.min_swept_clearance, 5),
+            num(r.min_clearance, 5),
+            r.first_collision
+                .map_or(String::new(), |c| c.step.to_string()),
+            num(r.path_length, 5),
+            opt(r.cruise_tool_speed, 4),
+            num(r.peak_tool_speed, 4),
+            num(r.peak_joint_speed, 4),
+            num(r.peak_joint_acceleration, 3),
+            num(r.peak_jerk, 1),
+        );
+    }
+    out
+}
