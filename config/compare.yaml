@@ -1,7 +1,8 @@
 # The comparison's tuning (`arm8r compare`), on top of the study's defaults: physical
 # units (dt = 0.05 s, eps = 1 cm, 600 steps = 30 s), the URDF's 1.5 rad/s velocity limits
 # and its position limits less 0.05 rad, and one task speed for every controller (0.5 m/s
-# far from the goal, then 1/s). How each controller's gains were picked: docs/compare.md.
+# far from the goal, then 1/s; APF's ‖q̇‖ = 0.085 rad/s is what moves its tool at a median
+# 0.5 m/s, measured). How each controller's gains were picked: docs/compare.md.
 arm8r:
   ros__parameters:
     dt: 0.05
@@ -27,7 +28,7 @@ arm8r:
     apf:
       zeta: 1.0
       eta: 0.01
-      alpha: 0.3
+      alpha: 0.085
       conic_distance: 1.0
       settle_distance: 0.5
     qp:

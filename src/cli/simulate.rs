@@ -312,9 +312,20 @@ fn print_summary(run: &SimRun) {
         opt(m.cruise_tool_speed, "m/s"),
         m.peak_tool_speed
     );
-    println!("peak joint speed  {:.3} rad/s", m.peak_joint_speed);
-    println!("peak joint accel. {:.4e} rad/s²", m.peak_joint_acceleration);
-    println!("peak jerk         {:.4e} rad/s³", m.peak_jerk);
+    // The study's presets jump by 1e13 rad: exponents there, decimals elsewhere.
+    let big = |v: f64| {
+        if v.abs() < 1e4 {
+            format!("{v:.3}")
+        } else {
+            format!("{v:.4e}")
+        }
+    };
+    println!("peak joint speed  {} rad/s", big(m.peak_joint_speed));
+    println!(
+        "peak joint accel. {} rad/s²",
+        big(m.peak_joint_acceleration)
+    );
+    println!("peak jerk         {} rad/s³", big(m.peak_jerk));
     println!("largest ‖Δq‖      {:.4e} rad", s.max_dq_norm);
     println!("largest |Δq_i|    {:.4e} rad", s.max_joint_step);
     println!("mean step cost    {:.2} µs", s.mean_step_us);

@@ -103,7 +103,9 @@ pub fn box_plot_svg(
     series: &[(String, Vec<f64>)],
     reference: Option<f64>,
 ) -> String {
-    let (w, h) = (640.0, 360.0);
+    // Wide enough for each series' label ("tprr_sr/off (n=10000)") to fit its slot.
+    let w = (90.0 + 140.0 * series.len() as f64).max(640.0);
+    let h = 360.0;
     let (left, right, top, bottom) = (70.0, 20.0, 40.0, 50.0);
     let mut lo = f64::INFINITY;
     let mut hi = f64::NEG_INFINITY;

@@ -88,9 +88,9 @@ pub const RECORDS_CSV_HEADER: &str = "seed,scene,controller,safety_filter,avoida
 time_to_goal,final_error,min_swept_clearance,min_clearance,first_collision_step,path_length,\
 cruise_tool_speed,peak_tool_speed,peak_joint_speed,peak_joint_acceleration,peak_jerk";
 
-/// The records as CSV, rounded so the file stays small: lengths and clearances to 10 µm
-/// (the swept bound is certified to 1 mm), times to 1 ms, speeds to 1e-4, accelerations
-/// to 1e-3, jerks to 0.1. An empty field is a null (no goal reached, no collision, no
+/// The records as CSV, rounded so the file stays small: clearances and the goal error to
+/// 0.1 mm (the swept bound is certified to 1 mm), times to 0.01 s (a step is 0.05 s),
+/// path lengths to 1 mm, speeds to 1e-3, accelerations to 0.01, jerks to 1. An empty field is a null (no goal reached, no collision, no
 /// obstacle, never far from the goal).
 ///
 /// # Examples
@@ -126,18 +126,18 @@ pub fn records_csv(records: &[RunRecord]) -> String {
             u8::from(r.avoidable),
             r.outcome,
             r.steps,
-            opt(r.time_to_goal, 3),
-            num(r.final_error, 5),
-            num(r.min_swept_clearance, 5),
-            num(r.min_clearance, 5),
+            opt(r.time_to_goal, 2),
+            num(r.final_error, 4),
+            num(r.min_swept_clearance, 4),
+            num(r.min_clearance, 4),
             r.first_collision
                 .map_or(String::new(), |c| c.step.to_string()),
-            num(r.path_length, 5),
-            opt(r.cruise_tool_speed, 4),
-            num(r.peak_tool_speed, 4),
-            num(r.peak_joint_speed, 4),
-            num(r.peak_joint_acceleration, 3),
-            num(r.peak_jerk, 1),
+            num(r.path_length, 3),
+            opt(r.cruise_tool_speed, 3),
+            num(r.peak_tool_speed, 3),
+            num(r.peak_joint_speed, 3),
+            num(r.peak_joint_acceleration, 2),
+            num(r.peak_jerk, 0),
         );
     }
     out

@@ -185,6 +185,13 @@ fn pct(v: f64) -> String {
     }
 }
 
+/// What the second table's columns are.
+const LEGEND: &str = "\
+clr: certified minimum swept clearance [m]; t: time to goal of the successes [s];
+v: cruise tool speed, the mean beyond 0.5 m from the goal [m/s]; vpk: peak tool speed [m/s];
+q̈: peak joint acceleration [rad/s²]; jerk: peak joint jerk [rad/s³]; quantiles over runs
+";
+
 impl CompareReport {
     /// The figures as two plain-text tables: how the runs ended, then how they moved.
     pub fn table(&self) -> String {
@@ -231,9 +238,9 @@ impl CompareReport {
             out,
             "{:<w$} {:>7} {:>7} {:>7} {:>6} {:>6} | {:>5} {:>5} {:>5} {:>6} {:>6} | {:>6} {:>6} {:>7} {:>7} | {:>7}",
             "",
-            "swpt mn",
-            "swpt p5",
-            "swpt md",
+            "clr min",
+            "clr p5",
+            "clr med",
             "t med",
             "t p90",
             "v med",
@@ -276,6 +283,7 @@ impl CompareReport {
                 fixed(c.step_cost_mean_us, 2),
             );
         }
+        out.push_str(LEGEND);
         let o = &self.options;
         let _ = writeln!(
             out,
