@@ -8,6 +8,7 @@
 
 mod apf;
 mod dense_qp;
+mod diag_qp;
 mod pipeline;
 mod qp;
 mod setup;
@@ -16,6 +17,7 @@ mod status;
 mod tprr;
 
 pub use apf::{Apf, ApfConfig};
+pub use diag_qp::{DiagQp, DiagQpError, DiagQpInfo, DiagQpProblem, DiagQpStart};
 pub use pipeline::{limit_velocity, Pipeline};
 pub use qp::{Qp, QpConfig};
 pub use setup::{ControllerConfig, ControllerKind, PipelineConfig, VelocityLimits};
