@@ -20,9 +20,10 @@ pub struct SimulateArgs {
     /// Rerun scene INDEX of the comparison with seed SEED (as `compare` ran it).
     #[arg(long, value_name = "SEED:INDEX", value_parser = parse_scene)]
     scene: Option<(u64, u64)>,
-    /// With --scene: obstacles per scene, as given to `compare`.
-    #[arg(long, default_value_t = 1, requires = "scene")]
-    obstacles: usize,
+    /// With --scene: obstacles per scene, as given to `compare` (at most 64).
+    #[arg(long, default_value_t = 1, requires = "scene",
+          value_parser = clap::value_parser!(u64).range(0..=arm8r::MAX_OBSTACLES as u64))]
+    obstacles: u64,
     /// With --scene: the obstacles move, as `compare --moving`.
     #[arg(long, requires = "scene")]
     moving: bool,
@@ -174,7 +175,7 @@ fn setup(a: &SimulateArgs) -> Result<Setup, Error> {
         controller,
         file.as_ref(),
         filter,
-        a.obstacles,
+        a.obstacles as usize,
         a.moving,
     )?;
     // --eps and --max-steps still apply (the run then differs from the comparison's).

@@ -138,7 +138,7 @@ pub const JOINT_STATES_IN: Topic = topic(
     STATE_IN_QOS,
     In,
     Modes::External,
-    "matched by name, any order, extra joints ignored",
+    "matched by name, any order, extra joints ignored, a joint listed twice refused; aged from `header.stamp` when plausible, else from arrival",
 );
 /// External mode's velocity commands.
 pub const COMMANDS: Topic = Topic {

@@ -30,7 +30,7 @@ use super::publish::{Outgoing, PublishQueue, Publishers};
 use super::rosout;
 use super::shared::{Shared, WarnLimiter};
 use super::startup::{Logging, StartupParams};
-use crate::{resolve_urdf, Error, Mode, Settings};
+use crate::{resolve_urdf, Error, Mode, Settings, POINT_NS};
 
 /// Where DDS may talk, from the standard ROS 2 environment variables.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -129,7 +129,9 @@ where
         while let Some(item) = stream.next().await {
             match item {
                 Ok((msg, _info)) => handle(msg),
-                Err(e) => limiter.warn(name, &format!("cannot decode message: {e:?}")),
+                Err(e) => {
+                    limiter.warn(name, &format!("cannot decode message: {e:?}"));
+                }
             }
         }
     }))
@@ -157,17 +159,21 @@ fn goal_handler<M: 'static>(
     let (sh, b) = (shared.clone(), base.to_string());
     let (mut warned, mut limiter) = (false, WarnLimiter::default());
     move |m: M| {
-        let mut s = sh.lock().expect("shared state");
-        match decode(topic, &m, &b) {
-            Ok((g, empty)) => {
-                s.goal = g;
-                s.goal_generation += 1;
-                if empty {
-                    empty_frame_note(&mut warned, topic, &b);
+        let decoded = decode(topic, &m, &b);
+        {
+            let mut s = sh.lock().expect("shared state");
+            match &decoded {
+                Ok((g, _)) => {
+                    s.goal = *g;
+                    s.goal_generation += 1;
                 }
+                Err(_) => s.rejected_inputs += 1,
             }
+        }
+        match decoded {
+            Ok((_, true)) => empty_frame_note(&mut warned, topic, &b),
+            Ok(_) => {}
             Err(e) => {
-                s.rejected_inputs += 1;
                 limiter.warn(topic, &e);
             }
         }
@@ -185,6 +191,8 @@ fn spawn_inputs(
     let mut tasks = Vec::new();
     let name = |t: &Topic| resolve(names, t, settings);
 
+    // Each closure decodes before taking the lock, holds it only to apply the result, and
+    // logs after releasing it (logging is I/O; the loop takes the same lock every tick).
     for t in [decl::GOAL, decl::CLICKED_POINT] {
         let topic = name(&t)?;
         let handler = goal_handler(shared, topic, base, inputs::goal_from_point);
@@ -207,12 +215,22 @@ fn spawn_inputs(
         topic,
         &decl::OBSTACLE,
         move |m: PointStamped| {
-            let mut s = sh.lock().expect("shared state");
-            match inputs::apply_point(topic, &mut s.obstacles, &m, &b, Instant::now()) {
-                Ok(empty) if empty => empty_frame_note(&mut warned, topic, &b),
-                Ok(_) => {}
-                Err(e) => {
+            let decoded = inputs::point_obstacle(topic, &m, &b);
+            let applied = {
+                let mut s = sh.lock().expect("shared state");
+                let r = decoded.and_then(|(c, empty)| {
+                    let now = Some(Instant::now());
+                    s.obstacles.upsert(POINT_NS, 0, c, 0.0, now).map(|()| empty)
+                });
+                if r.is_err() {
                     s.rejected_inputs += 1;
+                }
+                r
+            };
+            match applied {
+                Ok(true) => empty_frame_note(&mut warned, topic, &b),
+                Ok(false) => {}
+                Err(e) => {
                     limiter.warn(topic, &e);
                 }
             }
@@ -227,16 +245,30 @@ fn spawn_inputs(
         topic,
         &decl::OBSTACLES,
         move |m: MarkerArray| {
-            let mut s = sh.lock().expect("shared state");
-            let (errors, empty) =
-                inputs::apply_markers(topic, &mut s.obstacles, &m, &b, Instant::now());
-            if empty {
+            let update = inputs::decode_markers(topic, &m, &b);
+            drop(m); // a large array is freed before the lock, not under it
+            let report = {
+                let mut s = sh.lock().expect("shared state");
+                let report = update.apply(&mut s.obstacles, Instant::now());
+                s.rejected_inputs += report.rejected;
+                report
+            };
+            if report.empty_frame {
                 empty_frame_note(&mut warned, topic, &b);
             }
-            s.rejected_inputs += errors.len() as u64;
-            if !errors.is_empty() {
-                // One line per message, so the limiter counts messages, not markers.
-                let text: Vec<String> = errors.iter().map(ToString::to_string).collect();
+            if !report.errors.is_empty() {
+                // One line per message, so the limiter counts messages, not markers; the
+                // first few reasons and a count of the rest.
+                const SHOWN: usize = 8;
+                let mut text: Vec<String> = report
+                    .errors
+                    .iter()
+                    .take(SHOWN)
+                    .map(ToString::to_string)
+                    .collect();
+                if report.errors.len() > SHOWN {
+                    text.push(format!("and {} more", report.errors.len() - SHOWN));
+                }
                 limiter.warn(topic, &text.join("; "));
             }
         },
@@ -246,20 +278,38 @@ fn spawn_inputs(
         let sh = shared.clone();
         let names = joint_names.to_vec();
         let mut q = vec![0.0; names.len()];
-        let mut limiter = WarnLimiter::default();
+        let (mut noted, mut limiter) = (false, WarnLimiter::default());
         let topic = name(&decl::JOINT_STATES_IN)?;
         tasks.push(subscribe(
             node,
             topic,
             &decl::JOINT_STATES_IN,
-            move |m: JointState| match inputs::joint_positions(topic, &m, &names, &mut q) {
-                Ok(()) => {
-                    let mut s = sh.lock().expect("shared state");
-                    s.joint_state = Some((q.clone(), Instant::now()));
-                }
-                Err(e) => {
-                    sh.lock().expect("shared state").rejected_inputs += 1;
-                    limiter.warn(topic, &e);
+            move |m: JointState| {
+                let (arrival, wall) = (Instant::now(), std::time::SystemTime::now());
+                match inputs::joint_positions(topic, &m, &names, &mut q) {
+                    Ok(()) => {
+                        let used = {
+                            let mut s = sh.lock().expect("shared state");
+                            let timeout = s.params.settings().node.state_timeout;
+                            let timeout = Duration::from_secs_f64(timeout);
+                            let (at, used) =
+                                inputs::state_time(m.header.stamp, arrival, wall, timeout);
+                            s.joint_state = Some((q.clone(), at));
+                            used
+                        };
+                        if used == inputs::StateTime::Arrival && !noted {
+                            noted = true;
+                            tracing::warn!(
+                                "{topic}: header.stamp is zero, older than state_timeout \
+                                 or ahead of this clock; the state's age counts from its \
+                                 arrival (noted once)"
+                            );
+                        }
+                    }
+                    Err(e) => {
+                        sh.lock().expect("shared state").rejected_inputs += 1;
+                        limiter.warn(topic, &e);
+                    }
                 }
             },
         )?);
