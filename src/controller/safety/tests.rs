@@ -141,6 +141,24 @@ fn an_obstacle_faster_than_the_arm_can_retreat_is_at_risk_or_in_collision() {
     assert!(qdot[0] < 0.0, "{qdot:?}");
 }
 
+/// Where a test disc goes: `(link, s, angle, gap, speed, heading)`.
+type Pick = (usize, f64, f64, f64, f64, f64);
+
+/// A disc of `radius` per pick: centred `offset + gap` from the point at `s` along `link`,
+/// in direction `angle`, moving at `speed` along `heading`.
+fn discs_near_links(pose: &ArmPose, picks: &[Pick], offset: f64, radius: f64) -> Vec<Obstacle> {
+    picks
+        .iter()
+        .map(|&(link, s, angle, gap, speed, heading)| {
+            let c = pose.point_on_link(link, s)
+                + Vector2::new(angle.cos(), angle.sin()) * (offset + gap);
+            let mut o = Obstacle::disc(c.x, c.y, radius, 0.3);
+            o.velocity = Vector2::new(heading.cos(), heading.sin()) * speed;
+            o
+        })
+        .collect()
+}
+
 proptest::proptest! {
     #![proptest_config(proptest::prelude::ProptestConfig::with_cases(200))]
     /// The filter's answer does not depend on the solver behind its one boundary: the
@@ -156,15 +174,7 @@ proptest::proptest! {
         let arm = arm();
         let mut pose = ArmPose::new(N);
         forward_kinematics(&arm, &q, &mut pose);
-        let obstacles: Vec<Obstacle> = picks
-            .iter()
-            .map(|&(link, s, angle, gap, speed, heading)| {
-                let c = pose.point_on_link(link, s) + Vector2::new(angle.cos(), angle.sin()) * (0.1 + gap);
-                let mut o = Obstacle::disc(c.x, c.y, 0.1, 0.3);
-                o.velocity = Vector2::new(heading.cos(), heading.sin()) * speed;
-                o
-            })
-            .collect();
+        let obstacles = discs_near_links(&pose, &picks, 0.1, 0.1);
         let input = ControlInput { q: &q, goal: Vector2::new(3.0, 1.0), obstacles: &obstacles, dt };
         let config = Some(SafetyConfig::default());
         let mut diag = SafetyStage::new(N, config);
@@ -195,15 +205,7 @@ proptest::proptest! {
         let arm = arm();
         let mut pose = ArmPose::new(N);
         forward_kinematics(&arm, &q, &mut pose);
-        let obstacles: Vec<Obstacle> = picks
-            .iter()
-            .map(|&(link, s, angle, gap, speed, heading)| {
-                let c = pose.point_on_link(link, s) + Vector2::new(angle.cos(), angle.sin()) * gap;
-                let mut o = Obstacle::disc(c.x, c.y, 0.05, 0.3);
-                o.velocity = Vector2::new(heading.cos(), heading.sin()) * speed;
-                o
-            })
-            .collect();
+        let obstacles = discs_near_links(&pose, &picks, 0.0, 0.05);
         let input = ControlInput { q: &q, goal: Vector2::new(3.0, 1.0), obstacles: &obstacles, dt };
         let mut stage = SafetyStage::new(N, Some(SafetyConfig::default()));
         let mut qdot = nominal.clone();
