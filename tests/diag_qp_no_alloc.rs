@@ -2,33 +2,11 @@
 //! degenerate and warm-started solves, and every kind of refusal, at up to the capacity
 //! given to `DiagQp::new` (and beyond it, where it refuses rather than grow).
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-
 use arm8r::{DiagQp, DiagQpError, DiagQpProblem, DiagQpStart};
 
-struct Counting;
-
-thread_local! {
-    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.with(|c| c.set(c.get() + 1));
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.with(|c| c.set(c.get() + 1));
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
+#[path = "support/counting_alloc.rs"]
+mod counting_alloc;
+use counting_alloc::allocations;
 
 /// A deterministic pseudo-random number in [−1, 1).
 fn noise(k: usize) -> f64 {
@@ -65,7 +43,7 @@ fn solves_allocate_nothing() {
 
     let mut qp = DiagQp::new(n, m + 1);
     let mut x = vec![0.0; n];
-    let before = ALLOCATIONS.with(|c| c.get());
+    let before = allocations();
     let mut active = 0;
     for round in 0..20 {
         let start = if round % 2 == 0 {
@@ -88,7 +66,7 @@ fn solves_allocate_nothing() {
             Err(DiagQpError::Capacity { what: "rows", .. })
         ));
     }
-    let after = ALLOCATIONS.with(|c| c.get());
+    let after = allocations();
     assert_eq!(after - before, 0, "solve allocated");
     assert!(active > 20, "rows were active ({active})");
 }

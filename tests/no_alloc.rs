@@ -3,9 +3,6 @@
 
 mod common;
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-
 use arm8r::{
     forward_kinematics, ArmPose, Contact, ControlInput, Obstacle, ParamValue, Params, Pipeline,
     SweptClearance, SweptOptions, MAX_OBSTACLES,
@@ -13,28 +10,9 @@ use arm8r::{
 use common::{default_arm, with};
 use nalgebra::Vector2;
 
-struct Counting;
-
-thread_local! {
-    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.with(|c| c.set(c.get() + 1));
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.with(|c| c.set(c.get() + 1));
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
+#[path = "support/counting_alloc.rs"]
+mod counting_alloc;
+use counting_alloc::allocations;
 
 /// Two obstacles near the start pose, and 64 (`MAX_OBSTACLES`, the node's limit) along
 /// both sides of every link, most of them in range.
@@ -81,7 +59,7 @@ fn pipeline_step_does_not_allocate() {
                 let mut pipeline = Pipeline::new(&arm, &p.settings().pipeline).unwrap();
                 let mut q = p.settings().initial_positions.clone();
                 let mut qdot = vec![0.0; 8];
-                let before = ALLOCATIONS.with(|c| c.get());
+                let before = allocations();
                 let (mut active, mut filtered) = (0, 0);
                 for _ in 0..50 {
                     let input = ControlInput {
@@ -97,7 +75,7 @@ fn pipeline_step_does_not_allocate() {
                         *qi += v * 0.05;
                     }
                 }
-                let after = ALLOCATIONS.with(|c| c.get());
+                let after = allocations();
                 let k = obstacles.len();
                 assert_eq!(
                     after - before,
@@ -145,7 +123,7 @@ fn swept_check_does_not_allocate() {
     };
     let mut q = q0;
     let mut touching = 0;
-    let before = ALLOCATIONS.with(|c| c.get());
+    let before = allocations();
     for k in 0..50 {
         q[0] = q0[0] + 1e-4 * k as f64;
         let r = swept
@@ -154,7 +132,7 @@ fn swept_check_does_not_allocate() {
         touching += usize::from(r.contact == Contact::Touching);
         assert!(r.samples > 8 * obstacles.len(), "the search ran");
     }
-    let after = ALLOCATIONS.with(|c| c.get());
+    let after = allocations();
     assert_eq!(after - before, 0, "the swept check allocated");
     assert!(touching > 0, "the crossing proof was exercised");
 }
