@@ -17,7 +17,8 @@ pub struct JointLimits {
     pub upper: f64,
     /// Velocity limit [rad/s], > 0.
     pub velocity: f64,
-    /// Effort limit [N·m] (carried through from the URDF; the kinematic controllers ignore it).
+    /// Effort limit [N·m] (carried through from the URDF; the kinematic controllers ignore it;
+    /// [`crate::ArmDesign`] sizes it from the acceleration limits).
     pub effort: f64,
 }
 
@@ -66,13 +67,20 @@ pub struct ArmModel {
 
 impl ArmModel {
     /// The default arm: the committed `urdf/arm8r.urdf` ([`crate::DEFAULT_URDF`], built in),
-    /// 8 joints, 1 m links, ±π, 1.5 rad/s. The simulator, the comparison and the tests use
-    /// it; the node reads whatever its `urdf` parameter names.
+    /// 8 joints, 1 m links, ±π, 1.5 rad/s, efforts sized by [`crate::ArmDesign`]'s default.
+    /// The simulator, the comparison and the tests use it; the node reads whatever its `urdf`
+    /// parameter names.
     ///
     /// # Examples
     /// ```
     /// let arm = arm8r::ArmModel::default_arm();
-    /// assert_eq!(arm, arm8r::ArmModel::uniform(8, 1.0, 1.5).unwrap());
+    /// assert_eq!(arm, arm8r::ArmDesign::default().build().unwrap().arm);
+    /// // Kinematically the uniform arm: only the efforts (unused by the controllers) differ.
+    /// let uniform = arm8r::ArmModel::uniform(8, 1.0, 1.5).unwrap();
+    /// assert_eq!(arm.link_lengths, uniform.link_lengths);
+    /// assert!(arm.limits.iter().zip(&uniform.limits).all(|(a, b)| {
+    ///     (a.lower, a.upper, a.velocity) == (b.lower, b.upper, b.velocity)
+    /// }));
     /// ```
     pub fn default_arm() -> Self {
         crate::urdf::parse_urdf(crate::urdf::DEFAULT_URDF, crate::urdf::DEFAULT_URDF_PATH)

@@ -14,6 +14,7 @@ mod arm;
 pub mod compare;
 mod config;
 mod controller;
+mod dynamics;
 mod error;
 mod geometry;
 mod kinematics;
@@ -39,6 +40,10 @@ pub use controller::{
     SrConfig, StatusCode, StepReport, Tprr, TprrConfig, VelocityLimits,
 };
 pub use controller::{DiagQp, DiagQpError, DiagQpInfo, DiagQpProblem, DiagQpStart};
+pub use dynamics::{
+    acceleration_profile, AccelerationLimits, ArmDesign, DesignedArm, JointFigures, LinkInertial,
+    DEFAULT_DENSITY, DEFAULT_EFFORT_MARGIN, DEFAULT_TOOL_ACCELERATION, LINK_WIDTH,
+};
 pub use error::Error;
 pub use geometry::{
     closest_point, link_clearance, min_clearance, segment_closest_point, ClosestPoint,

@@ -18,11 +18,12 @@ use urdf_rs::{
 };
 
 use crate::arm::{ArmModel, JointLimits};
+use crate::dynamics::{LinkInertial, DEFAULT_DENSITY, LINK_WIDTH};
 use crate::error::Error;
 use crate::xml::printable;
 
-/// The committed `urdf/arm8r.urdf` (8 joints, 1 m links, ±π, 1.5 rad/s), built in so the
-/// default arm needs no file at run time.
+/// The committed `urdf/arm8r.urdf` (8 joints, 1 m links, ±π, 1.5 rad/s, [`crate::ArmDesign`]'s
+/// default dynamics), built in so the default arm needs no file at run time.
 pub const DEFAULT_URDF: &str = include_str!("../urdf/arm8r.urdf");
 /// The `urdf` parameter's default, which [`resolve_urdf`] serves from [`DEFAULT_URDF`] when
 /// no such file is found.
@@ -30,10 +31,6 @@ pub const DEFAULT_URDF_PATH: &str = "urdf/arm8r.urdf";
 
 /// Tolerance for "zero" offsets and rotations and for the +z axis.
 const EPS: f64 = 1e-9;
-/// Cross-section side of the box drawn for each link, in metres.
-const LINK_WIDTH: f64 = 0.05;
-/// Mass per metre of link, in kg/m.
-const LINEAR_DENSITY: f64 = 1.0;
 /// Where a URDF error comes from until the caller names the file.
 const ORIGIN: &str = "<robot>";
 /// The comment lines above `<robot>`.
@@ -111,12 +108,14 @@ pub fn resolve_urdf(path: &str) -> Result<UrdfSource, Error> {
 /// revolute joints (named from `arm.joint_names`) about +z with joint *i* at x = length of
 /// link *i*−1, and a fixed joint `<tool_frame>_joint` at the end of the last link.
 ///
-/// Each link carries a box visual and collision along its x axis and the inertia of a
-/// 1 kg/m box rod. The text is [`urdf_rs::write_to_string`] of [`Robot::from`]`(arm)`
-/// below a comment header; output is deterministic and numbers are printed in Rust's
-/// shortest round-trip form, so [`parse_urdf`] gives back exactly the same model. (Custom
-/// frame or joint names that clash with the generated `link<i>` names give a URDF that does
-/// not parse back.)
+/// Each link carries a box visual and collision along its x axis and the inertia of that
+/// box filled evenly at [`crate::DEFAULT_DENSITY`] kg/m; efforts are the arm's
+/// (`limits[j].effort`). [`crate::ArmDesign`] sizes masses and efforts together instead
+/// ([`crate::DesignedArm::urdf`], what `arm8r urdf` prints). The text is
+/// [`urdf_rs::write_to_string`] of the [`Robot`] below a comment header; output is
+/// deterministic and numbers are printed in Rust's shortest round-trip form, so
+/// [`parse_urdf`] gives back exactly the same model. (Custom frame or joint names that clash
+/// with the generated `link<i>` names give a URDF that does not parse back.)
 ///
 /// # Examples
 /// ```
@@ -126,13 +125,33 @@ pub fn resolve_urdf(path: &str) -> Result<UrdfSource, Error> {
 /// assert_eq!(arm8r::parse_urdf(&urdf, "generated").unwrap(), arm);
 /// ```
 pub fn generate_urdf(arm: &ArmModel) -> String {
-    let body = urdf_rs::write_to_string(&Robot::from(arm))
+    write_urdf(&robot(arm, &default_links(arm)), arm, None)
+}
+
+/// [`generate_urdf`] with these link inertials (one per link) and a comment `note` in the
+/// header (it must not contain `--`, which ends an XML comment).
+pub(crate) fn generate_urdf_with(arm: &ArmModel, links: &[LinkInertial], note: &str) -> String {
+    debug_assert!(!note.contains("--"));
+    write_urdf(&robot(arm, links), arm, Some(note))
+}
+
+fn write_urdf(robot: &Robot, arm: &ArmModel, note: Option<&str>) -> String {
+    let body = urdf_rs::write_to_string(robot)
         .expect("a Robot of strings and finite numbers always serializes");
+    let note = note.map_or(String::new(), |n| format!("<!-- {n} -->\n"));
     format!(
-        "{HEADER}<!-- Planar arm: {} revolute joints about +z, reach {} m. -->\n{body}\n",
+        "{HEADER}<!-- Planar arm: {} revolute joints about +z, reach {} m. -->\n{note}{body}\n",
         arm.dof(),
         arm.reach()
     )
+}
+
+/// Every link a box at [`DEFAULT_DENSITY`].
+fn default_links(arm: &ArmModel) -> Vec<LinkInertial> {
+    arm.link_lengths
+        .iter()
+        .map(|&l| LinkInertial::uniform_box(l, LINK_WIDTH, DEFAULT_DENSITY))
+        .collect()
 }
 
 /// Reads a planar arm from URDF text; `source` names it in errors (a path, or `"<string>"`).
@@ -176,7 +195,8 @@ pub fn parse_urdf(text: &str, source: &str) -> Result<ArmModel, Error> {
 /// ```
 /// let path = concat!(env!("CARGO_MANIFEST_DIR"), "/urdf/arm8r.urdf");
 /// let arm = arm8r::load_urdf(path).unwrap();
-/// assert_eq!(arm, arm8r::ArmModel::uniform(8, 1.0, 1.5).unwrap());
+/// assert_eq!(arm, arm8r::ArmModel::default_arm());
+/// assert_eq!(arm.link_lengths, [1.0; 8]);
 ///
 /// let err = arm8r::load_urdf("/no/such/arm.urdf").unwrap_err();
 /// assert_eq!(err.subject(), Some("/no/such/arm.urdf"));
@@ -213,83 +233,90 @@ impl TryFrom<&Robot> for ArmModel {
 /// XML cannot hold, become spaces).
 impl From<&ArmModel> for Robot {
     fn from(arm: &ArmModel) -> Self {
-        let base_frame = printable(&arm.base_frame).into_owned();
-        let tool_frame = printable(&arm.tool_frame).into_owned();
-        let grey = material("grey", [0.4, 0.4, 0.4, 1.0]);
-        let orange = material("orange", [1.0, 0.5, 0.0, 1.0]);
-        let base = Link {
-            name: base_frame.clone(),
-            inertial: Inertial::default(),
-            visual: vec![Visual {
-                name: None,
-                origin: Pose::default(),
-                geometry: Geometry::Cylinder {
-                    radius: 0.1,
-                    length: 0.05,
-                },
-                material: Some(by_name(&grey)),
-            }],
-            collision: Vec::new(),
-        };
-        let mut links = vec![base];
-        let mut joints = Vec::with_capacity(arm.dof() + 1);
-        let mut parent = base_frame;
-        let mut x = 0.0; // origin of the next joint in its parent link
-        let named = arm.joint_names.iter().zip(&arm.limits);
-        for (i, ((name, lim), &len)) in named.zip(&arm.link_lengths).enumerate() {
-            let child = format!("link{}", i + 1);
-            joints.push(Joint {
-                name: printable(name).into_owned(),
-                joint_type: JointType::Revolute,
-                origin: at_x(x),
-                parent: LinkName { link: parent },
-                child: LinkName {
-                    link: child.clone(),
-                },
-                axis: urdf_rs::Axis {
-                    xyz: Vec3([0.0, 0.0, 1.0]),
-                },
-                limit: JointLimit {
-                    lower: lim.lower,
-                    upper: lim.upper,
-                    effort: lim.effort,
-                    velocity: lim.velocity,
-                },
-                calibration: None,
-                dynamics: None,
-                mimic: None,
-                safety_controller: None,
-            });
-            links.push(rod(&child, len, &orange));
-            (parent, x) = (child, len);
-        }
+        robot(arm, &default_links(arm))
+    }
+}
+
+/// The URDF of an arm whose link i has inertial `links[i]`.
+fn robot(arm: &ArmModel, links_inertia: &[LinkInertial]) -> Robot {
+    debug_assert_eq!(links_inertia.len(), arm.dof());
+    let base_frame = printable(&arm.base_frame).into_owned();
+    let tool_frame = printable(&arm.tool_frame).into_owned();
+    let grey = material("grey", [0.4, 0.4, 0.4, 1.0]);
+    let orange = material("orange", [1.0, 0.5, 0.0, 1.0]);
+    let base = Link {
+        name: base_frame.clone(),
+        inertial: Inertial::default(),
+        visual: vec![Visual {
+            name: None,
+            origin: Pose::default(),
+            geometry: Geometry::Cylinder {
+                radius: 0.1,
+                length: 0.05,
+            },
+            material: Some(by_name(&grey)),
+        }],
+        collision: Vec::new(),
+    };
+    let mut links = vec![base];
+    let mut joints = Vec::with_capacity(arm.dof() + 1);
+    let mut parent = base_frame;
+    let mut x = 0.0; // origin of the next joint in its parent link
+    let named = arm.joint_names.iter().zip(&arm.limits);
+    let lengths = arm.link_lengths.iter().zip(links_inertia);
+    for (i, ((name, lim), (&len, inertial))) in named.zip(lengths).enumerate() {
+        let child = format!("link{}", i + 1);
         joints.push(Joint {
-            name: format!("{tool_frame}_joint"),
-            joint_type: JointType::Fixed,
+            name: printable(name).into_owned(),
+            joint_type: JointType::Revolute,
             origin: at_x(x),
             parent: LinkName { link: parent },
             child: LinkName {
-                link: tool_frame.clone(),
+                link: child.clone(),
             },
-            axis: Default::default(),
-            limit: JointLimit::default(),
+            axis: urdf_rs::Axis {
+                xyz: Vec3([0.0, 0.0, 1.0]),
+            },
+            limit: JointLimit {
+                lower: lim.lower,
+                upper: lim.upper,
+                effort: lim.effort,
+                velocity: lim.velocity,
+            },
             calibration: None,
             dynamics: None,
             mimic: None,
             safety_controller: None,
         });
-        links.push(Link {
-            name: tool_frame,
-            inertial: Inertial::default(),
-            visual: Vec::new(),
-            collision: Vec::new(),
-        });
-        Robot {
-            name: "arm8r".into(),
-            links,
-            joints,
-            materials: vec![grey, orange],
-        }
+        links.push(rod(&child, len, inertial, &orange));
+        (parent, x) = (child, len);
+    }
+    joints.push(Joint {
+        name: format!("{tool_frame}_joint"),
+        joint_type: JointType::Fixed,
+        origin: at_x(x),
+        parent: LinkName { link: parent },
+        child: LinkName {
+            link: tool_frame.clone(),
+        },
+        axis: Default::default(),
+        limit: JointLimit::default(),
+        calibration: None,
+        dynamics: None,
+        mimic: None,
+        safety_controller: None,
+    });
+    links.push(Link {
+        name: tool_frame,
+        inertial: Inertial::default(),
+        visual: Vec::new(),
+        collision: Vec::new(),
+    });
+    Robot {
+        name: "arm8r".into(),
+        links,
+        joints,
+        materials: vec![grey, orange],
     }
 }
 
@@ -317,11 +344,9 @@ fn at_x(x: f64) -> Pose {
     }
 }
 
-/// A link of length `len` along x: inertia of a box rod about its centre, box visual and collision.
-fn rod(name: &str, len: f64, m: &Material) -> Link {
-    let (w, mass) = (LINK_WIDTH, LINEAR_DENSITY * len);
-    let ixx = mass * (w * w + w * w) / 12.0;
-    let iyy = mass * (len * len + w * w) / 12.0;
+/// A link of length `len` along x: box visual and collision, and `inertial`.
+fn rod(name: &str, len: f64, inertial: &LinkInertial, m: &Material) -> Link {
+    let w = LINK_WIDTH;
     let origin = at_x(len / 2.0);
     let geometry = Geometry::Box {
         size: Vec3([len, w, w]),
@@ -329,15 +354,17 @@ fn rod(name: &str, len: f64, m: &Material) -> Link {
     Link {
         name: name.into(),
         inertial: Inertial {
-            origin: origin.clone(),
-            mass: Mass { value: mass },
+            origin: at_x(inertial.com_x),
+            mass: Mass {
+                value: inertial.mass,
+            },
             inertia: Inertia {
-                ixx,
+                ixx: inertial.ixx,
                 ixy: 0.0,
                 ixz: 0.0,
-                iyy,
+                iyy: inertial.iyy,
                 iyz: 0.0,
-                izz: iyy,
+                izz: inertial.izz,
             },
         },
         visual: vec![Visual {
@@ -610,7 +637,8 @@ mod tests {
         );
         for (link, len) in robot.links[1..4].iter().zip([0.5, 1.25, 2.0]) {
             let (m, i) = (&link.inertial.mass, &link.inertial.inertia);
-            assert_eq!((m.value, link.inertial.origin.xyz[0]), (len, len / 2.0));
+            let mass = DEFAULT_DENSITY * len;
+            assert_eq!((m.value, link.inertial.origin.xyz[0]), (mass, len / 2.0));
             assert!(i.ixx > 0.0 && i.iyy > 0.0 && i.izz > 0.0); // diagonal: positive definite
             assert_eq!((i.ixy, i.ixz, i.iyz), (0.0, 0.0, 0.0));
             assert!(i.iyy + i.izz >= i.ixx && i.ixx + i.iyy >= i.izz); // triangle inequality
@@ -629,11 +657,16 @@ mod tests {
         let err = ArmModel::try_from(&bent).unwrap_err();
         assert_eq!(err.subject(), Some("robot 'arm8r'"));
         assert!(err.to_string().contains("'joint2' axis"), "{err}");
-        // The built-in arm is the generator's default arm, which the comparison and the
-        // study figures were made with.
-        let default = ArmModel::uniform(8, 1.0, 1.5).unwrap();
-        assert_eq!(ArmModel::default_arm(), default);
-        assert_eq!(DEFAULT_URDF, generate_urdf(&default));
+        // The built-in arm is the generator's default arm: kinematically the uniform arm the
+        // comparison and the study figures were made with, efforts sized for its dynamics.
+        let designed = crate::ArmDesign::default().build().unwrap();
+        assert_eq!(ArmModel::default_arm(), designed.arm);
+        assert_eq!(DEFAULT_URDF, designed.urdf());
+        let mut uniform = ArmModel::uniform(8, 1.0, 1.5).unwrap();
+        for (u, d) in uniform.limits.iter_mut().zip(&designed.arm.limits) {
+            u.effort = d.effort;
+        }
+        assert_eq!(designed.arm, uniform);
     }
 
     #[test]

@@ -1,15 +1,38 @@
 //! URDF generation and loading: round trips, the committed `urdf/arm8r.urdf`, and every
 //! rejection naming the offending joint or link.
 //!
-//! Regenerate the committed file with `ARM8R_BLESS=1 cargo test --test urdf`.
+//! Regenerate the committed files (urdf/arm8r.urdf, config/joint_limits.yaml) with
+//! `ARM8R_BLESS=1 cargo test --test urdf`; README's table is `arm8r urdf --summary`.
 
-use arm8r::{generate_urdf, load_urdf, parse_urdf, ArmModel, JointLimits};
+use arm8r::{
+    generate_urdf, load_urdf, parse_urdf, AccelerationLimits, ArmDesign, ArmModel, DesignedArm,
+    JointLimits,
+};
 use proptest::prelude::*;
 
 const COMMITTED: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/urdf/arm8r.urdf");
+const JOINT_LIMITS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/config/joint_limits.yaml");
+const README: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/README.md");
+
+fn designed() -> DesignedArm {
+    ArmDesign::default().build().unwrap()
+}
 
 fn default_arm() -> ArmModel {
-    ArmModel::uniform(8, 1.0, 1.5).unwrap()
+    designed().arm
+}
+
+/// Writes `text` to `path` under ARM8R_BLESS, then demands the file holds it.
+#[track_caller]
+fn committed_file_is(path: &str, text: &str, regenerate: &str) {
+    if std::env::var_os("ARM8R_BLESS").is_some() {
+        std::fs::write(path, text).unwrap();
+    }
+    let committed = std::fs::read_to_string(path).unwrap();
+    assert!(
+        committed == text,
+        "{path} is stale ({regenerate}): ARM8R_BLESS=1 cargo test --test urdf"
+    );
 }
 
 /// The generated URDF of a 3-joint arm with links 1, 2, 3 m.
@@ -49,17 +72,265 @@ fn rejects(text: &str, needles: &[&str]) {
 }
 
 #[test]
-fn committed_urdf_matches_the_generator() {
-    let generated = generate_urdf(&default_arm());
-    if std::env::var_os("ARM8R_BLESS").is_some() {
-        std::fs::write(COMMITTED, &generated).unwrap();
-    }
-    let committed = std::fs::read_to_string(COMMITTED).unwrap();
-    assert!(
-        committed == generated,
-        "urdf/arm8r.urdf is stale: ARM8R_BLESS=1 cargo test --test urdf"
+fn committed_urdf_and_joint_limits_match_the_generator() {
+    let d = designed();
+    committed_file_is(COMMITTED, &d.urdf(), "arm8r urdf");
+    committed_file_is(
+        JOINT_LIMITS,
+        &d.joint_limits_yaml(),
+        "arm8r urdf --joint-limits",
     );
     assert_eq!(load_urdf(COMMITTED).unwrap(), default_arm());
+    // Kinematically still the uniform arm every comparison and study figure was made with.
+    let uniform = ArmModel::uniform(8, 1.0, 1.5).unwrap();
+    let kinematics = |a: &ArmModel| {
+        let l: Vec<_> = a
+            .limits
+            .iter()
+            .map(|l| (l.lower, l.upper, l.velocity))
+            .collect();
+        (a.link_lengths.clone(), a.joint_names.clone(), l)
+    };
+    assert_eq!(kinematics(&default_arm()), kinematics(&uniform));
+}
+
+#[test]
+fn readme_states_the_generated_figures() {
+    let readme = std::fs::read_to_string(README).unwrap();
+    let summary = designed().summary_markdown();
+    assert!(
+        readme.contains(&summary),
+        "README's arm table differs from `arm8r urdf --summary`; paste it in:\n{summary}"
+    );
+}
+
+#[test]
+fn the_joint_limits_file_is_a_parameter_file_with_every_joint() {
+    let text = std::fs::read_to_string(JOINT_LIMITS).unwrap();
+    let yaml: yaml_serde::Value = yaml_serde::from_str(&text).unwrap();
+    let params = &yaml["/**"]["ros__parameters"];
+    let d = designed();
+    for (name, &a) in d.arm.joint_names.iter().zip(&d.acceleration_limits) {
+        let joint = &params["joint_limits"][name.as_str()];
+        assert_eq!(
+            joint["has_acceleration_limits"].as_bool(),
+            Some(true),
+            "{name}"
+        );
+        assert_eq!(joint["max_acceleration"].as_f64(), Some(a), "{name}");
+    }
+    let smallest = d
+        .acceleration_limits
+        .iter()
+        .copied()
+        .fold(f64::MAX, f64::min);
+    assert_eq!(params["acceleration_limit"].as_f64(), Some(smallest));
+}
+
+/// τ = M(q)·q̈ for q̈ = the limits with the signs of `signs` (bit k: joint k negative).
+fn torque(d: &DesignedArm, q: &[f64], signs: u32) -> Vec<f64> {
+    let acc: Vec<f64> = (0..d.arm.dof())
+        .map(|k| {
+            let s = if signs >> k & 1 == 1 { -1.0 } else { 1.0 };
+            s * d.acceleration_limits[k]
+        })
+        .collect();
+    let m = d.mass_matrix(q);
+    (0..d.arm.dof())
+        .map(|j| (0..d.arm.dof()).map(|k| m[(j, k)] * acc[k]).sum())
+        .collect()
+}
+
+/// Every joint reaches its acceleration limit stretched out with every other joint at its
+/// own, in every combination of signs, within effort / margin; and the efforts are not
+/// larger than that needs (all positive: the sizing case is attained).
+#[test]
+fn every_joint_reaches_its_limit_with_every_joint_accelerating() {
+    let d = designed();
+    let stretched = [0.0; 8];
+    let mut peak = [0.0f64; 8];
+    for signs in 0..256 {
+        for (j, t) in torque(&d, &stretched, signs).into_iter().enumerate() {
+            let reserve = d.arm.limits[j].effort / d.effort_margin;
+            assert!(
+                t.abs() <= reserve,
+                "joint {j}, signs {signs:b}: {t} > {reserve}"
+            );
+            peak[j] = peak[j].max(t.abs());
+        }
+    }
+    for (j, lim) in d.arm.limits.iter().enumerate() {
+        // Rounded up to 3 digits: at most 1 % above margin × the worst case.
+        assert!(lim.effort <= 1.01 * d.effort_margin * peak[j], "joint {j}");
+    }
+    // The lightweight arm of the issue: 12 kg, inner joints slower than outer ones.
+    assert_eq!(d.total_mass(), 12.0);
+    assert!(d.acceleration_limits.windows(2).all(|w| w[0] < w[1]));
+}
+
+proptest! {
+    /// Stretched out is the worst pose: no entry of M(q) is larger in size than M(0)'s, so
+    /// the efforts hold at every pose (velocity-product torques aside).
+    #[test]
+    fn stretched_out_bounds_the_inertia_at_every_pose(
+        q in prop::collection::vec(-std::f64::consts::PI..std::f64::consts::PI, 8),
+        signs in 0u32..256,
+    ) {
+        let d = designed();
+        let (m0, m) = (d.mass_matrix(&[0.0; 8]), d.mass_matrix(&q));
+        for j in 0..8 {
+            for k in 0..8 {
+                prop_assert!(m[(j, k)].abs() <= m0[(j, k)] + 1e-9, "M[{j},{k}] at {q:?}");
+            }
+            prop_assert!(m[(j, j)] > 0.0);
+        }
+        for (j, t) in torque(&d, &q, signs).into_iter().enumerate() {
+            prop_assert!(t.abs() <= d.arm.limits[j].effort / d.effort_margin);
+        }
+    }
+}
+
+#[test]
+fn the_urdf_carries_the_designed_masses_and_efforts() {
+    let design = ArmDesign {
+        link_lengths: vec![0.5, 2.0, 1.0],
+        velocity_limit: 0.8,
+        density: 3.0,
+        acceleration: AccelerationLimits::PerJoint(vec![1.0, 2.0, 4.0]),
+        effort_margin: 1.5,
+    };
+    let d = design.build().unwrap();
+    let robot = urdf_rs::read_from_string(&d.urdf()).unwrap();
+    for (i, want) in d.links.iter().enumerate() {
+        let link = robot
+            .links
+            .iter()
+            .find(|l| l.name == format!("link{}", i + 1))
+            .unwrap();
+        let got = &link.inertial;
+        assert_eq!(got.mass.value, want.mass);
+        assert_eq!(got.mass.value, 3.0 * design.link_lengths[i]);
+        assert_eq!(got.origin.xyz[0], want.com_x);
+        assert_eq!((got.inertia.ixx, got.inertia.izz), (want.ixx, want.izz));
+    }
+    let back = parse_urdf(&d.urdf(), "t").unwrap();
+    assert_eq!(back, d.arm);
+    let figures = d.joint_figures();
+    for (lim, f) in back.limits.iter().zip(&figures) {
+        assert!(
+            lim.effort >= 1.5 * f.worst_case_torque && lim.effort <= 1.515 * f.worst_case_torque
+        );
+        assert_eq!(lim.velocity, 0.8);
+    }
+    assert!(d.urdf().contains("limits 1, 2, 4 rad/s2"));
+}
+
+#[test]
+fn bad_designs_name_the_flag() {
+    let base = ArmDesign::default;
+    for (design, flag) in [
+        (
+            ArmDesign {
+                density: 0.0,
+                ..base()
+            },
+            "--density",
+        ),
+        (
+            ArmDesign {
+                density: f64::NAN,
+                ..base()
+            },
+            "--density",
+        ),
+        (
+            ArmDesign {
+                effort_margin: 0.9,
+                ..base()
+            },
+            "--effort-margin",
+        ),
+        (
+            ArmDesign {
+                acceleration: AccelerationLimits::ToolProfile(-1.0),
+                ..base()
+            },
+            "--tool-acceleration",
+        ),
+        (
+            ArmDesign {
+                acceleration: AccelerationLimits::PerJoint(vec![1.0; 3]),
+                ..base()
+            },
+            "--acceleration-limit",
+        ),
+        (
+            ArmDesign {
+                acceleration: AccelerationLimits::PerJoint(vec![f64::INFINITY; 8]),
+                ..base()
+            },
+            "--acceleration-limit",
+        ),
+    ] {
+        let err = design.build().unwrap_err();
+        assert_eq!(err.subject(), Some(flag), "{err}");
+    }
+}
+
+#[test]
+fn the_urdf_command_prints_the_design_its_flags_describe() {
+    let run = |args: &[&str]| {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_arm8r"))
+            .args(args)
+            .output()
+            .unwrap();
+        (
+            out.status.success(),
+            String::from_utf8(out.stdout).unwrap(),
+            String::from_utf8(out.stderr).unwrap(),
+        )
+    };
+    let (ok, text, _) = run(&["urdf", "--summary"]);
+    assert!(ok);
+    assert_eq!(text, designed().summary_markdown());
+    let (ok, text, _) = run(&["urdf", "--joint-limits"]);
+    assert!(ok);
+    assert_eq!(text, designed().joint_limits_yaml());
+    // One --acceleration-limit is every joint's; a list gives one each.
+    let (ok, text, _) = run(&[
+        "urdf",
+        "--dof",
+        "3",
+        "--acceleration-limit",
+        "2",
+        "--density",
+        "2",
+        "--joint-limits",
+    ]);
+    assert!(ok);
+    assert_eq!(text.matches("max_acceleration: 2\n").count(), 3, "{text}");
+    let (ok, text, _) = run(&["urdf", "--dof", "2", "--acceleration-limit", "1,3"]);
+    assert!(ok);
+    let d = ArmDesign {
+        link_lengths: vec![1.0; 2],
+        density: arm8r::DEFAULT_DENSITY,
+        acceleration: AccelerationLimits::PerJoint(vec![1.0, 3.0]),
+        ..ArmDesign::default()
+    };
+    assert_eq!(text, d.build().unwrap().urdf());
+    let (ok, _, err) = run(&["urdf", "--dof", "3", "--acceleration-limit", "1,2"]);
+    assert!(
+        !ok && err.contains("--acceleration-limit") && err.contains("2 values for 3 joints"),
+        "{err}"
+    );
+    let (ok, _, err) = run(&[
+        "urdf",
+        "--acceleration-limit",
+        "1",
+        "--tool-acceleration",
+        "3",
+    ]);
+    assert!(!ok && err.contains("cannot be used with"), "{err}");
 }
 
 #[test]

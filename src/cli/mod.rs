@@ -7,7 +7,7 @@ mod simulate;
 use clap::{Parser, Subcommand};
 
 use arm8r::node::ros_args::{ParamSource, RosArgs};
-use arm8r::{generate_urdf, ArmModel, Error, JointLimits};
+use arm8r::{AccelerationLimits, ArmDesign, Error};
 
 #[derive(Parser, Debug)]
 #[command(
@@ -24,7 +24,8 @@ pub struct Cli {
 enum Command {
     /// Run the ROS 2 node (the default with no subcommand: the embedded default scenario).
     Node(NodeArgs),
-    /// Print a URDF for a planar arm (the default is urdf/arm8r.urdf).
+    /// Print a URDF for a planar arm, its acceleration limits or its figures (the default
+    /// arm is urdf/arm8r.urdf, config/joint_limits.yaml).
     Urdf(UrdfArgs),
     /// Run one scenario offline and print a summary.
     Simulate(Box<simulate::SimulateArgs>),
@@ -64,6 +65,61 @@ struct UrdfArgs {
     /// Velocity limit of every joint [rad/s].
     #[arg(long, default_value_t = 1.5)]
     velocity_limit: f64,
+    /// Mass per metre of every link [kg/m]; each link's inertia is its collision box's.
+    #[arg(long, default_value_t = arm8r::DEFAULT_DENSITY, value_name = "KG_PER_M")]
+    density: f64,
+    /// Acceleration limits [rad/s²]: one for every joint, or one per joint, comma-separated.
+    #[arg(long, value_delimiter = ',', conflicts_with = "tool_acceleration")]
+    acceleration_limit: Option<Vec<f64>>,
+    /// Acceleration limits from a profile: joint j's is this [m/s²] over its distance to the
+    /// tool, stretched out, rounded down to 2 digits (the default profile).
+    #[arg(long, default_value_t = arm8r::DEFAULT_TOOL_ACCELERATION, value_name = "M_PER_S2")]
+    tool_acceleration: f64,
+    /// Effort = this × the torque for every joint at its acceleration limit at once,
+    /// stretched out (≥ 1).
+    #[arg(long, default_value_t = arm8r::DEFAULT_EFFORT_MARGIN)]
+    effort_margin: f64,
+    /// Print the arm's figures (masses, inertias, limits, torques) as a Markdown table.
+    #[arg(long, conflicts_with = "joint_limits")]
+    summary: bool,
+    /// Print the acceleration limits as a parameter file (MoveIt's joint_limits.yaml layout).
+    #[arg(long)]
+    joint_limits: bool,
+}
+
+impl UrdfArgs {
+    /// The design these flags describe.
+    fn design(self) -> Result<(ArmDesign, bool, bool), Error> {
+        let lengths = match (self.link_lengths, self.dof) {
+            (Some(l), Some(dof)) if l.len() as u64 != dof => {
+                return Err(Error::config(
+                    "--link-lengths",
+                    format!("{} lengths for --dof {dof}", l.len()),
+                ))
+            }
+            (Some(l), _) if l.len() as u64 > MAX_DOF => {
+                return Err(Error::config(
+                    "--link-lengths",
+                    format!("{} lengths; at most {MAX_DOF}", l.len()),
+                ))
+            }
+            (Some(l), _) => l,
+            (None, dof) => vec![1.0; dof.unwrap_or(8) as usize],
+        };
+        let acceleration = match self.acceleration_limit {
+            Some(a) if a.len() == 1 => AccelerationLimits::PerJoint(vec![a[0]; lengths.len()]),
+            Some(a) => AccelerationLimits::PerJoint(a),
+            None => AccelerationLimits::ToolProfile(self.tool_acceleration),
+        };
+        let design = ArmDesign {
+            link_lengths: lengths,
+            velocity_limit: self.velocity_limit,
+            density: self.density,
+            acceleration,
+            effort_margin: self.effort_margin,
+        };
+        Ok((design, self.summary, self.joint_limits))
+    }
 }
 
 /// Runs the command; `ros` are the ROS arguments [`arm8r::node::ros_args::parse`] took
@@ -81,28 +137,15 @@ pub fn run(cli: Cli, mut ros: RosArgs) -> Result<(), Error> {
             "ROS arguments only apply to the node (`arm8r node --ros-args ...`)",
         )),
         Some(Command::Urdf(a)) => {
-            let lengths = match (a.link_lengths, a.dof) {
-                (Some(l), Some(dof)) if l.len() as u64 != dof => {
-                    return Err(Error::config(
-                        "--link-lengths",
-                        format!("{} lengths for --dof {dof}", l.len()),
-                    ))
-                }
-                (Some(l), _) if l.len() as u64 > MAX_DOF => {
-                    return Err(Error::config(
-                        "--link-lengths",
-                        format!("{} lengths; at most {MAX_DOF}", l.len()),
-                    ))
-                }
-                (Some(l), _) => l,
-                (None, dof) => vec![1.0; dof.unwrap_or(8) as usize],
-            };
-            let limits = JointLimits {
-                velocity: a.velocity_limit,
-                ..JointLimits::default()
-            };
-            let arm = ArmModel::new(lengths.clone(), vec![limits; lengths.len()])?;
-            print!("{}", generate_urdf(&arm));
+            let (design, summary, joint_limits) = a.design()?;
+            let arm = design.build()?;
+            if summary {
+                print!("{}", arm.summary_markdown());
+            } else if joint_limits {
+                print!("{}", arm.joint_limits_yaml());
+            } else {
+                print!("{}", arm.urdf());
+            }
             Ok(())
         }
         Some(Command::Simulate(a)) => simulate::run(*a),
