@@ -31,8 +31,18 @@ pub const DEFAULT_TOOL_ACCELERATION: f64 = 2.5;
 /// for velocity-product torques, which reach 22 % of an effort at bent poses with links
 /// moving at 1 m/s (twice the task speed; docs/mujoco.md).
 pub const DEFAULT_EFFORT_MARGIN: f64 = 1.3;
-/// Side of the square cross-section of every link's box (visual, collision, inertia) [m].
+/// Side of the square cross-section of a link's box (visual and inertia) when the arm's
+/// links have no thickness (`link_radius` 0) [m]; otherwise the box is `2·link_radius` wide.
 pub const LINK_WIDTH: f64 = 0.05;
+
+/// Side of a link's box for links `radius` thick: `2·radius`, or [`LINK_WIDTH`] for 0.
+pub(crate) fn link_width(radius: f64) -> f64 {
+    if radius > 0.0 {
+        2.0 * radius
+    } else {
+        LINK_WIDTH
+    }
+}
 
 /// Mass and inertia of one link, in the link's frame (joint at the origin, link along +x).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -212,7 +222,7 @@ impl ArmDesign {
         let links = self
             .link_lengths
             .iter()
-            .map(|&l| LinkInertial::uniform_box(l, LINK_WIDTH, self.density))
+            .map(|&l| LinkInertial::uniform_box(l, link_width(arm.link_radius), self.density))
             .collect();
         let mut designed = DesignedArm {
             arm: arm.clone(),

@@ -18,7 +18,7 @@ use urdf_rs::{
 };
 
 use crate::arm::{ArmModel, JointLimits};
-use crate::dynamics::{LinkInertial, DEFAULT_DENSITY, LINK_WIDTH};
+use crate::dynamics::{link_width, LinkInertial, DEFAULT_DENSITY};
 use crate::error::Error;
 use crate::xml::printable;
 
@@ -150,7 +150,7 @@ fn write_urdf(robot: &Robot, arm: &ArmModel, note: Option<&str>) -> String {
 fn default_links(arm: &ArmModel) -> Vec<LinkInertial> {
     arm.link_lengths
         .iter()
-        .map(|&l| LinkInertial::uniform_box(l, LINK_WIDTH, DEFAULT_DENSITY))
+        .map(|&l| LinkInertial::uniform_box(l, link_width(arm.link_radius), DEFAULT_DENSITY))
         .collect()
 }
 
@@ -224,7 +224,7 @@ impl TryFrom<&Robot> for ArmModel {
 
     fn try_from(robot: &Robot) -> Result<Self, Error> {
         serial_chain(robot)
-            .and_then(|(root, chain)| arm_from_chain(root, &chain))
+            .and_then(|(root, chain)| arm_from_chain(root, &chain, link_radius(robot, &chain)))
             .map_err(|e| e.with_urdf_origin(&format!("robot '{}'", robot.name)))
     }
 }
@@ -288,7 +288,7 @@ fn robot(arm: &ArmModel, links_inertia: &[LinkInertial]) -> Robot {
             mimic: None,
             safety_controller: None,
         });
-        links.push(rod(&child, len, inertial, &orange));
+        links.push(rod(&child, len, arm.link_radius, inertial, &orange));
         (parent, x) = (child, len);
     }
     joints.push(Joint {
@@ -344,12 +344,23 @@ fn at_x(x: f64) -> Pose {
     }
 }
 
-/// A link of length `len` along x: box visual and collision, and `inertial`.
-fn rod(name: &str, len: f64, inertial: &LinkInertial, m: &Material) -> Link {
-    let w = LINK_WIDTH;
+/// A link of length `len` along x: `inertial`, box visual and collision `2·radius` wide (so
+/// [`link_radius`] reads `radius` back); with `radius = 0` a [`crate::LINK_WIDTH`] visual and no
+/// collision geometry.
+fn rod(name: &str, len: f64, radius: f64, inertial: &LinkInertial, m: &Material) -> Link {
+    let w = link_width(radius);
     let origin = at_x(len / 2.0);
     let geometry = Geometry::Box {
         size: Vec3([len, w, w]),
+    };
+    let collision = if radius > 0.0 {
+        vec![Collision {
+            name: None,
+            origin: origin.clone(),
+            geometry: geometry.clone(),
+        }]
+    } else {
+        Vec::new()
     };
     Link {
         name: name.into(),
@@ -369,16 +380,34 @@ fn rod(name: &str, len: f64, inertial: &LinkInertial, m: &Material) -> Link {
         },
         visual: vec![Visual {
             name: None,
-            origin: origin.clone(),
-            geometry: geometry.clone(),
-            material: Some(by_name(m)),
-        }],
-        collision: vec![Collision {
-            name: None,
             origin,
             geometry,
+            material: Some(by_name(m)),
         }],
+        collision,
     }
+}
+
+/// The link radius of the chain's links: the largest half-width in the arm's plane of any
+/// collision element (half a box's y side, a cylinder's, capsule's or sphere's radius), 0
+/// with none. A mesh has no width the planar model can read and is left out. Each link is
+/// then the capsule of that radius around its segment, which holds a box of that width
+/// along the link.
+fn link_radius(robot: &Robot, chain: &[&Joint]) -> f64 {
+    let children: HashSet<&str> = chain.iter().map(|j| j.child.link.as_str()).collect();
+    robot
+        .links
+        .iter()
+        .filter(|l| children.contains(l.name.as_str()))
+        .flat_map(|l| &l.collision)
+        .map(|c| match &c.geometry {
+            Geometry::Box { size } => 0.5 * size[1],
+            Geometry::Cylinder { radius, .. }
+            | Geometry::Capsule { radius, .. }
+            | Geometry::Sphere { radius } => *radius,
+            Geometry::Mesh { .. } => 0.0,
+        })
+        .fold(0.0, f64::max)
 }
 
 /// Whether `v` is zero within [`EPS`] (false for NaN).
@@ -480,7 +509,7 @@ fn serial_chain(robot: &Robot) -> Result<(&str, Vec<&Joint>), Error> {
 }
 
 /// The arm model of a serial chain: checks joint types, placement, axes and limits.
-fn arm_from_chain(root: &str, chain: &[&Joint]) -> Result<ArmModel, Error> {
+fn arm_from_chain(root: &str, chain: &[&Joint], link_radius: f64) -> Result<ArmModel, Error> {
     for (k, j) in chain.iter().enumerate() {
         match j.joint_type {
             JointType::Revolute => {}
@@ -565,6 +594,7 @@ fn arm_from_chain(root: &str, chain: &[&Joint]) -> Result<ArmModel, Error> {
         joint_names: revolute.iter().map(|j| j.name.clone()).collect(),
         link_lengths,
         limits,
+        link_radius,
     };
     arm.validate()
         .map_err(|e| Error::urdf_caused(ORIGIN, e.to_string(), e))?;
