@@ -87,6 +87,10 @@ def summary(arm_node, wall):
                      "clamped_to_velocity_limit": sim.peaks.clamped_commands,
                      "rate_hz": arm_node.commands / wall if wall > 0 else None},
         "peak_joint_acceleration_rad_s2": sim.peaks.accel.tolist(),
+        "acceleration_window_s": len(sim._qvel_ring) * m.opt.timestep,
+        "peak_joint_acceleration_window_rad_s2": sim.peaks.accel_window.tolist(),
+        "effort_acceleration_bound_rad_s2": sim.peaks.effort_accel_bound.tolist(),
+        "peak_acceleration_over_effort_bound": sim.peaks.effort_accel_ratio,
         "peak_effort_nm": sim.peaks.effort.tolist(),
         "effort_saturated_fraction": (sim.peaks.saturated_steps / n_steps).tolist(),
         "contacts": sim.judge.summary(),
@@ -104,7 +108,10 @@ def text(s):
         f"{s['joint_states']['rate_hz'] or 0:.1f} Hz; commands {s['commands']['received']} at "
         f"{s['commands']['rate_hz'] or 0:.1f} Hz ({s['commands']['rejected']} rejected, "
         f"{s['commands']['clamped_to_velocity_limit']} clamped)",
-        "  peak |q̈| rad/s²: " + " ".join(f"{v:.3g}" for v in s["peak_joint_acceleration_rad_s2"]),
+        "  peak |q̈| rad/s²: " + " ".join(f"{v:.3g}" for v in s["peak_joint_acceleration_rad_s2"])
+        + f"   (≤ {s['peak_acceleration_over_effort_bound']:.3f} × what the efforts permit)",
+        f"  peak |q̈| over {1000 * s['acceleration_window_s']:g} ms, rad/s²: "
+        + " ".join(f"{v:.3g}" for v in s["peak_joint_acceleration_window_rad_s2"]),
         "  peak |τ| N·m:    " + " ".join(f"{v:.3g}" for v in s["peak_effort_nm"])
         + "   (at the limit: " + " ".join(f"{100 * v:.0f}%" for v in s["effort_saturated_fraction"]) + ")",
         f"  contacts: {c['events']} event(s), {c['time_in_contact_s']:.3f} s in contact, "

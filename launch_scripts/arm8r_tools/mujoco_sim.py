@@ -37,6 +37,7 @@ class SimConfig:
     armature: float = 0.0  # kg·m² reflected rotor inertia added to every joint
     max_obstacles: int = 16
     spheres_as_discs: bool = False  # mirror SPHERE markers as cylinders (the node's model)
+    accel_window: float = 0.05  # s: acceleration also measured as the mean over this window
 
 
 @dataclass
@@ -148,6 +149,15 @@ class Peaks:
     effort: np.ndarray = field(default=None)  # N·m, actuator torque
     saturated_steps: np.ndarray = field(default=None)  # steps at the effort limit
     clamped_commands: int = 0  # commands beyond a velocity limit (clamped)
+    # rad/s²: (q̇(t) − q̇(t − W)) / W, W = SimConfig.accel_window: what a user sees
+    # differencing joint_states at about the command rate, without the velocity loop's
+    # response to each command step inside one command period.
+    accel_window: np.ndarray = field(default=None)
+    # rad/s²: the largest acceleration the URDF's efforts permit at the pose and velocity of
+    # each step, per joint (see Sim.effort_accel_bound), over the run.
+    effort_accel_bound: np.ndarray = field(default=None)
+    # max over steps and joints of |q̈| / that step's bound: ≤ 1 for a torque-limited arm.
+    effort_accel_ratio: float = 0.0
 
 
 class Sim:
@@ -172,8 +182,13 @@ class Sim:
         self.arm_geom_link = {g: model.body(int(model.geom_bodyid[g])).name
                               for g in range(model.ngeom) if model.geom_contype[g] & ARM}
         self.judge = ContactJudge(self)
-        self.peaks = Peaks(np.zeros(n), np.zeros(n), np.zeros(n, dtype=int))
+        self.peaks = Peaks(np.zeros(n), np.zeros(n), np.zeros(n, dtype=int),
+                           accel_window=np.zeros(n), effort_accel_bound=np.zeros(n))
         self.steps = 0
+        w = max(1, round(config.accel_window / model.opt.timestep))
+        self._qvel_ring = np.zeros((w, n))  # q̇ of the last w steps, oldest at _ring_at
+        self._ring_at = 0
+        self._M = np.zeros((model.nv, model.nv))
         d0 = mujoco.MjData(model)  # stretched out: the tool's distance is the reach
         mujoco.mj_forward(model, d0)
         self.reach = float(np.linalg.norm(d0.site_xpos[self.tool_site][:2]))
@@ -281,14 +296,38 @@ class Sim:
             self.peaks.clamped_commands += 1
         self.data.ctrl[self.act_ids] = clamped
 
+    def effort_accel_bound(self):
+        """Per joint, the largest |q̈_j| any torques within the URDF's efforts can give at the
+        state of the step just taken (mj_step leaves M and the bias forces of the state it
+        integrated from): Σ_k |M⁻¹_jk|·effort_k + |M⁻¹(passive − bias)|_j. With no contact
+        and no joint at a stop, every step's |q̈| is within it (implicit integration of the
+        actuators' damping only lowers it)."""
+        m, d = self.model, self.data
+        mujoco.mj_fullM(m, d, self._M)
+        minv = np.linalg.inv(self._M)[np.ix_(self.dof_adr, self.dof_adr)]
+        free = np.linalg.solve(self._M, d.qfrc_passive - d.qfrc_bias)[self.dof_adr]
+        eff = np.where(np.isfinite(self.effort), self.effort, 0.0)
+        return np.abs(minv) @ eff + np.abs(free)
+
     def step(self, n=1):
         d, p = self.data, self.peaks
         dt = self.model.opt.timestep
+        ring = self._qvel_ring
         for _ in range(n):
             before = d.qvel[self.dof_adr].copy()
             mujoco.mj_step(self.model, d)
             self.steps += 1
-            np.maximum(p.accel, np.abs(d.qvel[self.dof_adr] - before) / dt, out=p.accel)
+            qvel = d.qvel[self.dof_adr]
+            acc = np.abs(qvel - before) / dt
+            np.maximum(p.accel, acc, out=p.accel)
+            bound = self.effort_accel_bound()
+            np.maximum(p.effort_accel_bound, bound, out=p.effort_accel_bound)
+            p.effort_accel_ratio = max(p.effort_accel_ratio, float(np.max(acc / np.maximum(bound, 1e-12))))
+            if self.steps >= len(ring):  # the ring is full: its oldest entry is W ago
+                np.maximum(p.accel_window, np.abs(qvel - ring[self._ring_at]) / (len(ring) * dt),
+                           out=p.accel_window)
+            ring[self._ring_at] = qvel
+            self._ring_at = (self._ring_at + 1) % len(ring)
             f = np.abs(d.actuator_force[self.act_ids])
             np.maximum(p.effort, f, out=p.effort)
             p.saturated_steps += f >= 0.999 * self.effort

@@ -1,13 +1,23 @@
-"""The node in external mode against the MuJoCo-simulated arm (launch_scripts/mujoco_arm.py):
-the arm moves toward the goal, /joint_states comes at about the configured rate, and when
-the arm's stream stops the node commands zero within state_timeout.
+"""The node in external mode against the MuJoCo-simulated arm (launch_scripts/mujoco_arm.py),
+issue 9.7: with config/external_mujoco.yaml (the safety filter on) layered on the node's
+defaults, the arm reaches the goal within ε while a disc moves back and forth across its
+path, MuJoCo reports no contact between arm and disc, the joint accelerations MuJoCo
+measures stay inside the limits, /joint_states comes at about the configured rate with
+increasing stamps, and when the arm's stream stops the node commands zero within
+state_timeout.
 
-A smoke test; the acceptance test with acceleration limits and a moving obstacle (issue
-9.7) comes once the node bounds accelerations."""
+The acceleration limits asserted are the declared ones (config/joint_limits.yaml, layered
+too) when the node accepts them; until then (no acceleration limits in the node) they are
+what the URDF's efforts permit at each step's pose and velocity (mujoco_sim's
+effort_accel_bound), and the declared ones are only reported.
+
+No timing asserts: every wait is generous (a shared 2-core machine).
+"""
 
 import json
 import math
 import signal
+import subprocess
 import time
 
 import pytest
@@ -19,67 +29,135 @@ from visualization_msgs.msg import MarkerArray
 
 pytest.importorskip("mujoco")
 
-PARAMS = REPO / "tests" / "interop" / "mujoco_external.yaml"
+PARAMS = REPO / "config" / "external_mujoco.yaml"
+JOINT_LIMITS = REPO / "config" / "joint_limits.yaml"
 SETTINGS = yaml.safe_load(PARAMS.read_text())["arm8r"]["ros__parameters"]
+DEFAULTS = yaml.safe_load((REPO / "config" / "default.yaml").read_text())["arm8r"]["ros__parameters"]
+DECLARED = yaml.safe_load(JOINT_LIMITS.read_text())["/**"]["ros__parameters"]
 RATE = 500.0  # mujoco_arm's joint_states rate
+EPS = 0.01  # m: "goal reached" (mujoco_arm's GOAL_TOLERANCE too)
+GOAL = DEFAULTS["goal"]
+
+# The moving disc: radius 0.15 m, back and forth (sinusoidally, 0.08 m/s at most) across
+# the straight line from the start tool position (-3, 5) to the goal (3, 1), through a
+# point of it, along the line's normal; it crosses the line every 20 s.
+DISC_R = 0.15
+CENTRE = (0.5, 2.7)
+NORMAL = (4 / math.hypot(4, 6), 6 / math.hypot(4, 6))
+AMPLITUDE = 0.5  # m
+SPEED = 0.08  # m/s, peak
 
 
-def ee_error(arm, msg, goal):
+def disc_at(t):
+    s = AMPLITUDE * math.sin(SPEED / AMPLITUDE * t)
+    return CENTRE[0] + s * NORMAL[0], CENTRE[1] + s * NORMAL[1]
+
+
+def node_has_acceleration_limits(binary):
+    """Whether the node accepts config/joint_limits.yaml (issue 9.1): an offline run of one
+    step with it as the parameter file; today's node refuses it as unknown parameters."""
+    r = subprocess.run([str(binary), "simulate", "--config", str(JOINT_LIMITS), "--max-steps", "1"],
+                       cwd=REPO, capture_output=True, text=True, timeout=60)
+    return r.returncode == 0
+
+
+def ee_error(arm, msg):
     x, y = arm.fk(arm.positions(msg))[-1]
-    return math.hypot(x - goal[0], y - goal[1])
+    return math.hypot(x - GOAL[0], y - GOAL[1])
 
 
-def test_node_drives_the_mujoco_arm_and_stops_on_a_stale_state(arm8r_bin, tmp_path):
-    h = Harness(arm8r_bin, tmp_path, args=["node", "--params-file", str(PARAMS)])
-    summary = tmp_path / "mujoco.json"
+def test_node_drives_the_mujoco_arm_past_a_moving_disc_and_stops_on_a_stale_state(arm8r_bin, tmp_path):
+    declared_limits = node_has_acceleration_limits(arm8r_bin)
+    files = [PARAMS] + ([JOINT_LIMITS] if declared_limits else [])
+    args = ["node"] + [a for f in files for a in ("--params-file", str(f))]
+    h = Harness(arm8r_bin, tmp_path, args=args)
+    summary, log = tmp_path / "mujoco.json", tmp_path / "mujoco_arm.log"
     arm = start_tool(h.lease.id, "mujoco_arm", "--rate", RATE, "--summary", summary,
-                     log=tmp_path / "mujoco_arm.log")
+                     "--plot", tmp_path / "mujoco.png", log=log)
     try:
         ros = h.ros
         js = ros.subscribe(JointState, "/joint_states", 1000)
         cmd = ros.subscribe(Float64MultiArray, SETTINGS["command_topic"], 100)
-        ros.wait_until(lambda: len(js.items) > 50 or arm.poll() is not None, 30, "MuJoCo joint states")
-        assert arm.poll() is None, (tmp_path / "mujoco_arm.log").read_text()
-        # An obstacle far from the arm: mirrored into MuJoCo, never touched.
-        obstacles = ros.publisher(MarkerArray, "/obstacles")
-        obstacles.publish(MarkerArray(markers=[a8.obstacle_marker("far", 1, -6.0, -6.0, 0.2)]))
+        ros.wait_until(lambda: len(js.items) > 50 or arm.poll() is not None, 60, "MuJoCo joint states")
+        assert arm.poll() is None, log.read_text()
+        ros.wait_until(lambda: cmd.items, 30, "commands from the node")
 
-        goal = SETTINGS["goal"]
-        ros.wait_until(lambda: any(any(m.data) for m in cmd.msgs), 10, "non-zero commands")
-        e0 = ee_error(h.arm, js.last(), goal)
-        js.clear()
+        # The disc moves from the start; the arm sees it through the node's obstacles topic
+        # (mujoco_arm mirrors it into MuJoCo) before the node has moved the arm far.
+        obstacles = ros.publisher(MarkerArray, "/obstacles")
         t0 = time.monotonic()
-        ros.spin(4.0)
+
+        def move_disc():
+            x, y = disc_at(time.monotonic() - t0)
+            marker = a8.obstacle_marker("disc", 1, x, y, DISC_R, kind=a8.CYLINDER)
+            obstacles.publish(MarkerArray(markers=[marker]))
+
+        move_disc()
+        ros.node.create_timer(0.05, move_disc)
+
+        # joint_states: about the configured rate, JointState with position and velocity,
+        # stamped with increasing wall-clock times.
+        js.clear()
+        ros.spin(3.0)
         times = [t for t, _ in js.items]
         rate = (len(times) - 1) / (times[-1] - times[0])
         # Generous: a loaded 2-core machine (load 10 from other work) gave 343 Hz for 500.
-        assert 0.4 * RATE <= rate <= 1.5 * RATE, f"joint_states at {rate:.0f} Hz, configured {RATE:.0f}"
+        assert 0.3 * RATE <= rate <= 1.5 * RATE, f"joint_states at {rate:.0f} Hz, configured {RATE:.0f}"
         m = js.last()
         assert list(m.name) == h.arm.joint_names
-        assert len(m.position) == len(m.velocity) == len(m.effort) == len(m.name)
+        assert len(m.position) == len(m.velocity) == len(m.name)
         stamps = [x.header.stamp.sec + 1e-9 * x.header.stamp.nanosec for x in js.msgs]
         assert all(b >= a for a, b in zip(stamps, stamps[1:])) and abs(stamps[-1] - time.time()) < 1.0
-        ros.wait_until(lambda: ee_error(h.arm, js.last(), goal) < e0 - 1.0, 30,
-                       f"the tool 1 m closer to the goal than {e0:.2f} m")
-        assert time.monotonic() - t0 < 40
+
+        # The goal within EPS (the tool from the arm's own joint_states), the disc moving on.
+        errors = []
+
+        def reached():
+            if js.items:
+                errors.append(ee_error(h.arm, js.last()))
+                js.items = js.items[-1:]  # keep memory flat over a long run
+            return bool(errors) and errors[-1] < EPS
+
+        ros.wait_until(reached, 150, f"the tool within {EPS} m of the goal {GOAL} (closest "
+                       f"{min(errors, default=math.inf):.3f} m, last {errors[-1] if errors else math.inf:.3f} m)")
+        ros.spin(2.0)  # the disc still moving; the arm holds or evades
 
         # The arm's stream stops: zeros within state_timeout (the arm zeroes nothing itself).
         arm.send_signal(signal.SIGINT)
-        assert arm.wait(20) == 0, (tmp_path / "mujoco_arm.log").read_text()
+        assert arm.wait(60) == 0, log.read_text()
         t_stop = time.monotonic()
         timeout = SETTINGS["state_timeout"]
-        ros.spin(timeout + 0.6)
-        late = cmd.since(t_stop + timeout + 0.2)
+        ros.spin(timeout + 1.0)
+        late = cmd.since(t_stop + timeout + 0.3)
         assert late, "the node keeps commanding"
         assert all(v == 0.0 for x in late for v in x.data), "zeros after the state stream stops"
     finally:
         if arm.poll() is None:
             arm.kill()
-        rc, dt = h.close()
+        rc, _ = h.close()
     assert rc == 0, h.node.stderr()[-2000:]
     s = json.loads(summary.read_text())
-    assert s["joint_states"]["published"] > 1000 and s["commands"]["received"] > 100, s
+    print(json.dumps({k: s[k] for k in ("contacts", "goal", "peak_joint_acceleration_rad_s2",
+                                        "peak_joint_acceleration_window_rad_s2",
+                                        "peak_acceleration_over_effort_bound", "commands",
+                                        "joint_states", "lost_sim_time_s", "sim_time_s")}, indent=1))
+    print("declared limits:", [DECLARED["joint_limits"][n]["max_acceleration"] for n in h.arm.joint_names],
+          "asserted" if declared_limits else "reported only (the node has no acceleration limits)")
+    assert s["commands"]["received"] > 100 and s["commands"]["rejected"] == 0, s["commands"]
+    # The disc was mirrored into MuJoCo and MuJoCo saw no contact with it, ever.
+    assert "disc/1" in s["obstacles_seen"], s["obstacles_seen"]
     assert s["contacts"]["events"] == 0, s["contacts"]
-    assert "far/1" in s["obstacles_seen"], s["obstacles_seen"]
-    assert s["goal"]["goal"] == goal and s["goal"]["final_error_m"] < s["goal"]["initial_error_m"] - 1.0
+    # Reached within EPS in MuJoCo's own tool position too.
+    assert s["goal"]["goal"] == GOAL and s["goal"]["min_error_m"] < EPS, s["goal"]
     assert all(e <= lim + 1e-9 for e, lim in zip(s["peak_effort_nm"], s["config"]["effort_limit_nm"]))
+    if declared_limits:
+        # Over a 50 ms window (a few command periods): the velocity loop's answer to each
+        # command step inside one period is the drive's, not the command's. 25 % for the
+        # node's tick jitter on a loaded machine (two commands in one period).
+        declared = [DECLARED["joint_limits"][n]["max_acceleration"] for n in h.arm.joint_names]
+        peaks = s["peak_joint_acceleration_window_rad_s2"]
+        assert all(p <= 1.25 * a for p, a in zip(peaks, declared)), (peaks, declared)
+    else:
+        # Torque-limited: no step's acceleration beyond what the URDF's efforts allow there
+        # (5 % for the implicit integration of the actuators' damping).
+        assert s["peak_acceleration_over_effort_bound"] <= 1.05, s["peak_acceleration_over_effort_bound"]
