@@ -117,6 +117,8 @@ def text(s):
         f"  contacts: {c['events']} event(s), {c['time_in_contact_s']:.3f} s in contact, "
         f"deepest penetration {1000 * c['deepest_penetration_m']:.1f} mm",
     ]
+    for key, v in c["min_clearance_m"].items():
+        lines.append(f"    {key}: clearance ≥ {1000 * v:.1f} mm (MuJoCo's distance to the nearest link)")
     for key, v in c["per_obstacle"].items():
         lines.append(f"    {key}: {v['events']} event(s), {v['steps']} steps, deepest "
                      f"{1000 * v['deepest_m']:.1f} mm, links {', '.join(v['links'])}, "

@@ -25,6 +25,7 @@ import numpy as np
 PARK_Z = -100.0  # m: where unused obstacle bodies wait (far from everything)
 POINT_RADIUS = 0.001  # m: a point obstacle (radius 0) as MuJoCo sees it
 CYL_HALF_HEIGHT = 0.25  # m: obstacle cylinders stand well above and below the links
+CLEARANCE_CAP = 1.0  # m: arm–obstacle distances are measured up to this
 ARM = 1  # arm geoms: contype ARM, conaffinity 0; live obstacles: contype 0, conaffinity ARM
 
 
@@ -84,7 +85,9 @@ class ContactJudge:
 
     A contact counts when MuJoCo reports it with distance < 0 (penetration). An *event*
     is the start of a spell of contact of one obstacle; steps count physics steps in
-    contact; depth is the deepest penetration seen [m]."""
+    contact; depth is the deepest penetration seen [m]. Clearance is MuJoCo's own distance
+    (mj_geomDistance) between the obstacle's geom and the nearest arm geom, smallest over
+    the run, up to CLEARANCE_CAP (farther counts as that)."""
 
     def __init__(self, sim):
         self.sim = sim
@@ -93,9 +96,23 @@ class ContactJudge:
         self.events = 0
         self.deepest = 0.0
         self._touching = set()
+        self.min_clearance = {}  # key -> m
+        self.arm_geoms = sorted(sim.arm_geom_link)
+
+    def observe_clearance(self):
+        m, d, sim = self.sim.model, self.sim.data, self.sim
+        for k, key in enumerate(sim.slot_key):
+            if key is None:
+                continue
+            _, gs, gc = sim.slots[k]
+            g = gc if m.geom_conaffinity[gc] else gs
+            c = min(mujoco.mj_geomDistance(m, d, a, g, CLEARANCE_CAP, None) for a in self.arm_geoms)
+            if c < self.min_clearance.get(key, math.inf):
+                self.min_clearance[key] = c
 
     def observe(self, t):
         m, d, sim = self.sim.model, self.sim.data, self.sim
+        self.observe_clearance()
         now = {}
         for i in range(d.ncon):
             c = d.contact[i]
@@ -131,6 +148,7 @@ class ContactJudge:
 
     def summary(self):
         return {
+            "min_clearance_m": {f"{k[0]}/{k[1]}": v for k, v in sorted(self.min_clearance.items())},
             "events": self.events,
             "steps_in_contact": self.steps_in_contact,
             "time_in_contact_s": self.steps_in_contact * self.sim.model.opt.timestep,

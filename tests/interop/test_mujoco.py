@@ -147,6 +147,10 @@ def test_node_drives_the_mujoco_arm_past_a_moving_disc_and_stops_on_a_stale_stat
     # The disc was mirrored into MuJoCo and MuJoCo saw no contact with it, ever.
     assert "disc/1" in s["obstacles_seen"], s["obstacles_seen"]
     assert s["contacts"]["events"] == 0, s["contacts"]
+    # In the way: MuJoCo's own distance from the disc to the nearest link came inside the
+    # influence region (the avoidance and the safety filter acted), never to zero.
+    clearance = s["contacts"]["min_clearance_m"]["disc/1"]
+    assert 0.0 < clearance < DEFAULTS["influence_radius"], clearance
     # Reached within EPS in MuJoCo's own tool position too.
     assert s["goal"]["goal"] == GOAL and s["goal"]["min_error_m"] < EPS, s["goal"]
     assert all(e <= lim + 1e-9 for e, lim in zip(s["peak_effort_nm"], s["config"]["effort_limit_nm"]))

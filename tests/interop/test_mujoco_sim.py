@@ -32,6 +32,18 @@ def test_contact_judge_sees_an_obstacle_on_link2_and_nothing_else():
     assert np.max(np.abs(sim.positions() - Q0)) > 0.01
 
 
+def test_judge_measures_the_clearance_to_the_nearest_link():
+    sim = Sim.load(URDF, SimConfig(), Q0)
+    sim.set_obstacle(("t", 1), -0.5, 1.3, 0.1, cylinder=True)  # above link 2 (y = 1)
+    sim.set_obstacle(("t", 2), 7.0, -7.0, 0.1, cylinder=False)  # beyond the measured range
+    sim.step(1)
+    c = sim.judge.summary()["min_clearance_m"]
+    # Centre 0.3 from the box axis, box half-width 0.025, disc radius 0.1.
+    assert c["t/1"] == pytest.approx(0.3 - 0.025 - 0.1, abs=1e-6)
+    assert c["t/2"] == mujoco_sim.CLEARANCE_CAP
+    assert sim.judge.summary()["events"] == 0
+
+
 def test_removed_obstacle_no_longer_touches():
     sim = Sim.load(URDF, SimConfig(), Q0)
     sim.set_obstacle(("a", 1), -0.5, 1.0, 0.2, cylinder=False)
