@@ -24,8 +24,8 @@ import pytest
 import yaml
 from conftest import REPO, Harness, a8, start_tool
 from sensor_msgs.msg import JointState
+from diagnostic_msgs.msg import DiagnosticArray
 from std_msgs.msg import Float64MultiArray
-from visualization_msgs.msg import MarkerArray
 
 pytest.importorskip("mujoco")
 
@@ -38,19 +38,9 @@ RATE = 500.0  # mujoco_arm's joint_states rate
 EPS = 0.01  # m: "goal reached" (mujoco_arm's GOAL_TOLERANCE too)
 GOAL = DEFAULTS["goal"]
 
-# The moving disc: radius 0.15 m, back and forth (sinusoidally, 0.08 m/s at most) across
-# the straight line from the start tool position (-3, 5) to the goal (3, 1), through a
-# point of it, along the line's normal; it crosses the line every 20 s.
-DISC_R = 0.15
-CENTRE = (0.5, 2.7)
-NORMAL = (4 / math.hypot(4, 6), 6 / math.hypot(4, 6))
-AMPLITUDE = 0.5  # m
-SPEED = 0.08  # m/s, peak
-
-
-def disc_at(t):
-    s = AMPLITUDE * math.sin(SPEED / AMPLITUDE * t)
-    return CENTRE[0] + s * NORMAL[0], CENTRE[1] + s * NORMAL[1]
+# The moving disc: launch_scripts/moving_obstacle.py's defaults, radius 0.15 m, back and
+# forth (sinusoidally, 0.08 m/s at most) across the straight line from the start tool
+# position (-3, 5) to the goal (3, 1), along the line's normal through (0.5, 2.7).
 
 
 def node_has_acceleration_limits(binary):
@@ -72,28 +62,24 @@ def test_node_drives_the_mujoco_arm_past_a_moving_disc_and_stops_on_a_stale_stat
     args = ["node"] + [a for f in files for a in ("--params-file", str(f))]
     h = Harness(arm8r_bin, tmp_path, args=args)
     summary, log = tmp_path / "mujoco.json", tmp_path / "mujoco_arm.log"
+    disc = None
     arm = start_tool(h.lease.id, "mujoco_arm", "--rate", RATE, "--summary", summary,
                      "--plot", tmp_path / "mujoco.png", log=log)
     try:
         ros = h.ros
         js = ros.subscribe(JointState, "/joint_states", 1000)
         cmd = ros.subscribe(Float64MultiArray, SETTINGS["command_topic"], 100)
+        diag = ros.subscribe(DiagnosticArray, "/diagnostics", 10)
         ros.wait_until(lambda: len(js.items) > 50 or arm.poll() is not None, 60, "MuJoCo joint states")
         assert arm.poll() is None, log.read_text()
         ros.wait_until(lambda: cmd.items, 30, "commands from the node")
 
-        # The disc moves from the start; the arm sees it through the node's obstacles topic
-        # (mujoco_arm mirrors it into MuJoCo) before the node has moved the arm far.
-        obstacles = ros.publisher(MarkerArray, "/obstacles")
-        t0 = time.monotonic()
-
-        def move_disc():
-            x, y = disc_at(time.monotonic() - t0)
-            marker = a8.obstacle_marker("disc", 1, x, y, DISC_R, kind=a8.CYLINDER)
-            obstacles.publish(MarkerArray(markers=[marker]))
-
-        move_disc()
-        ros.node.create_timer(0.05, move_disc)
+        # The disc moves from now on; the node hears it on its obstacles topic, and
+        # mujoco_arm mirrors it into MuJoCo.
+        disc = start_tool(h.lease.id, "moving_obstacle", "--seconds", 0, log=tmp_path / "disc.log")
+        ros.wait_until(lambda: disc.poll() is not None or (h.diag(diag) or (0, "", {}))[2].get("obstacles") == "1",
+                       30, "the disc at the node")
+        assert disc.poll() is None, (tmp_path / "disc.log").read_text()
 
         # joint_states: about the configured rate, JointState with position and velocity,
         # stamped with increasing wall-clock times.
@@ -121,6 +107,8 @@ def test_node_drives_the_mujoco_arm_past_a_moving_disc_and_stops_on_a_stale_stat
         ros.wait_until(reached, 150, f"the tool within {EPS} m of the goal {GOAL} (closest "
                        f"{min(errors, default=math.inf):.3f} m, last {errors[-1] if errors else math.inf:.3f} m)")
         ros.spin(2.0)  # the disc still moving; the arm holds or evades
+        disc.send_signal(signal.SIGINT)
+        assert disc.wait(30) == 0, (tmp_path / "disc.log").read_text()
 
         # The arm's stream stops: zeros within state_timeout (the arm zeroes nothing itself).
         arm.send_signal(signal.SIGINT)
@@ -132,8 +120,9 @@ def test_node_drives_the_mujoco_arm_past_a_moving_disc_and_stops_on_a_stale_stat
         assert late, "the node keeps commanding"
         assert all(v == 0.0 for x in late for v in x.data), "zeros after the state stream stops"
     finally:
-        if arm.poll() is None:
-            arm.kill()
+        for p in (arm, disc):
+            if p is not None and p.poll() is None:
+                p.kill()
         rc, _ = h.close()
     assert rc == 0, h.node.stderr()[-2000:]
     s = json.loads(summary.read_text())
@@ -145,11 +134,11 @@ def test_node_drives_the_mujoco_arm_past_a_moving_disc_and_stops_on_a_stale_stat
           "asserted" if declared_limits else "reported only (the node has no acceleration limits)")
     assert s["commands"]["received"] > 100 and s["commands"]["rejected"] == 0, s["commands"]
     # The disc was mirrored into MuJoCo and MuJoCo saw no contact with it, ever.
-    assert "disc/1" in s["obstacles_seen"], s["obstacles_seen"]
+    assert "moving/1" in s["obstacles_seen"], s["obstacles_seen"]
     assert s["contacts"]["events"] == 0, s["contacts"]
     # In the way: MuJoCo's own distance from the disc to the nearest link came inside the
     # influence region (the avoidance and the safety filter acted), never to zero.
-    clearance = s["contacts"]["min_clearance_m"]["disc/1"]
+    clearance = s["contacts"]["min_clearance_m"]["moving/1"]
     assert 0.0 < clearance < DEFAULTS["influence_radius"], clearance
     # Reached within EPS in MuJoCo's own tool position too.
     assert s["goal"]["goal"] == GOAL and s["goal"]["min_error_m"] < EPS, s["goal"]
