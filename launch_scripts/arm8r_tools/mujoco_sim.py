@@ -38,7 +38,7 @@ class SimConfig:
     armature: float = 0.0  # kg·m² reflected rotor inertia added to every joint
     max_obstacles: int = 16
     spheres_as_discs: bool = False  # mirror SPHERE markers as cylinders (the node's model)
-    accel_window: float = 0.05  # s: acceleration also measured as the mean over this window
+    accel_window: float = 0.1  # s: acceleration also measured as the mean over this window
 
 
 @dataclass

@@ -144,12 +144,14 @@ def test_node_drives_the_mujoco_arm_past_a_moving_disc_and_stops_on_a_stale_stat
     assert s["goal"]["goal"] == GOAL and s["goal"]["min_error_m"] < EPS, s["goal"]
     assert all(e <= lim + 1e-9 for e, lim in zip(s["peak_effort_nm"], s["config"]["effort_limit_nm"]))
     if declared_limits:
-        # Over a 50 ms window (a few command periods): the velocity loop's answer to each
-        # command step inside one period is the drive's, not the command's. 25 % for the
-        # node's tick jitter on a loaded machine (two commands in one period).
+        # Over mujoco_arm's 100 ms window: the velocity loop's answer to each command step
+        # inside one period is the drive's, not the command's. 1.5 ×: the joints' dynamic
+        # coupling reads up to 1.22 × on the light outer joints when every joint reverses at
+        # its limit at once (test_mujoco_sim's ramp), and the node's ticks jitter on a
+        # loaded machine (two commands in one period).
         declared = [DECLARED["joint_limits"][n]["max_acceleration"] for n in h.arm.joint_names]
         peaks = s["peak_joint_acceleration_window_rad_s2"]
-        assert all(p <= 1.25 * a for p, a in zip(peaks, declared)), (peaks, declared)
+        assert all(p <= 1.5 * a for p, a in zip(peaks, declared)), (peaks, declared)
     else:
         # Torque-limited: no step's acceleration beyond what the URDF's efforts allow there
         # (5 % for the implicit integration of the actuators' damping).

@@ -91,3 +91,33 @@ def test_derived_gains_are_the_stretched_inertia_over_tau():
 def test_bad_initial_positions_are_refused():
     with pytest.raises(ValueError, match="initial positions: 3 values for 8 joints"):
         Sim.load(URDF, SimConfig(), [0.0, 0.0, 0.0])
+
+
+def test_a_command_ramp_at_the_declared_limits_reads_as_them_over_the_window():
+    # The node's commands at 100 Hz ramping every joint at its declared acceleration limit
+    # (config/joint_limits.yaml) up and back down, from the folded start pose: the arm
+    # follows without saturating (the efforts are sized for it), and the 100 ms window
+    # reads the ramp's slope, up to the coupling between the joints: when every joint
+    # reverses at once, the reaction of the inner links' reversal on the light outer joints
+    # is rejected by their velocity loops within tau (20 ms), which reads 1.22 × the limit
+    # on joint 7 over the window.
+    import yaml
+
+    limits = yaml.safe_load((REPO / "config" / "joint_limits.yaml").read_text())["/**"]["ros__parameters"]
+    sim = Sim.load(URDF, SimConfig(), Q0)
+    a = np.array([limits["joint_limits"][j.name]["max_acceleration"] for j in sim.joints])
+    period, ticks = 0.01, 60  # 0.6 s up, 0.6 s down
+    for k in list(range(1, ticks + 1)) + list(range(ticks - 1, -1, -1)):
+        sim.command(a * period * k)
+        sim.step(round(period / sim.model.opt.timestep))
+    sim.step(200)
+    p = sim.peaks
+    assert sim.config.accel_window == 0.1
+    assert np.all(p.accel_window <= 1.25 * a), p.accel_window / a
+    assert np.all(p.accel_window[:6] <= 1.05 * a[:6]), p.accel_window / a
+    assert np.all(p.accel_window >= 0.95 * a), p.accel_window / a
+    # Per physics step, each command step shows: the loop answers it with Δv/tau at first.
+    assert np.all(p.accel > p.accel_window), (p.accel, p.accel_window)
+    assert np.all(p.saturated_steps == 0), p.saturated_steps
+    assert np.max(np.abs(sim.velocities())) < 0.05 * np.max(a)
+    assert p.effort_accel_ratio <= 1.0
