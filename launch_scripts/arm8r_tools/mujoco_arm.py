@@ -15,8 +15,10 @@ the arm8r node in ``mode: external`` drives it.
 - mirrors ``obstacles`` (visualization_msgs/MarkerArray: SPHERE/CYLINDER, ADD/MODIFY,
   DELETE, DELETEALL; radius scale.x/2; keyed by (ns, id)) as mocap bodies that push on
   the arm like rigid objects, and reports MuJoCo's own contacts between arm links and
-  obstacles (count, deepest penetration, per obstacle), printed and written as JSON at
-  exit (``--summary``); configured obstacles (the node's ``obstacles`` parameter) and
+  obstacles (count, deepest penetration, per obstacle) and its own clearance (the smallest
+  distance from each obstacle to the nearest link), with peak joint accelerations (per
+  physics step, over 100 ms, and against what the URDF's efforts permit) and torques,
+  printed and written as JSON at exit (``--summary``); configured obstacles (the node's ``obstacles`` parameter) and
   ``/obstacle`` points are not mirrored: send obstacles on ``obstacles``;
 - reads the node's goal from /diagnostics to report the time to reach it.
 

@@ -23,8 +23,8 @@ import time
 import pytest
 import yaml
 from conftest import REPO, Harness, a8, start_tool
-from sensor_msgs.msg import JointState
 from diagnostic_msgs.msg import DiagnosticArray
+from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 pytest.importorskip("mujoco")
@@ -104,8 +104,11 @@ def test_node_drives_the_mujoco_arm_past_a_moving_disc_and_stops_on_a_stale_stat
                 js.items = js.items[-1:]  # keep memory flat over a long run
             return bool(errors) and errors[-1] < EPS
 
-        ros.wait_until(reached, 150, f"the tool within {EPS} m of the goal {GOAL} (closest "
-                       f"{min(errors, default=math.inf):.3f} m, last {errors[-1] if errors else math.inf:.3f} m)")
+        try:
+            ros.wait_until(reached, 150, f"the tool within {EPS} m of the goal {GOAL}")
+        except AssertionError as e:
+            raise AssertionError(f"{e} (closest {min(errors, default=math.inf):.3f} m, "
+                                 f"last {errors[-1] if errors else math.inf:.3f} m)") from None
         ros.spin(2.0)  # the disc still moving; the arm holds or evades
         disc.send_signal(signal.SIGINT)
         assert disc.wait(30) == 0, (tmp_path / "disc.log").read_text()
