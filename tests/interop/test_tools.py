@@ -1,4 +1,5 @@
-"""The tools' pieces that need no running node: the plot view, MCAP schema texts."""
+"""The tools' pieces that need no running node: the plot view, MCAP schema texts, the moving
+obstacle's path."""
 
 import matplotlib
 
@@ -6,7 +7,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 from conftest import REPO, a8  # noqa: E402
 
-from arm8r_tools import plot, record_mcap  # noqa: E402
+from arm8r_tools import moving_obstacle, plot, record_mcap  # noqa: E402
 
 ARM = a8.Arm.from_urdf((REPO / "urdf" / "arm8r.urdf").read_text())
 
@@ -61,3 +62,22 @@ def test_schema_text_encodes_and_decodes_a_jazzy_marker():
     got = decoded.markers[0]
     assert (got.ns, got.id, got.type) == ("ns", 7, a8.CYLINDER)
     assert (got.pose.position.x, got.scale.x, got.mesh_file.filename) == (1.5, 0.5, "x.stl")
+
+
+def test_moving_obstacle_sweeps_its_amplitude_along_the_direction_and_crosses_the_demo_path():
+    import math
+
+    pos = moving_obstacle.position
+    c, d, amp, v = (1.0, -2.0), (3.0, 4.0), 0.5, 0.1
+    assert pos(0.0, c, d, amp, v) == c
+    quarter = math.pi / 2 * amp / v  # the far end
+    x, y = pos(quarter, c, d, amp, v)
+    assert math.isclose(x, 1.0 + 0.3) and math.isclose(y, -2.0 + 0.4)
+    samples = [pos(0.01 * k, c, d, amp, v) for k in range(4000)]
+    speeds = [math.dist(a, b) / 0.01 for a, b in zip(samples, samples[1:])]
+    assert max(speeds) <= v + 1e-9 and max(speeds) > 0.99 * v
+    assert max(math.dist(p, c) for p in samples) <= amp + 1e-12
+    # The defaults sit on the straight line from the start tool position to the goal.
+    (sx, sy), (gx, gy), (cx, cy) = (-3.0, 5.0), (3.0, 1.0), moving_obstacle.CENTRE
+    off_line = abs((gx - sx) * (cy - sy) - (gy - sy) * (cx - sx)) / math.hypot(gx - sx, gy - sy)
+    assert off_line < moving_obstacle.RADIUS
