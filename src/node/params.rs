@@ -1,6 +1,6 @@
 //! The node's parameters as ROS 2 parameters: the core's [`Params`] table (one
 //! declaration per parameter, `src/config/specs.rs`) plus the node's own
-//! [`node_specs`] (`use_sim_time`), served through [`super::param_services`] by
+//! [`node_specs`] (none today), served through [`super::param_services`] by
 //! [`NodeParams`], the [`ParamBackend`] over the shared state.
 //!
 //! - Descriptors come from the declarations ([`descriptor`]): description with its unit,
@@ -21,7 +21,6 @@
 use std::collections::BTreeMap;
 use std::sync::{Arc, Mutex, OnceLock};
 
-use super::clock::ClockSource;
 use super::control::build_pipeline;
 use super::param_services::{cap_reason, Descriptor, NumericRange, ParamBackend};
 use super::param_value::RosValue;
@@ -29,22 +28,15 @@ use super::shared::Shared;
 use crate::{ArmModel, Check, Error, ParamSpec, ParamValue, Params, Pipeline};
 
 /// The node's own parameters, beyond the core's table (each only if the core does not
-/// declare it itself).
+/// declare it itself). None today: `use_sim_time`, the one every ROS 2 node has, is in the
+/// core's table because the control loop reads it; the layering, serving and checking of
+/// node parameters stays for the next one.
 pub fn node_specs() -> &'static [ParamSpec] {
     static SPECS: OnceLock<Vec<ParamSpec>> = OnceLock::new();
     SPECS.get_or_init(|| {
-        [ParamSpec {
-            name: "use_sim_time",
-            default: ParamValue::Bool(false),
-            unit: "",
-            checks: &[],
-            description: "stamp and tick on /clock instead of the wall clock (every ROS 2 \
-                          node has it; true is not supported by this build yet)",
-            read_only: false,
-        }]
-        .into_iter()
-        .filter(|s| Params::spec(s.name).is_none())
-        .collect()
+        <[ParamSpec; 0]>::into_iter([])
+            .filter(|s| Params::spec(s.name).is_none())
+            .collect()
     })
 }
 
@@ -74,11 +66,6 @@ impl NodeValues {
         self.0.get(name)
     }
 
-    /// `use_sim_time`.
-    pub fn use_sim_time(&self) -> bool {
-        matches!(self.get("use_sim_time"), Some(ParamValue::Bool(true)))
-    }
-
     /// Sets the node parameter `name` (a value of its type, see [`to_core`]), checked;
     /// the reason names the parameter.
     pub fn set(&mut self, name: &str, value: ParamValue) -> Result<(), Error> {
@@ -89,9 +76,6 @@ impl NodeValues {
         spec.validate(&value)?;
         let mut next = self.clone();
         next.0.insert(spec.name, value);
-        ClockSource::of(&next)
-            .supported()
-            .map_err(|e| Error::config("use_sim_time", e))?;
         *self = next;
         Ok(())
     }

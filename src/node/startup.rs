@@ -316,11 +316,6 @@ mod tests {
                 &[],
                 &["-p tprr.vmin:=0.9", "tprr.vmin"],
             ),
-            (
-                &["--ros-args", "-p", "use_sim_time:=true"],
-                &[],
-                &["use_sim_time", "not supported"],
-            ),
         ] {
             let cmd = command_line(args, files);
             let e = layered(NODE_DEFAULT_YAML, &cmd, "/arm8r")
@@ -330,9 +325,9 @@ mod tests {
                 assert!(e.contains(n), "{args:?}: {e}");
             }
         }
-        let cmd = command_line(&["--ros-args", "-p", "use_sim_time:=false"], &[]);
+        let cmd = command_line(&["--ros-args", "-p", "use_sim_time:=true"], &[]);
         let p = layered(NODE_DEFAULT_YAML, &cmd, "/arm8r").unwrap();
-        assert!(!p.node.use_sim_time());
+        assert!(p.params.settings().node.use_sim_time);
     }
 
     #[test]
