@@ -17,6 +17,12 @@ arm8r:
     link_radius: -1.0
     safety_filter: true
     safety_distance: 0.05
+    # Commands a real arm can follow: q̇ changes by at most 2 rad/s² · dt per tick, every
+    # joint and link leaves room to brake at that rate before a limit or an obstacle, and
+    # no point of the arm moves faster than 1 m/s (twice the task speed). Per-joint limits
+    # go in a joint_limits section as MoveIt's joint_limits.yaml has them.
+    acceleration_limit: 2.0
+    max_link_speed: 1.0
     tprr:
       alpha1_mode: constant
       alpha1: 1.0

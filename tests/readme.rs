@@ -95,6 +95,8 @@ fn every_status_code_is_documented() {
         StatusCode::SafetyModified,
         StatusCode::SafetyLimited,
         StatusCode::NoSafeMotion,
+        StatusCode::Stuck,
+        StatusCode::LinkSpeedLimited,
     ] {
         let row = format!("| {} | {} |", code.code(), code.text());
         assert!(text.contains(&row), "README lacks the status row {row}");

@@ -6,8 +6,8 @@ use nalgebra::Vector2;
 
 use super::value::{ParamSpec, ParamValue};
 use crate::controller::{
-    Alpha1, ApfConfig, ControllerConfig, ControllerKind, LinkRadius, PipelineConfig, QpConfig,
-    SafetyConfig, SpeedProfile, SrConfig, TprrConfig, VelocityLimits,
+    AccelerationLimits, Alpha1, ApfConfig, ControllerConfig, ControllerKind, LinkRadius,
+    PipelineConfig, QpConfig, SafetyConfig, SpeedProfile, SrConfig, TprrConfig, VelocityLimits,
 };
 use crate::error::Error;
 use crate::geometry::{ClosestPointMethod, Obstacle, MAX_OBSTACLES};
@@ -156,6 +156,15 @@ fn validate_across(v: &Values<'_>) -> Result<(), Error> {
             format!("must not exceed tprr.vmax ({vmax}), got {vmin}"),
         ));
     }
+    for joint in super::specs::LIMITED_JOINTS {
+        let (has, max) = joint_limit_names(joint);
+        if v.boolean(has)? && v.double(max)? <= 0.0 {
+            return Err(Error::config(
+                max,
+                format!("must be > 0 with {has} true, got {}", v.double(max)?),
+            ));
+        }
+    }
     let link_radius = v.double("link_radius")?;
     if link_radius < 0.0 && link_radius != -1.0 {
         return Err(Error::config(
@@ -164,6 +173,34 @@ fn validate_across(v: &Values<'_>) -> Result<(), Error> {
         ));
     }
     Ok(())
+}
+
+/// The declared names of `joint`'s `has_acceleration_limits` and `max_acceleration`.
+fn joint_limit_names(joint: &str) -> (&'static str, &'static str) {
+    let find = |field: &str| {
+        let name = format!("joint_limits.{joint}.{field}");
+        super::Params::spec(&name)
+            .map(|s| s.name)
+            .expect("every limited joint is declared")
+    };
+    (find("has_acceleration_limits"), find("max_acceleration"))
+}
+
+/// The acceleration limits the table gives: `acceleration_limit` for every joint (0: none),
+/// overridden by each `joint_limits.<joint>` with `has_acceleration_limits`.
+fn acceleration_limits(v: &Values<'_>) -> Result<AccelerationLimits, Error> {
+    let default = v.double("acceleration_limit")?;
+    let mut joints = Vec::new();
+    for joint in super::specs::LIMITED_JOINTS {
+        let (has, max) = joint_limit_names(joint);
+        if v.boolean(has)? {
+            joints.push((joint.to_string(), v.double(max)?));
+        }
+    }
+    Ok(AccelerationLimits {
+        default: (default > 0.0).then_some(default),
+        joints,
+    })
 }
 
 /// The controller the table selects, with its gains.
@@ -245,6 +282,8 @@ fn pipeline(v: &Values<'_>) -> Result<PipelineConfig, Error> {
             r if r < 0.0 => LinkRadius::Arm,
             r => LinkRadius::Fixed(r),
         },
+        acceleration_limits: acceleration_limits(v)?,
+        max_link_speed: Some(v.double("max_link_speed")?).filter(|s| *s > 0.0),
         safety_filter: if v.boolean("safety_filter")? {
             Some(SafetyConfig {
                 safety_distance: v.double("safety_distance")?,

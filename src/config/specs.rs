@@ -56,7 +56,7 @@ pub(super) fn build_specs() -> Vec<ParamSpec> {
     use ParamValue::{Bool, DoubleArray, Integer};
     let d = ParamValue::Double;
     let s = |v: &str| ParamValue::String(v.to_string());
-    vec![
+    let mut specs = vec![
         p(
             "controller",
             s(ControllerKind::Tprr.name()),
@@ -205,6 +205,23 @@ pub(super) fn build_specs() -> Vec<ParamSpec> {
             &[up_to!(3.0)],
             "distance kept from a joint's position limit",
         ),
+        p(
+            "acceleration_limit",
+            d(0.0),
+            "rad/s²",
+            &[up_to!(1000.0)],
+            "acceleration limit of every joint not in joint_limits: q̇ changes by at most this·dt per step, and joints and links leave room to brake; 0 is none (the study)",
+        ),
+        p(
+            "max_link_speed",
+            d(0.0),
+            "m/s",
+            &[up_to!(100.0)],
+            "speed no point of the arm may exceed: q̇ is scaled uniformly (the avoidance motion with the rest); 0 is none (the study)",
+        ),
+    ];
+    specs.extend(joint_limit_specs());
+    specs.extend(vec![
         p(
             "tprr.alpha1_mode",
             s("constant"),
@@ -371,5 +388,43 @@ pub(super) fn build_specs() -> Vec<ParamSpec> {
             &[Positive, AtMost(1.0)],
             "safety filter: one step closes at most this share of the clearance above safety_distance (γ·dt is capped at it)",
         ),
-    ]
+    ]);
+    specs
+}
+
+/// The joints a parameter file's `joint_limits` section may name: those of
+/// `urdf/arm8r.urdf` (and of [`crate::generate_urdf`] and [`crate::ArmModel::uniform`] arms
+/// of up to 8 joints).
+pub(super) const LIMITED_JOINTS: [&str; 8] = [
+    "joint1", "joint2", "joint3", "joint4", "joint5", "joint6", "joint7", "joint8",
+];
+
+/// `joint_limits.<joint>.{has_acceleration_limits, max_acceleration}` for every joint of
+/// [`LIMITED_JOINTS`], in the layout of MoveIt's and ros2_control's joint_limits.yaml.
+fn joint_limit_specs() -> Vec<ParamSpec> {
+    // The names must live as long as the table: built from literals, one pair per joint.
+    macro_rules! pair {
+        ($($j:literal),*) => {
+            vec![$(
+                p(
+                    concat!("joint_limits.", $j, ".has_acceleration_limits"),
+                    ParamValue::Bool(false),
+                    "",
+                    &[],
+                    concat!("whether ", $j, " has its own acceleration limit (else acceleration_limit applies)"),
+                ),
+                p(
+                    concat!("joint_limits.", $j, ".max_acceleration"),
+                    ParamValue::Double(0.0),
+                    "rad/s²",
+                    &[up_to!(1000.0)],
+                    concat!($j, "'s acceleration limit, > 0 when has_acceleration_limits"),
+                ),
+            )*]
+        };
+    }
+    let specs =
+        pair!("joint1", "joint2", "joint3", "joint4", "joint5", "joint6", "joint7", "joint8");
+    debug_assert_eq!(specs.len(), 2 * LIMITED_JOINTS.len());
+    specs
 }

@@ -14,6 +14,7 @@ mod apf;
 #[cfg(test)]
 mod dense_qp;
 mod diag_qp;
+mod motion;
 mod pipeline;
 mod qp;
 mod safety;
@@ -24,10 +25,14 @@ mod tprr;
 
 pub use apf::{Apf, ApfConfig};
 pub use diag_qp::{DiagQp, DiagQpError, DiagQpInfo, DiagQpProblem, DiagQpStart};
+pub use motion::{max_point_speed, stopping_speed};
 pub use pipeline::{limit_velocity, Pipeline};
 pub use qp::{Qp, QpConfig};
 pub use safety::SafetyConfig;
-pub use setup::{ControllerConfig, ControllerKind, LinkRadius, PipelineConfig, VelocityLimits};
+pub use setup::{
+    AccelerationLimits, ControllerConfig, ControllerKind, LinkRadius, PipelineConfig,
+    VelocityLimits,
+};
 pub use status::{StatusCode, StepReport};
 pub use tprr::{Alpha1, SpeedProfile, SrConfig, Tprr, TprrConfig};
 
@@ -299,4 +304,11 @@ pub trait Controller: Send {
         sensed: &Sensed,
         qdot: &mut [f64],
     ) -> ControllerReport;
+
+    /// The bounds the pipeline keeps on q̇ at the next [`compute`](Controller::compute)s
+    /// (`None`: only the controller's own): with acceleration limits, the window around
+    /// the last command met with the velocity limits and the braking position rates. A
+    /// controller that takes bounds as constraints (the QP) solves inside them, so the
+    /// later stages need not bend its answer; the default ignores them.
+    fn set_step_bounds(&mut self, _bounds: Option<(&[f64], &[f64])>) {}
 }

@@ -3,8 +3,8 @@
 
 use super::safety::{Action, SafetyStage};
 use super::stages::{
-    check_input, classify, grow_obstacles, guard_non_finite, limit_positions, limit_velocities,
-    sense, solve, Facts, Limits,
+    check_input, classify, grow_obstacles, guard_non_finite, limit_accelerations, limit_link_speed,
+    limit_positions, limit_velocities, sense, solve, Facts, Limits,
 };
 use super::{
     Apf, ControlInput, Controller, ControllerConfig, ControllerKind, PipelineConfig, Qp, Sensed,
@@ -52,6 +52,12 @@ pub struct Pipeline {
     /// The step's obstacles grown by `link_radius` (what every later stage sees).
     grown: Vec<Obstacle>,
     safety: SafetyStage,
+    /// The last command (zero at the start and after a halt): the acceleration stage
+    /// bounds the change from it.
+    prev: Vec<f64>,
+    /// This step's bounds of q̇ with the acceleration stage on (see `Limits::step_bounds`).
+    step_lo: Vec<f64>,
+    step_hi: Vec<f64>,
 }
 
 impl std::fmt::Debug for Pipeline {
@@ -108,6 +114,7 @@ impl Pipeline {
     /// A link radius or safety-filter gain out of range, naming the field.
     pub fn new(arm: &ArmModel, config: &PipelineConfig) -> Result<Self, Error> {
         check_config(arm, config)?;
+        let n = arm.dof();
         Ok(Self {
             kind: config.controller.kind(),
             controller: build_controller(arm, config),
@@ -116,6 +123,8 @@ impl Pipeline {
             limits: Limits {
                 velocity: velocity_limits(arm, config),
                 position: position_limits(arm, config),
+                acceleration: config.acceleration_limits.resolve(arm)?,
+                link_speed: config.max_link_speed,
             },
             eps: config.eps,
             singular_threshold: config.singular_threshold,
@@ -125,7 +134,37 @@ impl Pipeline {
             grown: Vec::with_capacity(MAX_OBSTACLES),
             safety: SafetyStage::new(arm.dof(), config.safety_filter),
             arm: arm.clone(),
+            prev: vec![0.0; n],
+            step_lo: vec![0.0; n],
+            step_hi: vec![0.0; n],
         })
+    }
+
+    /// Takes `qdot` as the arm's current velocity, which the next step's acceleration
+    /// limit starts from (the pipeline otherwise assumes the arm follows its last command,
+    /// from rest at the start). The node calls it with zero after commanding a stop of
+    /// its own (a stale joint state).
+    ///
+    /// # Examples
+    /// ```
+    /// use arm8r::{AccelerationLimits, ArmModel, ControlInput, Params, Pipeline};
+    /// let arm = ArmModel::uniform(2, 1.0, 1.5).unwrap();
+    /// let mut config = Params::new().settings().pipeline.clone();
+    /// config.acceleration_limits = AccelerationLimits { default: Some(1.0), joints: vec![] };
+    /// let mut pipeline = Pipeline::new(&arm, &config).unwrap();
+    /// let input = ControlInput { q: &[0.5, 0.5], goal: [0.0, 0.0].into(), obstacles: &[], dt: 0.1 };
+    /// let mut qdot = [0.0; 2];
+    /// pipeline.step(&input, &mut qdot);
+    /// // From rest, no joint speeds up by more than 1 rad/s² · 0.1 s.
+    /// assert!(qdot.iter().all(|v| v.abs() <= 0.1 + 1e-12));
+    /// pipeline.set_current_velocity(&[1.0, 1.0]);
+    /// pipeline.step(&input, &mut qdot);
+    /// assert!(qdot.iter().all(|v| (v - 1.0).abs() <= 0.1 + 1e-12));
+    /// ```
+    pub fn set_current_velocity(&mut self, qdot: &[f64]) {
+        for (p, v) in self.prev.iter_mut().zip(qdot) {
+            *p = if v.is_finite() { *v } else { 0.0 };
+        }
     }
 
     /// Turns holding at the goal on or off (see [`PipelineConfig::hold_at_goal`]).
@@ -210,6 +249,7 @@ impl Pipeline {
     pub fn step(&mut self, input: &ControlInput<'_>, qdot: &mut [f64]) -> StepReport {
         let mut report = StepReport::unknown();
         if let Err(status) = check_input(input, self.arm.dof(), qdot) {
+            self.prev.iter_mut().for_each(|v| *v = 0.0);
             return halt(qdot, report, status);
         }
         grow_obstacles(input.obstacles, self.link_radius, &mut self.grown);
@@ -223,7 +263,16 @@ impl Pipeline {
         report.nearest_obstacle = sight.nearest;
         let at_goal = sight.goal_error <= self.eps;
         let hold = self.hold_at_goal && at_goal && !sight.any_active;
+        let bounded = self.limits.step_bounds(
+            input.q,
+            &self.prev,
+            input.dt,
+            &mut self.step_lo,
+            &mut self.step_hi,
+        );
+        let step_bounds = bounded.then_some((&self.step_lo[..], &self.step_hi[..]));
         let ctrl = self.controller.as_mut();
+        ctrl.set_step_bounds(step_bounds);
         let out = solve(ctrl, &mut self.sensed, input, hold, &self.limits, qdot);
         report.avoidance_active = out.avoidance_active;
         report.sigma_min = out.sigma_min;
@@ -234,15 +283,29 @@ impl Pipeline {
         if failure.is_some() {
             qdot.iter_mut().for_each(|v| *v = 0.0);
         } else {
-            let position = limit_positions(qdot, input, self.limits.position.as_deref());
+            let position = limit_positions(qdot, input, &self.limits);
             let velocity = limit_velocities(qdot, self.limits.velocity.as_deref());
             report.velocity_scale = velocity.scale;
             joint_limit = self.sensed.locked.iter().any(|l| *l) || position.status.is_some();
             velocity_limited = velocity.status.is_some();
         }
-        let safety = self
-            .safety
-            .run(&self.arm, &self.sensed.pose, input, &self.limits, qdot);
+        // A failed controller's zero is braked toward like any command.
+        let link = limit_link_speed(qdot, &self.sensed.pose, self.limits.link_speed);
+        report.link_speed_scale = link.scale;
+        if let Some((lo, hi)) = step_bounds {
+            let accel = limit_accelerations(qdot, &self.prev, &self.limits, (lo, hi), input.dt);
+            report.acceleration_scale = accel.scale;
+            joint_limit |= accel.status.is_some();
+        }
+        let safety = self.safety.run(
+            &self.arm,
+            &self.sensed.pose,
+            input,
+            &self.limits,
+            step_bounds,
+            qdot,
+        );
+        self.prev.copy_from_slice(qdot);
         report.min_swept_clearance = safety.lower;
         report.safety_correction = safety.correction;
         let collision = safety.contact.is_collision() || sight.min_clearance <= 0.0;
@@ -261,6 +324,7 @@ impl Pipeline {
                 reachable: self.reach.contains(input.goal),
                 avoiding: out.avoidance_active,
                 velocity_limited,
+                link_speed_limited: link.status.is_some(),
             }),
         };
         report

@@ -146,6 +146,78 @@ pub enum VelocityLimits {
     Uniform(f64),
 }
 
+/// Each joint's maximum acceleration [rad/s²]: the acceleration stage bounds every change
+/// of q̇ from the last command by `a·dt`, and the position-limit stage and the safety
+/// filter leave room to brake at that rate.
+///
+/// # Examples
+/// ```
+/// use arm8r::{AccelerationLimits, ArmModel};
+/// let arm = ArmModel::uniform(3, 1.0, 1.5).unwrap();
+/// assert_eq!(AccelerationLimits::OFF.resolve(&arm).unwrap(), None);
+/// let limits = AccelerationLimits {
+///     default: Some(2.0),
+///     joints: vec![("joint3".into(), 5.0)],
+/// };
+/// assert_eq!(limits.resolve(&arm).unwrap(), Some(vec![2.0, 2.0, 5.0]));
+/// let only_one = AccelerationLimits { default: None, ..limits };
+/// assert_eq!(only_one.resolve(&arm).unwrap(), Some(vec![f64::INFINITY, f64::INFINITY, 5.0]));
+/// let typo = AccelerationLimits { default: None, joints: vec![("joint9".into(), 1.0)] };
+/// assert!(typo.resolve(&arm).unwrap_err().to_string().contains("joint_limits.joint9"));
+/// ```
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct AccelerationLimits {
+    /// The limit of every joint not in `joints` (`None`: unlimited) [rad/s²], > 0.
+    pub default: Option<f64>,
+    /// Per-joint limits by joint name (the `joint_limits` section) [rad/s²], > 0.
+    pub joints: Vec<(String, f64)>,
+}
+
+impl AccelerationLimits {
+    /// No acceleration limit (the study's).
+    pub const OFF: AccelerationLimits = AccelerationLimits {
+        default: None,
+        joints: Vec::new(),
+    };
+
+    /// Each joint's limit on `arm` (∞ where a joint has none), or `None` if no joint has
+    /// one (the stage is off).
+    ///
+    /// # Errors
+    /// A joint name the arm does not have, or a limit that is not finite and > 0, naming
+    /// the `joint_limits` (or `acceleration_limit`) field.
+    pub fn resolve(&self, arm: &crate::arm::ArmModel) -> Result<Option<Vec<f64>>, Error> {
+        let valid = |a: f64| a.is_finite() && a > 0.0;
+        if let Some(a) = self.default.filter(|a| !valid(*a)) {
+            return Err(Error::config(
+                "acceleration_limit",
+                format!("must be finite and > 0, got {a}"),
+            ));
+        }
+        if self.default.is_none() && self.joints.is_empty() {
+            return Ok(None);
+        }
+        let mut out = vec![self.default.unwrap_or(f64::INFINITY); arm.dof()];
+        for (name, a) in &self.joints {
+            let field = format!("joint_limits.{name}.max_acceleration");
+            let Some(i) = arm.joint_names.iter().position(|n| n == name) else {
+                return Err(Error::config(
+                    crate::error::quote(&field),
+                    format!("the arm has no joint {}", crate::error::quote(name)),
+                ));
+            };
+            if !valid(*a) {
+                return Err(Error::config(
+                    crate::error::quote(&field),
+                    format!("must be finite and > 0, got {a}"),
+                ));
+            }
+            out[i] = *a;
+        }
+        Ok(Some(out))
+    }
+}
+
 /// Where the links' half-thickness comes from.
 ///
 /// # Examples
@@ -178,7 +250,7 @@ impl LinkRadius {
 /// # Examples
 /// ```
 /// use arm8r::{
-///     ClosestPointMethod, ControllerConfig, LinkRadius, PipelineConfig, QpConfig, SafetyConfig,
+///     AccelerationLimits, ClosestPointMethod, ControllerConfig, LinkRadius, PipelineConfig, QpConfig, SafetyConfig,
 ///     VelocityLimits,
 /// };
 /// let config = PipelineConfig {
@@ -191,10 +263,12 @@ impl LinkRadius {
 ///     hold_at_goal: false,
 ///     link_radius: LinkRadius::Arm,
 ///     safety_filter: Some(SafetyConfig::default()),
+///     acceleration_limits: AccelerationLimits { default: Some(2.0), joints: vec![] },
+///     max_link_speed: Some(1.0),
 /// };
 /// assert_eq!(config.controller.kind().name(), "qp");
 /// ```
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct PipelineConfig {
     /// The controller and its gains.
     pub controller: ControllerConfig,
@@ -220,4 +294,10 @@ pub struct PipelineConfig {
     /// The safety filter under the controller (`None`: off). Off or on, every commanded
     /// step's swept clearance is certified and reported.
     pub safety_filter: Option<SafetyConfig>,
+    /// The acceleration stage, and the braking room the position limits and the safety
+    /// filter leave ([`AccelerationLimits::OFF`]: none, as the study).
+    pub acceleration_limits: AccelerationLimits,
+    /// The link-speed stage: `Some(v)` scales q̇ uniformly so no point of the arm moves
+    /// faster than `v` [m/s]; `None` turns it off.
+    pub max_link_speed: Option<f64>,
 }

@@ -5,10 +5,12 @@
 
 use nalgebra::Vector2;
 
+use super::motion::{acceleration_scale, braking_rates, max_point_speed, meet};
 use super::safety::Action;
 use super::{ControlInput, Controller, ControllerReport, Sensed, StatusCode};
 use crate::arm::ArmModel;
 use crate::geometry::{ClosestPointMethod, Obstacle};
+use crate::kinematics::ArmPose;
 
 /// What a limiting stage did to q̇: the uniform factor it scaled q̇ by (1: none) and the
 /// condition it reports, if any.
@@ -32,6 +34,56 @@ pub(super) struct Limits {
     pub velocity: Option<Vec<f64>>,
     /// Each joint's position limits less the margin, if the position-limit stage is on.
     pub position: Option<Vec<(f64, f64)>>,
+    /// Each joint's acceleration limit (∞: none), if the acceleration stage is on.
+    pub acceleration: Option<Vec<f64>>,
+    /// The speed no point of the arm may exceed, if the link-speed stage is on [m/s].
+    pub link_speed: Option<f64>,
+}
+
+impl Limits {
+    /// The most joint `i`'s velocity may change in one step of `dt` (∞: no limit).
+    pub fn dv(&self, i: usize, dt: f64) -> f64 {
+        self.acceleration
+            .as_ref()
+            .map_or(f64::INFINITY, |a| a[i] * dt)
+    }
+
+    /// The velocities that keep joint `i` at `q` inside its position limits `(lo, hi)`
+    /// with room to brake (see [`braking_rates`]).
+    pub fn position_rates(&self, i: usize, q: f64, (lo, hi): (f64, f64), dt: f64) -> (f64, f64) {
+        braking_rates(q, lo, hi, dt, self.dv(i, dt))
+    }
+
+    /// The bounds of every joint's q̇ this step when the acceleration stage is on: the
+    /// velocity limits and braking position rates, met with the window `prev ± a·dt`
+    /// (which yields to them where they do not meet, so the bounds are never empty).
+    /// False (and nothing written) when the stage is off.
+    pub fn step_bounds(
+        &self,
+        q: &[f64],
+        prev: &[f64],
+        dt: f64,
+        lo: &mut [f64],
+        hi: &mut [f64],
+    ) -> bool {
+        let Some(accel) = &self.acceleration else {
+            return false;
+        };
+        for i in 0..q.len() {
+            let (mut l, mut h) = match &self.velocity {
+                Some(v) => (-v[i], v[i]),
+                None => (f64::NEG_INFINITY, f64::INFINITY),
+            };
+            if let Some(p) = &self.position {
+                let (rl, rh) = self.position_rates(i, q[i], p[i], dt);
+                l = l.max(rl);
+                h = h.min(rh);
+            }
+            let room = accel[i] * dt;
+            (lo[i], hi[i]) = meet(l, h, prev[i] - room, prev[i] + room);
+        }
+        true
+    }
 }
 
 /// Input the pipeline refuses: wrong sizes, NaN or infinity, a non-positive period.
@@ -118,7 +170,7 @@ pub(super) fn solve(
         return out;
     };
     for _ in 0..qdot.len() {
-        let newly = lock_violators(qdot, input, position, limits.velocity.as_deref(), sensed);
+        let newly = lock_violators(qdot, input, position, limits, sensed);
         if !newly || sensed.locked.iter().all(|l| *l) {
             break;
         }
@@ -142,16 +194,16 @@ fn lock_violators(
     qdot: &[f64],
     input: &ControlInput<'_>,
     position: &[(f64, f64)],
-    velocity: Option<&[f64]>,
+    limits: &Limits,
     sensed: &mut Sensed,
 ) -> bool {
-    let scale = match velocity {
+    let scale = match &limits.velocity {
         Some(vl) => velocity_scale(qdot, vl),
         None => 1.0,
     };
     let mut newly = false;
-    for (i, (&v, (&q, &(lo, hi)))) in qdot.iter().zip(input.q.iter().zip(position)).enumerate() {
-        let (lo_rate, hi_rate) = limit_rates(q, lo, hi, input.dt);
+    for (i, (&v, (&q, &bounds))) in qdot.iter().zip(input.q.iter().zip(position)).enumerate() {
+        let (lo_rate, hi_rate) = limits.position_rates(i, q, bounds, input.dt);
         let v = v * scale;
         if !sensed.locked[i] && (v < lo_rate || v > hi_rate) {
             sensed.locked[i] = true;
@@ -171,20 +223,22 @@ pub(super) fn guard_non_finite(out: &ControllerReport, qdot: &[f64]) -> Result<(
 }
 
 /// Never lets a step carry a joint past its (margin-reduced) limit: a joint already
-/// outside may only move back in. Reports `JointLimit` if it clamped any joint.
+/// outside may only move back in; with acceleration limits, a joint approaches its limit
+/// no faster than it can stop in the distance left. Reports `JointLimit` if it clamped
+/// any joint.
 pub(super) fn limit_positions(
     qdot: &mut [f64],
     input: &ControlInput<'_>,
-    position: Option<&[(f64, f64)]>,
+    limits: &Limits,
 ) -> Effect {
-    let Some(position) = position else {
+    let Some(position) = &limits.position else {
         return Effect::NONE;
     };
     let mut held = false;
-    for ((v, &q), &(lo, hi)) in qdot.iter_mut().zip(input.q).zip(position) {
+    for (i, ((v, &q), &bounds)) in qdot.iter_mut().zip(input.q).zip(position).enumerate() {
         // Both bounds include 0, so the clamp is well defined and a later uniform
         // scaling for the velocity limits keeps it.
-        let (lo_rate, hi_rate) = limit_rates(q, lo, hi, input.dt);
+        let (lo_rate, hi_rate) = limits.position_rates(i, q, bounds, input.dt);
         let clamped = v.clamp(lo_rate, hi_rate);
         if clamped != *v {
             held = true;
@@ -241,10 +295,50 @@ fn velocity_scale(qdot: &[f64], limits: &[f64]) -> f64 {
     }
 }
 
-/// The joint velocities that keep `q` inside `[lo, hi]` over one step: both bounds include
-/// 0, so a joint outside may only move back in.
-pub(super) fn limit_rates(q: f64, lo: f64, hi: f64, dt: f64) -> (f64, f64) {
-    (((lo - q) / dt).min(0.0), ((hi - q) / dt).max(0.0))
+/// Scales q̇ uniformly so no point of the arm at `pose` moves faster than the link-speed
+/// limit (the avoidance motion with the rest); reports `LinkSpeedLimited` if it scaled.
+pub(super) fn limit_link_speed(qdot: &mut [f64], pose: &ArmPose, limit: Option<f64>) -> Effect {
+    let Some(limit) = limit else {
+        return Effect::NONE;
+    };
+    let speed = max_point_speed(pose, qdot);
+    if speed <= limit {
+        return Effect::NONE;
+    }
+    let scale = limit / speed;
+    qdot.iter_mut().for_each(|v| *v *= scale);
+    Effect {
+        scale,
+        status: Some(StatusCode::LinkSpeedLimited),
+    }
+}
+
+/// Bounds every joint's change from the last command `prev` by a·dt, scaling the change
+/// uniformly (so its direction is kept), then keeps the step bounds `[lo, hi]`
+/// ([`Limits::step_bounds`]): a joint the scaled change would carry too fast toward its
+/// position limit is braked at its full rate instead. The factor is the effect's scale;
+/// `JointLimit` if the bounds had to clamp.
+pub(super) fn limit_accelerations(
+    qdot: &mut [f64],
+    prev: &[f64],
+    limits: &Limits,
+    (lo, hi): (&[f64], &[f64]),
+    dt: f64,
+) -> Effect {
+    let Some(accel) = &limits.acceleration else {
+        return Effect::NONE;
+    };
+    let scale = acceleration_scale(qdot, prev, accel, dt);
+    let mut held = false;
+    for (i, v) in qdot.iter_mut().enumerate() {
+        let scaled = prev[i] + scale * (*v - prev[i]);
+        *v = scaled.clamp(lo[i], hi[i]);
+        held |= *v != scaled && limits.position.is_some();
+    }
+    Effect {
+        scale,
+        status: held.then_some(StatusCode::JointLimit),
+    }
 }
 
 /// Grows every obstacle by the links' radius into `out`, so every clearance measured to
@@ -282,6 +376,8 @@ pub(super) struct Facts {
     pub avoiding: bool,
     /// The velocity-limit stage scaled q̇ down.
     pub velocity_limited: bool,
+    /// The link-speed stage scaled q̇ down.
+    pub link_speed_limited: bool,
 }
 
 /// The most important condition of a step, most important first.
@@ -306,6 +402,8 @@ pub(super) fn classify(f: &Facts) -> StatusCode {
         StatusCode::AvoidingObstacle
     } else if f.velocity_limited {
         StatusCode::VelocityLimited
+    } else if f.link_speed_limited {
+        StatusCode::LinkSpeedLimited
     } else if f.at_goal {
         StatusCode::GoalReached
     } else {
@@ -328,6 +426,7 @@ mod tests {
             reachable: true,
             avoiding: false,
             velocity_limited: false,
+            link_speed_limited: false,
         }
     }
 
@@ -343,10 +442,11 @@ mod tests {
             reachable: false,
             avoiding: true,
             velocity_limited: true,
+            link_speed_limited: true,
             ..facts()
         };
         type Step = (StatusCode, fn(&mut Facts));
-        let order: [Step; 11] = [
+        let order: [Step; 12] = [
             (StatusCode::InCollision, |f| f.collision = false),
             (StatusCode::NoSafeMotion, |f| f.safety = Action::AtRisk),
             (StatusCode::ClearanceAtRisk, |f| {
@@ -362,6 +462,9 @@ mod tests {
             (StatusCode::SafetyModified, |f| f.safety = Action::Passed),
             (StatusCode::AvoidingObstacle, |f| f.avoiding = false),
             (StatusCode::VelocityLimited, |f| f.velocity_limited = false),
+            (StatusCode::LinkSpeedLimited, |f| {
+                f.link_speed_limited = false
+            }),
             (StatusCode::GoalReached, |f| {
                 f.at_goal = false;
                 f.sigma_min = 1.0;
@@ -383,18 +486,21 @@ mod tests {
             obstacles: &[],
             dt: 0.5,
         };
-        let limits = [(-1.0, 1.0), (-1.0, 1.0)];
+        let limits = Limits {
+            position: Some(vec![(-1.0, 1.0), (-1.0, 1.0)]),
+            ..Limits::default()
+        };
         let mut qdot = [1.0, -1.0];
-        let e = limit_positions(&mut qdot, &input, Some(&limits));
+        let e = limit_positions(&mut qdot, &input, &limits);
         assert_eq!(e.status, Some(StatusCode::JointLimit));
         assert!((qdot[0] - 0.2).abs() < 1e-12, "{qdot:?}");
         assert_eq!(qdot[1], -1.0);
         let mut free = [0.1, -0.1];
+        assert_eq!(limit_positions(&mut free, &input, &limits), Effect::NONE);
         assert_eq!(
-            limit_positions(&mut free, &input, Some(&limits)),
+            limit_positions(&mut qdot, &input, &Limits::default()),
             Effect::NONE
         );
-        assert_eq!(limit_positions(&mut qdot, &input, None), Effect::NONE);
     }
 
     #[test]

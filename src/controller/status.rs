@@ -50,6 +50,11 @@ pub enum StatusCode {
     /// The safety filter found no motion it could certify but standing still: zero velocity
     /// is commanded.
     NoSafeMotion,
+    /// No progress toward the goal over the last window of steps while the joints still
+    /// move: the arm swings in place (e.g. between an obstacle and a joint limit).
+    Stuck,
+    /// q̇ was scaled down so no point of the arm moves faster than `max_link_speed`.
+    LinkSpeedLimited,
 }
 
 impl StatusCode {
@@ -71,6 +76,8 @@ impl StatusCode {
             StatusCode::SafetyModified => 12,
             StatusCode::SafetyLimited => 13,
             StatusCode::NoSafeMotion => 14,
+            StatusCode::Stuck => 15,
+            StatusCode::LinkSpeedLimited => 16,
         }
     }
 
@@ -86,7 +93,9 @@ impl StatusCode {
             | StatusCode::JointLimit
             | StatusCode::VelocityLimited
             | StatusCode::ClearanceAtRisk
-            | StatusCode::SafetyLimited => 1,
+            | StatusCode::SafetyLimited
+            | StatusCode::Stuck
+            | StatusCode::LinkSpeedLimited => 1,
             StatusCode::StaleState
             | StatusCode::InvalidInput
             | StatusCode::SolverFailure
@@ -117,6 +126,8 @@ impl StatusCode {
             StatusCode::SafetyModified => "modified by the safety filter",
             StatusCode::SafetyLimited => "cut by the safety filter to keep the safety distance",
             StatusCode::NoSafeMotion => "halted: no safe motion",
+            StatusCode::Stuck => "stuck: no progress toward the goal while the joints move",
+            StatusCode::LinkSpeedLimited => "slowed so no point of the arm exceeds max_link_speed",
         }
     }
 }
@@ -160,6 +171,11 @@ pub struct StepReport {
     pub sigma_min: f64,
     /// Factor q̇ was scaled by for the velocity limits (1: not scaled).
     pub velocity_scale: f64,
+    /// Factor q̇ was scaled by for `max_link_speed` (1: not scaled).
+    pub link_speed_scale: f64,
+    /// Factor the change of q̇ from the last command was scaled by for the acceleration
+    /// limits (1: not scaled, or no limits).
+    pub acceleration_scale: f64,
     /// The most important condition.
     pub status: StatusCode,
 }
@@ -183,6 +199,8 @@ impl StepReport {
             avoidance_active: false,
             sigma_min: 0.0,
             velocity_scale: 1.0,
+            link_speed_scale: 1.0,
+            acceleration_scale: 1.0,
             status: StatusCode::Ok,
         }
     }

@@ -164,6 +164,8 @@ impl ControlLoop {
         forward_kinematics(&self.arm, &self.q, &mut self.pose);
         if stale {
             self.qdot.iter_mut().for_each(|v| *v = 0.0);
+            // The arm was told to stop: the acceleration limit starts from rest again.
+            self.pipeline.set_current_velocity(&self.qdot);
             self.report.status = StatusCode::StaleState;
             self.report.velocity_scale = 0.0;
             self.step_time = Duration::ZERO;

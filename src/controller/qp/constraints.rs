@@ -5,7 +5,9 @@ use crate::controller::{ControlInput, Sensed};
 use crate::geometry::link_clearance;
 
 impl Qp {
-    pub(super) fn build_bounds(&mut self, q: &[f64], dt: f64) {
+    /// The box of q̇: the velocity limits and the position limits over dt, met with the
+    /// pipeline's step bounds if `step` (they lie inside the rest, so they are the box).
+    pub(super) fn build_bounds(&mut self, q: &[f64], dt: f64, step: bool) {
         for i in 0..self.lo.len() {
             let v = self.velocity[i];
             let (mut lo, mut hi) = (-v, v);
@@ -13,6 +15,9 @@ impl Qp {
                 let (lower, upper) = p[i];
                 lo = lo.max(((lower - q[i]) / dt).min(0.0));
                 hi = hi.min(((upper - q[i]) / dt).max(0.0));
+            }
+            if step {
+                (lo, hi) = (self.step_lo[i], self.step_hi[i]);
             }
             self.lo[i] = lo;
             self.hi[i] = hi;

@@ -5,6 +5,8 @@ use nalgebra::Vector2;
 
 use super::solver::BarrierProblem;
 use super::{Pair, SafetyConfig, SafetyStage, TOLERANCE};
+use crate::controller::motion::stopping_speed;
+use crate::controller::stages::Limits;
 use crate::controller::ControlInput;
 use crate::geometry::segment_closest_point;
 use crate::kinematics::ArmPose;
@@ -15,6 +17,22 @@ const LAZY_ROUNDS: usize = 8;
 /// looser than the solver's own 1e-12 so its answers are never re-added.
 const VIOLATION_TOL: f64 = 1e-9;
 
+/// How fast the joints can brake the closing speed of `point` on `link` along `normal`
+/// [m/s²]: half of Σ_j |(p − p_j) × n̂|·a_j, the most they could give it all at once, so
+/// the other pairs and the task keep the other half.
+fn braking_rate(
+    pose: &ArmPose,
+    link: usize,
+    point: Vector2<f64>,
+    normal: Vector2<f64>,
+    accel: &[f64],
+) -> f64 {
+    let total: f64 = (0..=link)
+        .map(|j| cross(point - pose.points[j], normal).abs() * accel[j])
+        .sum();
+    0.5 * total
+}
+
 /// 2-D cross product a × b.
 fn cross(a: Vector2<f64>, b: Vector2<f64>) -> f64 {
     a.x * b.y - a.y * b.x
@@ -22,14 +40,16 @@ fn cross(a: Vector2<f64>, b: Vector2<f64>) -> f64 {
 
 impl SafetyStage {
     /// Every pair's closest point, normal, clearance, barrier right-hand side and floor at
-    /// the sensed pose. The barrier: −n̂ᵀJ_p·q̇ ≤ γ'·(c − d_s) − max(0, n̂ᵀv).
-    // Issue 9 takes the stopping distance off h here, so a link approaches no faster than
-    // it can stop in the clearance left.
+    /// the sensed pose. The barrier: −n̂ᵀJ_p·q̇ ≤ min(γ'·h, v_stop(h)) − max(0, n̂ᵀv) with
+    /// h = c − d_s, where with acceleration limits v_stop is the speed the point can still
+    /// brake from within h ([`stopping_speed`] at the deceleration its joints can give
+    /// it, see [`braking_rate`]); without, v_stop = ∞.
     pub(super) fn sense_pairs(
         &mut self,
         pose: &ArmPose,
         input: &ControlInput<'_>,
         config: SafetyConfig,
+        limits: &Limits,
     ) {
         let gamma = config.gain.min(config.step_fraction / input.dt);
         let ds = config.safety_distance;
@@ -44,11 +64,17 @@ impl SafetyStage {
                 let clearance = sp.distance() - o.radius;
                 let normal = sp.direction();
                 let approach = normal.dot(&o.velocity).max(0.0);
+                let h = clearance - ds;
+                let mut allowed = gamma * h;
+                if let Some(accel) = &limits.acceleration {
+                    let dv = braking_rate(pose, link, sp.point, normal, accel) * input.dt;
+                    allowed = allowed.min(stopping_speed(h, dv, input.dt));
+                }
                 self.pairs.push(Pair {
                     link,
                     point: sp.point,
                     normal,
-                    rhs: gamma * (clearance - ds) - approach,
+                    rhs: allowed - approach,
                     keep: ds.min(clearance),
                     floor: ds.min(clearance) - TOLERANCE,
                     short: 0.0,

@@ -57,7 +57,7 @@ impl SafetyStage {
             }
         };
         let ok = margin >= 0.0;
-        if !ok && self.best.is_none_or(|b| margin > b.margin) {
+        if !ok && self.keep_best && self.best.is_none_or(|b| margin > b.margin) {
             self.best = Some(Best { margin, report });
             self.best_step.copy_from_slice(&step);
         }
@@ -102,8 +102,9 @@ impl SafetyStage {
         // Shorter steps of the last answer: the linearisation's error shrinks as h².
         for k in 1..=HALVINGS {
             let s = 0.5f64.powi(k as i32);
+            // Inside the bounds: with acceleration limits 0 may lie outside them.
             for i in 0..n {
-                self.candidate[i] = self.x[i] * s;
+                self.candidate[i] = (self.x[i] * s).clamp(self.lo[i], self.hi[i]);
             }
             let (ok, report) = self.certify(arm, pose, input, opts);
             if ok {
@@ -135,7 +136,9 @@ impl SafetyStage {
         }
     }
 
-    /// Nothing certified: standing still if that is certified, else the best step tried.
+    /// Nothing certified: braking as hard as the bounds allow (standing still, without
+    /// acceleration limits) if that is certified, else standing still, else the best step
+    /// tried.
     pub(super) fn fall_back(
         &mut self,
         arm: &ArmModel,
@@ -144,8 +147,19 @@ impl SafetyStage {
         opts: &SweptOptions,
         qdot: &mut [f64],
     ) -> Outcome {
-        self.candidate.iter_mut().for_each(|v| *v = 0.0);
-        let (ok, report) = self.certify(arm, pose, input, opts);
+        for i in 0..self.n {
+            self.candidate[i] = 0.0f64.clamp(self.lo[i], self.hi[i]);
+        }
+        let mut ok = self.certify(arm, pose, input, opts);
+        if !ok.0 && self.candidate.iter().any(|v| *v != 0.0) {
+            // Safety before the acceleration limit: stopping at once if that certifies,
+            // but an uncertified stop is no better a guess than the steps in the bounds.
+            self.candidate.iter_mut().for_each(|v| *v = 0.0);
+            self.keep_best = false;
+            ok = self.certify(arm, pose, input, opts);
+            self.keep_best = true;
+        }
+        let (ok, report) = ok;
         if ok {
             let step = std::mem::take(&mut self.candidate);
             let mut outcome = self.accept(&step, &report, qdot);

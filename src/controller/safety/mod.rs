@@ -188,6 +188,8 @@ pub(super) struct SafetyStage {
     candidate: Vec<f64>,
     best_step: Vec<f64>,
     best: Option<Best>,
+    /// Whether an uncertified candidate may become the best one.
+    keep_best: bool,
     d: Vec<f64>,
     g: Vec<f64>,
     lo: Vec<f64>,
@@ -237,6 +239,7 @@ impl SafetyStage {
             candidate: vec![0.0; n],
             best_step: vec![0.0; n],
             best: None,
+            keep_best: true,
             d,
             g: vec![0.0; m],
             lo: vec![0.0; m],
@@ -268,6 +271,7 @@ impl SafetyStage {
         pose: &ArmPose,
         input: &ControlInput<'_>,
         limits: &Limits,
+        step: Option<(&[f64], &[f64])>,
         qdot: &mut [f64],
     ) -> Outcome {
         if input.obstacles.is_empty() {
@@ -276,7 +280,7 @@ impl SafetyStage {
             }
             // Nothing to keep clear of: the bounds are all the filter keeps.
             self.nominal.copy_from_slice(qdot);
-            self.bounds(input, limits);
+            self.bounds(input, limits, step);
             for (i, v) in self.candidate.iter_mut().enumerate() {
                 *v = self.nominal[i].clamp(self.lo[i], self.hi[i]);
             }
@@ -291,7 +295,7 @@ impl SafetyStage {
                 let report = self.check(arm, input, qdot, &opts);
                 Outcome::passed(&report)
             }
-            Some(config) => self.filter(config, arm, pose, input, limits, qdot, &opts),
+            Some(config) => self.filter(config, arm, pose, input, limits, step, qdot, &opts),
         }
     }
 
@@ -309,18 +313,28 @@ impl SafetyStage {
             .unwrap_or(UNCHECKED)
     }
 
-    /// The bounds of q̇ for this step: the velocity limits and the position limits over
-    /// dt (both contain 0); the slack fixed at 0.
-    // Issue 9 intersects these with [q̇_prev − a·dt, q̇_prev + a·dt] (acceleration limits).
-    fn bounds(&mut self, input: &ControlInput<'_>, limits: &Limits) {
+    /// The bounds of q̇ for this step: the pipeline's step bounds if the acceleration
+    /// stage is on (velocity limits, braking position rates and the window around the
+    /// last command), else the velocity limits and the position limits over dt (both
+    /// contain 0); the slack fixed at 0.
+    fn bounds(
+        &mut self,
+        input: &ControlInput<'_>,
+        limits: &Limits,
+        step: Option<(&[f64], &[f64])>,
+    ) {
         let n = self.n;
-        for i in 0..n {
+        if let Some((lo, hi)) = step {
+            self.lo[..n].copy_from_slice(lo);
+            self.hi[..n].copy_from_slice(hi);
+        }
+        for i in (0..n).filter(|_| step.is_none()) {
             let (mut lo, mut hi) = match &limits.velocity {
                 Some(v) => (-v[i], v[i]),
                 None => (f64::NEG_INFINITY, f64::INFINITY),
             };
             if let Some(p) = &limits.position {
-                let (rlo, rhi) = super::stages::limit_rates(input.q[i], p[i].0, p[i].1, input.dt);
+                let (rlo, rhi) = limits.position_rates(i, input.q[i], p[i], input.dt);
                 lo = lo.max(rlo);
                 hi = hi.min(rhi);
             }
@@ -340,13 +354,14 @@ impl SafetyStage {
         pose: &ArmPose,
         input: &ControlInput<'_>,
         limits: &Limits,
+        step: Option<(&[f64], &[f64])>,
         qdot: &mut [f64],
         opts: &SweptOptions,
     ) -> Outcome {
         let n = self.n;
         self.nominal.copy_from_slice(qdot);
-        self.bounds(input, limits);
-        self.sense_pairs(pose, input, config);
+        self.bounds(input, limits, step);
+        self.sense_pairs(pose, input, config, limits);
         self.best = None;
         for i in 0..n {
             self.g[i] = -self.nominal[i];

@@ -17,6 +17,7 @@ fn limits() -> Limits {
     Limits {
         velocity: Some(vec![1.5; N]),
         position: Some(vec![(-3.09, 3.09); N]),
+        ..Limits::default()
     }
 }
 
@@ -32,7 +33,7 @@ fn filter(q: &[f64], obstacles: &[Obstacle], dt: f64, nominal: &mut [f64]) -> (O
         obstacles,
         dt,
     };
-    let out = stage.run(&arm, &pose, &input, &limits(), nominal);
+    let out = stage.run(&arm, &pose, &input, &limits(), None, nominal);
     (out, pose)
 }
 
@@ -171,8 +172,8 @@ proptest::proptest! {
         let mut dense = SafetyStage::new(N, config)
             .with_solver(Box::new(solver::DenseBarrier::new(N + 1, ROW_RESERVE)));
         let (mut a, mut b) = (nominal.clone(), nominal.clone());
-        let oa = diag.run(&arm, &pose, &input, &limits(), &mut a);
-        let ob = dense.run(&arm, &pose, &input, &limits(), &mut b);
+        let oa = diag.run(&arm, &pose, &input, &limits(), None, &mut a);
+        let ob = dense.run(&arm, &pose, &input, &limits(), None, &mut b);
         proptest::prop_assert_eq!(oa.action, ob.action);
         for (x, y) in a.iter().zip(&b) {
             proptest::prop_assert!((x - y).abs() < 1e-6, "{a:?} vs {b:?}");
@@ -208,11 +209,11 @@ proptest::proptest! {
         let mut stage = SafetyStage::new(N, Some(SafetyConfig::default()));
         let mut qdot = nominal.clone();
         let lim = limits();
-        let out = stage.run(&arm, &pose, &input, &lim, &mut qdot);
+        let out = stage.run(&arm, &pose, &input, &lim, None, &mut qdot);
         proptest::prop_assert!(!out.lower.is_nan());
         for (i, v) in qdot.iter().enumerate() {
             let (lo, hi) = lim.position.as_ref().unwrap()[i];
-            let (rlo, rhi) = crate::controller::stages::limit_rates(q[i], lo, hi, dt);
+            let (rlo, rhi) = lim.position_rates(i, q[i], (lo, hi), dt);
             proptest::prop_assert!(v.is_finite() && v.abs() <= 1.5, "joint {i}: {v}");
             proptest::prop_assert!(*v >= rlo && *v <= rhi, "joint {i}: {v} outside [{rlo}, {rhi}]");
         }
