@@ -23,6 +23,8 @@ arm8r:
     # go in a joint_limits section as MoveIt's joint_limits.yaml has them.
     acceleration_limit: 2.0
     max_link_speed: 1.0
+    # "stuck" (WARN) after 3 s without progress toward the goal while the joints move.
+    stuck_window: 3.0
     tprr:
       alpha1_mode: constant
       alpha1: 1.0
@@ -31,6 +33,9 @@ arm8r:
       vmin: 0.01
       vmax: 0.5
       lambda_p: 50.0
+      # Blend the avoidance in over the outer 0.1 m of the 0.3 m influence region, so the
+      # commands do not jump as a link crosses its boundary.
+      influence_blend: 0.1
     apf:
       zeta: 1.0
       eta: 0.01

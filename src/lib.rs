@@ -34,10 +34,10 @@ pub use config::{
     Check, Mode, NodeSettings, ParamSpec, ParamValue, Params, Settings, NODE_DEFAULT_YAML,
 };
 pub use controller::{
-    limit_velocity, max_point_speed, stopping_speed, AccelerationLimits, Alpha1, Apf, ApfConfig,
-    ControlInput, Controller, ControllerConfig, ControllerKind, ControllerReport, LinkRadius,
-    Pipeline, PipelineConfig, Qp, QpConfig, SafetyConfig, Sensed, SpeedProfile, SrConfig,
-    StatusCode, StepReport, Tprr, TprrConfig, VelocityLimits,
+    influence_weight, limit_velocity, max_point_speed, stopping_speed, AccelerationLimits, Alpha1,
+    Apf, ApfConfig, ControlInput, Controller, ControllerConfig, ControllerKind, ControllerReport,
+    LinkRadius, Pipeline, PipelineConfig, Qp, QpConfig, SafetyConfig, Sensed, SpeedProfile,
+    SrConfig, StatusCode, StepReport, Tprr, TprrConfig, VelocityLimits,
 };
 pub use controller::{DiagQp, DiagQpError, DiagQpInfo, DiagQpProblem, DiagQpStart};
 pub use error::Error;

@@ -8,7 +8,7 @@ use serde::Serialize;
 
 use crate::arm::{ArmModel, JointLimits};
 use crate::config::Settings;
-use crate::controller::{ControlInput, Pipeline};
+use crate::controller::{ControlInput, Pipeline, StatusCode};
 use crate::error::Error;
 use crate::geometry::{min_clearance, Obstacle};
 use crate::kinematics::{forward_kinematics, ArmPose};
@@ -186,6 +186,14 @@ pub struct SimSummary {
     pub goal_out_of_reach: bool,
     /// Mean wall-clock cost of one control step [µs].
     pub mean_step_us: f64,
+    /// Steps whose status was "stuck" (left out of the JSON when none, as without the
+    /// stuck watch).
+    #[serde(skip_serializing_if = "is_zero")]
+    pub stuck_steps: usize,
+}
+
+fn is_zero(n: &usize) -> bool {
+    *n == 0
 }
 
 /// A run: its summary and, if recorded, its trajectory.
@@ -237,6 +245,7 @@ pub fn simulate(
     let mut converged = false;
     let mut steps = 0;
     let mut step_time = 0.0;
+    let mut stuck_steps = 0;
     let mut obstacles = scenario.obstacles.clone();
     let moving = obstacles.iter().any(|o| o.velocity != Vector2::zeros());
     let limits = opts.clamp_to_limits.then_some(&arm.limits[..]);
@@ -250,6 +259,7 @@ pub fn simulate(
         let started = Instant::now();
         let report = pipeline.step(&input, &mut qdot);
         step_time += started.elapsed().as_secs_f64();
+        stuck_steps += usize::from(report.status == StatusCode::Stuck);
         forward_kinematics(arm, &q, &mut pose);
         // To the links' surface, as the pipeline measures it.
         min_clear = min_clear.min(min_clearance(&pose, &obstacles) - pipeline.link_radius());
@@ -314,6 +324,7 @@ pub fn simulate(
             } else {
                 0.0
             },
+            stuck_steps,
         },
         trajectory,
         records,

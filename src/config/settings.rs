@@ -218,6 +218,7 @@ fn controller(v: &Values<'_>) -> Result<ControllerConfig, Error> {
             vmax: v.double("tprr.vmax")?,
             lambda_p: v.double("tprr.lambda_p")?,
         },
+        influence_blend: v.double("tprr.influence_blend")?,
     };
     Ok(match v.string("controller")?.parse::<ControllerKind>()? {
         ControllerKind::Tprr => ControllerConfig::Tprr(tprr),
@@ -284,6 +285,7 @@ fn pipeline(v: &Values<'_>) -> Result<PipelineConfig, Error> {
         },
         acceleration_limits: acceleration_limits(v)?,
         max_link_speed: Some(v.double("max_link_speed")?).filter(|s| *s > 0.0),
+        stuck_window: Some(v.double("stuck_window")?).filter(|s| *s > 0.0),
         safety_filter: if v.boolean("safety_filter")? {
             Some(SafetyConfig {
                 safety_distance: v.double("safety_distance")?,

@@ -213,6 +213,13 @@ pub(super) fn build_specs() -> Vec<ParamSpec> {
             "acceleration limit of every joint not in joint_limits: q̇ changes by at most this·dt per step, and joints and links leave room to brake; 0 is none (the study)",
         ),
         p(
+            "stuck_window",
+            d(0.0),
+            "s",
+            &[up_to!(600.0)],
+            "report stuck (WARN) when the goal error made no progress (1 % of it, at least 1 mm) over this window while the joints moved; 0 is off (the study)",
+        ),
+        p(
             "max_link_speed",
             d(0.0),
             "m/s",
@@ -270,6 +277,13 @@ pub(super) fn build_specs() -> Vec<ParamSpec> {
             "",
             &[GreaterThan(1.0), AtMost(1e6)],
             "resolved-rate profile: full speed while error/eps_p > lambda_p",
+        ),
+        p(
+            "tprr.influence_blend",
+            d(0.0),
+            "m",
+            &[up_to!(10.0)],
+            "tprr, tprr_sr: the avoidance task's gain rises smoothly from 0 at the influence distance to full this far inside it; 0 is on at once (the study)",
         ),
         p(
             "tprr_sr.sigma_threshold",

@@ -21,6 +21,7 @@ mod safety;
 mod setup;
 mod stages;
 mod status;
+mod stuck;
 mod tprr;
 
 pub use apf::{Apf, ApfConfig};
@@ -34,7 +35,7 @@ pub use setup::{
     VelocityLimits,
 };
 pub use status::{StatusCode, StepReport};
-pub use tprr::{Alpha1, SpeedProfile, SrConfig, Tprr, TprrConfig};
+pub use tprr::{influence_weight, Alpha1, SpeedProfile, SrConfig, Tprr, TprrConfig};
 
 use nalgebra::{Matrix2xX, Vector2};
 

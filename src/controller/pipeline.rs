@@ -6,6 +6,7 @@ use super::stages::{
     check_input, classify, grow_obstacles, guard_non_finite, limit_accelerations, limit_link_speed,
     limit_positions, limit_velocities, sense, solve, Facts, Limits,
 };
+use super::stuck::StuckWatch;
 use super::{
     Apf, ControlInput, Controller, ControllerConfig, ControllerKind, PipelineConfig, Qp, Sensed,
     StatusCode, StepReport, Tprr, VelocityLimits,
@@ -58,6 +59,7 @@ pub struct Pipeline {
     /// This step's bounds of q̇ with the acceleration stage on (see `Limits::step_bounds`).
     step_lo: Vec<f64>,
     step_hi: Vec<f64>,
+    stuck: Option<StuckWatch>,
 }
 
 impl std::fmt::Debug for Pipeline {
@@ -137,6 +139,7 @@ impl Pipeline {
             prev: vec![0.0; n],
             step_lo: vec![0.0; n],
             step_hi: vec![0.0; n],
+            stuck: config.stuck_window.map(StuckWatch::new),
         })
     }
 
@@ -290,13 +293,23 @@ impl Pipeline {
             velocity_limited = velocity.status.is_some();
         }
         // A failed controller's zero is braked toward like any command.
-        let link = limit_link_speed(qdot, &self.sensed.pose, self.limits.link_speed);
-        report.link_speed_scale = link.scale;
+        let mut link = limit_link_speed(qdot, &self.sensed.pose, self.limits.link_speed);
         if let Some((lo, hi)) = step_bounds {
             let accel = limit_accelerations(qdot, &self.prev, &self.limits, (lo, hi), input.dt);
             report.acceleration_scale = accel.scale;
             joint_limit |= accel.status.is_some();
+            // The last command, part of the blend, was limited at the last pose: scale
+            // again at this one, inside the step bounds (the acceleration limit kept).
+            let again = limit_link_speed(qdot, &self.sensed.pose, self.limits.link_speed);
+            if again.status.is_some() {
+                for (v, (l, h)) in qdot.iter_mut().zip(lo.iter().zip(hi)) {
+                    *v = v.clamp(*l, *h);
+                }
+                link.scale *= again.scale;
+                link.status = again.status;
+            }
         }
+        report.link_speed_scale = link.scale;
         let safety = self.safety.run(
             &self.arm,
             &self.sensed.pose,
@@ -306,6 +319,10 @@ impl Pipeline {
             qdot,
         );
         self.prev.copy_from_slice(qdot);
+        let stuck = self
+            .stuck
+            .as_mut()
+            .is_some_and(|w| w.observe(input.goal, sight.goal_error, at_goal, qdot, input.dt));
         report.min_swept_clearance = safety.lower;
         report.safety_correction = safety.correction;
         let collision = safety.contact.is_collision() || sight.min_clearance <= 0.0;
@@ -325,6 +342,7 @@ impl Pipeline {
                 avoiding: out.avoidance_active,
                 velocity_limited,
                 link_speed_limited: link.status.is_some(),
+                stuck,
             }),
         };
         report

@@ -265,6 +265,7 @@ impl LinkRadius {
 ///     safety_filter: Some(SafetyConfig::default()),
 ///     acceleration_limits: AccelerationLimits { default: Some(2.0), joints: vec![] },
 ///     max_link_speed: Some(1.0),
+///     stuck_window: Some(3.0),
 /// };
 /// assert_eq!(config.controller.kind().name(), "qp");
 /// ```
@@ -300,4 +301,7 @@ pub struct PipelineConfig {
     /// The link-speed stage: `Some(v)` scales q̇ uniformly so no point of the arm moves
     /// faster than `v` [m/s]; `None` turns it off.
     pub max_link_speed: Option<f64>,
+    /// The stuck watch: `Some(window)` reports `Stuck` when the goal error made no
+    /// progress over `window` seconds while the joints moved; `None` turns it off.
+    pub stuck_window: Option<f64>,
 }

@@ -378,6 +378,8 @@ pub(super) struct Facts {
     pub velocity_limited: bool,
     /// The link-speed stage scaled q̇ down.
     pub link_speed_limited: bool,
+    /// No progress toward the goal over the stuck window while the joints moved.
+    pub stuck: bool,
 }
 
 /// The most important condition of a step, most important first.
@@ -390,6 +392,8 @@ pub(super) fn classify(f: &Facts) -> StatusCode {
         StatusCode::ClearanceAtRisk
     } else if f.safety == (Action::Modified { cut: true }) {
         StatusCode::SafetyLimited
+    } else if f.stuck {
+        StatusCode::Stuck
     } else if f.joint_limit {
         StatusCode::JointLimit
     } else if f.sigma_min < f.singular_threshold && !f.at_goal {
@@ -427,6 +431,7 @@ mod tests {
             avoiding: false,
             velocity_limited: false,
             link_speed_limited: false,
+            stuck: false,
         }
     }
 
@@ -443,10 +448,11 @@ mod tests {
             avoiding: true,
             velocity_limited: true,
             link_speed_limited: true,
+            stuck: true,
             ..facts()
         };
         type Step = (StatusCode, fn(&mut Facts));
-        let order: [Step; 12] = [
+        let order: [Step; 13] = [
             (StatusCode::InCollision, |f| f.collision = false),
             (StatusCode::NoSafeMotion, |f| f.safety = Action::AtRisk),
             (StatusCode::ClearanceAtRisk, |f| {
@@ -455,6 +461,7 @@ mod tests {
             (StatusCode::SafetyLimited, |f| {
                 f.safety = Action::Modified { cut: false }
             }),
+            (StatusCode::Stuck, |f| f.stuck = false),
             (StatusCode::JointLimit, |f| f.joint_limit = false),
             // At the goal a small σ is no news.
             (StatusCode::NearSingularity, |f| f.at_goal = true),

@@ -121,6 +121,11 @@ pub struct TprrConfig {
     pub alpha2: f64,
     /// End-effector speed profile; the escape speed is the same.
     pub speed: SpeedProfile,
+    /// Width of the band inside an obstacle's influence distance over which its avoidance
+    /// task is blended in [m]: its gain rises smoothly (C1) from 0 at the influence
+    /// distance to full at `influence_blend` inside it, so q̇ does not jump as the arm
+    /// crosses the boundary. 0 switches it on at once (the study).
+    pub influence_blend: f64,
 }
 
 impl Default for TprrConfig {
@@ -129,8 +134,29 @@ impl Default for TprrConfig {
             alpha1: Alpha1::Constant(10.0),
             alpha2: 1.0,
             speed: SpeedProfile::default(),
+            influence_blend: 0.0,
         }
     }
+}
+
+/// The avoidance task's weight at `clearance` from an obstacle of `influence` distance,
+/// blended over `width`: smoothstep 3t² − 2t³ of t = (influence − clearance)/width, so
+/// 0 with zero slope at the boundary and 1 with zero slope `width` inside it.
+///
+/// # Examples
+/// ```
+/// use arm8r::influence_weight;
+/// assert_eq!(influence_weight(0.3, 0.3, 0.1), 0.0);
+/// assert!((influence_weight(0.25, 0.3, 0.1) - 0.5).abs() < 1e-12);
+/// assert_eq!(influence_weight(0.1, 0.3, 0.1), 1.0);
+/// assert_eq!(influence_weight(0.29, 0.3, 0.0), 1.0); // no blend: on at once
+/// ```
+pub fn influence_weight(clearance: f64, influence: f64, width: f64) -> f64 {
+    if width <= 0.0 {
+        return 1.0;
+    }
+    let t = ((influence - clearance) / width).clamp(0.0, 1.0);
+    t * t * (3.0 - 2.0 * t)
 }
 
 /// The singularity-robust variant's damping and safety margin.
@@ -401,7 +427,13 @@ impl Controller for Tprr {
         qdot.iter_mut().for_each(|q| *q = 0.0);
         let mut sigma_min = stack.push(&sensed.j1, &x1dot, 1.0, self.damping, qdot);
         for i in 0..self.order.len() {
-            let gain = self.config.alpha1.gain(closest[self.order[i]].distance);
+            let cp = &closest[self.order[i]];
+            let mut gain = self.config.alpha1.gain(cp.distance);
+            let blend = self.config.influence_blend;
+            if blend > 0.0 {
+                let influence = input.obstacles[self.order[i]].influence;
+                gain *= influence_weight(cp.clearance, influence, blend);
+            }
             let s = stack.push(&self.j2[i], &self.x2dot[i], gain, self.damping, qdot);
             sigma_min = sigma_min.min(s);
         }

@@ -17,9 +17,13 @@ const LAZY_ROUNDS: usize = 8;
 /// looser than the solver's own 1e-12 so its answers are never re-added.
 const VIOLATION_TOL: f64 = 1e-9;
 
+/// The share of the joints' full braking a pair counts on (the rest is left to the other
+/// pairs, the task and the linearisation's error).
+const BRAKING_SHARE: f64 = 0.5;
+
 /// How fast the joints can brake the closing speed of `point` on `link` along `normal`
-/// [m/s²]: half of Σ_j |(p − p_j) × n̂|·a_j, the most they could give it all at once, so
-/// the other pairs and the task keep the other half.
+/// [m/s²]: [`BRAKING_SHARE`] of Σ_j |(p − p_j) × n̂|·a_j, the most they could give it at
+/// once.
 fn braking_rate(
     pose: &ArmPose,
     link: usize,
@@ -30,7 +34,7 @@ fn braking_rate(
     let total: f64 = (0..=link)
         .map(|j| cross(point - pose.points[j], normal).abs() * accel[j])
         .sum();
-    0.5 * total
+    BRAKING_SHARE * total
 }
 
 /// 2-D cross product a × b.

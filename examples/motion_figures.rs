@@ -1,0 +1,118 @@
+//! Figures of issue 9 on the comparison's scenes: per controller, with the comparison's
+//! tuning as it is and with the motion limits on (acceleration 2 rad/s², link speed 1 m/s,
+//! the avoidance blended in over 0.1 m, the stuck watch at 3 s): success, collisions,
+//! peak joint acceleration, peak tool and point speed, command reversals and stuck runs.
+//!
+//! `cargo run --release --example motion_figures -- [SCENES] [--moving] [--filter]`
+
+use arm8r::compare::{compare_arm, compare_params, generate_scene};
+use arm8r::{
+    forward_kinematics, integrate, max_point_speed, min_clearance, ArmPose, ControlInput,
+    ControllerKind, ParamValue, Params, Pipeline, StatusCode,
+};
+use rayon::prelude::*;
+
+/// One run's figures.
+#[derive(Debug, Clone, Copy, Default)]
+struct Run {
+    converged: bool,
+    touched: bool,
+    peak_accel: f64,
+    peak_tool: f64,
+    peak_point: f64,
+    /// A joint's command flipped by more than 1 rad/s within one step.
+    reversal: bool,
+    stuck: bool,
+}
+
+fn run(params: &Params, scene: u64, obstacles: usize, moving: bool) -> Run {
+    let arm = compare_arm();
+    let s = params.settings();
+    let mut sc = generate_scene(&arm, 1, scene, obstacles, moving, s.influence_radius);
+    let mut pipeline = Pipeline::new(&arm, &s.pipeline).unwrap();
+    let n = arm.dof();
+    let (mut q, mut qdot, mut prev) = (sc.q0.clone(), vec![0.0; n], vec![0.0; n]);
+    let mut pose = ArmPose::new(n);
+    let mut r = Run::default();
+    let limits = s.pipeline.position_limit_margin.map(|_| &arm.limits[..]);
+    for _ in 0..s.max_steps {
+        let input = ControlInput {
+            q: &q,
+            goal: sc.goal,
+            obstacles: &sc.obstacles,
+            dt: s.dt,
+        };
+        let report = pipeline.step(&input, &mut qdot);
+        forward_kinematics(&arm, &q, &mut pose);
+        r.touched |= min_clearance(&pose, &sc.obstacles) - pipeline.link_radius() <= 0.0;
+        r.stuck |= report.status == StatusCode::Stuck;
+        let tool = pose.tool();
+        let mut before = pose.clone();
+        for (v, p) in qdot.iter().zip(&prev) {
+            r.peak_accel = r.peak_accel.max((v - p).abs() / s.dt);
+            r.reversal |= (v - p).abs() > 1.0;
+        }
+        r.peak_point = r.peak_point.max(max_point_speed(&pose, &qdot));
+        integrate(&mut q, &qdot, s.dt, limits);
+        forward_kinematics(&arm, &q, &mut before);
+        r.peak_tool = r.peak_tool.max((before.tool() - tool).norm() / s.dt);
+        for o in &mut sc.obstacles {
+            o.center += o.velocity * s.dt;
+        }
+        prev.copy_from_slice(&qdot);
+        if report.goal_error <= s.pipeline.eps {
+            r.converged = true;
+            break;
+        }
+    }
+    r
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let scenes: u64 = args.iter().find_map(|a| a.parse().ok()).unwrap_or(200);
+    let moving = args.iter().any(|a| a == "--moving");
+    let filter = args.iter().any(|a| a == "--filter");
+    let obstacles = if moving { 3 } else { 1 };
+    println!(
+        "{scenes} scenes (seed 1), {obstacles} obstacle(s){}, safety filter {}",
+        if moving { " moving" } else { "" },
+        if filter { "on" } else { "off" }
+    );
+    println!("controller  limits  success  touched  peak accel  max tool  max point  reversals  stuck (of them reached)");
+    for kind in ControllerKind::ALL {
+        for on in [false, true] {
+            let mut p = compare_params(kind).unwrap();
+            p.set("safety_filter", ParamValue::Bool(filter)).unwrap();
+            if on {
+                let set = [
+                    ("acceleration_limit", ParamValue::Double(2.0)),
+                    ("max_link_speed", ParamValue::Double(1.0)),
+                    ("tprr.influence_blend", ParamValue::Double(0.1)),
+                    ("stuck_window", ParamValue::Double(3.0)),
+                ];
+                p.set_many(set.iter().map(|(k, v)| (k.to_string(), v.clone())))
+                    .unwrap();
+            }
+            let runs: Vec<Run> = (0..scenes)
+                .into_par_iter()
+                .map(|i| run(&p, i, obstacles, moving))
+                .collect();
+            let count = |f: fn(&Run) -> bool| runs.iter().filter(|r| f(r)).count();
+            let peak = |f: fn(&Run) -> f64| runs.iter().map(f).fold(0.0, f64::max);
+            println!(
+                "{:<10}  {:<6}  {:>7}  {:>7}  {:>10.1}  {:>8.2}  {:>9.2}  {:>9}  {:>5} ({})",
+                kind.name(),
+                if on { "on" } else { "off" },
+                count(|r| r.converged),
+                count(|r| r.touched),
+                peak(|r| r.peak_accel),
+                peak(|r| r.peak_tool),
+                peak(|r| r.peak_point),
+                count(|r| r.reversal),
+                count(|r| r.stuck),
+                count(|r| r.stuck && r.converged),
+            );
+        }
+    }
+}
