@@ -25,6 +25,9 @@ arm8r:
     max_link_speed: 1.0
     # "stuck" (WARN) after 3 s without progress toward the goal while the joints move.
     stuck_window: 3.0
+    # A joint held at its limit is released only when the controller moves it away with
+    # some speed: no hold/release alternation from tick to tick.
+    joint_limit_hysteresis: true
     tprr:
       alpha1_mode: constant
       alpha1: 1.0

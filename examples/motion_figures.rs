@@ -1,7 +1,8 @@
 //! Figures of issue 9 on the comparison's scenes: per controller, with the comparison's
 //! tuning as it is and with the motion limits on (acceleration 2 rad/s², link speed 1 m/s,
-//! the avoidance blended in over 0.1 m, the stuck watch at 3 s): success, collisions,
-//! peak joint acceleration, peak tool and point speed, command reversals and stuck runs.
+//! the avoidance blended in over 0.1 m, joint-limit hysteresis; the stuck watch at 3 s in
+//! both): success, collisions, peak joint acceleration, peak tool and point speed, command
+//! reversals, stuck runs, hold/release alternation and chattering.
 //!
 //! `cargo run --release --example motion_figures -- [SCENES] [--moving] [--filter]`
 
@@ -23,6 +24,10 @@ struct Run {
     /// A joint's command flipped by more than 1 rad/s within one step.
     reversal: bool,
     stuck: bool,
+    /// Steps entering the joint-limit status from another (hold/release alternation).
+    limit_entries: usize,
+    /// Most sign flips of one joint's command (|q̇| > 0.05 rad/s on both sides).
+    flips: usize,
 }
 
 fn run(params: &Params, scene: u64, obstacles: usize, moving: bool) -> Run {
@@ -35,6 +40,8 @@ fn run(params: &Params, scene: u64, obstacles: usize, moving: bool) -> Run {
     let mut pose = ArmPose::new(n);
     let mut r = Run::default();
     let limits = s.pipeline.position_limit_margin.map(|_| &arm.limits[..]);
+    let mut was_at_limit = false;
+    let mut flips = vec![0usize; n];
     for _ in 0..s.max_steps {
         let input = ControlInput {
             q: &q,
@@ -46,9 +53,13 @@ fn run(params: &Params, scene: u64, obstacles: usize, moving: bool) -> Run {
         forward_kinematics(&arm, &q, &mut pose);
         r.touched |= min_clearance(&pose, &sc.obstacles) - pipeline.link_radius() <= 0.0;
         r.stuck |= report.status == StatusCode::Stuck;
+        let at_limit = report.status == StatusCode::JointLimit;
+        r.limit_entries += usize::from(at_limit && !was_at_limit);
+        was_at_limit = at_limit;
         let tool = pose.tool();
         let mut before = pose.clone();
-        for (v, p) in qdot.iter().zip(&prev) {
+        for (i, (v, p)) in qdot.iter().zip(&prev).enumerate() {
+            flips[i] += usize::from(v * p < 0.0 && v.abs() > 0.05 && p.abs() > 0.05);
             r.peak_accel = r.peak_accel.max((v - p).abs() / s.dt);
             r.reversal |= (v - p).abs() > 1.0;
         }
@@ -65,6 +76,7 @@ fn run(params: &Params, scene: u64, obstacles: usize, moving: bool) -> Run {
             break;
         }
     }
+    r.flips = flips.into_iter().max().unwrap_or(0);
     r
 }
 
@@ -79,17 +91,19 @@ fn main() {
         if moving { " moving" } else { "" },
         if filter { "on" } else { "off" }
     );
-    println!("controller  limits  success  touched  peak accel  max tool  max point  reversals  stuck (of them reached)");
+    println!("controller  limits  success  touched  peak accel  max tool  max point  reversals  stuck (of them reached)  limit entries  chatter");
     for kind in ControllerKind::ALL {
         for on in [false, true] {
             let mut p = compare_params(kind).unwrap();
             p.set("safety_filter", ParamValue::Bool(filter)).unwrap();
+            // The watch only reports: on in both, so both columns can be compared.
+            p.set("stuck_window", ParamValue::Double(3.0)).unwrap();
             if on {
                 let set = [
                     ("acceleration_limit", ParamValue::Double(2.0)),
                     ("max_link_speed", ParamValue::Double(1.0)),
                     ("tprr.influence_blend", ParamValue::Double(0.1)),
-                    ("stuck_window", ParamValue::Double(3.0)),
+                    ("joint_limit_hysteresis", ParamValue::Bool(true)),
                 ];
                 p.set_many(set.iter().map(|(k, v)| (k.to_string(), v.clone())))
                     .unwrap();
@@ -101,7 +115,7 @@ fn main() {
             let count = |f: fn(&Run) -> bool| runs.iter().filter(|r| f(r)).count();
             let peak = |f: fn(&Run) -> f64| runs.iter().map(f).fold(0.0, f64::max);
             println!(
-                "{:<10}  {:<6}  {:>7}  {:>7}  {:>10.1}  {:>8.2}  {:>9.2}  {:>9}  {:>5} ({})",
+                "{:<10}  {:<6}  {:>7}  {:>7}  {:>10.1}  {:>8.2}  {:>9.2}  {:>9}  {:>5} ({})  {:>13}  {:>7}",
                 kind.name(),
                 if on { "on" } else { "off" },
                 count(|r| r.converged),
@@ -112,6 +126,10 @@ fn main() {
                 count(|r| r.reversal),
                 count(|r| r.stuck),
                 count(|r| r.stuck && r.converged),
+                // Runs entering the joint-limit status 10 times or more.
+                count(|r| r.limit_entries >= 10),
+                // Runs where a joint's command flipped sign 20 times or more.
+                count(|r| r.flips >= 20),
             );
         }
     }

@@ -375,3 +375,51 @@ proptest! {
         }
     }
 }
+
+#[test]
+fn the_avoidance_is_blended_in_across_the_influence_boundary() {
+    // An obstacle just outside and just inside the influence distance of the arm's
+    // closest point: with the blend, q̇ barely differs; without, it jumps.
+    let arm = ArmModel::default_arm();
+    let q = [0.3, 0.5, -0.4, 0.6, -0.2, 0.7, -0.5, 0.4];
+    let mut pose = ArmPose::new(8);
+    forward_kinematics(&arm, &q, &mut pose);
+    let (a, b) = pose.link(3);
+    let mid = (a + b) * 0.5;
+    let normal = Vector2::new(-(b - a).y, (b - a).x).normalize();
+    let influence = 0.3;
+    let command = |blend: f64, gap: f64| {
+        let mut p = with(
+            compare_params(ControllerKind::Tprr),
+            &[("tprr.influence_blend", ParamValue::Double(blend))],
+        );
+        p.set("position_limits", ParamValue::Bool(false)).unwrap();
+        let c = mid + normal * gap;
+        let obstacles = [Obstacle::disc(c.x, c.y, 0.0, influence)];
+        let input = ControlInput {
+            q: &q,
+            goal: Vector2::new(3.0, 1.0),
+            obstacles: &obstacles,
+            dt: 0.05,
+        };
+        let mut qdot = vec![0.0; 8];
+        let report = Pipeline::new(&arm, &p.settings().pipeline)
+            .unwrap()
+            .step(&input, &mut qdot);
+        (qdot, report.avoidance_active)
+    };
+    let jump = |blend: f64| {
+        let (outside, off) = command(blend, influence + 1e-4);
+        let (inside, on) = command(blend, influence - 1e-4);
+        assert!(!off && on, "the boundary lies between the two");
+        outside
+            .iter()
+            .zip(&inside)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f64::max)
+    };
+    let (hard, smooth) = (jump(0.0), jump(0.1));
+    assert!(hard > 0.05, "without the blend q̇ jumps by {hard} rad/s");
+    // C1: the weight's slope is 0 at the boundary, so the change is second order.
+    assert!(smooth < 1e-5, "with the blend q̇ changes by {smooth} rad/s");
+}

@@ -286,6 +286,7 @@ fn pipeline(v: &Values<'_>) -> Result<PipelineConfig, Error> {
         acceleration_limits: acceleration_limits(v)?,
         max_link_speed: Some(v.double("max_link_speed")?).filter(|s| *s > 0.0),
         stuck_window: Some(v.double("stuck_window")?).filter(|s| *s > 0.0),
+        joint_limit_hysteresis: v.boolean("joint_limit_hysteresis")?,
         safety_filter: if v.boolean("safety_filter")? {
             Some(SafetyConfig {
                 safety_distance: v.double("safety_distance")?,

@@ -213,6 +213,13 @@ pub(super) fn build_specs() -> Vec<ParamSpec> {
             "acceleration limit of every joint not in joint_limits: q̇ changes by at most this·dt per step, and joints and links leave room to brake; 0 is none (the study)",
         ),
         p(
+            "joint_limit_hysteresis",
+            Bool(false),
+            "",
+            &[],
+            "a joint held at its position limit stays held while near it unless the controller moves it away at 10 % of its velocity limit or more; false decides afresh each step (the study)",
+        ),
+        p(
             "stuck_window",
             d(0.0),
             "s",

@@ -60,6 +60,9 @@ pub struct Pipeline {
     step_lo: Vec<f64>,
     step_hi: Vec<f64>,
     stuck: Option<StuckWatch>,
+    /// Joint-limit hysteresis on (see `stages::solve`), and the joints locked last step.
+    hysteresis: bool,
+    held: Vec<bool>,
 }
 
 impl std::fmt::Debug for Pipeline {
@@ -140,6 +143,8 @@ impl Pipeline {
             step_lo: vec![0.0; n],
             step_hi: vec![0.0; n],
             stuck: config.stuck_window.map(StuckWatch::new),
+            hysteresis: config.joint_limit_hysteresis,
+            held: vec![false; n],
         })
     }
 
@@ -253,6 +258,7 @@ impl Pipeline {
         let mut report = StepReport::unknown();
         if let Err(status) = check_input(input, self.arm.dof(), qdot) {
             self.prev.iter_mut().for_each(|v| *v = 0.0);
+            self.held.iter_mut().for_each(|h| *h = false);
             return halt(qdot, report, status);
         }
         grow_obstacles(input.obstacles, self.link_radius, &mut self.grown);
@@ -276,7 +282,16 @@ impl Pipeline {
         let step_bounds = bounded.then_some((&self.step_lo[..], &self.step_hi[..]));
         let ctrl = self.controller.as_mut();
         ctrl.set_step_bounds(step_bounds);
-        let out = solve(ctrl, &mut self.sensed, input, hold, &self.limits, qdot);
+        let held = self.hysteresis.then_some(&mut self.held[..]);
+        let out = solve(
+            ctrl,
+            &mut self.sensed,
+            input,
+            hold,
+            &self.limits,
+            held,
+            qdot,
+        );
         report.avoidance_active = out.avoidance_active;
         report.sigma_min = out.sigma_min;
         // A failed controller commands zero, which the safety stage still checks (and, with

@@ -266,6 +266,7 @@ impl LinkRadius {
 ///     acceleration_limits: AccelerationLimits { default: Some(2.0), joints: vec![] },
 ///     max_link_speed: Some(1.0),
 ///     stuck_window: Some(3.0),
+///     joint_limit_hysteresis: true,
 /// };
 /// assert_eq!(config.controller.kind().name(), "qp");
 /// ```
@@ -304,4 +305,8 @@ pub struct PipelineConfig {
     /// The stuck watch: `Some(window)` reports `Stuck` when the goal error made no
     /// progress over `window` seconds while the joints moved; `None` turns it off.
     pub stuck_window: Option<f64>,
+    /// A joint locked at its position limit stays locked while near it unless the
+    /// controller moves it away with some speed (no hold/release alternation); off, each
+    /// step decides afresh (the study).
+    pub joint_limit_hysteresis: bool,
 }

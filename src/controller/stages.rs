@@ -147,13 +147,17 @@ pub(super) fn sense(
 /// carry past its position limit is then locked and the controller solves again with the
 /// others (saturation in the null space, in the manner of Flacco et al. 2012), so the
 /// tasks, avoidance first of all, are kept by the joints that can still move instead of
-/// being bent by a clamp.
+/// being bent by a clamp. With `held` (the joints locked at the last step), a joint stays
+/// locked while it is near its limit and the controller would move it away only slowly
+/// (hysteresis), so it does not alternate hold and release from step to step; `held` is
+/// then updated to this step's locks.
 pub(super) fn solve(
     controller: &mut dyn Controller,
     sensed: &mut Sensed,
     input: &ControlInput<'_>,
     hold: bool,
     limits: &Limits,
+    held: Option<&mut [bool]>,
     qdot: &mut [f64],
 ) -> ControllerReport {
     let mut out = if hold {
@@ -169,8 +173,13 @@ pub(super) fn solve(
     let Some(position) = &limits.position else {
         return out;
     };
-    for _ in 0..qdot.len() {
-        let newly = lock_violators(qdot, input, position, limits, sensed);
+    let mut sticky = false;
+    if let Some(held) = held.as_deref() {
+        sticky = keep_held(qdot, input, position, limits, held, sensed);
+    }
+    for round in 0..qdot.len() {
+        let violators = lock_violators(qdot, input, position, limits, sensed);
+        let newly = violators || (round == 0 && sticky);
         if !newly || sensed.locked.iter().all(|l| *l) {
             break;
         }
@@ -184,7 +193,41 @@ pub(super) fn solve(
             *v = 0.0;
         }
     }
+    if let Some(held) = held {
+        held.copy_from_slice(&sensed.locked);
+    }
     out
+}
+
+/// Share of a joint's velocity limit it must be asked to move away from its limit at
+/// before a lock from the last step is released.
+const RELEASE_SHARE: f64 = 0.1;
+
+/// Locks again every joint locked at the last step that is still within one step at its
+/// velocity limit (or 0.01 rad) of its limit and that `qdot` moves away from it slower
+/// than [`RELEASE_SHARE`] of that limit; true if any was.
+fn keep_held(
+    qdot: &[f64],
+    input: &ControlInput<'_>,
+    position: &[(f64, f64)],
+    limits: &Limits,
+    held: &[bool],
+    sensed: &mut Sensed,
+) -> bool {
+    let mut any = false;
+    for i in (0..qdot.len()).filter(|&i| held[i]) {
+        let (lo, hi) = position[i];
+        let vmax = limits.velocity.as_ref().map_or(f64::INFINITY, |v| v[i]);
+        let near = (vmax * input.dt).clamp(0.01, 1.0);
+        let release = RELEASE_SHARE * vmax.min(10.0);
+        let q = input.q[i];
+        let keep = (hi - q <= near && qdot[i] > -release) || (q - lo <= near && qdot[i] < release);
+        if keep && !sensed.locked[i] {
+            sensed.locked[i] = true;
+            any = true;
+        }
+    }
+    any
 }
 
 /// Locks every joint whose step would leave its position limits; true if any was newly
@@ -508,6 +551,46 @@ mod tests {
             limit_positions(&mut qdot, &input, &Limits::default()),
             Effect::NONE
         );
+    }
+
+    #[test]
+    fn a_held_joint_is_released_only_when_moved_away_with_some_speed() {
+        let input = ControlInput {
+            q: &[0.995, 0.0, 0.0],
+            goal: Vector2::zeros(),
+            obstacles: &[],
+            dt: 0.01,
+        };
+        let position = [(-1.0, 1.0); 3];
+        let limits = Limits {
+            velocity: Some(vec![1.0; 3]),
+            position: Some(position.to_vec()),
+            ..Limits::default()
+        };
+        let mut sensed = Sensed::new(3);
+        // Joint 0 was held; asked to back off at 0.05 rad/s (< 10 % of 1 rad/s): held.
+        let held = [true, true, false];
+        assert!(keep_held(
+            &[-0.05, 0.5, 0.5],
+            &input,
+            &position,
+            &limits,
+            &held,
+            &mut sensed
+        ));
+        // Joint 1 was held too but is far from its limits: released.
+        assert_eq!(sensed.locked, [true, false, false]);
+        // Backing off at 0.2 rad/s releases it.
+        let mut sensed = Sensed::new(3);
+        assert!(!keep_held(
+            &[-0.2, 0.0, 0.0],
+            &input,
+            &position,
+            &limits,
+            &held,
+            &mut sensed
+        ));
+        assert_eq!(sensed.locked, [false; 3]);
     }
 
     #[test]
