@@ -4,7 +4,8 @@
 //! both): success, collisions, peak joint acceleration, peak tool and point speed, command
 //! reversals, stuck runs, hold/release alternation and chattering.
 //!
-//! `cargo run --release --example motion_figures -- [SCENES] [--moving] [--filter]`
+//! `cargo run --release --example motion_figures -- [SCENES] [--moving] [--filter]
+//! [--link-speed V]`
 
 use arm8r::compare::{compare_arm, compare_params, generate_scene};
 use arm8r::{
@@ -82,9 +83,15 @@ fn run(params: &Params, scene: u64, obstacles: usize, moving: bool) -> Run {
 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    let scenes: u64 = args.iter().find_map(|a| a.parse().ok()).unwrap_or(200);
+    let scenes: u64 = args.first().and_then(|a| a.parse().ok()).unwrap_or(200);
     let moving = args.iter().any(|a| a == "--moving");
     let filter = args.iter().any(|a| a == "--filter");
+    // `--link-speed V` (m/s, 0: off) instead of 1 m/s.
+    let link_speed = args
+        .iter()
+        .position(|a| a == "--link-speed")
+        .and_then(|i| args.get(i + 1)?.parse().ok())
+        .unwrap_or(1.0);
     let obstacles = if moving { 3 } else { 1 };
     println!(
         "{scenes} scenes (seed 1), {obstacles} obstacle(s){}, safety filter {}",
@@ -101,7 +108,7 @@ fn main() {
             if on {
                 let set = [
                     ("acceleration_limit", ParamValue::Double(2.0)),
-                    ("max_link_speed", ParamValue::Double(1.0)),
+                    ("max_link_speed", ParamValue::Double(link_speed)),
                     ("tprr.influence_blend", ParamValue::Double(0.1)),
                     ("joint_limit_hysteresis", ParamValue::Bool(true)),
                 ];
