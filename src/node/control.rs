@@ -147,7 +147,11 @@ impl ControlLoop {
             );
         }
         self.settings = r.settings;
-        std::mem::replace(&mut self.pipeline, r.pipeline)
+        let old = std::mem::replace(&mut self.pipeline, r.pipeline);
+        // The arm keeps moving: the new pipeline's acceleration limit starts from the
+        // last command, not from rest.
+        self.pipeline.set_current_velocity(&self.qdot);
+        old
     }
 
     /// One tick at `now`.

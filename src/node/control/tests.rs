@@ -190,6 +190,46 @@ fn a_controller_switch_continues_from_the_current_pose() {
 }
 
 #[test]
+fn commands_keep_the_acceleration_limit_across_parameter_changes() {
+    // The node's default limits acceleration; a controller switch or a retune rebuilds
+    // the pipeline, which continues from the last command instead of from rest.
+    let mut rig = Rig::new(params(&[]));
+    let a = rig
+        .control
+        .settings
+        .pipeline
+        .acceleration_limits
+        .default
+        .unwrap();
+    let dt = 1.0 / rig.control.settings.node.rate_hz;
+    let mut prev = vec![0.0; rig.arm.dof()];
+    let mut check = |rig: &Rig, what: &str| {
+        for (v, p) in rig.control.qdot.iter().zip(&prev) {
+            assert!((v - p).abs() <= a * dt + 1e-9, "{what}: {p} → {v}");
+        }
+        prev.copy_from_slice(&rig.control.qdot);
+    };
+    for _ in 0..100 {
+        rig.tick();
+        check(&rig, "start");
+    }
+    for controller in ["qp", "apf", "tprr_sr", "tprr"] {
+        rig.set("controller", RosValue::String(controller.into()))
+            .unwrap();
+        for _ in 0..30 {
+            rig.tick();
+            check(&rig, controller);
+        }
+    }
+    rig.set("max_link_speed", RosValue::Double(0.2)).unwrap();
+    for _ in 0..30 {
+        rig.tick();
+        check(&rig, "retuned");
+    }
+    assert!(prev.iter().any(|v| *v != 0.0), "the arm moves");
+}
+
+#[test]
 fn external_mode_commands_zero_on_a_missing_or_stale_state() {
     let mut rig = Rig::new(params(&[
         ("mode", ParamValue::String("external".into())),
