@@ -68,8 +68,15 @@ fn pipeline_step_does_not_allocate() {
     let mut filtered_total = 0;
     for obstacles in obstacle_sets() {
         for controller in ["tprr", "tprr_sr", "apf", "qp"] {
-            for (method, filter) in [("exact", false), ("sampled", false), ("exact", true)] {
-                let p = with(
+            // The last two with the motion limits of the node's default (issue 9).
+            for (method, filter, motion) in [
+                ("exact", false, false),
+                ("sampled", false, false),
+                ("exact", true, false),
+                ("exact", false, true),
+                ("exact", true, true),
+            ] {
+                let mut p = with(
                     Params::new(),
                     &[
                         ("controller", ParamValue::String(controller.into())),
@@ -78,6 +85,18 @@ fn pipeline_step_does_not_allocate() {
                         ("link_radius", ParamValue::Double(-1.0)),
                     ],
                 );
+                if motion {
+                    p = with(
+                        p,
+                        &[
+                            ("acceleration_limit", ParamValue::Double(2.0)),
+                            ("max_link_speed", ParamValue::Double(1.0)),
+                            ("tprr.influence_blend", ParamValue::Double(0.1)),
+                            ("stuck_window", ParamValue::Double(0.5)),
+                            ("joint_limit_hysteresis", ParamValue::Bool(true)),
+                        ],
+                    );
+                }
                 let mut pipeline = Pipeline::new(&arm, &p.settings().pipeline).unwrap();
                 let mut q = p.settings().initial_positions.clone();
                 let mut qdot = vec![0.0; 8];
