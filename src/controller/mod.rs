@@ -4,9 +4,11 @@
 //! kinematics, the end-effector Jacobian and its SVD, the closest point to each obstacle),
 //! which the [`Pipeline`] computes once per step, with every obstacle grown by the links'
 //! radius so every clearance is to the links' surface. The pipeline then guards the output:
-//! no NaN or infinity ever leaves it, joints stay inside their position limits, q̇ is scaled
-//! uniformly so no joint exceeds its velocity limit, the safety filter (if on) keeps every
-//! link clear of every obstacle, and every commanded step's swept clearance is certified.
+//! no NaN or infinity ever leaves it, joints stay inside their position limits (with room
+//! to brake), q̇ is scaled uniformly so no joint exceeds its velocity limit and no point of
+//! the arm `max_link_speed`, its change from the last command is bounded by the
+//! acceleration limits, the safety filter (if on) keeps every link clear of every
+//! obstacle, and every commanded step's swept clearance is certified.
 
 mod apf;
 // The dense Goldfarb–Idnani solver: the reference the structured solver and the safety

@@ -253,7 +253,11 @@ impl Pipeline {
     /// One control step: q̇ for `input` into `qdot`. The output is always finite, inside
     /// the velocity limits and (if enabled) keeps every joint inside its position limits;
     /// with the safety filter on it is certified to keep every link's clearance (or the
-    /// report says why not). Every clearance is to the links' surface.
+    /// report says why not). Every clearance is to the links' surface. With acceleration
+    /// limits it differs from the last command by at most a·dt per joint, except where a
+    /// position or velocity limit, or the filter's evasion, needs more (the report's
+    /// `acceleration_scale` and status say so); with `max_link_speed` no point of the arm
+    /// moves faster (before the filter's evasions).
     pub fn step(&mut self, input: &ControlInput<'_>, qdot: &mut [f64]) -> StepReport {
         let mut report = StepReport::unknown();
         if let Err(status) = check_input(input, self.arm.dof(), qdot) {
