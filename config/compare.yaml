@@ -18,6 +18,38 @@ arm8r:
     position_limit_margin: 0.05
     link_radius: -1.0
     safety_filter: false
+    # The node's motion limits (config/default.yaml): the URDF's acceleration limits, no
+    # point faster than 1 m/s, the avoidance blended in over 0.1 m, joint-limit hysteresis,
+    # "stuck" after 3 s without progress. Commands a real arm could follow.
+    max_link_speed: 1.0
+    stuck_window: 3.0
+    joint_limit_hysteresis: true
+    acceleration_limit: 0.31  # rad/s², a joint not listed below
+    joint_limits:
+      joint1:
+        has_acceleration_limits: true
+        max_acceleration: 0.31
+      joint2:
+        has_acceleration_limits: true
+        max_acceleration: 0.35
+      joint3:
+        has_acceleration_limits: true
+        max_acceleration: 0.41
+      joint4:
+        has_acceleration_limits: true
+        max_acceleration: 0.5
+      joint5:
+        has_acceleration_limits: true
+        max_acceleration: 0.62
+      joint6:
+        has_acceleration_limits: true
+        max_acceleration: 0.83
+      joint7:
+        has_acceleration_limits: true
+        max_acceleration: 1.2
+      joint8:
+        has_acceleration_limits: true
+        max_acceleration: 2.5
     tprr:
       alpha1_mode: constant
       alpha1: 5.0
@@ -26,6 +58,7 @@ arm8r:
       vmin: 0.01
       vmax: 0.5
       lambda_p: 50.0
+      influence_blend: 0.1
     tprr_sr:
       sigma_threshold: 0.05
       lambda_max: 0.05

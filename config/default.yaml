@@ -17,6 +17,45 @@ arm8r:
     link_radius: -1.0
     safety_filter: true
     safety_distance: 0.05
+    # Commands a real arm can follow: each joint's q̇ changes by at most its acceleration
+    # limit · dt per tick, every joint and link leaves room to brake at that rate before a
+    # limit or an obstacle, and no point of the arm moves faster than 1 m/s (twice the task
+    # speed). The limits are the ones urdf/arm8r.urdf's efforts are sized for (each joint
+    # alone accelerates the stretched arm's tool at 2.5 m/s²), in MoveIt's joint_limits.yaml
+    # layout; `arm8r urdf --joint-limits` prints them (config/joint_limits.yaml, and a test
+    # keeps this section equal to it).
+    acceleration_limit: 0.31
+    joint_limits:
+      joint1:
+        has_acceleration_limits: true
+        max_acceleration: 0.31
+      joint2:
+        has_acceleration_limits: true
+        max_acceleration: 0.35
+      joint3:
+        has_acceleration_limits: true
+        max_acceleration: 0.41
+      joint4:
+        has_acceleration_limits: true
+        max_acceleration: 0.5
+      joint5:
+        has_acceleration_limits: true
+        max_acceleration: 0.62
+      joint6:
+        has_acceleration_limits: true
+        max_acceleration: 0.83
+      joint7:
+        has_acceleration_limits: true
+        max_acceleration: 1.2
+      joint8:
+        has_acceleration_limits: true
+        max_acceleration: 2.5
+    max_link_speed: 1.0
+    # "stuck" (WARN) after 3 s without progress toward the goal while the joints move.
+    stuck_window: 3.0
+    # A joint held at its limit is released only when the controller moves it away with
+    # some speed: no hold/release alternation from tick to tick.
+    joint_limit_hysteresis: true
     tprr:
       alpha1_mode: constant
       alpha1: 1.0
@@ -25,6 +64,9 @@ arm8r:
       vmin: 0.01
       vmax: 0.5
       lambda_p: 50.0
+      # Blend the avoidance in over the outer 0.1 m of the 0.3 m influence region, so the
+      # commands do not jump as a link crosses its boundary.
+      influence_blend: 0.1
     apf:
       zeta: 1.0
       eta: 0.01

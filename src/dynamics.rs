@@ -84,7 +84,7 @@ impl LinkInertial {
 
 /// How the acceleration limits are chosen.
 #[derive(Debug, Clone, PartialEq)]
-pub enum AccelerationLimits {
+pub enum DesignAcceleration {
     /// [`acceleration_profile`] for this tool acceleration [m/s²].
     ToolProfile(f64),
     /// One limit per joint [rad/s²].
@@ -101,7 +101,7 @@ pub struct ArmDesign {
     /// Mass per metre of every link [kg/m].
     pub density: f64,
     /// The joints' acceleration limits.
-    pub acceleration: AccelerationLimits,
+    pub acceleration: DesignAcceleration,
     /// Effort over the worst-case inertial torque, ≥ 1.
     pub effort_margin: f64,
 }
@@ -112,7 +112,7 @@ impl Default for ArmDesign {
             link_lengths: vec![1.0; 8],
             velocity_limit: 1.5,
             density: DEFAULT_DENSITY,
-            acceleration: AccelerationLimits::ToolProfile(DEFAULT_TOOL_ACCELERATION),
+            acceleration: DesignAcceleration::ToolProfile(DEFAULT_TOOL_ACCELERATION),
             effort_margin: DEFAULT_EFFORT_MARGIN,
         }
     }
@@ -204,17 +204,17 @@ impl ArmDesign {
         };
         let mut arm = ArmModel::new(self.link_lengths.clone(), vec![limits; n])?;
         let acceleration_limits = match &self.acceleration {
-            AccelerationLimits::ToolProfile(a) => {
+            DesignAcceleration::ToolProfile(a) => {
                 positive("--tool-acceleration", *a)?;
                 acceleration_profile(&self.link_lengths, *a)
             }
-            AccelerationLimits::PerJoint(a) if a.len() != n => {
+            DesignAcceleration::PerJoint(a) if a.len() != n => {
                 return Err(Error::config(
                     "--acceleration-limit",
                     format!("{} values for {n} joints (give one or {n})", a.len()),
                 ))
             }
-            AccelerationLimits::PerJoint(a) => a.clone(),
+            DesignAcceleration::PerJoint(a) => a.clone(),
         };
         for &a in &acceleration_limits {
             positive("--acceleration-limit", a)?;

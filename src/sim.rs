@@ -218,6 +218,14 @@ pub struct SimSummary {
     pub goal_out_of_reach: bool,
     /// Mean wall-clock cost of one control step [µs].
     pub mean_step_us: f64,
+    /// Steps whose status was "stuck" (left out of the JSON when none, as without the
+    /// stuck watch).
+    #[serde(skip_serializing_if = "is_zero")]
+    pub stuck_steps: usize,
+}
+
+fn is_zero(n: &usize) -> bool {
+    *n == 0
 }
 
 /// A run: its summary and, if recorded, its trajectory.
@@ -278,6 +286,7 @@ pub fn simulate(
     let mut converged = false;
     let mut steps = 0;
     let mut step_time = 0.0;
+    let mut stuck_steps = 0;
     let mut obstacles = scenario.obstacles.clone();
     let moving = obstacles.iter().any(|o| o.velocity != Vector2::zeros());
     let limits = opts.clamp_to_limits.then_some(&arm.limits[..]);
@@ -292,6 +301,7 @@ pub fn simulate(
         let report = pipeline.step(&input, &mut qdot);
         step_time += started.elapsed().as_secs_f64();
         last_step_clearance = report.min_clearance;
+        stuck_steps += usize::from(report.status == StatusCode::Stuck);
         forward_kinematics(arm, &q, &mut pose);
         min_clear = min_clear.min(surface_clearance(&pose, &obstacles, lr));
         q_next.copy_from_slice(&q);
@@ -393,6 +403,7 @@ pub fn simulate(
             } else {
                 0.0
             },
+            stuck_steps,
         },
         trajectory,
         records,

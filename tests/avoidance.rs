@@ -7,8 +7,26 @@ use arm8r::compare::{
 use arm8r::{integrate, ControlInput, ControllerKind, Pipeline, SweptClearance, SweptOptions};
 use rayon::prelude::*;
 
-/// The controllers alone: the safety filter off.
-const FILTER_OFF: &str = "arm8r:\n  ros__parameters:\n    safety_filter: false\n";
+/// The controllers alone: the safety filter and the motion limits (acceleration, link
+/// speed, blend, hysteresis, which config/compare.yaml has from the node) off.
+const FILTER_OFF: &str = "arm8r:
+  ros__parameters:
+    safety_filter: false
+    acceleration_limit: 0.0
+    max_link_speed: 0.0
+    stuck_window: 0.0
+    joint_limit_hysteresis: false
+    tprr: {influence_blend: 0.0}
+    joint_limits:
+      joint1: {has_acceleration_limits: false}
+      joint2: {has_acceleration_limits: false}
+      joint3: {has_acceleration_limits: false}
+      joint4: {has_acceleration_limits: false}
+      joint5: {has_acceleration_limits: false}
+      joint6: {has_acceleration_limits: false}
+      joint7: {has_acceleration_limits: false}
+      joint8: {has_acceleration_limits: false}
+";
 
 fn rates(controllers: &[&str], scenes: usize, obstacles: usize, moving: bool) -> Vec<(f64, f64)> {
     rates_with(controllers, scenes, obstacles, moving, Some(FILTER_OFF))

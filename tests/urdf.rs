@@ -5,7 +5,7 @@
 //! `ARM8R_BLESS=1 cargo test --test urdf`; README's table is `arm8r urdf --summary`.
 
 use arm8r::{
-    generate_urdf, load_urdf, parse_urdf, AccelerationLimits, ArmDesign, ArmModel, DesignedArm,
+    generate_urdf, load_urdf, parse_urdf, ArmDesign, ArmModel, DesignAcceleration, DesignedArm,
     JointLimits,
 };
 use proptest::prelude::*;
@@ -127,6 +127,28 @@ fn the_joint_limits_file_is_a_parameter_file_with_every_joint() {
     assert_eq!(params["acceleration_limit"].as_f64(), Some(smallest));
 }
 
+#[test]
+fn the_node_defaults_declare_the_limits_the_urdf_is_sized_for() {
+    // config/default.yaml (the node's defaults) carries the same joint_limits section, so
+    // the node commands exactly the accelerations the URDF's efforts were sized for.
+    // So does the comparison's tuning (config/compare.yaml, with the `cli` feature).
+    let d = designed();
+    let tables = [
+        arm8r::Params::node_default(),
+        #[cfg(feature = "cli")]
+        arm8r::compare::compare_params(arm8r::ControllerKind::Tprr).unwrap(),
+    ];
+    for settings in tables.iter().map(|p| p.settings()) {
+        let limits = settings
+            .pipeline
+            .acceleration_limits
+            .resolve(&d.arm)
+            .unwrap()
+            .expect("acceleration is limited");
+        assert_eq!(limits, d.acceleration_limits);
+    }
+}
+
 /// τ = M(q)·q̈ for q̈ = the limits with the signs of `signs` (bit k: joint k negative).
 fn torque(d: &DesignedArm, q: &[f64], signs: u32) -> Vec<f64> {
     let acc: Vec<f64> = (0..d.arm.dof())
@@ -196,7 +218,7 @@ fn the_urdf_carries_the_designed_masses_and_efforts() {
         link_lengths: vec![0.5, 2.0, 1.0],
         velocity_limit: 0.8,
         density: 3.0,
-        acceleration: AccelerationLimits::PerJoint(vec![1.0, 2.0, 4.0]),
+        acceleration: DesignAcceleration::PerJoint(vec![1.0, 2.0, 4.0]),
         effort_margin: 1.5,
     };
     let d = design.build().unwrap();
@@ -252,21 +274,21 @@ fn bad_designs_name_the_flag() {
         ),
         (
             ArmDesign {
-                acceleration: AccelerationLimits::ToolProfile(-1.0),
+                acceleration: DesignAcceleration::ToolProfile(-1.0),
                 ..base()
             },
             "--tool-acceleration",
         ),
         (
             ArmDesign {
-                acceleration: AccelerationLimits::PerJoint(vec![1.0; 3]),
+                acceleration: DesignAcceleration::PerJoint(vec![1.0; 3]),
                 ..base()
             },
             "--acceleration-limit",
         ),
         (
             ArmDesign {
-                acceleration: AccelerationLimits::PerJoint(vec![f64::INFINITY; 8]),
+                acceleration: DesignAcceleration::PerJoint(vec![f64::INFINITY; 8]),
                 ..base()
             },
             "--acceleration-limit",
@@ -277,6 +299,8 @@ fn bad_designs_name_the_flag() {
     }
 }
 
+// The binary is a stub without its features (src/main.rs).
+#[cfg(all(feature = "node", feature = "cli"))]
 #[test]
 fn the_urdf_command_prints_the_design_its_flags_describe() {
     let run = |args: &[&str]| {
@@ -314,7 +338,7 @@ fn the_urdf_command_prints_the_design_its_flags_describe() {
     let d = ArmDesign {
         link_lengths: vec![1.0; 2],
         density: arm8r::DEFAULT_DENSITY,
-        acceleration: AccelerationLimits::PerJoint(vec![1.0, 3.0]),
+        acceleration: DesignAcceleration::PerJoint(vec![1.0, 3.0]),
         ..ArmDesign::default()
     };
     assert_eq!(text, d.build().unwrap().urdf());

@@ -7,7 +7,7 @@ mod simulate;
 use clap::{Parser, Subcommand};
 
 use arm8r::node::ros_args::{ParamSource, RosArgs};
-use arm8r::{AccelerationLimits, ArmDesign, Error};
+use arm8r::{ArmDesign, DesignAcceleration, Error};
 
 #[derive(Parser, Debug)]
 #[command(
@@ -107,9 +107,9 @@ impl UrdfArgs {
             (None, dof) => vec![1.0; dof.unwrap_or(8) as usize],
         };
         let acceleration = match self.acceleration_limit {
-            Some(a) if a.len() == 1 => AccelerationLimits::PerJoint(vec![a[0]; lengths.len()]),
-            Some(a) => AccelerationLimits::PerJoint(a),
-            None => AccelerationLimits::ToolProfile(self.tool_acceleration),
+            Some(a) if a.len() == 1 => DesignAcceleration::PerJoint(vec![a[0]; lengths.len()]),
+            Some(a) => DesignAcceleration::PerJoint(a),
+            None => DesignAcceleration::ToolProfile(self.tool_acceleration),
         };
         let design = ArmDesign {
             link_lengths: lengths,

@@ -4,31 +4,39 @@
 //! kinematics, the end-effector Jacobian and its SVD, the closest point to each obstacle),
 //! which the [`Pipeline`] computes once per step, with every obstacle grown by the links'
 //! radius so every clearance is to the links' surface. The pipeline then guards the output:
-//! no NaN or infinity ever leaves it, joints stay inside their position limits, q̇ is scaled
-//! uniformly so no joint exceeds its velocity limit, the safety filter (if on) keeps every
-//! link clear of every obstacle, and every commanded step's swept clearance is certified.
+//! no NaN or infinity ever leaves it, joints stay inside their position limits (with room
+//! to brake), q̇ is scaled uniformly so no joint exceeds its velocity limit and no point of
+//! the arm `max_link_speed`, its change from the last command is bounded by the
+//! acceleration limits, the safety filter (if on) keeps every link clear of every
+//! obstacle, and every commanded step's swept clearance is certified.
 
 mod apf;
 // The dense Goldfarb–Idnani solver: the safety filter's fallback where the structured
 // solver gives no verdict, and the reference both are tested against.
 mod dense_qp;
 mod diag_qp;
+mod motion;
 mod pipeline;
 mod qp;
 mod safety;
 mod setup;
 mod stages;
 mod status;
+mod stuck;
 mod tprr;
 
 pub use apf::{Apf, ApfConfig};
 pub use diag_qp::{DiagQp, DiagQpError, DiagQpInfo, DiagQpProblem, DiagQpStart};
+pub use motion::{max_point_speed, stopping_speed};
 pub use pipeline::{limit_velocity, Pipeline};
 pub use qp::{Qp, QpConfig};
 pub use safety::SafetyConfig;
-pub use setup::{ControllerConfig, ControllerKind, LinkRadius, PipelineConfig, VelocityLimits};
+pub use setup::{
+    AccelerationLimits, ControllerConfig, ControllerKind, LinkRadius, PipelineConfig,
+    VelocityLimits,
+};
 pub use status::{StatusCode, StepReport};
-pub use tprr::{Alpha1, SpeedProfile, SrConfig, Tprr, TprrConfig};
+pub use tprr::{influence_weight, Alpha1, SpeedProfile, SrConfig, Tprr, TprrConfig};
 
 use nalgebra::{Matrix2xX, Vector2};
 
@@ -298,4 +306,11 @@ pub trait Controller: Send {
         sensed: &Sensed,
         qdot: &mut [f64],
     ) -> ControllerReport;
+
+    /// The bounds the pipeline keeps on q̇ at the next [`compute`](Controller::compute)s
+    /// (`None`: only the controller's own): with acceleration limits, the window around
+    /// the last command met with the velocity limits and the braking position rates. A
+    /// controller that takes bounds as constraints (the QP) solves inside them, so the
+    /// later stages need not bend its answer; the default ignores them.
+    fn set_step_bounds(&mut self, _bounds: Option<(&[f64], &[f64])>) {}
 }

@@ -3,9 +3,10 @@
 
 use super::safety::{Action, SafetyStage};
 use super::stages::{
-    check_input, classify, grow_obstacles, guard_non_finite, limit_positions, limit_velocities,
-    sense, solve, Facts, Limits,
+    check_input, classify, grow_obstacles, guard_non_finite, limit_accelerations, limit_link_speed,
+    limit_positions, limit_velocities, sense, solve, Facts, Limits,
 };
+use super::stuck::StuckWatch;
 use super::{
     Apf, ControlInput, Controller, ControllerConfig, ControllerKind, PipelineConfig, Qp, Sensed,
     StatusCode, StepReport, Tprr, VelocityLimits,
@@ -52,6 +53,16 @@ pub struct Pipeline {
     /// The step's obstacles grown by `link_radius` (what every later stage sees).
     grown: Vec<Obstacle>,
     safety: SafetyStage,
+    /// The last command (zero at the start and after a halt): the acceleration stage
+    /// bounds the change from it.
+    prev: Vec<f64>,
+    /// This step's bounds of q̇ with the acceleration stage on (see `Limits::step_bounds`).
+    step_lo: Vec<f64>,
+    step_hi: Vec<f64>,
+    stuck: Option<StuckWatch>,
+    /// Joint-limit hysteresis on (see `stages::solve`), and the joints locked last step.
+    hysteresis: bool,
+    held: Vec<bool>,
 }
 
 impl std::fmt::Debug for Pipeline {
@@ -108,6 +119,7 @@ impl Pipeline {
     /// A link radius or safety-filter gain out of range, naming the field.
     pub fn new(arm: &ArmModel, config: &PipelineConfig) -> Result<Self, Error> {
         check_config(arm, config)?;
+        let n = arm.dof();
         Ok(Self {
             kind: config.controller.kind(),
             controller: build_controller(arm, config),
@@ -116,6 +128,8 @@ impl Pipeline {
             limits: Limits {
                 velocity: velocity_limits(arm, config),
                 position: position_limits(arm, config),
+                acceleration: config.acceleration_limits.resolve(arm)?,
+                link_speed: config.max_link_speed,
             },
             eps: config.eps,
             singular_threshold: config.singular_threshold,
@@ -125,7 +139,40 @@ impl Pipeline {
             grown: Vec::with_capacity(MAX_OBSTACLES),
             safety: SafetyStage::new(arm.dof(), config.safety_filter),
             arm: arm.clone(),
+            prev: vec![0.0; n],
+            step_lo: vec![0.0; n],
+            step_hi: vec![0.0; n],
+            stuck: config.stuck_window.map(StuckWatch::new),
+            hysteresis: config.joint_limit_hysteresis,
+            held: vec![false; n],
         })
+    }
+
+    /// Takes `qdot` as the arm's current velocity, which the next step's acceleration
+    /// limit starts from (the pipeline otherwise assumes the arm follows its last command,
+    /// from rest at the start). The node calls it with zero after commanding a stop of
+    /// its own (a stale joint state).
+    ///
+    /// # Examples
+    /// ```
+    /// use arm8r::{AccelerationLimits, ArmModel, ControlInput, Params, Pipeline};
+    /// let arm = ArmModel::uniform(2, 1.0, 1.5).unwrap();
+    /// let mut config = Params::new().settings().pipeline.clone();
+    /// config.acceleration_limits = AccelerationLimits { default: Some(1.0), joints: vec![] };
+    /// let mut pipeline = Pipeline::new(&arm, &config).unwrap();
+    /// let input = ControlInput { q: &[0.5, 0.5], goal: [0.0, 0.0].into(), obstacles: &[], dt: 0.1 };
+    /// let mut qdot = [0.0; 2];
+    /// pipeline.step(&input, &mut qdot);
+    /// // From rest, no joint speeds up by more than 1 rad/s² · 0.1 s.
+    /// assert!(qdot.iter().all(|v| v.abs() <= 0.1 + 1e-12));
+    /// pipeline.set_current_velocity(&[1.0, 1.0]);
+    /// pipeline.step(&input, &mut qdot);
+    /// assert!(qdot.iter().all(|v| (v - 1.0).abs() <= 0.1 + 1e-12));
+    /// ```
+    pub fn set_current_velocity(&mut self, qdot: &[f64]) {
+        for (p, v) in self.prev.iter_mut().zip(qdot) {
+            *p = if v.is_finite() { *v } else { 0.0 };
+        }
     }
 
     /// Turns holding at the goal on or off (see [`PipelineConfig::hold_at_goal`]).
@@ -206,10 +253,16 @@ impl Pipeline {
     /// One control step: q̇ for `input` into `qdot`. The output is always finite, inside
     /// the velocity limits and (if enabled) keeps every joint inside its position limits;
     /// with the safety filter on it is certified to keep every link's clearance (or the
-    /// report says why not). Every clearance is to the links' surface.
+    /// report says why not). Every clearance is to the links' surface. With acceleration
+    /// limits it differs from the last command by at most a·dt per joint, except where a
+    /// position or velocity limit, or the filter's evasion, needs more (the report's
+    /// `acceleration_scale` and status say so); with `max_link_speed` no point of the arm
+    /// moves faster (before the filter's evasions).
     pub fn step(&mut self, input: &ControlInput<'_>, qdot: &mut [f64]) -> StepReport {
         let mut report = StepReport::unknown();
         if let Err(status) = check_input(input, self.arm.dof(), qdot) {
+            self.prev.iter_mut().for_each(|v| *v = 0.0);
+            self.held.iter_mut().for_each(|h| *h = false);
             return halt(qdot, report, status);
         }
         grow_obstacles(input.obstacles, self.link_radius, &mut self.grown);
@@ -223,8 +276,26 @@ impl Pipeline {
         report.nearest_obstacle = sight.nearest;
         let at_goal = sight.goal_error <= self.eps;
         let hold = self.hold_at_goal && at_goal && !sight.any_active;
+        let bounded = self.limits.step_bounds(
+            input.q,
+            &self.prev,
+            input.dt,
+            &mut self.step_lo,
+            &mut self.step_hi,
+        );
+        let step_bounds = bounded.then_some((&self.step_lo[..], &self.step_hi[..]));
         let ctrl = self.controller.as_mut();
-        let out = solve(ctrl, &mut self.sensed, input, hold, &self.limits, qdot);
+        ctrl.set_step_bounds(step_bounds);
+        let held = self.hysteresis.then_some(&mut self.held[..]);
+        let out = solve(
+            ctrl,
+            &mut self.sensed,
+            input,
+            hold,
+            &self.limits,
+            held,
+            qdot,
+        );
         report.avoidance_active = out.avoidance_active;
         report.sigma_min = out.sigma_min;
         // A failed controller commands zero, which the safety stage still checks (and, with
@@ -234,15 +305,43 @@ impl Pipeline {
         if failure.is_some() {
             qdot.iter_mut().for_each(|v| *v = 0.0);
         } else {
-            let position = limit_positions(qdot, input, self.limits.position.as_deref());
+            let position = limit_positions(qdot, input, &self.limits);
             let velocity = limit_velocities(qdot, self.limits.velocity.as_deref());
             report.velocity_scale = velocity.scale;
             joint_limit = self.sensed.locked.iter().any(|l| *l) || position.status.is_some();
             velocity_limited = velocity.status.is_some();
         }
-        let safety = self
-            .safety
-            .run(&self.arm, &self.sensed.pose, input, &self.limits, qdot);
+        // A failed controller's zero is braked toward like any command.
+        let mut link = limit_link_speed(qdot, &self.sensed.pose, self.limits.link_speed);
+        if let Some((lo, hi)) = step_bounds {
+            let accel = limit_accelerations(qdot, &self.prev, &self.limits, (lo, hi), input.dt);
+            report.acceleration_scale = accel.scale;
+            joint_limit |= accel.status.is_some();
+            // The last command, part of the blend, was limited at the last pose: scale
+            // again at this one, inside the step bounds (the acceleration limit kept).
+            let again = limit_link_speed(qdot, &self.sensed.pose, self.limits.link_speed);
+            if again.status.is_some() {
+                for (v, (l, h)) in qdot.iter_mut().zip(lo.iter().zip(hi)) {
+                    *v = v.clamp(*l, *h);
+                }
+                link.scale *= again.scale;
+                link.status = again.status;
+            }
+        }
+        report.link_speed_scale = link.scale;
+        let safety = self.safety.run(
+            &self.arm,
+            &self.sensed.pose,
+            input,
+            &self.limits,
+            step_bounds,
+            qdot,
+        );
+        self.prev.copy_from_slice(qdot);
+        let stuck = self
+            .stuck
+            .as_mut()
+            .is_some_and(|w| w.observe(input.goal, sight.goal_error, at_goal, qdot, input.dt));
         report.min_swept_clearance = safety.lower;
         report.safety_correction = safety.correction;
         let collision = safety.contact.is_collision() || sight.min_clearance <= 0.0;
@@ -261,6 +360,8 @@ impl Pipeline {
                 reachable: self.reach.contains(input.goal),
                 avoiding: out.avoidance_active,
                 velocity_limited,
+                link_speed_limited: link.status.is_some(),
+                stuck,
             }),
         };
         report

@@ -212,7 +212,11 @@ impl ControlLoop {
             );
         }
         self.settings = r.settings;
-        std::mem::replace(&mut self.pipeline, r.pipeline)
+        let old = std::mem::replace(&mut self.pipeline, r.pipeline);
+        // The arm keeps moving: the new pipeline's acceleration limit starts from the
+        // last command, not from rest.
+        self.pipeline.set_current_velocity(&self.qdot);
+        old
     }
 
     /// One tick at `now`, one period after the previous (a loop driven by hand).
@@ -235,6 +239,8 @@ impl ControlLoop {
         forward_kinematics(&self.arm, &self.q, &mut self.pose);
         if stale {
             self.qdot.iter_mut().for_each(|v| *v = 0.0);
+            // The arm was told to stop: the acceleration limit starts from rest again.
+            self.pipeline.set_current_velocity(&self.qdot);
             self.report.status = StatusCode::StaleState;
             self.report.velocity_scale = 0.0;
             self.step_time = Duration::ZERO;

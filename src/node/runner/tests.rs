@@ -26,15 +26,23 @@ fn params(changes: &[(&str, ParamValue)]) -> Params {
 }
 
 /// A fast far goal: the controller asks for more than the joints may do, so the velocity
-/// limits are what moves the arm.
+/// limits are what moves the arm (the motion limits off: from the first tick on).
 fn saturating(rate_hz: f64) -> Params {
-    params(&[
+    let mut p = params(&[
         ("rate_hz", ParamValue::Double(rate_hz)),
         ("goal", ParamValue::DoubleArray(vec![-3.0, 3.0])),
         ("obstacles", ParamValue::DoubleArray(vec![])),
         ("tprr.vmax", ParamValue::Double(10.0)),
         ("tprr.vmin", ParamValue::Double(10.0)),
-    ])
+        ("acceleration_limit", ParamValue::Double(0.0)),
+        ("max_link_speed", ParamValue::Double(0.0)),
+    ]);
+    let flags = (1..=8).map(|j| {
+        let key = format!("joint_limits.joint{j}.has_acceleration_limits");
+        (key, ParamValue::Bool(false))
+    });
+    p.set_many(flags).unwrap();
+    p
 }
 
 /// Wall time that only moves when the runner waits; a wake-up that falls in a stall
