@@ -9,27 +9,13 @@ use rayon::prelude::*;
 
 /// The controllers alone: the safety filter and the motion limits (acceleration, link
 /// speed, blend, hysteresis, which config/compare.yaml has from the node) off.
-const FILTER_OFF: &str = "arm8r:
-  ros__parameters:
-    safety_filter: false
-    acceleration_limit: 0.0
-    max_link_speed: 0.0
-    stuck_window: 0.0
-    joint_limit_hysteresis: false
-    tprr: {influence_blend: 0.0}
-    joint_limits:
-      joint1: {has_acceleration_limits: false}
-      joint2: {has_acceleration_limits: false}
-      joint3: {has_acceleration_limits: false}
-      joint4: {has_acceleration_limits: false}
-      joint5: {has_acceleration_limits: false}
-      joint6: {has_acceleration_limits: false}
-      joint7: {has_acceleration_limits: false}
-      joint8: {has_acceleration_limits: false}
-";
+fn filter_off() -> String {
+    let limits_off = include_str!("../config/motion_limits_off.yaml");
+    format!("{limits_off}    safety_filter: false\n")
+}
 
 fn rates(controllers: &[&str], scenes: usize, obstacles: usize, moving: bool) -> Vec<(f64, f64)> {
-    rates_with(controllers, scenes, obstacles, moving, Some(FILTER_OFF))
+    rates_with(controllers, scenes, obstacles, moving, Some(&filter_off()))
 }
 
 fn rates_with(
@@ -87,7 +73,7 @@ fn several_moving_obstacles_leave_every_output_finite_and_most_runs_successful()
 fn joints_held_at_their_limits_do_not_cost_the_avoidance() {
     // Limits tightened to ±1.94 rad engage in most runs; the locked joints are taken out
     // of every task and the others keep avoiding, so collisions do not rise.
-    let tight = format!("{FILTER_OFF}    position_limit_margin: 1.2\n");
+    let tight = format!("{}    position_limit_margin: 1.2\n", filter_off());
     let free = rates(&["tprr_sr"], 300, 1, false)[0];
     let limited = rates_with(&["tprr_sr"], 300, 1, false, Some(&tight))[0];
     assert!(

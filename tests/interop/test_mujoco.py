@@ -6,10 +6,10 @@ measures stay inside the limits, /joint_states comes at about the configured rat
 increasing stamps, and when the arm's stream stops the node commands zero within
 state_timeout.
 
-The acceleration limits asserted are the declared ones (config/joint_limits.yaml, layered
-too) when the node accepts them; until then (no acceleration limits in the node) they are
-what the URDF's efforts permit at each step's pose and velocity (mujoco_sim's
-effort_accel_bound), and the declared ones are only reported.
+The acceleration limits asserted are the declared ones (config/joint_limits.yaml, the
+limits the node's defaults already carry, layered too), and no step's acceleration goes
+beyond what the URDF's efforts permit at its pose and velocity (mujoco_sim's
+effort_accel_bound).
 
 No timing asserts: every wait is generous (a shared 2-core machine).
 """
@@ -17,7 +17,6 @@ No timing asserts: every wait is generous (a shared 2-core machine).
 import json
 import math
 import signal
-import subprocess
 import time
 
 import pytest
@@ -43,22 +42,13 @@ GOAL = DEFAULTS["goal"]
 # position (-3, 5) to the goal (3, 1), along the line's normal through (0.5, 2.7).
 
 
-def node_has_acceleration_limits(binary):
-    """Whether the node accepts config/joint_limits.yaml (issue 9.1): an offline run of one
-    step with it as the parameter file; today's node refuses it as unknown parameters."""
-    r = subprocess.run([str(binary), "simulate", "--config", str(JOINT_LIMITS), "--max-steps", "1"],
-                       cwd=REPO, capture_output=True, text=True, timeout=60)
-    return r.returncode == 0
-
-
 def ee_error(arm, msg):
     x, y = arm.fk(arm.positions(msg))[-1]
     return math.hypot(x - GOAL[0], y - GOAL[1])
 
 
 def test_node_drives_the_mujoco_arm_past_a_moving_disc_and_stops_on_a_stale_state(arm8r_bin, tmp_path):
-    declared_limits = node_has_acceleration_limits(arm8r_bin)
-    files = [PARAMS] + ([JOINT_LIMITS] if declared_limits else [])
+    files = [PARAMS, JOINT_LIMITS]
     args = ["node"] + [a for f in files for a in ("--params-file", str(f))]
     h = Harness(arm8r_bin, tmp_path, args=args)
     summary, log = tmp_path / "mujoco.json", tmp_path / "mujoco_arm.log"
@@ -133,8 +123,7 @@ def test_node_drives_the_mujoco_arm_past_a_moving_disc_and_stops_on_a_stale_stat
                                         "peak_joint_acceleration_window_rad_s2",
                                         "peak_acceleration_over_effort_bound", "commands",
                                         "joint_states", "lost_sim_time_s", "sim_time_s")}, indent=1))
-    print("declared limits:", [DECLARED["joint_limits"][n]["max_acceleration"] for n in h.arm.joint_names],
-          "asserted" if declared_limits else "reported only (the node has no acceleration limits)")
+    print("declared limits:", [DECLARED["joint_limits"][n]["max_acceleration"] for n in h.arm.joint_names])
     assert s["commands"]["received"] > 100 and s["commands"]["rejected"] == 0, s["commands"]
     # The disc was mirrored into MuJoCo and MuJoCo saw no contact with it, ever.
     assert "moving/1" in s["obstacles_seen"], s["obstacles_seen"]
@@ -146,16 +135,14 @@ def test_node_drives_the_mujoco_arm_past_a_moving_disc_and_stops_on_a_stale_stat
     # Reached within EPS in MuJoCo's own tool position too.
     assert s["goal"]["goal"] == GOAL and s["goal"]["min_error_m"] < EPS, s["goal"]
     assert all(e <= lim + 1e-9 for e, lim in zip(s["peak_effort_nm"], s["config"]["effort_limit_nm"]))
-    if declared_limits:
-        # Over mujoco_arm's 100 ms window: the velocity loop's answer to each command step
-        # inside one period is the drive's, not the command's. 1.5 ×: the joints' dynamic
-        # coupling reads up to 1.22 × on the light outer joints when every joint reverses at
-        # its limit at once (test_mujoco_sim's ramp), and the node's ticks jitter on a
-        # loaded machine (two commands in one period).
-        declared = [DECLARED["joint_limits"][n]["max_acceleration"] for n in h.arm.joint_names]
-        peaks = s["peak_joint_acceleration_window_rad_s2"]
-        assert all(p <= 1.5 * a for p, a in zip(peaks, declared)), (peaks, declared)
-    else:
-        # Torque-limited: no step's acceleration beyond what the URDF's efforts allow there
-        # (5 % for the implicit integration of the actuators' damping).
-        assert s["peak_acceleration_over_effort_bound"] <= 1.05, s["peak_acceleration_over_effort_bound"]
+    # Over mujoco_arm's 100 ms window: the velocity loop's answer to each command step
+    # inside one period is the drive's, not the command's. 1.5 ×: the joints' dynamic
+    # coupling reads up to 1.22 × on the light outer joints when every joint reverses at
+    # its limit at once (test_mujoco_sim's ramp), and the node's ticks jitter on a
+    # loaded machine (two commands in one period).
+    declared = [DECLARED["joint_limits"][n]["max_acceleration"] for n in h.arm.joint_names]
+    peaks = s["peak_joint_acceleration_window_rad_s2"]
+    assert all(p <= 1.5 * a for p, a in zip(peaks, declared)), (peaks, declared)
+    # Torque-limited: no step's acceleration beyond what the URDF's efforts allow there
+    # (5 % for the implicit integration of the actuators' damping).
+    assert s["peak_acceleration_over_effort_bound"] <= 1.05, s["peak_acceleration_over_effort_bound"]
