@@ -365,7 +365,7 @@ impl Rig {
         match event {
             Event::Goal(m) => {
                 let valid = frame_ok(&m.header.frame_id) && xy_ok(m.point.x, m.point.y);
-                let got = inputs::goal_from_point("/goal", &m, BASE);
+                let got = inputs::stamped_point("/goal", &m, BASE);
                 prop_assert_eq!(got.is_ok(), valid, "goal {:?}", m.point);
                 if let Ok((g, _)) = got {
                     let mut s = self.shared.lock().unwrap();

@@ -24,7 +24,7 @@
 //!   refused), positions finite; the state's time is its `header.stamp` where that is
 //!   plausible, else its arrival ([`state_time`]).
 //!
-//! Decoding ([`goal_from_point`], [`point_obstacle`], [`decode_markers`],
+//! Decoding ([`stamped_point`], [`decode_markers`],
 //! [`joint_positions`]) needs no shared state, so the node does it before taking its lock
 //! and only applies the result under it.
 
@@ -101,9 +101,10 @@ fn bounded_xy(field: &str, x: f64, y: f64) -> Result<Vector2<f64>, Error> {
     }
 }
 
-/// A goal from a PointStamped on `topic` (`goal` or `clicked_point`, resolved); `bool`
-/// as in [`check_frame`].
-pub fn goal_from_point(
+/// The point of a PointStamped on `topic` (resolved): a goal (`goal`, `clicked_point`) or a
+/// point obstacle (`obstacle`), under the same frame and bound rules; `bool` as in
+/// [`check_frame`].
+pub fn stamped_point(
     topic: &str,
     msg: &PointStamped,
     base: &str,
@@ -128,19 +129,6 @@ pub fn goal_from_pose(
     Ok((g, empty))
 }
 
-/// The point obstacle of a PointStamped on the `obstacle` topic (`topic`, resolved);
-/// `bool` as in [`check_frame`].
-pub fn point_obstacle(
-    topic: &str,
-    msg: &PointStamped,
-    base: &str,
-) -> Result<(Vector2<f64>, bool), Error> {
-    let frame_field = format!("{topic} header.frame_id");
-    let empty = check_frame(&frame_field, &msg.header.frame_id, base)?;
-    let c = bounded_xy(&format!("{topic} point"), msg.point.x, msg.point.y)?;
-    Ok((c, empty))
-}
-
 /// Applies one PointStamped of the `obstacle` topic (`topic`, resolved): the point
 /// obstacle (ns [`POINT_NS`], id 0). Returns whether the frame was empty.
 pub fn apply_point(
@@ -150,7 +138,7 @@ pub fn apply_point(
     base: &str,
     now: Instant,
 ) -> Result<bool, Error> {
-    let (c, empty) = point_obstacle(topic, msg, base)?;
+    let (c, empty) = stamped_point(topic, msg, base)?;
     set.upsert(POINT_NS, 0, c, 0.0, Some(now))?;
     Ok(empty)
 }
@@ -501,19 +489,17 @@ mod tests {
     #[test]
     fn goal_rules() {
         assert_eq!(
-            goal_from_point("/goal", &ps("base_link", 1.0, 2.0), "base_link").unwrap(),
+            stamped_point("/goal", &ps("base_link", 1.0, 2.0), "base_link").unwrap(),
             (Vector2::new(1.0, 2.0), false)
         );
         assert!(
-            goal_from_point("/goal", &ps("", 1.0, 2.0), "base_link")
+            stamped_point("/goal", &ps("", 1.0, 2.0), "base_link")
                 .unwrap()
                 .1
         );
-        assert!(goal_from_point("/goal", &ps("world", 1.0, 2.0), "base_link").is_err());
-        assert!(goal_from_point("/goal", &ps("base_link", f64::NAN, 2.0), "base_link").is_err());
-        assert!(
-            goal_from_point("/goal", &ps("base_link", 1.0, f64::INFINITY), "base_link").is_err()
-        );
+        assert!(stamped_point("/goal", &ps("world", 1.0, 2.0), "base_link").is_err());
+        assert!(stamped_point("/goal", &ps("base_link", f64::NAN, 2.0), "base_link").is_err());
+        assert!(stamped_point("/goal", &ps("base_link", 1.0, f64::INFINITY), "base_link").is_err());
     }
 
     #[test]
@@ -617,7 +603,7 @@ mod tests {
     fn coordinates_beyond_the_workspace_bound_are_refused_on_every_topic() {
         let now = Instant::now();
         for (x, y) in [(1e7, 1.0), (1.0, -1.7e308), (1e6 + 1.0, 0.0)] {
-            let e = goal_from_point("/goal", &ps("base_link", x, y), "base_link");
+            let e = stamped_point("/goal", &ps("base_link", x, y), "base_link");
             assert!(e.is_err(), "goal ({x}, {y}) accepted");
             let mut set = ObstacleSet::default();
             assert!(apply_point(
@@ -640,14 +626,14 @@ mod tests {
         };
         let _ = apply_markers("/obstacles", &mut set, &arr, "base_link", now);
         assert!(set.is_empty(), "scale 1e308 accepted");
-        assert!(goal_from_point("/goal", &ps("base_link", 1e6, -1e6), "base_link").is_ok());
+        assert!(stamped_point("/goal", &ps("base_link", 1e6, -1e6), "base_link").is_ok());
     }
 
     #[test]
     fn oversized_strings_are_refused_and_quoted_short() {
         let now = Instant::now();
         let huge = format!("base_link{}", "x".repeat(1_000_000));
-        let e = goal_from_point("/goal", &ps(&huge, 1.0, 1.0), "base_link").unwrap_err();
+        let e = stamped_point("/goal", &ps(&huge, 1.0, 1.0), "base_link").unwrap_err();
         let text = e.to_string();
         assert!(text.len() < 300, "{} bytes", text.len());
         assert!(text.contains("(1000009 bytes)"), "{text}");

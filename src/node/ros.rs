@@ -238,7 +238,7 @@ fn spawn_inputs(
     // logs after releasing it (logging is I/O; the loop takes the same lock every tick).
     for t in [decl::GOAL, decl::CLICKED_POINT] {
         let topic = name(&t)?;
-        let handler = goal_handler(shared, topic, base, inputs::goal_from_point);
+        let handler = goal_handler(shared, topic, base, inputs::stamped_point);
         tasks.push(subscribe::<PointStamped, _>(node, topic, &t, handler)?);
     }
     let topic = name(&decl::GOAL_POSE)?;
@@ -258,7 +258,7 @@ fn spawn_inputs(
         topic,
         &decl::OBSTACLE,
         move |m: PointStamped| {
-            let decoded = inputs::point_obstacle(topic, &m, &b);
+            let decoded = inputs::stamped_point(topic, &m, &b);
             let applied = {
                 let mut s = sh.lock().expect("shared state");
                 let r = decoded.and_then(|(c, empty)| {
