@@ -105,21 +105,9 @@ fn main() {
             p.set("safety_filter", ParamValue::Bool(filter)).unwrap();
             // "off": the comparison's tuning without its motion limits (config/compare.yaml
             // has the URDF's); "on": the settings below, one acceleration for every joint.
-            let mut off: Vec<(String, ParamValue)> = (1..=8)
-                .map(|j| {
-                    let key = format!("joint_limits.joint{j}.has_acceleration_limits");
-                    (key, ParamValue::Bool(false))
-                })
-                .collect();
-            for (k, v) in [
-                ("acceleration_limit", ParamValue::Double(0.0)),
-                ("max_link_speed", ParamValue::Double(0.0)),
-                ("tprr.influence_blend", ParamValue::Double(0.0)),
-                ("joint_limit_hysteresis", ParamValue::Bool(false)),
-            ] {
-                off.push((k.to_string(), v));
-            }
-            p.set_many(off).unwrap();
+            let off = include_str!("../config/motion_limits_off.yaml");
+            p.merge_yaml_str(off, "config/motion_limits_off.yaml")
+                .unwrap();
             // The watch only reports: on in both, so both columns can be compared.
             p.set("stuck_window", ParamValue::Double(3.0)).unwrap();
             if on {

@@ -84,29 +84,15 @@ fn run(
 }
 
 /// The comparison's tuning (config/compare.yaml) for `controller`.
-/// The comparison's tuning without its motion limits: each test switches on the ones it
-/// studies.
+/// The comparison's tuning without its motion limits (config/motion_limits_off.yaml on
+/// top): each test switches on the ones it studies.
 fn compare_params(controller: ControllerKind) -> Params {
-    let mut changes = vec![
-        (
-            "controller".to_string(),
-            ParamValue::String(controller.name().into()),
-        ),
-        ("acceleration_limit".to_string(), ParamValue::Double(0.0)),
-        ("max_link_speed".to_string(), ParamValue::Double(0.0)),
-        ("stuck_window".to_string(), ParamValue::Double(0.0)),
-        (
-            "joint_limit_hysteresis".to_string(),
-            ParamValue::Bool(false),
-        ),
-        ("tprr.influence_blend".to_string(), ParamValue::Double(0.0)),
-    ];
-    for j in 1..=8 {
-        let key = format!("joint_limits.joint{j}.has_acceleration_limits");
-        changes.push((key, ParamValue::Bool(false)));
-    }
     let mut p = preset("compare.yaml");
-    p.set_many(changes).expect("valid override");
+    let off = include_str!("../config/motion_limits_off.yaml");
+    p.merge_yaml_str(off, "config/motion_limits_off.yaml")
+        .expect("the limits-off file loads");
+    p.set("controller", ParamValue::String(controller.name().into()))
+        .expect("valid controller");
     p
 }
 
