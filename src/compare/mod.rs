@@ -12,7 +12,7 @@ use serde::Serialize;
 
 use crate::arm::ArmModel;
 use crate::config::{ParamValue, Params, Settings};
-use crate::controller::{ControllerKind, Pipeline};
+use crate::controller::{ControllerKind, Pipeline, PipelineConfig};
 use crate::error::Error;
 use crate::sim::{simulate, Scenario, SimOptions, SimSummary};
 use stats::stats;
@@ -269,6 +269,8 @@ pub struct CompareReport {
     pub tuning: String,
     /// Per controller (and filter setting), in the order asked.
     pub controllers: Vec<ControllerStats>,
+    /// The motion limits every run had, in words (for the table's footer).
+    pub motion_limits: String,
     /// Wall-clock time of the runs [s].
     pub wall_time_s: f64,
     /// Every run, scene-major: `records[scene * controllers.len() + c]`.
@@ -288,7 +290,7 @@ pub struct CompareReport {
 /// use arm8r::ControllerKind;
 /// let opts = CompareOptions { scenes: 2, controllers: vec![ControllerKind::Qp], ..Default::default() };
 /// let report = compare(&opts, &|| {}).unwrap();
-/// assert_eq!(report.controllers[0].controller, "qp");
+/// assert_eq!(report.controllers[0].controller, "qp/off"); // the tuning's filter setting
 /// assert_eq!(report.records.len(), 2);
 /// assert_eq!(report.records[1].scene, 1);
 /// ```
@@ -320,6 +322,7 @@ pub fn compare(
         Pipeline::new(&arm, &s.pipeline)?;
     }
     let scene_opts = scene_options(&arm, settings[0], opts.obstacles, opts.moving);
+    let motion_limits = describe_motion_limits(&arm, &settings[0].pipeline)?;
     let horizon = horizon(settings[0]);
     let started = std::time::Instant::now();
     let per_scene: Vec<(bool, Vec<SimSummary>)> = (0..opts.scenes as u64)
@@ -360,7 +363,9 @@ pub fn compare(
         .iter()
         .enumerate()
         .map(|(v, variant)| {
-            let label = match variant.filter {
+            // Every row names the filter as it ran (as configured or as `--filter` set it),
+            // so a table never leaves open whether the filter was on.
+            let label = match filters[v] {
                 None => variant.controller.name().to_string(),
                 Some(on) => format!("{}/{}", variant.controller, if on { "on" } else { "off" }),
             };
@@ -390,9 +395,42 @@ pub fn compare(
             None => tuning_parameters().to_string(),
         },
         controllers,
+        motion_limits,
         wall_time_s,
         records,
         runs,
+    })
+}
+
+/// The motion limits of `config` on `arm` in words: the acceleration limits' range and
+/// the link-speed cap, or "off".
+///
+/// # Examples
+/// ```
+/// use arm8r::compare::describe_motion_limits;
+/// use arm8r::{ArmModel, Params};
+/// let arm = ArmModel::uniform(8, 1.0, 1.5).unwrap();
+/// let study = Params::new();
+/// assert_eq!(describe_motion_limits(&arm, &study.settings().pipeline).unwrap(), "motion limits off");
+/// ```
+pub fn describe_motion_limits(arm: &ArmModel, config: &PipelineConfig) -> Result<String, Error> {
+    let mut parts = Vec::new();
+    if let Some(limits) = config.acceleration_limits.resolve(arm)? {
+        let lo = limits.iter().copied().fold(f64::INFINITY, f64::min);
+        let hi = limits.iter().copied().fold(0.0, f64::max);
+        parts.push(if lo == hi {
+            format!("acceleration {lo} rad/s²")
+        } else {
+            format!("acceleration {lo}–{hi} rad/s²")
+        });
+    }
+    if let Some(v) = config.max_link_speed {
+        parts.push(format!("link speed {v} m/s"));
+    }
+    Ok(if parts.is_empty() {
+        "motion limits off".to_string()
+    } else {
+        format!("motion limits: {}", parts.join(", "))
     })
 }
 

@@ -192,6 +192,18 @@ v: cruise tool speed, the mean beyond 0.5 m from the goal [m/s]; vpk: peak tool 
 q̈: peak joint acceleration [rad/s²]; jerk: peak joint jerk [rad/s³]; quantiles over runs
 ";
 
+/// The safety filter's settings over the rows: "on", "off", "off and on" or "unknown".
+fn filter_words(rows: &[ControllerStats]) -> &'static str {
+    let on = rows.iter().any(|c| c.safety_filter == Some(true));
+    let off = rows.iter().any(|c| c.safety_filter == Some(false));
+    match (off, on) {
+        (true, true) => "off and on (/off, /on)",
+        (false, true) => "on",
+        (true, false) => "off",
+        (false, false) => "unknown",
+    }
+}
+
 impl CompareReport {
     /// The figures as two plain-text tables: how the runs ended, then how they moved.
     pub fn table(&self) -> String {
@@ -287,13 +299,15 @@ impl CompareReport {
         let o = &self.options;
         let _ = writeln!(
             out,
-            "{} scenes × {} runs each, {} obstacle(s){}, seed {}, link radius {} m: {:.2} s wall",
+            "{} scenes × {} runs each, {} obstacle(s){}, seed {}, link radius {} m, safety filter {}, {}: {:.2} s wall",
             o.scenes,
             self.controllers.len(),
             o.obstacles,
             if o.moving { ", moving" } else { "" },
             o.seed,
             self.scene_options.link_radius,
+            filter_words(&self.controllers),
+            self.motion_limits,
             self.wall_time_s
         );
         out

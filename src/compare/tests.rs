@@ -51,7 +51,8 @@ fn small_compare_reports_every_figure_and_one_record_per_run() {
         .iter()
         .map(|c| c["controller"].as_str().unwrap())
         .collect();
-    assert_eq!(names, ["tprr", "tprr_sr", "apf", "qp"]);
+    // Each row names the filter as it ran (the tuning's default is off).
+    assert_eq!(names, ["tprr/off", "tprr_sr/off", "apf/off", "qp/off"]);
     let records = json["records"].as_array().unwrap();
     for key in [
         "seed",
@@ -85,7 +86,15 @@ fn small_compare_reports_every_figure_and_one_record_per_run() {
         );
         assert!(!svg.contains("NaN") && !svg.contains("inf"), "{name}");
     }
-    assert!(report.table().contains("qp"));
+    let table = report.table();
+    assert!(table.contains("qp/off"));
+    // The footer says how the runs were made: the filter and the motion limits.
+    let footer = table.lines().last().unwrap();
+    assert!(footer.contains("safety filter off"), "{footer}");
+    assert!(
+        footer.contains("motion limits: acceleration 0.31–2.5 rad/s², link speed 1 m/s"),
+        "{footer}"
+    );
 }
 
 #[test]
