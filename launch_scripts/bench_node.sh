@@ -12,7 +12,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 TARGET=${CARGO_TARGET_DIR:-target}
-cargo build --release --quiet --bin arm8r
+bash launch_scripts/build_release.sh
 mkdir -p "$TARGET"
 gcc -O2 -Wall -o "$TARGET/bare_loop" benches/bare_loop.c
 export ROS_AUTOMATIC_DISCOVERY_RANGE=${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}

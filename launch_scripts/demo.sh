@@ -17,7 +17,7 @@ PY=.venv/bin/python
 [[ -x $PY ]] || { echo "run launch_scripts/setup_python.sh first" >&2; exit 1; }
 # Build first: run_node.sh would build too, but the client and recorder must not start
 # their clocks while a fresh checkout compiles.
-cargo build --release --quiet --bin arm8r
+bash launch_scripts/build_release.sh
 echo "demo on ROS_DOMAIN_ID=$ROS_DOMAIN_ID for ${SECONDS_TOTAL} s"
 launch_scripts/run_node.sh ${DEMO_PARAMS:-} &
 NODE=$!

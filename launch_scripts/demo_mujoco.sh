@@ -24,7 +24,7 @@ export ROS_DOMAIN_ID=${ROS_DOMAIN_ID:-$(( $$ % 100 + 1 ))}
 PY=.venv/bin/python
 [[ -x $PY ]] || { echo "run launch_scripts/setup_python.sh first" >&2; exit 1; }
 TARGET=${CARGO_TARGET_DIR:-target}
-cargo build --release --quiet --bin arm8r
+bash launch_scripts/build_release.sh
 ARGS=()
 for f in $PARAMS; do ARGS+=(--params-file "$f"); done
 mkdir -p "$OUT"

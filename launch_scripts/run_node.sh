@@ -13,7 +13,7 @@ cd "$(dirname "$0")/.."
 export ROS_AUTOMATIC_DISCOVERY_RANGE=${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}
 export ROS_DISTRO=${ROS_DISTRO:-jazzy}
 TARGET=${CARGO_TARGET_DIR:-target}
-cargo build --release --quiet --bin arm8r
+bash launch_scripts/build_release.sh
 BIN=("$TARGET/release/arm8r" node)
 if [[ $# -ge 1 ]]; then
   exec "${BIN[@]}" --params-file "$1" "${@:2}"

@@ -173,7 +173,7 @@ class MujocoArm(base.ToolNode):
             mujoco_record.plot(self.rec, a.urdf, a.plot)
             self.say(f"plot saved to {a.plot}")
         if a.render or a.video:
-            ok, why = mujoco_record.render(self.rec, a.render, a.video)
+            ok, why = mujoco_record.render(self.rec, a.render, a.video, progress=self.say)
             if ok:
                 self.say(f"rendered {' and '.join(p for p in (a.render, a.video) if p)}")
             else:

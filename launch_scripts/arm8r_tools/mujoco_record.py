@@ -199,8 +199,9 @@ def camera_for(rec, reach):
     return cam
 
 
-def render(rec, png=None, gif=None, size=(720, 720)):
-    """MuJoCo's own pictures of the run; returns (ok, why not)."""
+def render(rec, png=None, gif=None, size=(720, 720), progress=None):
+    """MuJoCo's own pictures of the run; returns (ok, why not). `progress(text)`, if
+    given, hears how far the GIF's frames are (drawing a 40 s run takes about 20 s)."""
     try:
         import mujoco
         from PIL import Image
@@ -224,7 +225,12 @@ def render(rec, png=None, gif=None, size=(720, 720)):
             alpha, size_now = m.geom_rgba[:, 3].copy(), m.geom_size.copy()
             qpos, mocap = d.qpos.copy(), d.mocap_pos.copy()
             images = []
-            for _, q, mp, a, gsz in rec.frames:
+            total = len(rec.frames)
+            if progress:
+                progress(f"drawing {total} frames of {gif} (about 0.05 s each)...")
+            for k, (_, q, mp, a, gsz) in enumerate(rec.frames, 1):
+                if progress and k % 100 == 0:
+                    progress(f"  {k}/{total} frames")
                 d.qpos[:], d.mocap_pos[:] = q, mp
                 m.geom_rgba[:, 3], m.geom_size[:] = a, gsz
                 mujoco.mj_forward(m, d)
