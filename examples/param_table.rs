@@ -1,5 +1,5 @@
 //! Prints the parameter table in Markdown (name, type, unit, check, study default, node
-//! default, meaning), as README.md has it; `tests/readme.rs` checks the two are the same.
+//! default, meaning), as docs/parameters.md has it; `tests/readme.rs` checks the two are the same.
 //!
 //! ```text
 //! cargo run --example param_table

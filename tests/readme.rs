@@ -1,4 +1,5 @@
-//! README.md is the user's first page: it must name every parameter and status it serves.
+//! README.md is the user's first page: it must show every topic and status the node serves,
+//! and docs/parameters.md every parameter, as the code declares them.
 
 mod common;
 
@@ -8,7 +9,11 @@ fn readme() -> String {
     std::fs::read_to_string(common::root().join("README.md")).unwrap()
 }
 
-/// README's parameter table: from its header row to the first line that is not a row.
+fn parameters_page() -> String {
+    std::fs::read_to_string(common::root().join("docs/parameters.md")).unwrap()
+}
+
+/// docs/parameters.md's parameter table: from its header row to the first line that is not a row.
 fn readme_parameter_table(text: &str) -> String {
     let mut lines = text
         .lines()
@@ -23,12 +28,12 @@ fn readme_parameter_table(text: &str) -> String {
 
 #[test]
 fn the_parameter_table_is_the_generated_one() {
-    let readme = readme_parameter_table(&readme());
+    let readme = readme_parameter_table(&parameters_page());
     let generated = Params::markdown_table();
     assert!(
         readme == generated,
-        "README's parameter table differs from `cargo run --example param_table`; \
-         paste its output into README.md.\n--- README\n{readme}--- generated\n{generated}"
+        "docs/parameters.md's table differs from `cargo run --example param_table`; \
+         paste its output into docs/parameters.md.\n--- docs\n{readme}--- generated\n{generated}"
     );
     // Every declared parameter has its row, so the comparison above is not vacuous.
     for spec in Params::specs() {
@@ -144,6 +149,9 @@ fn links_stay_inside_the_repository() {
         }
     }
     assert!(checked > 10, "only {checked} links found");
+    // The README stays a first page: the rest lives under docs/.
+    let lines = std::fs::read_to_string(root.join("README.md")).unwrap().lines().count();
+    assert!(lines <= 250, "README.md has {lines} lines; move detail into docs/");
     let readme = std::fs::read_to_string(root.join("README.md")).unwrap();
     assert!(
         !readme.contains("../shared"),

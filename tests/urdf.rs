@@ -2,7 +2,7 @@
 //! rejection naming the offending joint or link.
 //!
 //! Regenerate the committed files (urdf/arm8r.urdf, config/joint_limits.yaml) with
-//! `ARM8R_BLESS=1 cargo test --test urdf`; README's table is `arm8r urdf --summary`.
+//! `ARM8R_BLESS=1 cargo test --test urdf`; docs/arm.md's table is `arm8r urdf --summary`.
 
 use arm8r::{
     generate_urdf, load_urdf, parse_urdf, ArmDesign, ArmModel, DesignAcceleration, DesignedArm,
@@ -12,7 +12,7 @@ use proptest::prelude::*;
 
 const COMMITTED: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/urdf/arm8r.urdf");
 const JOINT_LIMITS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/config/joint_limits.yaml");
-const README: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/README.md");
+const ARM_PAGE: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/docs/arm.md");
 
 fn designed() -> DesignedArm {
     ArmDesign::default().build().unwrap()
@@ -95,12 +95,12 @@ fn committed_urdf_and_joint_limits_match_the_generator() {
 }
 
 #[test]
-fn readme_states_the_generated_figures() {
-    let readme = std::fs::read_to_string(README).unwrap();
+fn the_arm_page_states_the_generated_figures() {
+    let page = std::fs::read_to_string(ARM_PAGE).unwrap();
     let summary = designed().summary_markdown();
     assert!(
-        readme.contains(&summary),
-        "README's arm table differs from `arm8r urdf --summary`; paste it in:\n{summary}"
+        page.contains(&summary),
+        "docs/arm.md's arm table differs from `arm8r urdf --summary`; paste it in:\n{summary}"
     );
 }
 

@@ -1,4 +1,4 @@
-//! The parameter table as README.md shows it, generated from the declarations.
+//! The parameter table as docs/parameters.md shows it, generated from the declarations.
 
 use super::value::ParamValue;
 use super::Params;

@@ -221,7 +221,7 @@ impl Params {
         self.set_many(flat).map_err(|e| e.in_file(source))
     }
 
-    /// The parameter table in Markdown, as README.md has it: name, type, unit, check,
+    /// The parameter table in Markdown, as docs/parameters.md has it: name, type, unit, check,
     /// study default, node default and meaning.
     ///
     /// # Examples

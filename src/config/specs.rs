@@ -1,6 +1,6 @@
 //! The declared parameters, one entry each: name, the study's default (which fixes the
 //! type), unit, rules, meaning and whether it is fixed after start-up. Everything else
-//! (validation, the typed settings, the README table, the node's parameters) reads this.
+//! (validation, the typed settings, the parameter table in docs/parameters.md, the node's parameters) reads this.
 
 use super::value::{Check, ParamSpec, ParamValue};
 use crate::controller::ControllerKind;

@@ -1,7 +1,7 @@
 //! Decoding of incoming messages into core data and core calls: goals, joint positions, and
 //! obstacle updates applied to the core's [`ObstacleSet`] (which does the tracking).
 //!
-//! Rules (documented in README.md, "Input rules", and docs/hostile-input.md):
+//! Rules (documented in docs/node.md, "Input rules", and docs/hostile-input.md):
 //! - Sizes first, before any other work: `frame_id`, `ns` and joint names at most
 //!   [`MAX_NAME_BYTES`]; a marker's other strings and arrays (text, resources, points, ...,
 //!   unused by an obstacle) at most [`MAX_MARKER_EXTRA_BYTES`] together; at most
