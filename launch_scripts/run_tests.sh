@@ -22,6 +22,9 @@ cargo test --locked --no-default-features --lib --tests
 
 echo "== interop tests (node vs rclpy)"
 cargo build --locked --bin arm8r
+# The README's first run (test_first_run.py) starts the node with `cargo run --release`:
+# build it here, with cargo's progress, rather than inside a test.
+bash launch_scripts/build_release.sh --locked
 target_dir=$(cargo metadata --format-version 1 --no-deps | .venv/bin/python -c 'import json,sys; print(json.load(sys.stdin)["target_directory"])')
 export ARM8R_BIN="$target_dir/debug/arm8r"
 
