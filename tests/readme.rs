@@ -150,8 +150,14 @@ fn links_stay_inside_the_repository() {
     }
     assert!(checked > 10, "only {checked} links found");
     // The README stays a first page: the rest lives under docs/.
-    let lines = std::fs::read_to_string(root.join("README.md")).unwrap().lines().count();
-    assert!(lines <= 250, "README.md has {lines} lines; move detail into docs/");
+    let lines = std::fs::read_to_string(root.join("README.md"))
+        .unwrap()
+        .lines()
+        .count();
+    assert!(
+        lines <= 250,
+        "README.md has {lines} lines; move detail into docs/"
+    );
     let readme = std::fs::read_to_string(root.join("README.md")).unwrap();
     assert!(
         !readme.contains("../shared"),
