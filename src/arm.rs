@@ -1,7 +1,7 @@
 //! The planar serial arm: link lengths, joint names and limits.
 //!
-//! This is plain data. It is built from a URDF (see [`crate::load_urdf`]), is the built-in
-//! default arm ([`ArmModel::default_arm`], the committed `urdf/arm8r.urdf`), or is made
+//! This is plain data. It is built from a URDF (see [`crate::load_urdf`]; `urdf.rs` also
+//! holds [`ArmModel::default_arm`], the committed `urdf/arm8r.urdf`), or is made
 //! directly with [`ArmModel::uniform`] / [`ArmModel::new`].
 
 use nalgebra::Vector2;
@@ -80,27 +80,6 @@ pub struct ArmModel {
 pub const DEFAULT_LINK_RADIUS: f64 = 0.025;
 
 impl ArmModel {
-    /// The default arm: the committed `urdf/arm8r.urdf` ([`crate::DEFAULT_URDF`], built in),
-    /// 8 joints, 1 m links, ±π, 1.5 rad/s, efforts sized by [`crate::ArmDesign`]'s default.
-    /// The simulator, the comparison and the tests use it; the node reads whatever its `urdf`
-    /// parameter names.
-    ///
-    /// # Examples
-    /// ```
-    /// let arm = arm8r::ArmModel::default_arm();
-    /// assert_eq!(arm, arm8r::ArmDesign::default().build().unwrap().arm);
-    /// // Kinematically the uniform arm: only the efforts (unused by the controllers) differ.
-    /// let uniform = arm8r::ArmModel::uniform(8, 1.0, 1.5).unwrap();
-    /// assert_eq!(arm.link_lengths, uniform.link_lengths);
-    /// assert!(arm.limits.iter().zip(&uniform.limits).all(|(a, b)| {
-    ///     (a.lower, a.upper, a.velocity) == (b.lower, b.upper, b.velocity)
-    /// }));
-    /// ```
-    pub fn default_arm() -> Self {
-        crate::urdf::parse_urdf(crate::urdf::DEFAULT_URDF, crate::urdf::DEFAULT_URDF_PATH)
-            .expect("the committed urdf/arm8r.urdf is a valid arm (tests/urdf.rs checks it)")
-    }
-
     /// An arm of `dof` joints with links of equal `length` and the given velocity limit.
     ///
     /// # Examples

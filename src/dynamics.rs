@@ -325,32 +325,6 @@ impl DesignedArm {
             .collect()
     }
 
-    /// The URDF: [`crate::generate_urdf`]'s layout with these masses, inertias and efforts,
-    /// and a comment saying how they were sized.
-    ///
-    /// # Examples
-    /// ```
-    /// let d = arm8r::ArmDesign::default().build().unwrap();
-    /// assert_eq!(d.urdf(), arm8r::DEFAULT_URDF);
-    /// ```
-    pub fn urdf(&self) -> String {
-        let limits: Vec<String> = self
-            .acceleration_limits
-            .iter()
-            .map(f64::to_string)
-            .collect();
-        let note = format!(
-            "Dynamics: {} kg/m links ({} kg). Efforts: {} x the torque for each joint to reach \
-             its acceleration limit stretched out while every joint accelerates at its own; \
-             limits {} rad/s2 (config/joint_limits.yaml).",
-            self.density,
-            self.total_mass(),
-            self.effort_margin,
-            limits.join(", ")
-        );
-        crate::urdf::generate_urdf_with(&self.arm, &self.links, &note)
-    }
-
     /// The acceleration limits as a ROS 2 parameter file in MoveIt's `joint_limits.yaml`
     /// layout (`joint_limits.<joint>.has_acceleration_limits`, `.max_acceleration`, as
     /// ros2_control reads them from a node's parameters), with `acceleration_limit` (for a

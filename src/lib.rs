@@ -31,6 +31,7 @@ mod urdf;
 mod xml;
 
 pub use arm::{ArmModel, JointLimits, ReachAnnulus, DEFAULT_LINK_RADIUS};
+pub use config::study_start_pose;
 pub use config::{
     Check, Mode, NodeSettings, ParamSpec, ParamValue, Params, Settings, NODE_DEFAULT_YAML,
 };
@@ -61,7 +62,6 @@ pub use sim::{
     integrate, simulate, FirstCollision, Outcome, RunFigures, RunMeter, Scenario, SimOptions,
     SimRun, SimSummary, StepRecord, CRUISE_DISTANCE, STUCK_WINDOW_MIN_STEPS, STUCK_WINDOW_S,
 };
-pub use study::study_start_pose;
 pub use swept::{Contact, PairClearance, SweptClearance, SweptOptions, SweptReport};
 pub use tracking::{
     estimate_velocity, ObstacleSet, TrackedObstacle, CONFIG_NS, MAX_NS_BYTES, MAX_OBSTACLE_SPEED,

@@ -5,6 +5,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use crate::arm::ArmModel;
+pub use crate::config::study_start_pose;
 use crate::config::{ParamValue, Params};
 use crate::controller::{ControllerKind, Pipeline};
 use crate::error::Error;
@@ -232,21 +233,6 @@ impl Trial {
         );
         Ok((run.summary, scenario.q0))
     }
-}
-
-/// The study's start pose q0 = [90 90 −90 90 −90 90 −90 0]°, in radians.
-///
-/// # Examples
-/// ```
-/// let q0 = arm8r::study_start_pose();
-/// assert_eq!(q0.len(), 8);
-/// assert_eq!(q0[0], std::f64::consts::FRAC_PI_2);
-/// ```
-pub fn study_start_pose() -> Vec<f64> {
-    [90.0f64, 90.0, -90.0, 90.0, -90.0, 90.0, -90.0, 0.0]
-        .iter()
-        .map(|d| d.to_radians())
-        .collect()
 }
 
 fn text(s: &str) -> ParamValue {

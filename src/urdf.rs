@@ -18,7 +18,7 @@ use urdf_rs::{
 };
 
 use crate::arm::{ArmModel, JointLimits};
-use crate::dynamics::{link_width, LinkInertial, DEFAULT_DENSITY};
+use crate::dynamics::{link_width, DesignedArm, LinkInertial, DEFAULT_DENSITY};
 use crate::error::Error;
 use crate::xml::printable;
 
@@ -639,6 +639,59 @@ fn joint_limits(j: &Joint) -> Result<JointLimits, Error> {
         velocity,
         effort,
     })
+}
+
+// URDF in and out lives here (as k keeps `Chain::from_urdf_file` in its urdf.rs): the arm
+// model and the dynamics below know nothing of URDF.
+impl ArmModel {
+    /// The default arm: the committed `urdf/arm8r.urdf` ([`crate::DEFAULT_URDF`], built in),
+    /// 8 joints, 1 m links, ±π, 1.5 rad/s, efforts sized by [`crate::ArmDesign`]'s default.
+    /// The simulator, the comparison and the tests use it; the node reads whatever its `urdf`
+    /// parameter names.
+    ///
+    /// # Examples
+    /// ```
+    /// let arm = arm8r::ArmModel::default_arm();
+    /// assert_eq!(arm, arm8r::ArmDesign::default().build().unwrap().arm);
+    /// // Kinematically the uniform arm: only the efforts (unused by the controllers) differ.
+    /// let uniform = arm8r::ArmModel::uniform(8, 1.0, 1.5).unwrap();
+    /// assert_eq!(arm.link_lengths, uniform.link_lengths);
+    /// assert!(arm.limits.iter().zip(&uniform.limits).all(|(a, b)| {
+    ///     (a.lower, a.upper, a.velocity) == (b.lower, b.upper, b.velocity)
+    /// }));
+    /// ```
+    pub fn default_arm() -> Self {
+        parse_urdf(DEFAULT_URDF, DEFAULT_URDF_PATH)
+            .expect("the committed urdf/arm8r.urdf is a valid arm (tests/urdf.rs checks it)")
+    }
+}
+
+impl DesignedArm {
+    /// The URDF: [`crate::generate_urdf`]'s layout with these masses, inertias and efforts,
+    /// and a comment saying how they were sized.
+    ///
+    /// # Examples
+    /// ```
+    /// let d = arm8r::ArmDesign::default().build().unwrap();
+    /// assert_eq!(d.urdf(), arm8r::DEFAULT_URDF);
+    /// ```
+    pub fn urdf(&self) -> String {
+        let limits: Vec<String> = self
+            .acceleration_limits
+            .iter()
+            .map(f64::to_string)
+            .collect();
+        let note = format!(
+            "Dynamics: {} kg/m links ({} kg). Efforts: {} x the torque for each joint to reach \
+             its acceleration limit stretched out while every joint accelerates at its own; \
+             limits {} rad/s2 (config/joint_limits.yaml).",
+            self.density,
+            self.total_mass(),
+            self.effort_margin,
+            limits.join(", ")
+        );
+        generate_urdf_with(&self.arm, &self.links, &note)
+    }
 }
 
 #[cfg(test)]

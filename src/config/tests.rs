@@ -1,9 +1,9 @@
 //! The table's accept/reject rules, its typed view and the parameter files.
 
 use super::*;
+use crate::config::study_start_pose;
 use crate::controller::{Alpha1, ControllerConfig, ControllerKind, VelocityLimits};
 use crate::geometry::ClosestPointMethod;
-use crate::study::study_start_pose;
 use ParamValue::{Bool, Double, DoubleArray, Integer};
 
 fn str(s: &str) -> ParamValue {
