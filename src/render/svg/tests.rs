@@ -1,4 +1,4 @@
-//! Tests of the SVG document: a small well-formedness checker and the geometry in view.
+//! Tests of the SVG document: well-formed (quick-xml reads it) and the geometry in view.
 
 use super::*;
 use crate::geometry::Obstacle;
@@ -19,73 +19,59 @@ impl Tag {
     }
 }
 
-/// Checks well-formedness (one root, properly nested and closed tags, quoted
-/// attributes, escaped text) and returns every start/empty tag in document order.
+/// Checks well-formedness with quick-xml (one root, properly nested and closed tags, quoted
+/// attributes, only XML's own entities) and returns every start/empty tag in document order.
 fn parse_xml(doc: &str) -> Vec<Tag> {
-    let mut tags = Vec::new();
-    let mut stack: Vec<String> = Vec::new();
-    let mut roots = 0;
-    let mut rest = doc;
-    while let Some(open) = rest.find('<') {
-        let text = &rest[..open];
-        assert!(!text.contains('>'), "stray '>' in text {text:?}");
-        for (i, _) in text.match_indices('&') {
-            let entity = &text[i..text[i..].find(';').map_or(text.len(), |e| i + e + 1)];
-            assert!(
-                ["&amp;", "&lt;", "&gt;", "&quot;", "&apos;"].contains(&entity),
-                "bad entity {entity:?}"
-            );
+    use quick_xml::events::{BytesStart, Event};
+    let tag = |e: &BytesStart<'_>| Tag {
+        name: String::from_utf8(e.name().as_ref().to_vec()).expect("UTF-8 tag name"),
+        attrs: e
+            .attributes()
+            .with_checks(true)
+            .map(|a| {
+                let a = a.unwrap_or_else(|err| panic!("bad attribute: {err}"));
+                let key = String::from_utf8(a.key.as_ref().to_vec()).expect("UTF-8 key");
+                let value = a.unescape_value().expect("escaped value").into_owned();
+                (key, value)
+            })
+            .collect(),
+    };
+    let mut reader = quick_xml::Reader::from_str(doc);
+    let (mut tags, mut depth, mut roots) = (Vec::new(), 0usize, 0usize);
+    loop {
+        let event = reader
+            .read_event()
+            .unwrap_or_else(|e| panic!("not well-formed at {}: {e}", reader.buffer_position()));
+        match event {
+            Event::Start(e) | Event::Empty(e) if depth == 0 && roots > 0 => {
+                panic!("a second root element <{}>", tag(&e).name)
+            }
+            Event::Start(e) => {
+                roots += usize::from(depth == 0);
+                depth += 1;
+                tags.push(tag(&e));
+            }
+            Event::Empty(e) => {
+                roots += usize::from(depth == 0);
+                tags.push(tag(&e));
+            }
+            Event::End(_) => depth -= 1,
+            Event::Text(t) => assert!(
+                depth > 0 || t.as_ref().iter().all(u8::is_ascii_whitespace),
+                "text outside the root element"
+            ),
+            Event::GeneralRef(r) => {
+                let name = r.decode().expect("UTF-8 entity");
+                assert!(
+                    r.is_char_ref() || ["amp", "lt", "gt", "quot", "apos"].contains(&&*name),
+                    "bad entity &{name};"
+                );
+            }
+            Event::Eof => break,
+            _ => {}
         }
-        let close = rest[open..].find('>').expect("unclosed tag") + open;
-        let tag = &rest[open + 1..close];
-        rest = &rest[close + 1..];
-        if let Some(pi) = tag.strip_prefix('?') {
-            assert!(pi.ends_with('?'), "bad processing instruction {tag:?}");
-            continue;
-        }
-        if let Some(end) = tag.strip_prefix('/') {
-            assert_eq!(
-                stack.pop().as_deref(),
-                Some(end.trim()),
-                "mismatched </{end}>"
-            );
-            continue;
-        }
-        let empty = tag.ends_with('/');
-        let body = tag.trim_end_matches('/');
-        let name_end = body.find(char::is_whitespace).unwrap_or(body.len());
-        let name = body[..name_end].to_string();
-        assert!(
-            !name.is_empty() && name.chars().all(|c| c.is_ascii_alphanumeric() || c == '-'),
-            "bad tag name in {tag:?}"
-        );
-        let mut attrs = Vec::new();
-        let mut a = body[name_end..].trim_start();
-        while !a.is_empty() {
-            let eq = a
-                .find("=\"")
-                .unwrap_or_else(|| panic!("bad attribute in {tag:?}"));
-            let key = a[..eq].to_string();
-            assert!(
-                key.chars().all(|c| c.is_ascii_alphanumeric() || c == '-'),
-                "bad attribute name {key:?}"
-            );
-            let v = &a[eq + 2..];
-            let end = v.find('"').expect("unterminated attribute value");
-            assert!(!v[..end].contains('<'), "'<' in attribute value");
-            attrs.push((key, v[..end].to_string()));
-            a = v[end + 1..].trim_start();
-        }
-        if stack.is_empty() {
-            roots += 1;
-        }
-        if !empty {
-            stack.push(name.clone());
-        }
-        tags.push(Tag { name, attrs });
     }
-    assert!(rest.trim().is_empty(), "text after the root element");
-    assert!(stack.is_empty(), "unclosed elements {stack:?}");
+    assert_eq!(depth, 0, "unclosed elements");
     assert_eq!(roots, 1, "exactly one root element");
     tags
 }
@@ -246,4 +232,16 @@ fn write_svg_writes_the_file_and_rejects_an_empty_trajectory() {
     let bad = Path::new("/nonexistent-dir/x.svg");
     let err = write_svg(bad, &picture(&arm, &traj, &obs), 4).unwrap_err();
     assert_eq!(err.subject(), Some("/nonexistent-dir/x.svg"));
+}
+
+#[test]
+#[should_panic(expected = "not well-formed")]
+fn the_checker_refuses_a_mismatched_end_tag() {
+    parse_xml("<svg><g></svg>");
+}
+
+#[test]
+#[should_panic(expected = "bad entity")]
+fn the_checker_refuses_an_entity_xml_does_not_define() {
+    parse_xml("<svg><text>&nbsp;</text></svg>");
 }
