@@ -70,6 +70,22 @@ pub struct ArmModel {
     pub link_radius: f64,
 }
 
+/// The study's start pose q0 = [90 90 −90 90 −90 90 −90 0]°, in radians: the default of
+/// `initial_positions`. Kept with the arm model, below every layer that starts from it.
+///
+/// # Examples
+/// ```
+/// let q0 = arm8r::study_start_pose();
+/// assert_eq!(q0.len(), 8);
+/// assert_eq!(q0[0], std::f64::consts::FRAC_PI_2);
+/// ```
+pub fn study_start_pose() -> Vec<f64> {
+    [90.0f64, 90.0, -90.0, 90.0, -90.0, 90.0, -90.0, 0.0]
+        .iter()
+        .map(|d| d.to_radians())
+        .collect()
+}
+
 /// The half-width of the 0.05 m boxes [`crate::generate_urdf`] writes for each link, and the
 /// link radius of an arm made with [`ArmModel::new`] or [`ArmModel::uniform`] [m].
 ///

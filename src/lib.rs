@@ -30,8 +30,7 @@ mod tracking;
 mod urdf;
 mod xml;
 
-pub use arm::{ArmModel, JointLimits, ReachAnnulus, DEFAULT_LINK_RADIUS};
-pub use config::study_start_pose;
+pub use arm::{study_start_pose, ArmModel, JointLimits, ReachAnnulus, DEFAULT_LINK_RADIUS};
 pub use config::{
     Check, Mode, NodeSettings, ParamSpec, ParamValue, Params, Settings, NODE_DEFAULT_YAML,
 };

@@ -4,8 +4,8 @@
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
+pub use crate::arm::study_start_pose;
 use crate::arm::ArmModel;
-pub use crate::config::study_start_pose;
 use crate::config::{ParamValue, Params};
 use crate::controller::{ControllerKind, Pipeline};
 use crate::error::Error;

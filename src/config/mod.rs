@@ -18,7 +18,6 @@ use std::sync::OnceLock;
 use crate::error::{quote, Error};
 
 pub use settings::{Mode, NodeSettings, Settings};
-pub use specs::study_start_pose;
 pub use value::{Check, ParamSpec, ParamValue};
 
 /// Every parameter's current value, validated as a whole, and its typed view.

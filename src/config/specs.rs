@@ -3,6 +3,7 @@
 //! (validation, the typed settings, the parameter table in docs/parameters.md, the node's parameters) reads this.
 
 use super::value::{Check, ParamSpec, ParamValue};
+use crate::arm::study_start_pose;
 use crate::controller::ControllerKind;
 use crate::tracking::WORKSPACE_BOUND;
 
@@ -13,22 +14,6 @@ const IN_WORKSPACE: Check = Range {
     min: -WORKSPACE_BOUND,
     max: WORKSPACE_BOUND,
 };
-
-/// The study's start pose q0 = [90 90 −90 90 −90 90 −90 0]°, in radians: the default of
-/// `initial_positions` (declared here, below the study's runner, which uses it too).
-///
-/// # Examples
-/// ```
-/// let q0 = arm8r::study_start_pose();
-/// assert_eq!(q0.len(), 8);
-/// assert_eq!(q0[0], std::f64::consts::FRAC_PI_2);
-/// ```
-pub fn study_start_pose() -> Vec<f64> {
-    [90.0f64, 90.0, -90.0, 90.0, -90.0, 90.0, -90.0, 0.0]
-        .iter()
-        .map(|d| d.to_radians())
-        .collect()
-}
 
 /// `[0, max]` (a macro, so the rule stays a constant the table can borrow for ever).
 macro_rules! up_to {

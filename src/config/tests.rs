@@ -1,7 +1,7 @@
 //! The table's accept/reject rules, its typed view and the parameter files.
 
 use super::*;
-use crate::config::study_start_pose;
+use crate::arm::study_start_pose;
 use crate::controller::{Alpha1, ControllerConfig, ControllerKind, VelocityLimits};
 use crate::geometry::ClosestPointMethod;
 use ParamValue::{Bool, Double, DoubleArray, Integer};

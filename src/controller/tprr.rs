@@ -675,7 +675,7 @@ mod tests {
         // its escape velocity is met exactly (J2 rank 2 after projection) while the
         // other's is met only as far as the remaining freedom allows.
         let arm = ArmModel::uniform(8, 1.0, 1.5).unwrap();
-        let q = crate::study::study_start_pose();
+        let q = crate::arm::study_start_pose();
         let mut pose = crate::kinematics::ArmPose::new(8);
         forward_kinematics(&arm, &q, &mut pose);
         let near_p = pose.point_on_link(3, 0.5) + Vector2::new(0.0, -0.1);

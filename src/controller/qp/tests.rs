@@ -203,7 +203,7 @@ proptest! {
 #[test]
 fn fast_path_matches_the_solver() {
     let arm = ArmModel::uniform(N, 1.0, 1.5).unwrap();
-    let q = crate::study::study_start_pose();
+    let q = crate::arm::study_start_pose();
     let goal = Vector2::new(3.0, 1.0);
     let sensed = sense(&arm, &q, goal, &[]);
     let input = ControlInput {
@@ -229,7 +229,7 @@ fn fast_path_matches_the_solver() {
 fn infeasible_problem_is_a_zero_velocity_failure() {
     // An obstacle rushing at the arm faster than the joints can escape.
     let arm = ArmModel::uniform(N, 1.0, 0.01).unwrap();
-    let q = crate::study::study_start_pose();
+    let q = crate::arm::study_start_pose();
     let mut o = Obstacle::disc(0.3, 1.0, 0.1, 0.3);
     let goal = Vector2::new(3.0, 1.0);
     let sensed = sense(&arm, &q, goal, &[o]);
@@ -253,7 +253,7 @@ fn dampers_leave_the_locked_joints_out() {
     // The pipeline holds joints 1 and 4 still (zero J1 columns) and solves again: the
     // dampers must not count on them either, or the step they allow is not the one taken.
     let arm = ArmModel::uniform(N, 1.0, 1.5).unwrap();
-    let q = crate::study::study_start_pose();
+    let q = crate::arm::study_start_pose();
     let obstacles = [
         Obstacle::point(-0.5, 1.2, 0.3),
         Obstacle::disc(-1.3, 2.5, 0.1, 0.3),
