@@ -326,8 +326,8 @@ pub fn closest_point(
     let direction = if distance > 1e-12 {
         offset / distance
     } else {
-        let a = pose.angles[best_link];
-        Vector2::new(-a.sin(), a.cos())
+        let d = pose.dirs[best_link];
+        Vector2::new(-d.y, d.x)
     };
     ClosestPoint {
         link: best_link,

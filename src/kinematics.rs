@@ -28,6 +28,9 @@ pub struct ArmPose {
     pub points: Vec<Vector2<f64>>,
     /// Absolute angle of each link [rad].
     pub angles: Vec<f64>,
+    /// Unit direction of each link, (cos, sin) of its angle: computed once with the pose, so
+    /// what needs a direction (a point along a link, a normal) needs no trigonometry.
+    pub dirs: Vec<Vector2<f64>>,
 }
 
 impl ArmPose {
@@ -42,6 +45,7 @@ impl ArmPose {
         Self {
             points: vec![Vector2::zeros(); dof + 1],
             angles: vec![0.0; dof],
+            dirs: vec![Vector2::new(1.0, 0.0); dof],
         }
     }
 
@@ -114,8 +118,7 @@ impl ArmPose {
     /// assert!((pose.point_on_link(1, 0.25) - nalgebra::Vector2::new(0.25, 1.0)).norm() < 1e-12);
     /// ```
     pub fn point_on_link(&self, i: usize, s: f64) -> Vector2<f64> {
-        let a = self.angles[i];
-        self.points[i] + s * Vector2::new(a.cos(), a.sin())
+        self.points[i] + s * self.dirs[i]
     }
 }
 
@@ -169,7 +172,9 @@ fn place_links(links: impl Iterator<Item = (f64, f64)>, pose: &mut ArmPose) {
     for (i, (angle, len)) in links.enumerate() {
         debug_assert!(i < pose.dof());
         pose.angles[i] = angle;
-        p += len * Vector2::new(angle.cos(), angle.sin());
+        let (sin, cos) = angle.sin_cos();
+        pose.dirs[i] = Vector2::new(cos, sin);
+        p += len * pose.dirs[i];
         pose.points[i + 1] = p;
     }
 }
