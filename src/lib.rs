@@ -36,9 +36,9 @@ pub use config::{
 };
 pub use controller::{
     influence_weight, limit_velocity, max_point_speed, stopping_speed, AccelerationLimits, Alpha1,
-    Apf, ApfConfig, ControlInput, Controller, ControllerConfig, ControllerKind, ControllerReport,
-    LinkRadius, Pipeline, PipelineConfig, Qp, QpConfig, SafetyConfig, Sensed, SpeedProfile,
-    SrConfig, StatusCode, StepReport, Tprr, TprrConfig, VelocityLimits,
+    Apf, ApfConfig, Conditions, ControlInput, Controller, ControllerConfig, ControllerKind,
+    ControllerReport, LinkRadius, Pipeline, PipelineConfig, Qp, QpConfig, SafetyConfig, Sensed,
+    SpeedProfile, SrConfig, StatusCode, StepReport, Tprr, TprrConfig, VelocityLimits,
 };
 pub use controller::{DiagQp, DiagQpError, DiagQpInfo, DiagQpProblem, DiagQpStart};
 pub use dynamics::{

@@ -79,25 +79,7 @@ fn the_interface_table_is_what_the_node_declares() {
 #[test]
 fn every_status_code_is_documented() {
     let text = readme();
-    for code in [
-        StatusCode::Ok,
-        StatusCode::GoalReached,
-        StatusCode::UnreachableGoal,
-        StatusCode::AvoidingObstacle,
-        StatusCode::NearSingularity,
-        StatusCode::JointLimit,
-        StatusCode::VelocityLimited,
-        StatusCode::StaleState,
-        StatusCode::InvalidInput,
-        StatusCode::SolverFailure,
-        StatusCode::ClearanceAtRisk,
-        StatusCode::InCollision,
-        StatusCode::SafetyModified,
-        StatusCode::SafetyLimited,
-        StatusCode::NoSafeMotion,
-        StatusCode::Stuck,
-        StatusCode::LinkSpeedLimited,
-    ] {
+    for code in StatusCode::ALL {
         let row = format!("| {} | {} |", code.code(), code.text());
         assert!(text.contains(&row), "README lacks the status row {row}");
     }

@@ -172,6 +172,7 @@ impl Controller for Apf {
             avoidance_active: active,
             sigma_min: sensed.j1_svd.sigma_min(),
             failed: !norm.is_finite(),
+            ..ControllerReport::plain(0.0)
         }
     }
 }

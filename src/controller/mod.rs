@@ -35,7 +35,7 @@ pub use setup::{
     AccelerationLimits, ControllerConfig, ControllerKind, LinkRadius, PipelineConfig,
     VelocityLimits,
 };
-pub use status::{StatusCode, StepReport};
+pub use status::{Conditions, StatusCode, StepReport};
 pub use tprr::{influence_weight, Alpha1, SpeedProfile, SrConfig, Tprr, TprrConfig};
 
 use nalgebra::{Matrix2xX, Vector2};
@@ -97,6 +97,18 @@ pub struct Sensed {
     /// Joints the pipeline holds still this step (at a position limit): their Jacobian
     /// columns are zero, so every task is solved with the other joints.
     pub locked: Vec<bool>,
+    /// This step's bounds of each joint's q̇ [rad/s], what the pipeline's later stages
+    /// would clamp to: the velocity limits, met with the rates that leave room to brake
+    /// before the position limits, met with the acceleration window around the last
+    /// command (see [`Sensed::bounds`]). A controller that solves inside them (saturation
+    /// in the null space, the QP's box) loses nothing of its task to a later clamp.
+    pub qdot_lo: Vec<f64>,
+    /// Upper bounds, as `qdot_lo`.
+    pub qdot_hi: Vec<f64>,
+    /// Whether `qdot_lo`/`qdot_hi` hold this step's bounds (false: no limit stage is on).
+    pub bounded: bool,
+    /// The pipeline's last command [rad/s], the centre of the acceleration window.
+    pub qdot_prev: Vec<f64>,
 }
 
 impl Sensed {
@@ -115,7 +127,27 @@ impl Sensed {
             closest: Vec::with_capacity(MAX_OBSTACLES),
             goal_offset: Vector2::zeros(),
             locked: vec![false; dof],
+            qdot_lo: vec![f64::NEG_INFINITY; dof],
+            qdot_hi: vec![f64::INFINITY; dof],
+            bounded: false,
+            qdot_prev: vec![0.0; dof],
         }
+    }
+
+    /// This step's bounds of q̇ (lower, upper), if the pipeline set any.
+    ///
+    /// # Examples
+    /// ```
+    /// let mut sensed = arm8r::Sensed::new(2);
+    /// assert!(sensed.bounds().is_none());
+    /// sensed.qdot_lo.copy_from_slice(&[-1.0, -0.5]);
+    /// sensed.qdot_hi.copy_from_slice(&[1.0, 0.5]);
+    /// sensed.bounded = true;
+    /// assert_eq!(sensed.bounds().unwrap().1, &[1.0, 0.5]);
+    /// ```
+    pub fn bounds(&self) -> Option<(&[f64], &[f64])> {
+        self.bounded
+            .then_some((&self.qdot_lo[..], &self.qdot_hi[..]))
     }
 
     /// Senses the arm at `q`: pose, end-effector Jacobian and its SVD, the goal offset and
@@ -267,6 +299,31 @@ pub struct ControllerReport {
     pub sigma_min: f64,
     /// The controller could not solve this step and returned zero velocity.
     pub failed: bool,
+    /// Joints the controller saturated at a bound of [`Sensed::bounds`] (its task then
+    /// solved with the others), 0 if none or if it takes no bounds.
+    pub saturated: usize,
+    /// The factor the controller scaled its task by to stay in the bounds (1: kept; < 1
+    /// only where no combination of saturated joints keeps the task whole).
+    pub task_scale: f64,
+}
+
+impl ControllerReport {
+    /// A step with no avoidance, nothing saturated and the task kept, at `sigma_min`.
+    ///
+    /// # Examples
+    /// ```
+    /// let r = arm8r::ControllerReport::plain(0.3);
+    /// assert_eq!((r.saturated, r.task_scale, r.failed), (0, 1.0, false));
+    /// ```
+    pub fn plain(sigma_min: f64) -> Self {
+        Self {
+            avoidance_active: false,
+            sigma_min,
+            failed: false,
+            saturated: 0,
+            task_scale: 1.0,
+        }
+    }
 }
 
 /// A velocity-level controller.
@@ -282,11 +339,7 @@ pub struct ControllerReport {
 ///     }
 ///     fn compute(&mut self, _: &ControlInput<'_>, sensed: &Sensed, qdot: &mut [f64]) -> ControllerReport {
 ///         qdot.iter_mut().for_each(|v| *v = 0.0);
-///         ControllerReport {
-///             avoidance_active: false,
-///             sigma_min: sensed.j1_svd.sigma_min(),
-///             failed: false,
-///         }
+///         ControllerReport::plain(sensed.j1_svd.sigma_min())
 ///     }
 /// }
 /// let q = [0.1; 3];
@@ -306,11 +359,4 @@ pub trait Controller: Send {
         sensed: &Sensed,
         qdot: &mut [f64],
     ) -> ControllerReport;
-
-    /// The bounds the pipeline keeps on q̇ at the next [`compute`](Controller::compute)s
-    /// (`None`: only the controller's own): with acceleration limits, the window around
-    /// the last command met with the velocity limits and the braking position rates. A
-    /// controller that takes bounds as constraints (the QP) solves inside them, so the
-    /// later stages need not bend its answer; the default ignores them.
-    fn set_step_bounds(&mut self, _bounds: Option<(&[f64], &[f64])>) {}
 }

@@ -3,8 +3,8 @@
 
 use super::safety::{Action, SafetyStage};
 use super::stages::{
-    check_input, classify, grow_obstacles, guard_non_finite, limit_accelerations, limit_link_speed,
-    limit_positions, limit_velocities, sense, solve, Facts, Limits,
+    check_input, classify, conditions, grow_obstacles, guard_non_finite, limit_accelerations,
+    limit_link_speed, limit_positions, limit_velocities, sense, solve, Facts, Limits,
 };
 use super::stuck::StuckWatch;
 use super::{
@@ -284,8 +284,16 @@ impl Pipeline {
             &mut self.step_hi,
         );
         let step_bounds = bounded.then_some((&self.step_lo[..], &self.step_hi[..]));
+        let s = &mut self.sensed;
+        s.qdot_prev.copy_from_slice(&self.prev);
+        s.bounded = self.limits.joint_bounds(
+            input.q,
+            &self.prev,
+            input.dt,
+            &mut s.qdot_lo,
+            &mut s.qdot_hi,
+        );
         let ctrl = self.controller.as_mut();
-        ctrl.set_step_bounds(step_bounds);
         let held = self.hysteresis.then_some(&mut self.held[..]);
         let out = solve(
             ctrl,
@@ -348,21 +356,30 @@ impl Pipeline {
         // A failed controller is the news unless the step may touch or the safety stage
         // could not certify one (then that is what the command is).
         let uncertified = matches!(safety.action, Action::AtRisk | Action::Halted);
+        report.saturated_joints = out.saturated;
+        report.task_scale = out.task_scale;
+        let facts = Facts {
+            collision,
+            safety: safety.action,
+            joint_limit,
+            sigma_min: out.sigma_min,
+            singular_threshold: self.singular_threshold,
+            at_goal,
+            reachable: self.reach.contains(input.goal),
+            avoiding: out.avoidance_active,
+            velocity_limited,
+            link_speed_limited: link.status.is_some(),
+            stuck,
+            saturated: out.saturated > 0 && out.task_scale >= 1.0,
+            task_scaled: out.task_scale < 1.0,
+        };
+        report.conditions = conditions(&facts);
         report.status = match failure {
-            Some(status) if !collision && !uncertified => status,
-            _ => classify(&Facts {
-                collision,
-                safety: safety.action,
-                joint_limit,
-                sigma_min: out.sigma_min,
-                singular_threshold: self.singular_threshold,
-                at_goal,
-                reachable: self.reach.contains(input.goal),
-                avoiding: out.avoidance_active,
-                velocity_limited,
-                link_speed_limited: link.status.is_some(),
-                stuck,
-            }),
+            Some(status) if !collision && !uncertified => {
+                report.conditions.insert(status);
+                status
+            }
+            _ => classify(&facts),
         };
         report
     }

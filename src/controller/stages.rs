@@ -7,7 +7,7 @@ use nalgebra::Vector2;
 
 use super::motion::{acceleration_scale, braking_rates, max_point_speed, meet};
 use super::safety::Action;
-use super::{ControlInput, Controller, ControllerReport, Sensed, StatusCode};
+use super::{Conditions, ControlInput, Controller, ControllerReport, Sensed, StatusCode};
 use crate::arm::ArmModel;
 use crate::geometry::{ClosestPointMethod, Obstacle};
 use crate::kinematics::ArmPose;
@@ -52,6 +52,39 @@ impl Limits {
     /// with room to brake (see [`braking_rates`]).
     pub fn position_rates(&self, i: usize, q: f64, (lo, hi): (f64, f64), dt: f64) -> (f64, f64) {
         braking_rates(q, lo, hi, dt, self.dv(i, dt))
+    }
+
+    /// The bounds of every joint's q̇ this step that a controller is given to solve in
+    /// ([`Sensed::bounds`]): the velocity limits, met with the braking position rates, met
+    /// with the acceleration window (as [`Limits::step_bounds`]) where that stage is on.
+    /// False (and nothing written) when none of those stages is on.
+    pub fn joint_bounds(
+        &self,
+        q: &[f64],
+        prev: &[f64],
+        dt: f64,
+        lo: &mut [f64],
+        hi: &mut [f64],
+    ) -> bool {
+        if self.step_bounds(q, prev, dt, lo, hi) {
+            return true;
+        }
+        if self.velocity.is_none() && self.position.is_none() {
+            return false;
+        }
+        for i in 0..q.len() {
+            let (mut l, mut h) = match &self.velocity {
+                Some(v) => (-v[i], v[i]),
+                None => (f64::NEG_INFINITY, f64::INFINITY),
+            };
+            if let Some(p) = &self.position {
+                let (rl, rh) = self.position_rates(i, q[i], p[i], dt);
+                l = l.max(rl);
+                h = h.min(rh);
+            }
+            (lo[i], hi[i]) = (l, h);
+        }
+        true
     }
 
     /// The bounds of every joint's q̇ this step when the acceleration stage is on: the
@@ -162,11 +195,7 @@ pub(super) fn solve(
 ) -> ControllerReport {
     let mut out = if hold {
         qdot.iter_mut().for_each(|v| *v = 0.0);
-        ControllerReport {
-            avoidance_active: false,
-            sigma_min: sensed.j1_svd.sigma_min(),
-            failed: false,
-        }
+        ControllerReport::plain(sensed.j1_svd.sigma_min())
     } else {
         controller.compute(input, sensed, qdot)
     };
@@ -423,39 +452,53 @@ pub(super) struct Facts {
     pub link_speed_limited: bool,
     /// No progress toward the goal over the stuck window while the joints moved.
     pub stuck: bool,
+    /// The controller saturated a joint at its bound and kept its tasks whole.
+    pub saturated: bool,
+    /// The controller scaled its tasks down for the joint bounds.
+    pub task_scaled: bool,
 }
 
-/// The most important condition of a step, most important first.
+/// Every condition of a step.
+pub(super) fn conditions(f: &Facts) -> Conditions {
+    let mut c = Conditions::default();
+    let mut add = |on: bool, s: StatusCode| {
+        if on {
+            c.insert(s)
+        }
+    };
+    add(f.collision, StatusCode::InCollision);
+    add(f.safety == Action::Halted, StatusCode::NoSafeMotion);
+    add(f.safety == Action::AtRisk, StatusCode::ClearanceAtRisk);
+    add(
+        f.safety == (Action::Modified { cut: true }),
+        StatusCode::SafetyLimited,
+    );
+    add(f.at_goal, StatusCode::GoalReached);
+    add(f.stuck, StatusCode::Stuck);
+    add(f.task_scaled, StatusCode::TaskScaled);
+    add(f.joint_limit, StatusCode::JointLimit);
+    // At the goal a small σ is no news.
+    add(
+        f.sigma_min < f.singular_threshold && !f.at_goal,
+        StatusCode::NearSingularity,
+    );
+    add(!f.reachable, StatusCode::UnreachableGoal);
+    add(
+        f.safety == (Action::Modified { cut: false }),
+        StatusCode::SafetyModified,
+    );
+    add(f.avoiding, StatusCode::AvoidingObstacle);
+    add(f.saturated, StatusCode::JointSaturated);
+    add(f.velocity_limited, StatusCode::VelocityLimited);
+    add(f.link_speed_limited, StatusCode::LinkSpeedLimited);
+    c
+}
+
+/// The most important condition of a step ([`StatusCode::ALL`]'s order): the safety
+/// statuses, then "goal reached" (at the goal that is the news; an obstacle near or a
+/// joint at a limit are conditions beside it), then what holds the arm back.
 pub(super) fn classify(f: &Facts) -> StatusCode {
-    if f.collision {
-        StatusCode::InCollision
-    } else if f.safety == Action::Halted {
-        StatusCode::NoSafeMotion
-    } else if f.safety == Action::AtRisk {
-        StatusCode::ClearanceAtRisk
-    } else if f.safety == (Action::Modified { cut: true }) {
-        StatusCode::SafetyLimited
-    } else if f.stuck {
-        StatusCode::Stuck
-    } else if f.joint_limit {
-        StatusCode::JointLimit
-    } else if f.sigma_min < f.singular_threshold && !f.at_goal {
-        StatusCode::NearSingularity
-    } else if !f.reachable {
-        StatusCode::UnreachableGoal
-    } else if f.safety == (Action::Modified { cut: false }) {
-        StatusCode::SafetyModified
-    } else if f.avoiding {
-        StatusCode::AvoidingObstacle
-    } else if f.velocity_limited {
-        StatusCode::VelocityLimited
-    } else if f.link_speed_limited {
-        StatusCode::LinkSpeedLimited
-    } else if f.at_goal {
-        StatusCode::GoalReached
-    } else {
-        StatusCode::Ok
-    }
+    conditions(f).most_important()
 }
 
 #[cfg(test)]
@@ -475,6 +518,8 @@ mod tests {
             velocity_limited: false,
             link_speed_limited: false,
             stuck: false,
+            saturated: false,
+            task_scaled: false,
         }
     }
 
@@ -486,16 +531,18 @@ mod tests {
             safety: Action::Halted,
             joint_limit: true,
             sigma_min: 0.0,
-            at_goal: false,
+            at_goal: true,
             reachable: false,
             avoiding: true,
             velocity_limited: true,
             link_speed_limited: true,
             stuck: true,
+            saturated: true,
+            task_scaled: true,
             ..facts()
         };
         type Step = (StatusCode, fn(&mut Facts));
-        let order: [Step; 13] = [
+        let order: [Step; 16] = [
             (StatusCode::InCollision, |f| f.collision = false),
             (StatusCode::NoSafeMotion, |f| f.safety = Action::AtRisk),
             (StatusCode::ClearanceAtRisk, |f| {
@@ -504,26 +551,29 @@ mod tests {
             (StatusCode::SafetyLimited, |f| {
                 f.safety = Action::Modified { cut: false }
             }),
+            // At the goal, that is the news (and a small σ none).
+            (StatusCode::GoalReached, |f| f.at_goal = false),
             (StatusCode::Stuck, |f| f.stuck = false),
+            (StatusCode::TaskScaled, |f| f.task_scaled = false),
             (StatusCode::JointLimit, |f| f.joint_limit = false),
-            // At the goal a small σ is no news.
-            (StatusCode::NearSingularity, |f| f.at_goal = true),
+            (StatusCode::NearSingularity, |f| f.sigma_min = 1.0),
             (StatusCode::UnreachableGoal, |f| f.reachable = true),
             (StatusCode::SafetyModified, |f| f.safety = Action::Passed),
             (StatusCode::AvoidingObstacle, |f| f.avoiding = false),
+            (StatusCode::JointSaturated, |f| f.saturated = false),
             (StatusCode::VelocityLimited, |f| f.velocity_limited = false),
             (StatusCode::LinkSpeedLimited, |f| {
                 f.link_speed_limited = false
             }),
-            (StatusCode::GoalReached, |f| {
-                f.at_goal = false;
-                f.sigma_min = 1.0;
-            }),
+            (StatusCode::Ok, |_| ()),
         ];
         for (want, next) in order {
             assert_eq!(classify(&f), want, "{f:?}");
             next(&mut f);
         }
+        // Every classified status is in ALL's order.
+        let ranks: Vec<usize> = order.iter().map(|(s, _)| s.rank()).collect();
+        assert!(ranks.windows(2).all(|w| w[0] < w[1]), "{ranks:?}");
         assert_eq!(classify(&f), StatusCode::Ok);
         assert_eq!(classify(&facts()), StatusCode::Ok);
     }
@@ -621,11 +671,7 @@ mod tests {
             check_input(&nan, 2, &[0.0; 2]),
             Err(StatusCode::InvalidInput)
         );
-        let report = ControllerReport {
-            avoidance_active: false,
-            sigma_min: 1.0,
-            failed: false,
-        };
+        let report = ControllerReport::plain(1.0);
         assert_eq!(guard_non_finite(&report, &[0.0, 1.0]), Ok(()));
         assert_eq!(
             guard_non_finite(&report, &[0.0, f64::INFINITY]),

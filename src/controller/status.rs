@@ -55,6 +55,104 @@ pub enum StatusCode {
     Stuck,
     /// q̇ was scaled down so no point of the arm moves faster than `max_link_speed`.
     LinkSpeedLimited,
+    /// A joint would have left this step's bounds (velocity, braking room before a
+    /// position limit, acceleration): it was saturated at its bound and the controller's
+    /// tasks were kept whole by the other joints.
+    JointSaturated,
+    /// No combination of saturated joints keeps the controller's tasks whole inside this
+    /// step's joint bounds: the tasks were scaled down (slower, same direction).
+    TaskScaled,
+}
+
+impl StatusCode {
+    /// Every status, most important first: a step's status is the first of its
+    /// conditions in this order (the pipeline's classification), and the node reports the
+    /// first of those seen over its dwell window.
+    ///
+    /// # Examples
+    /// ```
+    /// use arm8r::StatusCode;
+    /// assert_eq!(StatusCode::ALL[0], StatusCode::InCollision);
+    /// assert!(StatusCode::GoalReached.rank() < StatusCode::AvoidingObstacle.rank());
+    /// assert_eq!(StatusCode::ALL.len(), 19);
+    /// ```
+    pub const ALL: [StatusCode; 19] = [
+        StatusCode::InCollision,
+        StatusCode::NoSafeMotion,
+        StatusCode::ClearanceAtRisk,
+        StatusCode::StaleState,
+        StatusCode::InvalidInput,
+        StatusCode::SolverFailure,
+        StatusCode::SafetyLimited,
+        StatusCode::GoalReached,
+        StatusCode::Stuck,
+        StatusCode::TaskScaled,
+        StatusCode::JointLimit,
+        StatusCode::NearSingularity,
+        StatusCode::UnreachableGoal,
+        StatusCode::SafetyModified,
+        StatusCode::AvoidingObstacle,
+        StatusCode::JointSaturated,
+        StatusCode::VelocityLimited,
+        StatusCode::LinkSpeedLimited,
+        StatusCode::Ok,
+    ];
+
+    /// Position in [`StatusCode::ALL`] (0: most important).
+    pub fn rank(&self) -> usize {
+        StatusCode::ALL
+            .iter()
+            .position(|s| s == self)
+            .expect("every status is in ALL")
+    }
+}
+
+/// A set of statuses: every condition that held at a step, or over a window.
+///
+/// # Examples
+/// ```
+/// use arm8r::{Conditions, StatusCode};
+/// let mut c = Conditions::default();
+/// c.insert(StatusCode::AvoidingObstacle);
+/// c.insert(StatusCode::JointLimit);
+/// assert!(c.contains(StatusCode::JointLimit));
+/// assert_eq!(c.most_important(), StatusCode::JointLimit);
+/// assert_eq!(c.iter().count(), 2);
+/// assert_eq!(Conditions::default().most_important(), StatusCode::Ok);
+/// ```
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Hash)]
+pub struct Conditions(u32);
+
+impl Conditions {
+    /// Adds `s`.
+    pub fn insert(&mut self, s: StatusCode) {
+        self.0 |= 1 << s.code();
+    }
+
+    /// Whether `s` is in the set.
+    pub fn contains(&self, s: StatusCode) -> bool {
+        self.0 & (1 << s.code()) != 0
+    }
+
+    /// Both sets together.
+    pub fn union(self, other: Conditions) -> Conditions {
+        Conditions(self.0 | other.0)
+    }
+
+    /// Whether the set is empty.
+    pub fn is_empty(&self) -> bool {
+        self.0 == 0
+    }
+
+    /// The statuses in the set, most important first.
+    pub fn iter(&self) -> impl Iterator<Item = StatusCode> + '_ {
+        StatusCode::ALL.into_iter().filter(|s| self.contains(*s))
+    }
+
+    /// The most important status in the set (`Ok` if it is empty).
+    pub fn most_important(&self) -> StatusCode {
+        self.iter().next().unwrap_or(StatusCode::Ok)
+    }
 }
 
 impl StatusCode {
@@ -78,6 +176,8 @@ impl StatusCode {
             StatusCode::NoSafeMotion => 14,
             StatusCode::Stuck => 15,
             StatusCode::LinkSpeedLimited => 16,
+            StatusCode::JointSaturated => 17,
+            StatusCode::TaskScaled => 18,
         }
     }
 
@@ -87,7 +187,8 @@ impl StatusCode {
             StatusCode::Ok
             | StatusCode::GoalReached
             | StatusCode::AvoidingObstacle
-            | StatusCode::SafetyModified => 0,
+            | StatusCode::SafetyModified
+            | StatusCode::JointSaturated => 0,
             StatusCode::UnreachableGoal
             | StatusCode::NearSingularity
             | StatusCode::JointLimit
@@ -95,7 +196,8 @@ impl StatusCode {
             | StatusCode::ClearanceAtRisk
             | StatusCode::SafetyLimited
             | StatusCode::Stuck
-            | StatusCode::LinkSpeedLimited => 1,
+            | StatusCode::LinkSpeedLimited
+            | StatusCode::TaskScaled => 1,
             StatusCode::StaleState
             | StatusCode::InvalidInput
             | StatusCode::SolverFailure
@@ -128,6 +230,10 @@ impl StatusCode {
             StatusCode::NoSafeMotion => "halted: no safe motion",
             StatusCode::Stuck => "stuck: no progress toward the goal while the joints move",
             StatusCode::LinkSpeedLimited => "slowed so no point of the arm exceeds max_link_speed",
+            StatusCode::JointSaturated => "a joint saturated at its limit: task kept by the others",
+            StatusCode::TaskScaled => {
+                "task scaled down by joint limits: no joint combination keeps it"
+            }
         }
     }
 }
@@ -176,6 +282,13 @@ pub struct StepReport {
     /// Factor the change of q̇ from the last command was scaled by for the acceleration
     /// limits (1: not scaled, or no limits).
     pub acceleration_scale: f64,
+    /// Joints the controller saturated at a bound of this step (see
+    /// [`StatusCode::JointSaturated`]).
+    pub saturated_joints: usize,
+    /// The factor the controller scaled its tasks by for the joint bounds (1: kept).
+    pub task_scale: f64,
+    /// Every condition of the step; `status` is the most important of them.
+    pub conditions: Conditions,
     /// The most important condition.
     pub status: StatusCode,
 }
@@ -201,6 +314,9 @@ impl StepReport {
             velocity_scale: 1.0,
             link_speed_scale: 1.0,
             acceleration_scale: 1.0,
+            saturated_joints: 0,
+            task_scale: 1.0,
+            conditions: Conditions::default(),
             status: StatusCode::Ok,
         }
     }

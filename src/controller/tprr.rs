@@ -213,6 +213,20 @@ impl TaskStack {
         }
     }
 
+    /// Empties the stack, then puts each saturated joint's unit vector at its top: every
+    /// task pushed after is solved in their null space, so it leaves those joints' q̇ as
+    /// they are (at their bound) and counts their motion in its residual ẋ − J·q̇.
+    fn reset(&mut self, saturated: &[bool]) {
+        let n = saturated.len();
+        self.rank = 0;
+        for (i, _) in saturated.iter().enumerate().filter(|(_, s)| **s) {
+            let row = &mut self.basis[self.rank * n..(self.rank + 1) * n];
+            row.iter_mut().for_each(|x| *x = 0.0);
+            row[i] = 1.0;
+            self.rank += 1;
+        }
+    }
+
     /// `q̇ += gain · [J·P]^# (ẋ − J·q̇)`, P the null-space projector of the tasks above;
     /// then J's projected row space joins the stack. Returns σ_min of J·P, or +∞ when the
     /// tasks above leave no freedom (nothing is inverted, so nothing can be near singular).
@@ -310,8 +324,29 @@ pub struct Tprr {
     order: Vec<usize>,
     j2: Vec<Matrix2xX<f64>>,
     x2dot: Vec<Vector2<f64>>,
+    /// Per active obstacle, as `order`: the gain of its avoidance task.
+    gains: Vec<f64>,
     qdot_avoid_first: Vec<f64>,
+    /// Saturation in the null space: the joints held at a bound this step, the q̇ they
+    /// are held at (0 for the others), the solution with every task target zero, and the
+    /// best scaled solution found.
+    saturated: Vec<bool>,
+    qdot_saturated: Vec<f64>,
+    qdot_zero_task: Vec<f64>,
+    qdot_best: Vec<f64>,
+    qdot_unsaturated: Vec<f64>,
+    /// Whether the search runs on the family anchored at the last command, where that
+    /// family starts this solve, and the start's part in the tasks' null space.
+    anchored: bool,
+    anchor: Vec<f64>,
+    anchor_null: Vec<f64>,
+    /// Each avoidance task's target at the solve's scale.
+    x2_targets: Vec<Vector2<f64>>,
 }
+
+/// Relative slack in the bound checks: a saturated joint's q̇ is its bound up to the
+/// rounding of the projections.
+const BOUND_TOLERANCE: f64 = 1e-9;
 
 impl Tprr {
     /// The study's controller: undamped pseudo-inverses, the goal always first.
@@ -360,7 +395,17 @@ impl Tprr {
             order: Vec::with_capacity(MAX_OBSTACLES),
             j2: vec![Matrix2xX::zeros(dof); MAX_OBSTACLES],
             x2dot: Vec::with_capacity(MAX_OBSTACLES),
+            gains: Vec::with_capacity(MAX_OBSTACLES),
             qdot_avoid_first: vec![0.0; dof],
+            saturated: vec![false; dof],
+            qdot_saturated: vec![0.0; dof],
+            qdot_zero_task: vec![0.0; dof],
+            qdot_best: vec![0.0; dof],
+            qdot_unsaturated: vec![0.0; dof],
+            anchored: false,
+            anchor: vec![0.0; dof],
+            anchor_null: vec![0.0; dof],
+            x2_targets: Vec::with_capacity(MAX_OBSTACLES),
         }
     }
 
@@ -421,20 +466,173 @@ impl Controller for Tprr {
             self.x2dot.push(cp.direction * speed);
         }
 
-        // The goal first, then each obstacle in the null space of all above (Eq. 3 for one).
-        let stack = &mut self.goal_first;
-        stack.rank = 0;
-        qdot.iter_mut().for_each(|q| *q = 0.0);
-        let mut sigma_min = stack.push(&sensed.j1, &x1dot, 1.0, self.damping, qdot);
-        for i in 0..self.order.len() {
-            let cp = &closest[self.order[i]];
+        self.gains.clear();
+        for &k in &self.order {
+            let cp = &closest[k];
             let mut gain = self.config.alpha1.gain(cp.distance);
             let blend = self.config.influence_blend;
             if blend > 0.0 {
-                let influence = input.obstacles[self.order[i]].influence;
-                gain *= influence_weight(cp.clearance, influence, blend);
+                gain *= influence_weight(cp.clearance, input.obstacles[k].influence, blend);
             }
-            let s = stack.push(&self.j2[i], &self.x2dot[i], gain, self.damping, qdot);
+            self.gains.push(gain);
+        }
+        let (sigma_min, saturated, task_scale) = self.saturate_in_null_space(sensed, x1dot, qdot);
+        ControllerReport {
+            avoidance_active: !self.order.is_empty(),
+            sigma_min,
+            failed: false,
+            saturated,
+            task_scale,
+        }
+    }
+}
+
+impl Tprr {
+    /// Saturation in the null space (Flacco, De Luca & Khatib 2012; 2015): solves the task
+    /// hierarchy; while a joint leaves this step's bounds ([`Sensed::bounds`]), the joint
+    /// that limits the task most is saturated at its bound and the whole hierarchy solved
+    /// again with the others, which then also make up for the saturated joint's motion.
+    /// Only when no set of saturated joints keeps the tasks whole are they scaled down, by
+    /// the largest factor found over the sets tried. Returns σ_min of the final solve, the
+    /// number of saturated joints and the task scale (1: kept).
+    ///
+    /// Every task's target enters the solve linearly (the projectors and the damping
+    /// depend only on the Jacobians and the saturated set), so q̇(s) = q̇₀ + s·(q̇₁ − q̇₀),
+    /// with q̇₀ the solution for zero targets (the saturated joints' motion and what the
+    /// others do to cancel it in every task) and q̇₁ the full one, and the largest feasible
+    /// s comes from one interval per joint. One scale for the whole hierarchy keeps the
+    /// avoidance in proportion to the goal task (Flacco et al. scale level by level; here
+    /// the safety filter, after the controller, guards clearance whatever the scale).
+    fn saturate_in_null_space(
+        &mut self,
+        sensed: &Sensed,
+        x1dot: Vector2<f64>,
+        qdot: &mut [f64],
+    ) -> (f64, usize, f64) {
+        self.anchored = false;
+        self.saturated.iter_mut().for_each(|s| *s = false);
+        self.qdot_saturated.iter_mut().for_each(|v| *v = 0.0);
+        let (sigma, _) = self.solve_tasks(sensed, x1dot, 1.0, qdot);
+        let Some((lo, hi)) = sensed.bounds() else {
+            return (sigma, 0, 1.0);
+        };
+        self.qdot_unsaturated.copy_from_slice(qdot);
+        if let Some(found) = self.saturation_pass(sensed, x1dot, (lo, hi), qdot) {
+            return found;
+        }
+        // No set keeps any share of the tasks in the bounds from q̇ = 0: the acceleration
+        // window leaves 0 out and the solution jumped (an obstacle's border, a new goal).
+        // Then the same search on the family that starts at the last command (q̇(0) = the
+        // last command, the tasks' targets moved from the velocities it gives them toward
+        // their own by s, the null-space motion it carries taken out by s): the task-space
+        // counterpart of the acceleration stage's straight line from the last command.
+        self.anchored = true;
+        self.saturated.iter_mut().for_each(|s| *s = false);
+        self.qdot_saturated.iter_mut().for_each(|v| *v = 0.0);
+        if let Some(found) = self.saturation_pass(sensed, x1dot, (lo, hi), qdot) {
+            return found;
+        }
+        // Nothing in the bounds at all (the braking room is gone): the unsaturated
+        // solution, which the later stages clamp.
+        qdot.copy_from_slice(&self.qdot_unsaturated);
+        (sigma, 0, 1.0)
+    }
+
+    /// One search of [`Tprr::saturate_in_null_space`] from no saturated joint: the
+    /// tasks kept whole (scale 1) or the best scale found, with σ_min and the number of
+    /// saturated joints; `None` if no set has any feasible scale.
+    fn saturation_pass(
+        &mut self,
+        sensed: &Sensed,
+        x1dot: Vector2<f64>,
+        (lo, hi): (&[f64], &[f64]),
+        qdot: &mut [f64],
+    ) -> Option<(f64, usize, f64)> {
+        let n = qdot.len();
+        // The best scaled solution so far: (scale, saturated joints, σ_min).
+        let mut best: Option<(f64, usize, f64)> = None;
+        for _ in 0..=n {
+            let (sigma, rank) = self.solve_tasks(sensed, x1dot, 1.0, qdot);
+            let count = self.saturated.iter().filter(|s| **s).count();
+            // The goal task is whole only while the free joints still span it.
+            let whole = rank == 2 || x1dot == Vector2::zeros();
+            if whole && within(qdot, lo, hi, BOUND_TOLERANCE) {
+                clamp_into(qdot, lo, hi);
+                return Some((sigma, count, 1.0));
+            }
+            let mut q0 = std::mem::take(&mut self.qdot_zero_task);
+            self.solve_tasks(sensed, x1dot, 0.0, &mut q0);
+            let (smin, smax, critical) = scale_interval(&q0, qdot, lo, hi, &self.saturated);
+            if whole && smin <= smax && best.is_none_or(|(b, _, _)| smax > b) {
+                best = Some((smax, count, sigma));
+                for ((b, z), v) in self.qdot_best.iter_mut().zip(&q0).zip(qdot.iter()) {
+                    *b = z + smax * (v - z);
+                }
+            }
+            self.qdot_zero_task = q0;
+            let Some(j) = critical else { break };
+            self.saturated[j] = true;
+            self.qdot_saturated[j] = if qdot[j] > hi[j] { hi[j] } else { lo[j] };
+        }
+        let (scale, count, sigma) = best?;
+        qdot.copy_from_slice(&self.qdot_best);
+        clamp_into(qdot, lo, hi);
+        Some((sigma, count, scale))
+    }
+
+    /// The task hierarchy with every target scaled by `scale` and the saturated joints
+    /// held at their q̇: the goal first, then each obstacle in the null space of all above
+    /// (Eq. 3 for one), blended with avoidance first inside the critical clearance.
+    /// Returns σ_min over the inverted tasks and the rank the goal task kept.
+    fn solve_tasks(
+        &mut self,
+        sensed: &Sensed,
+        x1dot: Vector2<f64>,
+        scale: f64,
+        qdot: &mut [f64],
+    ) -> (f64, usize) {
+        let closest = &sensed.closest;
+        // Where the family starts: 0, or the last command (anchored); the saturated
+        // joints at their bounds either way. Each task's target moves from what the start
+        // gives it (J·start; 0 when not anchored) to its own by `scale`.
+        for (i, a) in self.anchor.iter_mut().enumerate() {
+            *a = if self.saturated[i] {
+                self.qdot_saturated[i]
+            } else if self.anchored {
+                sensed.qdot_prev[i]
+            } else {
+                0.0
+            };
+        }
+        let anchor = &self.anchor;
+        let at_anchor = |j: &Matrix2xX<f64>| -> Vector2<f64> {
+            if self.anchored {
+                j * nalgebra::DVectorView::from_slice(anchor, anchor.len())
+            } else {
+                Vector2::zeros()
+            }
+        };
+        let target =
+            |xdot: Vector2<f64>, j: &Matrix2xX<f64>| xdot * scale + at_anchor(j) * (1.0 - scale);
+        let x1 = target(x1dot, &sensed.j1);
+        self.x2_targets.clear();
+        for i in 0..self.order.len() {
+            let t = target(self.x2dot[i], &self.j2[i]);
+            self.x2_targets.push(t);
+        }
+        let stack = &mut self.goal_first;
+        stack.reset(&self.saturated);
+        qdot.copy_from_slice(&self.anchor);
+        let mut sigma_min = stack.push(&sensed.j1, &x1, 1.0, self.damping, qdot);
+        let goal_rank = stack.svd.rank();
+        for i in 0..self.order.len() {
+            let s = stack.push(
+                &self.j2[i],
+                &self.x2_targets[i],
+                self.gains[i],
+                self.damping,
+                qdot,
+            );
             sigma_min = sigma_min.min(s);
         }
 
@@ -446,12 +644,12 @@ impl Controller for Tprr {
             if c > 0.0 && rho < 2.0 * c {
                 let h = ((2.0 * c - rho) / c).clamp(0.0, 1.0);
                 let stack = &mut self.avoid_first;
-                stack.rank = 0;
-                self.qdot_avoid_first.iter_mut().for_each(|q| *q = 0.0);
+                stack.reset(&self.saturated);
+                self.qdot_avoid_first.copy_from_slice(&self.anchor);
                 for i in 0..self.order.len() {
                     stack.push(
                         &self.j2[i],
-                        &self.x2dot[i],
+                        &self.x2_targets[i],
                         1.0,
                         self.damping,
                         &mut self.qdot_avoid_first,
@@ -459,7 +657,7 @@ impl Controller for Tprr {
                 }
                 stack.push(
                     &sensed.j1,
-                    &x1dot,
+                    &x1,
                     1.0,
                     self.damping,
                     &mut self.qdot_avoid_first,
@@ -469,12 +667,79 @@ impl Controller for Tprr {
                 }
             }
         }
-        ControllerReport {
-            avoidance_active: !self.order.is_empty(),
-            sigma_min,
-            failed: false,
+        if self.anchored {
+            // The start's motion in the null space of every task (and of the saturated
+            // joints), taken out by `scale`: no task sees it, so only the momentum goes.
+            let n = qdot.len();
+            let stack = &self.goal_first;
+            let null = &mut self.anchor_null;
+            null.copy_from_slice(&self.anchor);
+            for b in stack.basis[..stack.rank * n].chunks_exact(n) {
+                let d: f64 = null.iter().zip(b).map(|(x, y)| x * y).sum();
+                null.iter_mut().zip(b).for_each(|(x, y)| *x -= d * y);
+            }
+            qdot.iter_mut()
+                .zip(null.iter())
+                .for_each(|(q, z)| *q -= scale * z);
+        }
+        (sigma_min, goal_rank)
+    }
+}
+
+/// Whether every `qdot[i]` lies in `[lo[i], hi[i]]` to a relative `tol`.
+fn within(qdot: &[f64], lo: &[f64], hi: &[f64], tol: f64) -> bool {
+    qdot.iter()
+        .zip(lo.iter().zip(hi))
+        .all(|(v, (l, h))| *v >= l - tol * (1.0 + l.abs()) && *v <= h + tol * (1.0 + h.abs()))
+}
+
+/// Clamps `qdot` into `[lo, hi]` (here only ever by the rounding `within` allows).
+fn clamp_into(qdot: &mut [f64], lo: &[f64], hi: &[f64]) {
+    for (v, (l, h)) in qdot.iter_mut().zip(lo.iter().zip(hi)) {
+        *v = v.max(*l).min(*h);
+    }
+}
+
+/// For q̇(s) = q0 + s·(q1 − q0), the interval [smin, smax] ⊂ [0, 1] of s that keeps every
+/// free (not saturated) joint in its bounds (empty if smin > smax), and the joint to
+/// saturate next: the one whose bound limits s most (if smax < 1), or else the one that
+/// leaves its bounds furthest at s = 1; `None` when every joint is saturated or none
+/// is out.
+fn scale_interval(
+    q0: &[f64],
+    q1: &[f64],
+    lo: &[f64],
+    hi: &[f64],
+    saturated: &[bool],
+) -> (f64, f64, Option<usize>) {
+    let (mut smin, mut smax) = (0.0f64, 1.0f64);
+    let mut limiting: Option<(usize, f64)> = None;
+    let mut worst: Option<(usize, f64)> = None;
+    for i in (0..q0.len()).filter(|&i| !saturated[i]) {
+        let d = q1[i] - q0[i];
+        let excess = (q1[i] - hi[i]).max(lo[i] - q1[i]);
+        if excess > 0.0 && worst.is_none_or(|(_, w)| excess > w) {
+            worst = Some((i, excess));
+        }
+        if d == 0.0 {
+            if q0[i] < lo[i] || q0[i] > hi[i] {
+                smax = f64::NEG_INFINITY;
+            }
+            continue;
+        }
+        let (a, b) = ((lo[i] - q0[i]) / d, (hi[i] - q0[i]) / d);
+        let (enter, leave) = if d > 0.0 { (a, b) } else { (b, a) };
+        smin = smin.max(enter);
+        if leave < smax {
+            smax = leave;
+            limiting = Some((i, leave));
         }
     }
+    let critical = match limiting {
+        Some((i, s)) if s < 1.0 && smin <= smax => Some(i),
+        _ => worst.map(|(i, _)| i),
+    };
+    (smin, smax, critical)
 }
 
 #[cfg(test)]
@@ -546,6 +811,99 @@ mod tests {
             prop_assert!((j1q[0] - x1dot.x).abs() < 1e-9 * scale, "{} vs {} (scale {scale})", j1q[0], x1dot.x);
             prop_assert!((j1q[1] - x1dot.y).abs() < 1e-9 * scale);
         }
+    }
+
+    /// J1·q̇ at `qdot`.
+    fn tool_velocity(sensed: &Sensed, qdot: &[f64]) -> Vector2<f64> {
+        let v = &sensed.j1 * nalgebra::DVector::from_column_slice(qdot);
+        Vector2::new(v[0], v[1])
+    }
+
+    proptest! {
+        #[test]
+        fn saturation_keeps_the_bounds_and_scales_the_task_only_when_it_must(
+            q in prop::collection::vec(-2.5f64..2.5, 8),
+            widths in prop::collection::vec((0.0f64..0.3, 0.0f64..0.3), 8),
+            gx in -4.0f64..4.0, gy in -4.0f64..4.0,
+        ) {
+            // Random bounds around 0 (a joint at a limit has one side 0), no obstacle: the
+            // plain TPRR's step is J1⁺·ẋ1; saturated, it must stay in the bounds and still
+            // move the tool along ẋ1, scaled by exactly the reported factor.
+            let arm = ArmModel::uniform(8, 1.0, 1.5).unwrap();
+            let goal = Vector2::new(gx, gy);
+            let mut sensed = sense(&arm, &q, goal, &[]);
+            prop_assume!(sensed.j1_svd.sigma_min() > 0.05 && sensed.goal_error() > 0.1);
+            for (i, (l, h)) in widths.iter().enumerate() {
+                sensed.qdot_lo[i] = -l;
+                sensed.qdot_hi[i] = *h;
+            }
+            sensed.bounded = true;
+            let mut tprr = variant(false);
+            let mut qdot = vec![0.0; 8];
+            let input = ControlInput { q: &q, goal, obstacles: &[], dt: 0.01 };
+            let report = tprr.compute(&input, &sensed, &mut qdot);
+            for (i, v) in qdot.iter().enumerate() {
+                prop_assert!(*v >= sensed.qdot_lo[i] && *v <= sensed.qdot_hi[i], "joint {i}: {qdot:?}");
+            }
+            let e = sensed.goal_error();
+            let x1dot = sensed.goal_offset * (tprr.config.speed.speed(e) / e);
+            let tool = tool_velocity(&sensed, &qdot);
+            let s = report.task_scale;
+            prop_assert!((0.0..=1.0).contains(&s));
+            prop_assert!((tool - x1dot * s).norm() <= 1e-9 * (1.0 + x1dot.norm()), "{tool:?} vs {s}·{x1dot:?}");
+            // Where the unconstrained step fits, nothing is saturated.
+            let mut free = vec![0.0; 8];
+            let mut unbounded = sensed.clone();
+            unbounded.bounded = false;
+            tprr.compute(&input, &unbounded, &mut free);
+            let fits = free.iter().enumerate().all(|(i, v)| *v >= sensed.qdot_lo[i] && *v <= sensed.qdot_hi[i]);
+            prop_assert_eq!(fits, report.saturated == 0 && s == 1.0);
+        }
+    }
+
+    #[test]
+    fn a_joint_past_its_bound_is_saturated_and_the_task_kept_by_the_others() {
+        let arm = ArmModel::uniform(8, 1.0, 1.5).unwrap();
+        let q = [0.3, 0.5, -0.4, 0.6, -0.2, 0.7, -0.5, 0.4];
+        let goal = Vector2::new(3.0, 1.0);
+        let mut sensed = sense(&arm, &q, goal, &[]);
+        let mut tprr = variant(false);
+        let input = ControlInput {
+            q: &q,
+            goal,
+            obstacles: &[],
+            dt: 0.01,
+        };
+        let mut free = vec![0.0; 8];
+        tprr.compute(&input, &sensed, &mut free);
+        // The joint that moves most may move only a third as far, the others freely.
+        let (j, v) = free
+            .iter()
+            .enumerate()
+            .max_by(|a, b| a.1.abs().total_cmp(&b.1.abs()))
+            .map(|(j, v)| (j, *v))
+            .unwrap();
+        sensed.qdot_lo.iter_mut().for_each(|l| *l = -10.0);
+        sensed.qdot_hi.iter_mut().for_each(|h| *h = 10.0);
+        let bound = v.abs() / 3.0;
+        (sensed.qdot_lo[j], sensed.qdot_hi[j]) = (-bound, bound);
+        sensed.bounded = true;
+        let mut qdot = vec![0.0; 8];
+        let report = tprr.compute(&input, &sensed, &mut qdot);
+        assert_eq!(
+            (report.saturated, report.task_scale),
+            (1, 1.0),
+            "{report:?}"
+        );
+        assert!((qdot[j].abs() - bound).abs() < 1e-12, "{qdot:?}");
+        let tool = tool_velocity(&sensed, &qdot);
+        let want = tool_velocity(&sensed, &free);
+        assert!((tool - want).norm() < 1e-12, "{tool:?} vs {want:?}");
+        // The old way, the clamp after the solve, would have bent the tool's motion.
+        let mut clamped = free.clone();
+        clamped[j] = clamped[j].clamp(-bound, bound);
+        let bent = tool_velocity(&sensed, &clamped);
+        assert!((bent - want).norm() > 1e-3, "{bent:?}");
     }
 
     /// The rank of `m` as MATLAB's `pinv` decides it, from nalgebra's dense SVD, and how

@@ -5,9 +5,17 @@ use crate::controller::{ControlInput, Sensed};
 use crate::geometry::link_clearance;
 
 impl Qp {
-    /// The box of q̇: the velocity limits and the position limits over dt, met with the
-    /// pipeline's step bounds if `step` (they lie inside the rest, so they are the box).
-    pub(super) fn build_bounds(&mut self, q: &[f64], dt: f64, step: bool) {
+    /// The box of q̇: the velocity limits and the position limits over dt, or the
+    /// pipeline's bounds of this step if it gave any ([`Sensed::bounds`]: they lie inside
+    /// the rest, so they are the box). True if those are narrower than the joint limits
+    /// alone (the acceleration window, or braking room).
+    pub(super) fn build_bounds(
+        &mut self,
+        q: &[f64],
+        dt: f64,
+        step: Option<(&[f64], &[f64])>,
+    ) -> bool {
+        let mut narrowed = false;
         for i in 0..self.lo.len() {
             let v = self.velocity[i];
             let (mut lo, mut hi) = (-v, v);
@@ -16,12 +24,43 @@ impl Qp {
                 lo = lo.max(((lower - q[i]) / dt).min(0.0));
                 hi = hi.min(((upper - q[i]) / dt).max(0.0));
             }
-            if step {
-                (lo, hi) = (self.step_lo[i], self.step_hi[i]);
+            if let Some((step_lo, step_hi)) = step {
+                narrowed |= step_lo[i] != lo || step_hi[i] != hi;
+                (lo, hi) = (step_lo[i], step_hi[i]);
             }
             self.lo[i] = lo;
             self.hi[i] = hi;
         }
+        narrowed
+    }
+
+    /// How many joints `qdot` holds at a bound of the box, and the share of the task
+    /// velocity `xdot` that J1·q̇ keeps (its projection on `xdot`, in [0, 1]; 1 where no
+    /// joint is at a bound or there is no task).
+    pub(super) fn saturation(
+        &self,
+        j1: &nalgebra::Matrix2xX<f64>,
+        xdot: nalgebra::Vector2<f64>,
+        qdot: &[f64],
+    ) -> (usize, f64) {
+        let at_bound = |(v, (lo, hi)): (&f64, (&f64, &f64))| {
+            let tol = 1e-9 * (1.0 + v.abs());
+            (*v - lo).abs() <= tol || (hi - *v).abs() <= tol
+        };
+        let saturated = qdot
+            .iter()
+            .zip(self.lo.iter().zip(&self.hi))
+            .filter(|x| at_bound(*x))
+            .count();
+        let norm2 = xdot.norm_squared();
+        if saturated == 0 || norm2 == 0.0 {
+            return (saturated, 1.0);
+        }
+        let kept = (0..qdot.len())
+            .map(|c| (j1[(0, c)] * xdot.x + j1[(1, c)] * xdot.y) * qdot[c])
+            .sum::<f64>()
+            / norm2;
+        (saturated, kept.clamp(0.0, 1.0))
     }
 
     /// The damper gain used at period `dt`: min(ξ, 1/(2·dt)).

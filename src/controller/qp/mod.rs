@@ -108,10 +108,6 @@ pub struct Qp {
     j2: Matrix2xX<f64>,
     lo: Vec<f64>,
     hi: Vec<f64>,
-    /// The pipeline's bounds of this step (acceleration window), if it gave any.
-    step_lo: Vec<f64>,
-    step_hi: Vec<f64>,
-    has_step: bool,
     /// Damper rows (−n̂ᵀJ2, 0, 0): N + 2 entries each (zero in the slack's columns), one
     /// per link in range of an obstacle.
     damper_a: Vec<f64>,
@@ -193,9 +189,6 @@ impl Qp {
             j2: Matrix2xX::zeros(n),
             lo: vec![0.0; n],
             hi: vec![0.0; n],
-            step_lo: vec![0.0; n],
-            step_hi: vec![0.0; n],
-            has_step: false,
             damper_a: Vec::with_capacity(rows * (n + 2)),
             damper_b: Vec::with_capacity(rows),
             p: CscMatrix::identity(n + 2),
@@ -401,14 +394,6 @@ impl Controller for Qp {
         "qp"
     }
 
-    fn set_step_bounds(&mut self, bounds: Option<(&[f64], &[f64])>) {
-        self.has_step = bounds.is_some();
-        if let Some((lo, hi)) = bounds {
-            self.step_lo.copy_from_slice(lo);
-            self.step_hi.copy_from_slice(hi);
-        }
-    }
-
     fn compute(
         &mut self,
         input: &ControlInput<'_>,
@@ -417,7 +402,8 @@ impl Controller for Qp {
     ) -> ControllerReport {
         let sigma_min = sensed.j1_svd.sigma_min();
         let xdot = self.task_velocity(sensed);
-        self.build_bounds(input.q, input.dt, self.has_step);
+        let step = sensed.bounds();
+        let narrowed = self.build_bounds(input.q, input.dt, step);
         self.build_dampers(input, sensed);
         let avoidance_active = !self.damper_b.is_empty();
         let mut ok =
@@ -426,21 +412,28 @@ impl Controller for Qp {
             self.solver_calls += 1;
             ok = self.solve_constrained(&sensed.j1, xdot, qdot);
         }
-        if !ok && self.has_step {
+        if !ok && narrowed {
             // The window around the last command leaves 0 out, so the dampers may leave
             // nothing in it: solve in the joint limits alone; the pipeline's acceleration
             // stage then moves toward that answer as fast as it may.
-            self.build_bounds(input.q, input.dt, false);
+            self.build_bounds(input.q, input.dt, None);
             self.solver_calls += 1;
             ok = self.solve_constrained(&sensed.j1, xdot, qdot);
         }
         if !ok {
             qdot.iter_mut().for_each(|v| *v = 0.0);
         }
+        let (saturated, task_scale) = if ok {
+            self.saturation(&sensed.j1, xdot, qdot)
+        } else {
+            (0, 1.0)
+        };
         ControllerReport {
             avoidance_active,
             sigma_min,
             failed: !ok,
+            saturated,
+            task_scale,
         }
     }
 }

@@ -1,0 +1,268 @@
+//! Never losing ground without cause (issue 21): closed-loop runs on the node's defaults
+//! (config/default.yaml: the URDF's acceleration limits, 1 m/s per point, the safety
+//! filter, 100 Hz) from random start poses, joints at and near their position limits
+//! included, toward a reachable goal.
+//!
+//! - No obstacle within influence: tprr_sr and qp let the goal error grow by more than
+//!   [`ROUNDING`] from one tick to the next only on ticks whose conditions say a limit
+//!   forced it: a joint at its position limit (braking room), the task scaled down by the
+//!   joint bounds, or damping near a singularity (on the way to a goal whose reach needs a
+//!   joint past its limit, the arm nearly stretched). Far from the limits and the
+//!   workspace's border the error never grows. Plain tprr: the same, and its growth is
+//!   bounded by the link-speed limit's step.
+//! - With an obstacle: the error grows only on ticks whose conditions name what forced it
+//!   (the safety filter, a joint limit, avoidance first inside the critical clearance,
+//!   the link-speed or velocity limit).
+
+mod common;
+
+use arm8r::{
+    forward_kinematics, integrate, ArmModel, ArmPose, Conditions, ControlInput, ControllerKind,
+    Obstacle, ParamValue, Params, Pipeline, StatusCode, StepReport,
+};
+use common::{preset, with};
+use nalgebra::Vector2;
+use proptest::prelude::*;
+
+/// Growth of the goal error from one tick to the next that counts as rounding [m]: the
+/// tool moves along J·q̇·dt to first order, never away from the goal, and the second-order
+/// term of a step of at most 1 m/s · 0.01 s stays far below this.
+const ROUNDING: f64 = 1e-6;
+/// Ticks per run (8 s at the node's 100 Hz).
+const TICKS: usize = 800;
+
+/// The node's defaults with `controller`.
+fn node_params(controller: ControllerKind) -> Params {
+    with(
+        preset("default.yaml"),
+        &[("controller", ParamValue::String(controller.name().into()))],
+    )
+}
+
+/// The node's control period: one tick at `rate_hz` [s].
+fn node_dt(params: &Params) -> f64 {
+    1.0 / params.settings().node.rate_hz
+}
+
+/// A start pose: per joint, anywhere inside its limits (kind 0), exactly at a limit of
+/// the URDF (1, 2), at the limit less the margin (3, 4), or within 0.05 rad inside that
+/// (5, 6); `u` places it.
+fn start_pose(arm: &ArmModel, kinds: &[(u8, f64)], margin: f64) -> Vec<f64> {
+    arm.limits
+        .iter()
+        .zip(kinds)
+        .map(|(l, &(kind, u))| {
+            // The ±π joints are tightened to ±2.6 rad so the limit is reachable in a run.
+            let (lo, hi) = (l.lower.max(-2.6), l.upper.min(2.6));
+            match kind {
+                1 => lo,
+                2 => hi,
+                3 => lo + margin,
+                4 => hi - margin,
+                5 => lo + margin + 0.05 * u,
+                6 => hi - margin - 0.05 * u,
+                _ => lo + (hi - lo) * u,
+            }
+        })
+        .collect()
+}
+
+/// What a run saw, tick by tick.
+struct Run {
+    reports: Vec<StepReport>,
+}
+
+impl Run {
+    /// Ticks `k` where the goal error grew from the report of tick k to that of k + 1 by
+    /// more than `tol`, with the growth and tick k's conditions.
+    fn growths(&self, tol: f64) -> Vec<(usize, f64, Conditions)> {
+        self.reports
+            .windows(2)
+            .enumerate()
+            .filter_map(|(k, w)| {
+                let g = w[1].goal_error - w[0].goal_error;
+                (g > tol).then_some((k, g, w[0].conditions))
+            })
+            .collect()
+    }
+}
+
+fn run(
+    arm: &ArmModel,
+    params: &Params,
+    q0: &[f64],
+    goal: Vector2<f64>,
+    obstacles: &[Obstacle],
+) -> Run {
+    let s = params.settings();
+    let dt = node_dt(params);
+    let mut pipeline = Pipeline::new(arm, &s.pipeline).expect("pipeline builds");
+    let mut q = q0.to_vec();
+    let mut qdot = vec![0.0; arm.dof()];
+    let mut reports = Vec::with_capacity(TICKS);
+    for _ in 0..TICKS {
+        let input = ControlInput {
+            q: &q,
+            goal,
+            obstacles,
+            dt,
+        };
+        let report = pipeline.step(&input, &mut qdot);
+        reports.push(report);
+        if report.status == StatusCode::GoalReached {
+            break;
+        }
+        integrate(&mut q, &qdot, dt, Some(&arm.limits));
+    }
+    Run { reports }
+}
+
+/// Whether `goal` lies at least 0.25 m inside the arm's reach: a goal on the border of
+/// the workspace is reached only at a singularity, where every controller trades accuracy
+/// for bounded joint speed (tprr_sr's damping; plain tprr is tested there too).
+fn inside_reach(arm: &ArmModel, goal: Vector2<f64>) -> bool {
+    goal.norm() < arm.reach_annulus().outer - 0.25
+}
+
+/// The tool of `q` (a goal the arm can reach).
+fn tool_of(arm: &ArmModel, q: &[f64]) -> Vector2<f64> {
+    let mut pose = ArmPose::new(arm.dof());
+    forward_kinematics(arm, q, &mut pose);
+    pose.tool()
+}
+
+fn poses() -> impl Strategy<Value = (Vec<(u8, f64)>, Vec<f64>)> {
+    (
+        prop::collection::vec((0u8..7, 0.0f64..1.0), 8),
+        prop::collection::vec(-2.0f64..2.0, 8),
+    )
+}
+
+/// Conditions of a limit that may force the goal error up (without obstacles).
+fn limited(c: &Conditions) -> bool {
+    [
+        StatusCode::TaskScaled,
+        StatusCode::JointLimit,
+        StatusCode::NearSingularity,
+    ]
+    .iter()
+    .any(|s| c.contains(*s))
+}
+
+/// Conditions that may force the goal error up: the safety filter, a joint limit (the
+/// position limit's braking, a task scaled down), the velocity and link-speed limits'
+/// uniform scaling of a blend, avoidance first inside the critical clearance.
+fn forced(c: &Conditions) -> bool {
+    [
+        StatusCode::InCollision,
+        StatusCode::NoSafeMotion,
+        StatusCode::ClearanceAtRisk,
+        StatusCode::SafetyLimited,
+        StatusCode::SafetyModified,
+        StatusCode::TaskScaled,
+        StatusCode::JointLimit,
+        StatusCode::AvoidingObstacle,
+        StatusCode::NearSingularity,
+    ]
+    .iter()
+    .any(|s| c.contains(*s))
+}
+
+fn names(c: &Conditions) -> Vec<&'static str> {
+    c.iter().map(|s| s.text()).collect()
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(24))]
+
+    #[test]
+    fn without_obstacles_the_robust_controllers_never_lose_ground(
+        (kinds, goal_q) in poses(),
+        robust_qp in proptest::bool::ANY,
+    ) {
+        let arm = ArmModel::default_arm();
+        let kind = if robust_qp { ControllerKind::Qp } else { ControllerKind::TprrSr };
+        let params = node_params(kind);
+        let margin = params.settings().pipeline.position_limit_margin.unwrap_or(0.0);
+        let q0 = start_pose(&arm, &kinds, margin);
+        let goal = tool_of(&arm, &goal_q);
+        prop_assume!((goal - tool_of(&arm, &q0)).norm() > 0.05 && inside_reach(&arm, goal));
+        let r = run(&arm, &params, &q0, goal, &[]);
+        for (k, g, c) in r.growths(ROUNDING) {
+            prop_assert!(limited(&c), "{kind} q0 {q0:?} goal {goal:?} tick {k}: grew {g} m with only {:?}", names(&c));
+        }
+    }
+
+    #[test]
+    fn plain_tprr_loses_ground_only_near_a_singularity_and_boundedly(
+        (kinds, goal_q) in poses(),
+    ) {
+        let arm = ArmModel::default_arm();
+        let params = node_params(ControllerKind::Tprr);
+        let s = params.settings();
+        let margin = s.pipeline.position_limit_margin.unwrap_or(0.0);
+        let q0 = start_pose(&arm, &kinds, margin);
+        let goal = tool_of(&arm, &goal_q);
+        prop_assume!((goal - tool_of(&arm, &q0)).norm() > 0.05);
+        let r = run(&arm, &params, &q0, goal, &[]);
+        // No point of the arm moves faster than max_link_speed: the tool neither.
+        let bound = s.pipeline.max_link_speed.unwrap_or(f64::INFINITY) * node_dt(&params) * (1.0 + 1e-9);
+        for (k, g, c) in r.growths(ROUNDING) {
+            prop_assert!(g <= bound, "tick {k}: grew {g} > {bound}");
+            prop_assert!(limited(&c), "tick {k}: grew {g} m with only {:?}", names(&c));
+        }
+    }
+
+    #[test]
+    fn with_an_obstacle_ground_is_lost_only_where_something_forces_it(
+        (kinds, goal_q) in poses(),
+        which in 0usize..3, link in 1usize..8, side in -1.0f64..1.0,
+    ) {
+        let arm = ArmModel::default_arm();
+        let kind = [ControllerKind::Tprr, ControllerKind::TprrSr, ControllerKind::Qp][which];
+        let params = node_params(kind);
+        let margin = params.settings().pipeline.position_limit_margin.unwrap_or(0.0);
+        let q0 = start_pose(&arm, &kinds, margin);
+        let goal = tool_of(&arm, &goal_q);
+        // An obstacle 0.2–0.3 m beside a link of the start pose, clear of the goal.
+        let mut pose = ArmPose::new(8);
+        forward_kinematics(&arm, &q0, &mut pose);
+        let a = pose.points[link];
+        let b = pose.points[link + 1];
+        let normal = Vector2::new(a.y - b.y, b.x - a.x).normalize();
+        let c = (a + b) * 0.5 + normal * (0.25 * side.signum() + 0.05 * side);
+        prop_assume!((goal - c).norm() > 0.5 && (goal - tool_of(&arm, &q0)).norm() > 0.05);
+        let obstacles = [Obstacle::point(c.x, c.y, 0.3)];
+        let r = run(&arm, &params, &q0, goal, &obstacles);
+        for (k, g, c) in r.growths(ROUNDING) {
+            prop_assert!(forced(&c), "{kind} tick {k}: grew {g} m with only {:?}", names(&c));
+        }
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(24))]
+
+    #[test]
+    fn away_from_the_limits_the_robust_controllers_never_lose_ground(
+        q0 in prop::collection::vec(-1.5f64..1.5, 8),
+        goal_q in prop::collection::vec(-1.5f64..1.5, 8),
+        robust_qp in proptest::bool::ANY,
+    ) {
+        // Joints at least 1 rad from their limits, the goal 1 m inside the reach: nothing
+        // forces the error up, and it never grows beyond rounding.
+        let arm = ArmModel::default_arm();
+        let kind = if robust_qp { ControllerKind::Qp } else { ControllerKind::TprrSr };
+        let params = node_params(kind);
+        let goal = tool_of(&arm, &goal_q);
+        prop_assume!(goal.norm() < arm.reach_annulus().outer - 1.0);
+        prop_assume!((goal - tool_of(&arm, &q0)).norm() > 0.05);
+        let r = run(&arm, &params, &q0, goal, &[]);
+        let grew = r.growths(ROUNDING);
+        prop_assert!(
+            grew.is_empty(),
+            "{kind}: q0 {q0:?} goal {goal:?}: grew at {:?}",
+            grew.iter().take(3).map(|(k, g, c)| (k, g, names(c))).collect::<Vec<_>>()
+        );
+    }
+}
