@@ -37,6 +37,7 @@ enum StampKind {
     Zero,
     Recent,
     Old,
+    Foreign,
     Ahead,
 }
 
@@ -147,6 +148,7 @@ fn joints(names: Vec<String>) -> impl Strategy<Value = Event> {
         StampKind::Recent,
         StampKind::Zero,
         StampKind::Old,
+        StampKind::Foreign,
         StampKind::Ahead,
     ]);
     let twist = prop::sample::select(vec![0, 0, 0, 0, 1, 2, 3, 4]);
@@ -409,7 +411,13 @@ impl Rig {
                         let age = Duration::from_secs_f64(timeout / 4.0);
                         (stamp(self.wall - age), now - age)
                     }
-                    StampKind::Old => (stamp(self.wall - Duration::from_secs(10)), now),
+                    // An old stamp on this clock: stale on arrival, never aged from it.
+                    StampKind::Old => (
+                        stamp(self.wall - Duration::from_secs(10)),
+                        now - Duration::from_secs(10),
+                    ),
+                    // A stamp from another clock (days away): its arrival counts.
+                    StampKind::Foreign => (stamp(self.wall - Duration::from_secs(3 * 86_400)), now),
                     StampKind::Ahead => (stamp(self.wall + Duration::from_secs(3600)), now),
                 };
                 m.header.stamp = sent;
@@ -424,7 +432,7 @@ impl Rig {
                 if let Some(q) = expected {
                     prop_assert_eq!(&self.q_buf, &q);
                     let t = Duration::from_secs_f64(timeout);
-                    let (state_at, _) = inputs::state_time(sent, now, self.wall, t);
+                    let (state_at, _) = inputs::state_time(sent, now, stamp(self.wall), t);
                     prop_assert_eq!(state_at, at, "{:?}", kind);
                     self.shared.lock().unwrap().joint_state = Some((q.clone(), state_at));
                     self.model.joints = Some((q, at));

@@ -298,14 +298,23 @@ impl ControlLoop {
         drop(s);
         out.stale_at = arrival.and_then(|at| at.checked_add(timeout_duration(timeout)));
         let age = arrival.map(|at| now.saturating_duration_since(at));
-        let moving = self.qdot.iter().any(|v| *v != 0.0);
-        if is_stale(age, timeout) && (moving || self.report.status != StatusCode::StaleState) {
-            self.qdot.iter_mut().for_each(|v| *v = 0.0);
-            self.report.status = StatusCode::StaleState;
-            self.report.velocity_scale = 0.0;
-            out.stopped = true;
+        if is_stale(age, timeout) {
+            out.stopped = self.hold();
         }
         out
+    }
+
+    /// Holds the arm between ticks (zero command, status stale) because what it is driven
+    /// by went stale; whether that changed anything (it was moving or not held yet).
+    pub fn hold(&mut self) -> bool {
+        let moving = self.qdot.iter().any(|v| *v != 0.0);
+        if !moving && self.report.status == StatusCode::StaleState {
+            return false;
+        }
+        self.qdot.iter_mut().for_each(|v| *v = 0.0);
+        self.report.status = StatusCode::StaleState;
+        self.report.velocity_scale = 0.0;
+        true
     }
 }
 

@@ -22,17 +22,18 @@
 //!   current `influence_radius` parameter.
 //! - `/joint_states`: every configured joint present once (a name listed twice is
 //!   refused), positions finite; the state's time is its `header.stamp` where that is
-//!   plausible, else its arrival ([`state_time`]).
+//!   on this clock (however old: an old stamp is a stale state), else its arrival
+//!   ([`state_time`]).
 //!
 //! Decoding ([`stamped_point`], [`decode_markers`],
 //! [`joint_positions`]) needs no shared state, so the node does it before taking its lock
 //! and only applies the result under it.
 
-use std::time::{Duration, Instant, SystemTime};
+use std::time::{Duration, Instant};
 
 use nalgebra::Vector2;
 
-use super::msgs::{stamp, JointState, Marker, MarkerArray, PointStamped, PoseStamped, Time};
+use super::msgs::{JointState, Marker, MarkerArray, PointStamped, PoseStamped, Time};
 use crate::error::quote;
 use crate::{Error, ObstacleSet, MAX_NS_BYTES, POINT_NS, WORKSPACE_BOUND};
 
@@ -413,48 +414,75 @@ pub fn joint_positions(
     Ok(())
 }
 
+/// How far from this clock a stamp may be and still be taken as from it: a stamp this
+/// close is read as this host's clock (or a clock synchronised with it, or sim time with
+/// `use_sim_time`), however old; one further off is from another clock (a driver stamping
+/// with its uptime, or sim time without `use_sim_time`) and says nothing about the age.
+pub const STAMP_CLOCK_WINDOW: Duration = Duration::from_secs(24 * 3600);
+
 /// Which time a joint state is taken at.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum StateTime {
-    /// Its `header.stamp`: plausible (no older than the timeout, no further ahead than
-    /// [`STAMP_SKEW`]).
+    /// Its `header.stamp`, which is on this clock and recent (no older than the timeout,
+    /// no further ahead than [`STAMP_SKEW`]).
     Stamp,
-    /// Its arrival: the stamp was zero, far in the past or in the future (another clock,
-    /// or a driver that does not stamp), so it says nothing about the state's age.
+    /// Its `header.stamp`, which is on this clock but older than the timeout: the state
+    /// is stale on arrival (a lagging driver, or a replayed stream).
+    Stale,
+    /// Its arrival: the stamp was zero, ahead of this clock, or from another clock
+    /// (further than [`STAMP_CLOCK_WINDOW`] away), so it says nothing about the age.
     Arrival,
 }
 
-/// The instant a joint state counts from, and which time that is: its `stamp` if that
-/// lies within `timeout` before and [`STAMP_SKEW`] after its arrival (`arrival` on the
-/// monotonic clock, `arrival_wall` the same moment on the wall clock stamps use), else
-/// its arrival.
+/// The instant a joint state counts from, and which time that is. `now` is the arrival on
+/// the clock the stamps are on (the wall clock, or `/clock` with `use_sim_time`),
+/// `arrival` the same moment on the monotonic clock.
+///
+/// A stamp up to [`STAMP_SKEW`] ahead and up to [`STAMP_CLOCK_WINDOW`] behind `now` counts:
+/// the state is as old as its stamp says (at least zero), so a stream stamped a second
+/// ago is a second old, stale under any `state_timeout` (the node never ages it from its
+/// arrival instead). Any other stamp counts from the arrival.
 ///
 /// # Examples
 /// ```
 /// use std::time::{Duration, Instant, SystemTime};
 /// use arm8r::node::inputs::{state_time, StateTime};
 /// use arm8r::node::msgs::{stamp, Time};
-/// let (now, wall) = (Instant::now(), SystemTime::now());
+/// let (arrival, wall) = (Instant::now(), SystemTime::now());
 /// let timeout = Duration::from_millis(500);
-/// let sent = stamp(wall - Duration::from_millis(100));
-/// let (at, used) = state_time(sent, now, wall, timeout);
+/// let at = |age| state_time(stamp(wall - age), arrival, stamp(wall), timeout);
+/// let (t, used) = at(Duration::from_millis(100));
 /// assert_eq!(used, StateTime::Stamp);
-/// assert!((now - at).as_secs_f64() > 0.099);
-/// assert_eq!(state_time(Time::ZERO, now, wall, timeout), (now, StateTime::Arrival));
+/// assert!((arrival - t).as_secs_f64() > 0.099);
+/// let (t, used) = at(Duration::from_secs(1)); // an honest stamp, a second old
+/// assert_eq!(used, StateTime::Stale);
+/// assert!(arrival - t >= Duration::from_secs(1));
+/// let zero = state_time(Time::ZERO, arrival, stamp(wall), timeout);
+/// assert_eq!(zero, (arrival, StateTime::Arrival));
 /// ```
 pub fn state_time(
     sent: Time,
     arrival: Instant,
-    arrival_wall: SystemTime,
+    now: Time,
     timeout: Duration,
 ) -> (Instant, StateTime) {
-    let age_ns = i128::from(stamp(arrival_wall).to_nanos()) - i128::from(sent.to_nanos());
+    if sent == Time::ZERO {
+        return (arrival, StateTime::Arrival);
+    }
+    let age_ns = i128::from(now.to_nanos()) - i128::from(sent.to_nanos());
     let skew = STAMP_SKEW.as_nanos() as i128;
-    if -skew <= age_ns && age_ns <= timeout.as_nanos() as i128 {
+    if -skew <= age_ns && age_ns <= STAMP_CLOCK_WINDOW.as_nanos() as i128 {
         let age = Duration::from_nanos(age_ns.max(0) as u64);
-        if let Some(at) = arrival.checked_sub(age) {
-            return (at, StateTime::Stamp);
-        }
+        let used = match age > timeout {
+            true => StateTime::Stale,
+            false => StateTime::Stamp,
+        };
+        // An age beyond the monotonic clock's start: as old as can be.
+        let at = arrival
+            .checked_sub(age)
+            .or_else(|| arrival.checked_sub(timeout + Duration::from_secs(1)))
+            .unwrap_or(arrival);
+        return (at, used);
     }
     (arrival, StateTime::Arrival)
 }

@@ -174,7 +174,7 @@ pub const JOINT_STATES_IN: Topic = topic(
     STATE_IN_QOS,
     In,
     Modes::External,
-    "matched by name, any order, extra joints ignored, a joint listed twice refused; aged from `header.stamp` when plausible, else from arrival",
+    "matched by name, any order, extra joints ignored, a joint listed twice refused; aged from `header.stamp` (read as this host's clock, or `/clock` with `use_sim_time`; an old stamp is a stale state), from arrival only when zero, ahead, or over a day off",
 );
 /// External mode's velocity commands.
 pub const COMMANDS: Topic = Topic {

@@ -19,6 +19,7 @@ use super::clock::{self, SimClock, TimeSource};
 use super::control::ControlLoop;
 use super::inputs;
 use super::interface::{self as decl, Topic, TopicName};
+use super::liveness::{self, Heartbeat};
 use super::msgs::*;
 use super::names::{split_name, NodeNames};
 use super::param_server::ParamServer;
@@ -27,7 +28,7 @@ use super::params::NodeParams;
 use super::peers::{self, DuplicateWatch};
 use super::publish::{PublishQueue, Publishers};
 use super::rosout;
-use super::runner;
+use super::runner::{self, Abnormal};
 use super::shared::{Shared, WarnLimiter};
 use super::startup::{Logging, StartupParams};
 use crate::{resolve_urdf, Error, Settings, POINT_NS};
@@ -230,6 +231,7 @@ fn spawn_inputs(
     base: &str,
     joint_names: &[String],
     settings: &Settings,
+    sim_clock: Option<Arc<SimClock>>,
 ) -> Result<Vec<JoinHandle<()>>, Error> {
     let mut tasks = Vec::new();
     let name = |t: &Topic| resolve(names, t, settings);
@@ -328,25 +330,53 @@ fn spawn_inputs(
             topic,
             &decl::JOINT_STATES_IN,
             move |m: JointState| {
-                let (arrival, wall) = (Instant::now(), std::time::SystemTime::now());
+                let arrival = Instant::now();
+                // The stamps' clock now: the wall clock, or /clock with use_sim_time
+                // (none before the first /clock: the arrival counts).
+                let now = match &sim_clock {
+                    None => Some(stamp_now()),
+                    Some(c) => c.now().map(Time::from_nanos),
+                };
                 match inputs::joint_positions(topic, &m, &names, &mut q) {
                     Ok(()) => {
-                        let used = {
+                        let (used, timeout) = {
                             let mut s = sh.lock().expect("shared state");
                             let timeout = s.params.settings().node.state_timeout;
                             let timeout = Duration::from_secs_f64(timeout);
-                            let (at, used) =
-                                inputs::state_time(m.header.stamp, arrival, wall, timeout);
+                            let (at, used) = match now {
+                                Some(now) => {
+                                    inputs::state_time(m.header.stamp, arrival, now, timeout)
+                                }
+                                None => (arrival, inputs::StateTime::Arrival),
+                            };
                             s.joint_state = Some((q.clone(), at));
-                            used
+                            (used, timeout)
                         };
-                        if used == inputs::StateTime::Arrival && !noted {
-                            noted = true;
-                            tracing::warn!(
-                                "{topic}: header.stamp is zero, older than state_timeout \
-                                 or ahead of this clock; the state's age counts from its \
-                                 arrival (noted once)"
-                            );
+                        match used {
+                            inputs::StateTime::Arrival if !noted && now.is_some() => {
+                                noted = true;
+                                tracing::warn!(
+                                    "{topic}: header.stamp is zero, ahead of this clock or \
+                                     from another clock (more than a day away); the \
+                                     state's age counts from its arrival (noted once)"
+                                );
+                            }
+                            inputs::StateTime::Stale => {
+                                let age =
+                                    now.map_or(0, |n| n.to_nanos()) - m.header.stamp.to_nanos();
+                                limiter.warn(
+                                    topic,
+                                    &format!(
+                                        "header.stamp {:.3} s before its arrival, older \
+                                         than state_timeout ({:.3} s): the state is stale, \
+                                         the arm is held (a driver on another machine \
+                                         needs its clock synchronised with this one)",
+                                        age as f64 * 1e-9,
+                                        timeout.as_secs_f64()
+                                    ),
+                                );
+                            }
+                            _ => {}
                         }
                     }
                     Err(e) => {
@@ -358,6 +388,25 @@ fn spawn_inputs(
         )?);
     }
     Ok(tasks)
+}
+
+/// The watcher of [`liveness`] on the tokio runtime: every [`liveness::BEAT_PERIOD`] it
+/// checks RustDDS's threads and stamps `heartbeat`; on a fault it records it and stops.
+fn spawn_liveness_watch(heartbeat: Arc<Heartbeat>) -> JoinHandle<()> {
+    tokio::spawn(async move {
+        let mut every = tokio::time::interval(liveness::BEAT_PERIOD);
+        every.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
+        let mut watch = liveness::ThreadWatch::new(clock::monotonic_ns());
+        loop {
+            every.tick().await;
+            let threads = liveness::sample_threads();
+            if let Some(why) = watch.check(clock::monotonic_ns(), threads) {
+                heartbeat.set_fault(why);
+                return;
+            }
+            heartbeat.heard_now();
+        }
+    })
 }
 
 /// Builds the node `names` on the start-up parameters `start` and runs it until
@@ -449,6 +498,10 @@ pub async fn serve(names: NodeNames, start: StartupParams, logging: Logging) -> 
         .await;
     let param_task = tokio::spawn(param_server.serve(services, stamp_now));
     let queue = PublishQueue::start(publishers).map_err(rt("publishing thread"))?;
+    let sim_clock = settings
+        .node
+        .use_sim_time
+        .then(|| Arc::new(SimClock::new()));
     let mut tasks = spawn_inputs(
         &mut node,
         &names,
@@ -456,7 +509,10 @@ pub async fn serve(names: NodeNames, start: StartupParams, logging: Logging) -> 
         &base,
         &arm.joint_names,
         &settings,
+        sim_clock.clone(),
     )?;
+    let heartbeat = Arc::new(Heartbeat::new());
+    tasks.push(spawn_liveness_watch(heartbeat.clone()));
     let spinner = tokio::spawn(node.spinner().map_err(rt("spinner"))?.spin());
     // After spinner(): ros2-client hands out graph events only to a node with a spinner.
     if let Some(events) = node.status_receiver() {
@@ -484,12 +540,12 @@ pub async fn serve(names: NodeNames, start: StartupParams, logging: Logging) -> 
 
     // The loop runs on its own thread (src/node/runner.rs); this task only waits for a
     // signal (or the loop thread's end) and then shuts down in order.
-    let (source, clock_task) = if settings.node.use_sim_time {
-        let sim = Arc::new(SimClock::new());
-        let task = clock::subscribe_clock(&mut node, sim.clone())?;
-        (TimeSource::Sim(sim), Some(task))
-    } else {
-        (TimeSource::Wall, None)
+    let (source, clock_task) = match sim_clock {
+        Some(sim) => {
+            let task = clock::subscribe_clock(&mut node, sim.clone())?;
+            (TimeSource::Sim(sim), Some(task))
+        }
+        None => (TimeSource::Wall, None),
     };
     let runner = runner::spawn(
         control,
@@ -498,6 +554,7 @@ pub async fn serve(names: NodeNames, start: StartupParams, logging: Logging) -> 
         source,
         base.clone(),
         fqn.clone(),
+        heartbeat,
     )
     .map_err(rt("control thread"))?;
     let signal_name = tokio::select! {
@@ -509,6 +566,14 @@ pub async fn serve(names: NodeNames, start: StartupParams, logging: Logging) -> 
     tracing::info!("{signal_name}: shutting down");
     // The runner leaves the robot commanded to stand still (external mode) before it ends.
     let stopped = runner.stop();
+    if let Some(Abnormal::Deaf(_)) = &stopped.abnormal {
+        // The orderly shutdown below goes through the DDS that failed: bound it.
+        std::thread::spawn(|| {
+            std::thread::sleep(liveness::EXIT_GRACE);
+            eprintln!("arm8r: DDS does not let the node shut down in order; exiting (1)");
+            std::process::exit(1);
+        });
+    }
     let tasks: Vec<_> = tasks.into_iter().chain(clock_task).collect();
     for t in tasks.iter().chain([&param_task]).chain(&rosout_task) {
         t.abort();
@@ -525,8 +590,9 @@ pub async fn serve(names: NodeNames, start: StartupParams, logging: Logging) -> 
         "left the graph in {:.0} ms",
         t_stop.elapsed().as_secs_f64() * 1e3
     );
-    if stopped.panicked {
-        return Err(Error::runtime("the control thread panicked"));
+    match stopped.abnormal {
+        Some(Abnormal::Panicked) => Err(Error::runtime("the control thread panicked")),
+        Some(Abnormal::Deaf(why)) => Err(Error::runtime(why)),
+        None => Ok(()),
     }
-    Ok(())
 }

@@ -15,6 +15,9 @@
 //!   control rate; it also wakes exactly when the state in hand goes stale.
 //! - **Sim time** (`use_sim_time`): ticks come when `/clock` crosses the next grid point
 //!   (none before the first `/clock`), stamped with sim time.
+//! - **DDS liveness** (`liveness.rs`): every step checks that the node still hears its
+//!   own heartbeat; if not, the loop commands zero velocity (external mode), logs the
+//!   fault at ERROR and ends, and the node exits non-zero.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
@@ -23,6 +26,7 @@ use std::time::Duration;
 use super::clock::{monotonic_ns, sleep_until, InstantMap, TimeSource};
 use super::control::{period_ns, ControlLoop};
 use super::diagnostics::{self, LoopStats, Snapshot};
+use super::liveness::{Heartbeat, Watchdog};
 use super::markers::MarkerBuilder;
 use super::msgs::{Float64MultiArray, Header, JointState, Time};
 use super::publish::{Outgoing, PublishQueue};
@@ -152,6 +156,8 @@ pub trait Timebase {
     /// Returns once tick time reaches `tick_deadline` or the monotonic clock
     /// `wall_deadline`, whichever is first, or earlier on a wake-up (a new `/clock`).
     fn wait(&mut self, tick_deadline: Option<i64>, wall_deadline: i64);
+    /// Whether ticks come from a clock that can stand still (sim time), not the wall.
+    fn is_sim(&self) -> bool;
 }
 
 /// The node's clocks: the monotonic clock, and the wall clock or `/clock`.
@@ -182,6 +188,10 @@ impl Timebase for RealTime {
 
     fn stamp(&self, t: i64) -> Time {
         self.source.stamp(t)
+    }
+
+    fn is_sim(&self) -> bool {
+        matches!(self.source, TimeSource::Sim(_))
     }
 
     fn wait(&mut self, tick_deadline: Option<i64>, wall_deadline: i64) {
@@ -231,6 +241,15 @@ impl Outbox for PublishQueue {
     }
 }
 
+/// Why the loop ended on its own.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Abnormal {
+    /// The loop panicked.
+    Panicked,
+    /// DDS stopped delivering (the liveness watchdog's reason).
+    Deaf(String),
+}
+
 /// The loop: a [`ControlLoop`] on a [`Grid`], with the checks between ticks.
 pub struct Runner<T: Timebase, O: Outbox> {
     control: ControlLoop,
@@ -251,6 +270,13 @@ pub struct Runner<T: Timebase, O: Outbox> {
     last_status_log: Option<i64>,
     /// A stale stop between ticks that could not be handed over yet.
     stop_unsent: bool,
+    /// The DDS liveness check, and the heartbeat it reads (none in most tests).
+    watchdog: Option<(Watchdog, Arc<Heartbeat>)>,
+    /// Set once the watchdog found the node deaf: the loop ends.
+    deaf: Option<String>,
+    /// The tick time last seen and the wall time it was first seen at: with sim time,
+    /// a `/clock` that stands still for `state_timeout` holds the arm (external mode).
+    tick_time_seen: Option<(i64, i64)>,
     /// Ticks run since start.
     pub ticks: u64,
     /// Grid points given up since start.
@@ -286,6 +312,9 @@ impl<T: Timebase, O: Outbox> Runner<T, O> {
             last_status: None,
             last_status_log: None,
             stop_unsent: false,
+            watchdog: None,
+            deaf: None,
+            tick_time_seen: None,
             ticks: 0,
             missed: 0,
         }
@@ -295,6 +324,17 @@ impl<T: Timebase, O: Outbox> Runner<T, O> {
     pub fn with_hardware_id(mut self, id: String) -> Self {
         self.hardware_id = id;
         self
+    }
+
+    /// Watches `heartbeat` (the node's own DDS heartbeat) from now on.
+    pub fn with_watchdog(mut self, heartbeat: Arc<Heartbeat>) -> Self {
+        self.watchdog = Some((Watchdog::new(self.time.wall()), heartbeat));
+        self
+    }
+
+    /// Why the watchdog stopped the loop, if it did.
+    pub fn deaf(&self) -> Option<&str> {
+        self.deaf.as_deref()
     }
 
     /// The control loop.
@@ -309,7 +349,23 @@ impl<T: Timebase, O: Outbox> Runner<T, O> {
 
     /// One thing: a tick if one is due, else the checks if due, else a wait for either.
     pub fn step(&mut self) {
+        let wall = self.time.wall();
+        if self.deaf.is_some() {
+            // Nothing more to do but wait for the end (only tests step on).
+            self.time.wait(None, wall + HOUSEKEEPING);
+            return;
+        }
+        if let Some((w, heartbeat)) = &mut self.watchdog {
+            let found = heartbeat.fault();
+            if let Some(why) = found.or_else(|| w.check(wall, heartbeat.last())) {
+                self.stop_deaf(why);
+                return;
+            }
+        }
         if let Some(now) = self.time.tick_now() {
+            if self.tick_time_seen.is_none_or(|(seen, _)| seen != now) {
+                self.tick_time_seen = Some((now, wall));
+            }
             if self.grid.next().is_none_or(|next| now >= next) {
                 self.retime(now);
             }
@@ -318,7 +374,6 @@ impl<T: Timebase, O: Outbox> Runner<T, O> {
                 return;
             }
         }
-        let wall = self.time.wall();
         if wall >= self.hk_next {
             self.housekeeping(wall);
             return;
@@ -326,11 +381,12 @@ impl<T: Timebase, O: Outbox> Runner<T, O> {
         self.time.wait(self.grid.next(), self.hk_next);
     }
 
-    /// Steps until `stop` is set, then (external mode) commands a stop; returns the outbox
-    /// and whether the loop panicked (it then stops too, and still commands the stop).
-    pub fn run(mut self, stop: &AtomicBool) -> (O, bool) {
+    /// Steps until `stop` is set or the watchdog finds the node deaf, then (external
+    /// mode) commands a stop; returns the outbox and why the loop ended on its own, if it
+    /// did (a panic or deafness; it still commands the stop).
+    pub fn run(mut self, stop: &AtomicBool) -> (O, Option<Abnormal>) {
         let stepping = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-            while !stop.load(Ordering::Acquire) {
+            while !stop.load(Ordering::Acquire) && self.deaf.is_none() {
                 self.step();
             }
         }));
@@ -338,12 +394,36 @@ impl<T: Timebase, O: Outbox> Runner<T, O> {
             tracing::error!("the control loop panicked: stopping the node");
         }
         if self.control.settings.node.mode == Mode::External {
-            // Leave the robot commanded to stand still.
-            let dof = self.control.arm.dof();
-            self.out
-                .send_blocking(Outgoing::Command(Float64MultiArray::stop(dof)));
+            // Leave the robot commanded to stand still; a deaf DDS may never take it, so
+            // then only without waiting.
+            let stop = Outgoing::Command(Float64MultiArray::stop(self.control.arm.dof()));
+            match self.deaf {
+                Some(_) => drop(self.out.send(stop)),
+                None => self.out.send_blocking(stop),
+            }
         }
-        (self.out, stepping.is_err())
+        let abnormal = match (stepping.is_err(), self.deaf.take()) {
+            (true, _) => Some(Abnormal::Panicked),
+            (false, Some(why)) => Some(Abnormal::Deaf(why)),
+            (false, None) => None,
+        };
+        (self.out, abnormal)
+    }
+
+    /// The watchdog's fault: zero velocity (external mode), the fault at ERROR, and the
+    /// loop ends.
+    fn stop_deaf(&mut self, why: String) {
+        let c = &mut self.control;
+        c.qdot.iter_mut().for_each(|v| *v = 0.0);
+        if c.settings.node.mode == Mode::External {
+            let stop = Float64MultiArray::stop(c.arm.dof());
+            self.out.send(Outgoing::Command(stop));
+        }
+        tracing::error!(
+            "{why}: zero velocity commanded, the node exits so that a supervisor can \
+             restart it"
+        );
+        self.deaf = Some(why);
     }
 
     fn tick(&mut self, due: Due) {
@@ -425,7 +505,15 @@ impl<T: Timebase, O: Outbox> Runner<T, O> {
                  until a fresh state comes"
             );
         }
-        if b.stopped || self.stop_unsent {
+        let halted = self.tick_time_halted(wall);
+        if halted {
+            tracing::warn!(
+                "/clock has not advanced for state_timeout ({} s) of wall time: zero \
+                 velocity commanded until it does",
+                self.control.settings.node.state_timeout
+            );
+        }
+        if b.stopped || halted || self.stop_unsent {
             let stop = Float64MultiArray::stop(self.control.arm.dof());
             self.stop_unsent = !self.out.send(Outgoing::Command(stop));
         }
@@ -435,10 +523,33 @@ impl<T: Timebase, O: Outbox> Runner<T, O> {
         let stamp = self.time.stamp(self.time.tick_now().unwrap_or(0));
         self.diagnostics_if_due(wall, stamp);
         self.hk_next = wall + HOUSEKEEPING;
-        if let Some(at) = b.stale_at.map(|at| self.map.mono(at)) {
-            if at > wall {
+        let halt_at = self.tick_time_halt_at();
+        for at in [b.stale_at.map(|at| self.map.mono(at)), halt_at] {
+            if let Some(at) = at.filter(|at| *at > wall) {
                 self.hk_next = self.hk_next.min(at);
             }
+        }
+    }
+
+    /// External mode: when the tick time, unchanged since it was last seen, counts as
+    /// stood still (`state_timeout` of wall time later). Only sim time can stand still.
+    fn tick_time_halt_at(&self) -> Option<i64> {
+        if self.control.settings.node.mode != Mode::External || !self.time.is_sim() {
+            return None;
+        }
+        // Validated: 0.001..=1 s.
+        let timeout = (self.control.settings.node.state_timeout * 1e9).round() as i64;
+        self.tick_time_seen
+            .map(|(_, since)| since.saturating_add(timeout))
+    }
+
+    /// Holds the arm if the tick time has stood still for `state_timeout` of wall time
+    /// (a paused `/clock`: no tick would ever replace the last command); whether that
+    /// changed anything.
+    fn tick_time_halted(&mut self, wall: i64) -> bool {
+        match self.tick_time_halt_at() {
+            Some(at) if wall >= at => self.control.hold(),
+            _ => false,
         }
     }
 
@@ -503,7 +614,7 @@ impl Drop for ExitGuard {
 pub struct RunnerHandle {
     stop: Arc<AtomicBool>,
     exited: Arc<tokio::sync::Notify>,
-    thread: std::thread::JoinHandle<(PublishQueue, bool)>,
+    thread: std::thread::JoinHandle<(PublishQueue, Option<Abnormal>)>,
 }
 
 /// How the control thread ended.
@@ -511,12 +622,13 @@ pub struct Stopped {
     /// The publishing queue, the last command handed over (`None` only if even the
     /// shutdown panicked).
     pub queue: Option<PublishQueue>,
-    /// Whether the loop had panicked.
-    pub panicked: bool,
+    /// Why the loop ended on its own, if it did.
+    pub abnormal: Option<Abnormal>,
 }
 
 impl RunnerHandle {
-    /// Resolves when the control thread has ended (it only does on its own by a panic).
+    /// Resolves when the control thread has ended (it only does on its own by a panic or
+    /// the liveness watchdog).
     pub async fn exited(&self) {
         self.exited.notified().await
     }
@@ -526,13 +638,13 @@ impl RunnerHandle {
         self.stop.store(true, Ordering::Release);
         self.thread.thread().unpark();
         match self.thread.join() {
-            Ok((queue, panicked)) => Stopped {
+            Ok((queue, abnormal)) => Stopped {
                 queue: Some(queue),
-                panicked,
+                abnormal,
             },
             Err(_) => Stopped {
                 queue: None,
-                panicked: true,
+                abnormal: Some(Abnormal::Panicked),
             },
         }
     }
@@ -540,7 +652,8 @@ impl RunnerHandle {
 
 /// Starts the control thread: real-time scheduling as `realtime.*` asks (a warning if
 /// refused), then the loop on `source`, publishing through `queue`; `base` is the markers'
-/// frame, `fqn` the node's fully-qualified name.
+/// frame, `fqn` the node's fully-qualified name; the loop watches `heartbeat`
+/// (`liveness.rs`).
 pub fn spawn(
     control: ControlLoop,
     shared: Arc<Mutex<Shared>>,
@@ -548,6 +661,7 @@ pub fn spawn(
     source: TimeSource,
     base: String,
     fqn: String,
+    heartbeat: Arc<Heartbeat>,
 ) -> std::io::Result<RunnerHandle> {
     let stop = Arc::new(AtomicBool::new(false));
     let exited = Arc::new(tokio::sync::Notify::new());
@@ -572,6 +686,7 @@ pub fn spawn(
             let time = RealTime::new(source, spin_ns_from_env());
             Runner::new(control, shared, time, queue, InstantMap::now(), base)
                 .with_hardware_id(fqn)
+                .with_watchdog(heartbeat)
                 .run(&s)
         })?;
     Ok(RunnerHandle {

@@ -88,6 +88,10 @@ impl Timebase for FakeTime {
         Time::from_nanos(t)
     }
 
+    fn is_sim(&self) -> bool {
+        self.clock.is_some()
+    }
+
     fn wait(&mut self, tick_deadline: Option<i64>, wall_deadline: i64) {
         let now = self.wall();
         assert!(self.panic_at.is_none_or(|at| now < at), "scripted panic");
@@ -478,8 +482,8 @@ fn a_panicking_loop_still_leaves_the_robot_commanded_to_stop() {
     let q = rig.runner.control().settings.initial_positions.clone();
     rig.shared.lock().unwrap().joint_state = Some((q, rig.map.instant(0)));
     let stop = AtomicBool::new(false);
-    let (out, panicked) = rig.runner.run(&stop);
-    assert!(panicked);
+    let (out, ended) = rig.runner.run(&stop);
+    assert_eq!(ended, Some(Abnormal::Panicked));
     let cmds: Vec<Vec<f64>> = out
         .msgs
         .into_inner()
@@ -498,4 +502,115 @@ fn a_panicking_loop_still_leaves_the_robot_commanded_to_stop() {
         last.len() == 8 && last.iter().all(|v| *v == 0.0),
         "{last:?}"
     );
+}
+
+#[test]
+fn a_deaf_dds_stops_the_arm_and_ends_the_loop() {
+    use crate::node::liveness::{Heartbeat, DEAF_AFTER};
+    let p = params(&[
+        ("mode", ParamValue::String("external".into())),
+        ("state_timeout", ParamValue::Double(1.0)),
+        ("rate_hz", ParamValue::Double(100.0)),
+    ]);
+    // The heartbeat is heard every 100 ms until 2 s, then never again; the arm's states
+    // keep coming (the middleware died after taking them, say).
+    let mut rig = Rig::new(p, FakeTime::wall_ticks);
+    let heartbeat = Arc::new(Heartbeat::new());
+    rig.runner = rig.runner.with_watchdog(heartbeat.clone());
+    let q = rig.runner.control().settings.initial_positions.clone();
+    let mut t = 0;
+    while t < 4_000 * MS && rig.runner.deaf().is_none() {
+        if t <= 2_000 * MS && t % (100 * MS) == 0 {
+            heartbeat.heard_at(t);
+        }
+        rig.shared.lock().unwrap().joint_state = Some((q.clone(), rig.map.instant(t)));
+        rig.runner.step();
+        t = rig.wall();
+    }
+    let why = rig.runner.deaf().expect("deaf").to_string();
+    assert!(why.contains("no heartbeat"), "{why}");
+    let cmds = rig.commands();
+    let moving = cmds.iter().filter(|(_, v)| v.iter().any(|x| *x != 0.0));
+    assert!(moving.count() > 100, "the arm moved while DDS was alive");
+    // The zero command comes DEAF_AFTER after the last beat (checks every step, the
+    // steps at most 10 ms apart here), and nothing moves after it.
+    let (at, last) = cmds.last().unwrap();
+    assert!(last.iter().all(|x| *x == 0.0), "{last:?}");
+    assert!(
+        *at > 2_000 * MS + DEAF_AFTER && *at <= 2_000 * MS + DEAF_AFTER + 10 * MS,
+        "zero at {} ms",
+        at / MS
+    );
+    // run() ends at once and says why.
+    let stop = AtomicBool::new(false);
+    let (_, ended) = rig.runner.run(&stop);
+    assert!(matches!(ended, Some(Abnormal::Deaf(w)) if w == why));
+}
+
+#[test]
+fn a_paused_clock_holds_the_arm_within_state_timeout_of_wall_time() {
+    // External mode on sim time: /clock every 10 ms (sim at real time) until 1 s, then
+    // paused; the arm's states keep coming, fresh, every 10 ms throughout.
+    let mut p = saturating(100.0);
+    let changes = [
+        ("mode", ParamValue::String("external".into())),
+        ("state_timeout", ParamValue::Double(0.2)),
+    ];
+    p.set_many(changes.iter().map(|(k, v)| (k.to_string(), v.clone())))
+        .unwrap();
+    let clock: Vec<(i64, i64)> = (0..=100).map(|k| (10 * MS * k, 10 * MS * k)).collect();
+    let mut rig = Rig::new(p, |t| FakeTime {
+        clock: Some(clock.clone()),
+        ..FakeTime::wall_ticks(t)
+    });
+    let q = rig.runner.control().settings.initial_positions.clone();
+    let mut t = 0;
+    while t < 3_000 * MS {
+        rig.shared.lock().unwrap().joint_state = Some((q.clone(), rig.map.instant(t)));
+        rig.runner.step();
+        t = rig.wall();
+    }
+    let cmds = rig.commands();
+    let moving = |v: &[f64]| v.iter().any(|x| *x != 0.0);
+    assert!(
+        cmds.iter()
+            .filter(|(t, v)| *t <= 1_000 * MS && moving(v))
+            .count()
+            > 50
+    );
+    // The last /clock came at 1 s: the zero at 1.2 s, and nothing moves after it.
+    let zero = cmds
+        .iter()
+        .find(|(t, v)| *t > 1_000 * MS && !moving(v))
+        .expect("a zero command after the pause");
+    assert!(
+        zero.0 >= 1_200 * MS && zero.0 <= 1_201 * MS,
+        "zero at {} ms",
+        zero.0 / MS
+    );
+    assert!(cmds.iter().all(|(t, v)| *t < zero.0 || !moving(v)));
+    assert_eq!(rig.runner.control().report.status, StatusCode::StaleState);
+}
+
+#[test]
+fn wall_time_never_counts_as_a_paused_clock() {
+    // The same stream on wall time: the loop commands motion throughout.
+    let mut p = saturating(100.0);
+    let changes = [
+        ("mode", ParamValue::String("external".into())),
+        ("state_timeout", ParamValue::Double(0.2)),
+    ];
+    p.set_many(changes.iter().map(|(k, v)| (k.to_string(), v.clone())))
+        .unwrap();
+    let mut rig = Rig::new(p, FakeTime::wall_ticks);
+    let q = rig.runner.control().settings.initial_positions.clone();
+    let mut t = 0;
+    while t < 2_000 * MS {
+        rig.shared.lock().unwrap().joint_state = Some((q.clone(), rig.map.instant(t)));
+        rig.runner.step();
+        t = rig.wall();
+    }
+    let cmds = rig.commands();
+    assert!(cmds.len() > 150);
+    assert!(cmds.iter().all(|(_, v)| v.iter().any(|x| *x != 0.0)));
 }
