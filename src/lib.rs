@@ -13,6 +13,8 @@ mod arm;
 #[cfg(feature = "cli")]
 pub mod compare;
 mod config;
+/// Reading parameter files, bounded (every path that reads one goes through it).
+pub use config::param_file;
 mod controller;
 mod dynamics;
 mod error;

@@ -61,7 +61,7 @@ pub fn run(a: CompareArgs) -> Result<(), Error> {
         overrides: match &a.config {
             Some(p) => {
                 let shown = p.display().to_string();
-                let text = std::fs::read_to_string(p).map_err(|e| Error::file(&shown, e))?;
+                let text = arm8r::param_file::read(p)?;
                 Some((shown, text))
             }
             None => None,

@@ -6,6 +6,7 @@
 //! takes the new value or leaves everything as it was and says why.
 
 mod markdown;
+pub mod param_file;
 mod settings;
 mod specs;
 mod value;
@@ -202,7 +203,7 @@ impl Params {
     /// ```
     pub fn from_yaml_file(path: &Path) -> Result<Self, Error> {
         let shown = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| Error::file(&shown, e))?;
+        let text = param_file::read(path)?;
         Self::from_yaml_str(&text, &shown)
     }
 

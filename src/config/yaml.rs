@@ -2,86 +2,14 @@
 
 use yaml_serde::Value as Y;
 
+use super::param_file::check_text;
 use super::value::ParamValue;
 use crate::error::{quote, Error};
-
-/// A parameter file is read whole; anything bigger than this is not one.
-const MAX_BYTES: usize = 1 << 20;
-/// Parameter files nest a few levels (`/**` → `ros__parameters` → `tprr` → value); the
-/// YAML parser's own recursion limit is only found after it has worked through the whole
-/// nest (40 s for 100,000 levels), so deeper text is refused before parsing.
-const MAX_DEPTH: usize = 32;
-
-/// Refuses text past [`MAX_BYTES`], or nested past [`MAX_DEPTH`]: flow collections
-/// (`[`, `{` outside quoted scalars and comments) or block ones (a line's indentation and
-/// leading `- `/`? ` indicators, which each open a level).
-fn check_shape(text: &str) -> Result<(), String> {
-    if text.len() > MAX_BYTES {
-        return Err(format!(
-            "{} bytes; a parameter file has at most {MAX_BYTES}",
-            text.len()
-        ));
-    }
-    let too_deep = |line: usize| {
-        Err(format!(
-            "nested deeper than {MAX_DEPTH} levels at line {line}; refused before parsing"
-        ))
-    };
-    let (mut flow, mut quote_char, mut prev) = (0usize, None::<char>, '\n');
-    for (n, line) in text.lines().enumerate() {
-        if quote_char.is_none() {
-            // Block levels: each takes at least one column of indentation, and compact
-            // nested sequences ("- - - x") one indicator each.
-            let lead = line
-                .chars()
-                .take_while(|c| matches!(c, ' ' | '-' | '?'))
-                .filter(|c| *c != ' ')
-                .count();
-            let indent = line.len() - line.trim_start_matches(' ').len();
-            if lead > MAX_DEPTH || indent > 8 * MAX_DEPTH {
-                return too_deep(n + 1);
-            }
-        }
-        prev = if quote_char.is_some() { prev } else { '\n' };
-        let mut escaped = false;
-        for c in line.chars() {
-            match quote_char {
-                Some('"') if escaped => escaped = false,
-                Some('"') if c == '\\' => escaped = true,
-                Some(q) if c == q => quote_char = None,
-                Some(_) => {}
-                None => match c {
-                    '#' if prev.is_whitespace() || prev == '\n' => break,
-                    // A quote opens a quoted scalar only where a scalar can start
-                    // (a plain scalar may hold one: `don't`).
-                    '\'' | '"'
-                        if matches!(
-                            prev,
-                            '\n' | ' ' | '\t' | ':' | ',' | '[' | '{' | '-' | '?'
-                        ) =>
-                    {
-                        quote_char = Some(c)
-                    }
-                    '[' | '{' => {
-                        flow += 1;
-                        if flow > MAX_DEPTH {
-                            return too_deep(n + 1);
-                        }
-                    }
-                    ']' | '}' => flow = flow.saturating_sub(1),
-                    _ => {}
-                },
-            }
-            prev = c;
-        }
-    }
-    Ok(())
-}
 
 /// The parameters of a ROS 2 parameter file's text, flattened to dotted names, in file
 /// order. Errors name `source` and, where there is one, the key.
 pub(super) fn parameters(text: &str, source: &str) -> Result<Vec<(String, ParamValue)>, Error> {
-    check_shape(text).map_err(|e| Error::file(source, e))?;
+    check_text(text).map_err(|e| Error::file(source, e))?;
     let doc: Y = yaml_serde::from_str(text).map_err(|e| Error::file(source, e))?;
     let node = ["arm8r", "/arm8r", "/**"]
         .iter()

@@ -260,6 +260,8 @@ impl RclParams {
     /// assert!(p.add_file("arm8r:\n  rate_hz: 5\n", "g.yaml").unwrap_err().to_string().contains("g.yaml"));
     /// ```
     pub fn add_file(&mut self, text: &str, source: &str) -> Result<(), Error> {
+        // Size, nesting and aliases, before the parser (as for every parameter file).
+        crate::param_file::check_text(text).map_err(|e| Error::file(source, e))?;
         for doc in yaml_serde::Deserializer::from_str(text) {
             let tree = Tree::deserialize(doc).map_err(|e| Error::file(source, e))?;
             match tree {
@@ -395,9 +397,11 @@ fn flatten(
     Ok(())
 }
 
-/// Reads a params file from disk (errors name the path).
+/// Reads a params file from disk, bounded as every parameter file is
+/// ([`crate::param_file::read`]: a regular file of at most 1 MiB; errors name
+/// the path).
 pub fn read_file(path: &Path) -> Result<String, Error> {
-    std::fs::read_to_string(path).map_err(|e| Error::file(path.display().to_string(), e))
+    crate::param_file::read(path)
 }
 
 /// The node's own defaults from a params file of ours (`config/default.yaml`): the
