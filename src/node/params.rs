@@ -24,7 +24,7 @@ use std::sync::{Arc, Mutex, OnceLock};
 use super::control::build_pipeline;
 use super::param_services::{cap_reason, Descriptor, NumericRange, ParamBackend};
 use super::param_value::RosValue;
-use super::shared::Shared;
+use super::shared::{Shared, WarnLimiter};
 use crate::{ArmModel, Check, Error, ParamSpec, ParamValue, Params, Pipeline};
 
 /// The node's own parameters, beyond the core's table (each only if the core does not
@@ -283,12 +283,19 @@ pub fn check_set(
 pub struct NodeParams {
     arm: Arc<ArmModel>,
     shared: Arc<Mutex<Shared>>,
+    /// Sets and refusals are logged through this: a set flood (2,830 lines a second
+    /// before) writes at most its budget.
+    log: Mutex<WarnLimiter>,
 }
 
 impl NodeParams {
     /// The backend for the node driving `arm` with state `shared`.
     pub fn new(arm: Arc<ArmModel>, shared: Arc<Mutex<Shared>>) -> Self {
-        Self { arm, shared }
+        Self {
+            arm,
+            shared,
+            log: Mutex::new(WarnLimiter::default()),
+        }
     }
 
     fn snapshot(&self) -> (Params, NodeValues, u64) {
@@ -352,16 +359,18 @@ impl ParamBackend for NodeParams {
         // Logged after the lock is released, with the reason capped.
         match self.try_set(changes) {
             Ok(true) => {
-                tracing::info!("parameters set: {}", names_of(changes));
+                let line = format!("set {}", names_of(changes));
+                self.log.lock().expect("set log").info("parameters", &line);
                 Ok(())
             }
             Ok(false) => Ok(()),
             Err(reason) => {
-                tracing::warn!(
+                let line = format!(
                     "rejected parameter set ({}): {}",
                     names_of(changes),
                     cap_reason(&reason)
                 );
+                self.log.lock().expect("set log").warn("parameters", &line);
                 Err(reason)
             }
         }

@@ -31,7 +31,7 @@ use super::markers::MarkerBuilder;
 use super::msgs::{Float64MultiArray, Header, JointState, Time};
 use super::publish::{Outgoing, PublishQueue};
 use super::realtime;
-use super::shared::Shared;
+use super::shared::{Shared, WarnLimiter};
 use crate::{Mode, StatusCode};
 
 /// Period of the checks between ticks [ns]: the stale stop's worst delay, whatever
@@ -41,6 +41,11 @@ const MARKER_PERIOD: i64 = 40_000_000;
 const DIAG_PERIOD: i64 = 1_000_000_000;
 /// Status changes are logged at most this often (statuses can flicker per tick).
 const STATUS_LOG_PERIOD: i64 = 1_000_000_000;
+/// The shortest wall time between two ticks on sim time [ns]: `rate_hz`'s ceiling
+/// (1 kHz). A `/clock` flood (58k messages a second of 10 ms steps) would otherwise tick
+/// the loop as fast as the CPU allows; the sim-time grid points it passes meanwhile are
+/// counted missed, as on the wall clock.
+pub const MIN_SIM_TICK_SPACING: i64 = 1_000_000;
 
 /// A tick the [`Grid`] says is due.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -274,6 +279,10 @@ pub struct Runner<T: Timebase, O: Outbox> {
     watchdog: Option<(Watchdog, Arc<Heartbeat>)>,
     /// Set once the watchdog found the node deaf: the loop ends.
     deaf: Option<String>,
+    /// The wall time of the last tick.
+    last_tick_wall: Option<i64>,
+    /// Clock anomalies (time going backwards) are logged through this.
+    clock_log: WarnLimiter,
     /// The tick time last seen and the wall time it was first seen at: with sim time,
     /// a `/clock` that stands still for `state_timeout` holds the arm (external mode).
     tick_time_seen: Option<(i64, i64)>,
@@ -315,6 +324,8 @@ impl<T: Timebase, O: Outbox> Runner<T, O> {
             watchdog: None,
             deaf: None,
             tick_time_seen: None,
+            last_tick_wall: None,
+            clock_log: WarnLimiter::default(),
             ticks: 0,
             missed: 0,
         }
@@ -369,16 +380,36 @@ impl<T: Timebase, O: Outbox> Runner<T, O> {
             if self.grid.next().is_none_or(|next| now >= next) {
                 self.retime(now);
             }
-            if let Some(due) = self.grid.due(now) {
-                self.tick(due);
-                return;
+            if self.spaced(wall) {
+                if let Some(due) = self.grid.due(now) {
+                    self.last_tick_wall = Some(wall);
+                    self.tick(due);
+                    return;
+                }
             }
         }
         if wall >= self.hk_next {
             self.housekeeping(wall);
             return;
         }
-        self.time.wait(self.grid.next(), self.hk_next);
+        match self.spaced(wall) {
+            true => self.time.wait(self.grid.next(), self.hk_next),
+            false => {
+                let next = self
+                    .last_tick_wall
+                    .map_or(wall, |t| t + MIN_SIM_TICK_SPACING);
+                self.time.wait(None, self.hk_next.min(next));
+            }
+        }
+    }
+
+    /// Whether a tick may run at `wall`: always on the wall clock, on sim time only
+    /// [`MIN_SIM_TICK_SPACING`] after the last.
+    fn spaced(&self, wall: i64) -> bool {
+        !self.time.is_sim()
+            || self
+                .last_tick_wall
+                .is_none_or(|t| wall - t >= MIN_SIM_TICK_SPACING)
     }
 
     /// Steps until `stop` is set or the watchdog finds the node deaf, then (external
@@ -430,7 +461,10 @@ impl<T: Timebase, O: Outbox> Runner<T, O> {
         let wall = self.time.wall();
         let stamp = self.time.stamp(due.now);
         if due.restarted {
-            tracing::warn!("time went backwards (a simulator reset?): the loop restarts its grid");
+            self.clock_log.warn(
+                "/clock",
+                &"time went backwards (a simulator reset?): the loop restarts its grid",
+            );
         }
         self.ticks += 1;
         self.missed += due.missed;

@@ -137,6 +137,14 @@ impl WarnLimiter {
             .is_some()
     }
 
+    /// Logs `message` for `topic` at INFO unless the limit is reached (the same budget
+    /// as [`WarnLimiter::warn`]); whether it was logged.
+    pub fn info(&mut self, topic: &'static str, message: &dyn std::fmt::Display) -> bool {
+        self.warn_at(topic, message, Instant::now())
+            .map(|line| tracing::info!("{line}"))
+            .is_some()
+    }
+
     /// The line to log for `message` at `now`, if any (after the count of the ones
     /// suppressed in the window before, if there were some).
     fn warn_at(

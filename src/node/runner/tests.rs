@@ -614,3 +614,26 @@ fn wall_time_never_counts_as_a_paused_clock() {
     assert!(cmds.len() > 150);
     assert!(cmds.iter().all(|(_, v)| v.iter().any(|x| *x != 0.0)));
 }
+
+#[test]
+fn a_clock_flood_never_ticks_the_loop_faster_than_a_kilohertz_of_wall_time() {
+    // /clock every 0.1 ms of wall time, 10 ms of sim time each (a sim at 100x real time,
+    // or a flood): at 100 Hz every message crosses a grid point.
+    let clock: Vec<(i64, i64)> = (0..20_000).map(|k| (k * MS / 10, k * 10 * MS)).collect();
+    let mut rig = Rig::new(saturating(100.0), |t| FakeTime {
+        clock: Some(clock.clone()),
+        ..FakeTime::wall_ticks(t)
+    });
+    rig.run_until(1_000 * MS);
+    let states = rig.states();
+    // At most one tick per wall millisecond (not 10,000 in this second); the grid points
+    // passed meanwhile are counted missed.
+    assert!(
+        states.len() <= 1_001 && states.len() >= 900,
+        "{}",
+        states.len()
+    );
+    assert!(rig.runner.missed >= 8_000, "{}", rig.runner.missed);
+    let stamps: Vec<i64> = states.iter().map(|s| s.0).collect();
+    assert!(stamps.windows(2).all(|w| w[1] > w[0]));
+}
