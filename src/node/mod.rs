@@ -28,6 +28,7 @@ pub mod inputs;
 pub mod interface;
 pub mod limits;
 pub mod liveness;
+pub mod log_limit;
 pub mod markers;
 pub mod msgs;
 pub mod names;

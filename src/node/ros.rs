@@ -20,6 +20,7 @@ use super::control::ControlLoop;
 use super::inputs;
 use super::interface::{self as decl, Topic, TopicName};
 use super::liveness::{self, Heartbeat};
+use super::log_limit::{self, RustddsLimit};
 use super::msgs::*;
 use super::names::{split_name, NodeNames};
 use super::param_server::ParamServer;
@@ -392,13 +393,24 @@ fn spawn_inputs(
 
 /// The watcher of [`liveness`] on the tokio runtime: every [`liveness::BEAT_PERIOD`] it
 /// checks RustDDS's threads and stamps `heartbeat`; on a fault it records it and stops.
-fn spawn_liveness_watch(heartbeat: Arc<Heartbeat>) -> JoinHandle<()> {
+/// Once a second it also reports how many of RustDDS's log lines `limit` suppressed.
+fn spawn_liveness_watch(heartbeat: Arc<Heartbeat>, limit: RustddsLimit) -> JoinHandle<()> {
     tokio::spawn(async move {
         let mut every = tokio::time::interval(liveness::BEAT_PERIOD);
         every.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
         let mut watch = liveness::ThreadWatch::new(clock::monotonic_ns());
-        loop {
+        for k in 1u64.. {
             every.tick().await;
+            if k % 10 == 0 {
+                let n = limit.take_suppressed();
+                if n > 0 {
+                    tracing::warn!(
+                        "{n} log lines of RustDDS suppressed in the last second (at most {} \
+                         a second per line of its source)",
+                        log_limit::PER_SECOND
+                    );
+                }
+            }
             let threads = liveness::sample_threads();
             if let Some(why) = watch.check(clock::monotonic_ns(), threads) {
                 heartbeat.set_fault(why);
@@ -512,7 +524,10 @@ pub async fn serve(names: NodeNames, start: StartupParams, logging: Logging) -> 
         sim_clock.clone(),
     )?;
     let heartbeat = Arc::new(Heartbeat::new());
-    tasks.push(spawn_liveness_watch(heartbeat.clone()));
+    tasks.push(spawn_liveness_watch(
+        heartbeat.clone(),
+        logging.rustdds_limit.clone(),
+    ));
     let spinner = tokio::spawn(node.spinner().map_err(rt("spinner"))?.spin());
     // After spinner(): ros2-client hands out graph events only to a node with a spinner.
     if let Some(events) = node.status_receiver() {

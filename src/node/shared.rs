@@ -166,6 +166,11 @@ impl WarnLimiter {
             }
             *w = fresh;
         }
+        if w.logged >= self.burst {
+            // Over the count already: not even formatted (a flood costs a counter).
+            w.suppressed += 1;
+            return None;
+        }
         let mut line = format!("{topic}: {message}");
         if line.len() > MAX_LINE_BYTES {
             let total = line.len();

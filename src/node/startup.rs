@@ -151,6 +151,8 @@ pub struct Logging {
     pub rosout: Option<RosoutReceiver>,
     /// Records the rosout layer dropped because its channel was full.
     pub rosout_dropped: Option<Arc<AtomicU64>>,
+    /// The rate limit on RustDDS's lines (its counts of suppressed lines).
+    pub rustdds_limit: super::log_limit::RustddsLimit,
 }
 
 /// Sets up logging for the node `names`: stderr (unless `--disable-stdout-logs`) and
@@ -188,7 +190,11 @@ pub fn init_logging(ros: &RosArgs, names: &NodeNames) -> Logging {
     } else {
         (None, None, None)
     };
+    // RustDDS's own lines: at most a few a second per call site, on every output.
+    let rustdds_limit = super::log_limit::RustddsLimit::new();
+    // Inside the level filter, so only lines that would be written count.
     let _ = tracing_subscriber::registry()
+        .with(rustdds_limit.clone())
         .with(filter)
         .with(stderr)
         .with(layer)
@@ -196,6 +202,7 @@ pub fn init_logging(ros: &RosArgs, names: &NodeNames) -> Logging {
     Logging {
         rosout,
         rosout_dropped,
+        rustdds_limit,
     }
 }
 

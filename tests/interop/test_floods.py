@@ -1,0 +1,78 @@
+"""Floods (issue 16 item 4), release build only: a valid goal after floods of invalid goals (NaN) on /goal and
+of invalid obstacles on /obstacles, both from another process as fast as it can publish,
+must be applied within a bounded time; and the node's (and RustDDS's) log stays bounded.
+
+The goal's arrival is read from the node's own goal marker on /closest_point (published
+every 40 ms), so a latency is "published → marker at the new goal", ±40 ms. Figures go
+to docs/hostile-input.md ("Floods"); `pytest tests/interop/test_floods.py -q -s`."""
+
+import math
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from conftest import FAST, a8
+from geometry_msgs.msg import PointStamped
+from visualization_msgs.msg import MarkerArray
+
+NODE_PARAMS = dict(FAST, goal=[3.0, 1.0])
+FLOOD_SECONDS = 12.0
+PEER = Path(__file__).parent / "peers" / "flooder.py"
+
+
+def goal_in(markers):
+    for m in markers.markers:
+        if m.ns == "goal":
+            return (m.pose.position.x, m.pose.position.y)
+    return None
+
+
+def test_a_valid_goal_gets_through_a_flood_of_invalid_goals_and_obstacles(arm8r, arm8r_bin):
+    # A debug build cannot take these rates: valid goals are then lost with the flood
+    # (measured: 2 of 8 not applied within 5 s); the bound holds for the release build.
+    if "/release/" not in str(arm8r_bin):
+        pytest.skip("flood figures need the release build (ARM8R_BIN=target/release/arm8r)")
+    h = arm8r
+    ros = h.ros
+    marks = ros.subscribe(MarkerArray, "/closest_point")
+    pub = ros.publisher(PointStamped, "/goal")
+    peer = subprocess.Popen([sys.executable, str(PEER), str(h.lease.id), str(FLOOD_SECONDS)],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        start = time.monotonic()
+        while (line := peer.stdout.readline()) and line.strip() != "flooding":
+            assert time.monotonic() - start < 15, "flooder did not start"
+        assert line, "flooder ended before flooding"
+        err_before = len(h.node.stderr())
+        ros.spin(1.0)  # the flood in full swing
+        delays = []
+        for k in range(8):
+            target = (2.0 + 0.25 * k, 2.0 - 0.25 * k)
+            msg = a8.point_stamped(*target)
+            t0 = time.monotonic()
+            pub.publish(msg)
+            applied = None
+            while time.monotonic() - t0 < 5.0:
+                ros.executor.spin_once(timeout_sec=0.005)
+                got = [ts for ts, m in marks.items if ts >= t0 and (g := goal_in(m)) is not None
+                       and math.dist(g, target) < 1e-9]
+                if got:
+                    applied = got[0] - t0
+                    break
+            delays.append(applied)
+            ros.spin(0.5)
+        out, _ = peer.communicate(timeout=FLOOD_SECONDS + 10)
+    finally:
+        if peer.poll() is None:
+            peer.kill()
+    log = h.node.stderr()[err_before:]
+    print(f"\n{out.strip()}; valid goals applied after (ms): "
+          f"{[None if d is None else round(d * 1e3) for d in delays]}; "
+          f"node log during the flood: {len(log.splitlines())} lines, {len(log)} bytes, "
+          f"{sum('rustdds' in l for l in log.splitlines())} from rustdds")
+    assert h.node.alive()
+    assert all(d is not None for d in delays), delays
+    # The bound the issue asks for; the measured figures are printed above.
+    assert max(delays) <= 0.2 + 0.05, delays
