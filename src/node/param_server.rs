@@ -83,6 +83,21 @@ enum Request {
     SetAtomic(RmwRequestId, SetParametersRequest),
 }
 
+impl Request {
+    /// Why the request is refused for its size, if it is (param_services::MAX_NAMES).
+    fn too_many(&self) -> Option<String> {
+        let (service, n) = match self {
+            Request::Describe(_, q) => ("describe_parameters", q.names.len()),
+            Request::Get(_, q) => ("get_parameters", q.names.len()),
+            Request::Types(_, q) => ("get_parameter_types", q.names.len()),
+            Request::List(_, q) => ("list_parameters", q.prefixes.len()),
+            Request::Set(_, q) => ("set_parameters", q.parameters.len()),
+            Request::SetAtomic(_, q) => ("set_parameters_atomically", q.parameters.len()),
+        };
+        super::param_services::too_many(n).map(|why| format!("{service}: {why}"))
+    }
+}
+
 /// Logs at most one warning a second (a peer sending garbage must not flood stderr).
 struct Quiet {
     last: Option<Instant>,
@@ -180,6 +195,9 @@ impl ParamServer {
             suppressed: 0,
         };
         while let Some(item) = requests.next().await {
+            if let Some(why) = item.as_ref().ok().and_then(Request::too_many) {
+                quiet.warn(&why);
+            }
             let sent = match item {
                 Err(e) => {
                     quiet.warn(&format!("bad request: {e:?}"));

@@ -17,6 +17,10 @@
 //! - Every refusal's reason is cut to [`REASON_MAX`] bytes: a 70 kB reason echoing a
 //!   refused value never reached rclpy, and that client got no further replies.
 //! - Every accepted set yields one `ParameterEvent` (changed values as applied).
+//! - At most [`MAX_NAMES`] names (or parameters, or list prefixes) per request: more is
+//!   answered as a request naming an unknown parameter is (empty), and a set is refused
+//!   with that reason. `describe_parameters` with 30,000 names took 22.8 s and 100,000
+//!   never answered; the node has about 60 parameters.
 
 use super::msgs::Time;
 use super::param_value::RosValue;
@@ -24,6 +28,24 @@ use super::rcl_interfaces::*;
 
 /// Longest reason sent back in a `SetParametersResult`, in bytes.
 pub const REASON_MAX: usize = 256;
+
+/// Most names, parameters or prefixes one request may hold (four times the node's
+/// parameters: `ros2 param dump` asks for all of them at once).
+pub const MAX_NAMES: usize = 256;
+
+/// Why a request of `n` names is refused, if it is.
+///
+/// # Examples
+/// ```
+/// use arm8r::node::param_services::{too_many, MAX_NAMES};
+/// assert_eq!(too_many(MAX_NAMES), None);
+/// assert!(too_many(30_000).unwrap().contains("30000 names"));
+/// ```
+pub fn too_many(n: usize) -> Option<String> {
+    (n > MAX_NAMES).then(|| {
+        format!("{n} names in one request, more than {MAX_NAMES}: refused (answered empty)")
+    })
+}
 
 /// The numeric range of a parameter, for its descriptor.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -143,6 +165,9 @@ impl<B: ParamBackend> ParamServices<B> {
     /// under `prefix.` within `depth` further levels. `prefixes` in the answer are the
     /// distinct dotted namespaces of the names listed.
     pub fn list(&self, req: &ListParametersRequest) -> ListParametersResponse {
+        if too_many(req.prefixes.len()).is_some() {
+            return ListParametersResponse::default();
+        }
         let depth = req.depth;
         let within = |s: &str| depth == 0 || (s.matches('.').count() as u64) < depth;
         let mut result = ListParametersResult::default();
@@ -173,6 +198,9 @@ impl<B: ParamBackend> ParamServices<B> {
 
     /// `~/get_parameters`: values in request order, or none if a name is unknown.
     pub fn get(&self, req: &GetParametersRequest) -> GetParametersResponse {
+        if too_many(req.names.len()).is_some() {
+            return GetParametersResponse::default();
+        }
         let values: Option<Vec<ParameterValue>> = req
             .names
             .iter()
@@ -185,6 +213,9 @@ impl<B: ParamBackend> ParamServices<B> {
 
     /// `~/get_parameter_types`: type codes in request order, or none if a name is unknown.
     pub fn get_types(&self, req: &GetParameterTypesRequest) -> GetParameterTypesResponse {
+        if too_many(req.names.len()).is_some() {
+            return GetParameterTypesResponse::default();
+        }
         let types: Option<Vec<u8>> = req
             .names
             .iter()
@@ -198,6 +229,9 @@ impl<B: ParamBackend> ParamServices<B> {
     /// `~/describe_parameters`: descriptors in request order, or none if a name is
     /// unknown.
     pub fn describe(&self, req: &DescribeParametersRequest) -> DescribeParametersResponse {
+        if too_many(req.names.len()).is_some() {
+            return DescribeParametersResponse::default();
+        }
         let descriptors: Option<Vec<ParameterDescriptor>> =
             req.names.iter().map(|n| self.descriptor(n)).collect();
         DescribeParametersResponse {
@@ -284,6 +318,13 @@ impl<B: ParamBackend> ParamServices<B> {
         req: &SetParametersRequest,
         stamp: Time,
     ) -> (SetParametersResponse, Vec<ParameterEvent>) {
+        if let Some(why) = too_many(req.parameters.len()) {
+            // One result per parameter, as ROS demands; the reason once (the reply stays
+            // small).
+            let mut results = vec![refused(""); req.parameters.len()];
+            results[0] = refused(&why);
+            return (SetParametersResponse { results }, Vec::new());
+        }
         let mut results = Vec::with_capacity(req.parameters.len());
         let mut events = Vec::new();
         for p in &req.parameters {
@@ -310,9 +351,12 @@ impl<B: ParamBackend> ParamServices<B> {
         req: &SetParametersRequest,
         stamp: Time,
     ) -> (SetParametersAtomicallyResponse, Option<ParameterEvent>) {
-        let outcome = self
-            .changes(&req.parameters)
-            .and_then(|c| self.backend.set_atomically(&c));
+        let outcome = match too_many(req.parameters.len()) {
+            Some(why) => Err(why),
+            None => self
+                .changes(&req.parameters)
+                .and_then(|c| self.backend.set_atomically(&c)),
+        };
         match outcome {
             Ok(()) => {
                 let names: Vec<&str> = req.parameters.iter().map(|p| p.name.as_str()).collect();
@@ -653,5 +697,47 @@ pub(crate) mod tests {
         assert_eq!(ev.new_parameters.len(), 7);
         assert_eq!(ev.new_parameters[0].name, "gain");
         assert!(ev.changed_parameters.is_empty());
+    }
+
+    #[test]
+    fn requests_past_the_name_cap_are_answered_empty_or_refused() {
+        let s = svc();
+        let many = |n: usize| vec!["gain".to_string(); n];
+        let ok = s.describe(&DescribeParametersRequest {
+            names: many(MAX_NAMES),
+        });
+        assert_eq!(ok.descriptors.len(), MAX_NAMES);
+        let big = DescribeParametersRequest {
+            names: many(30_000),
+        };
+        assert!(s.describe(&big).descriptors.is_empty());
+        assert!(s
+            .get(&GetParametersRequest {
+                names: many(30_000)
+            })
+            .values
+            .is_empty());
+        let types = s.get_types(&GetParameterTypesRequest {
+            names: many(30_000),
+        });
+        assert!(types.types.is_empty());
+        let list = ListParametersRequest {
+            prefixes: many(30_000),
+            depth: 0,
+        };
+        assert!(s.list(&list).result.names.is_empty());
+        let sets = SetParametersRequest {
+            parameters: vec![param("gain", RosValue::Double(1.0)); MAX_NAMES + 1],
+        };
+        let (resp, events) = s.set(&sets, Time::ZERO);
+        assert_eq!(resp.results.len(), MAX_NAMES + 1);
+        assert!(resp.results.iter().all(|r| !r.successful) && events.is_empty());
+        assert!(
+            resp.results[0].reason.contains("257 names"),
+            "{:?}",
+            resp.results[0]
+        );
+        let (resp, event) = s.set_atomically(&sets, Time::ZERO);
+        assert!(!resp.result.successful && event.is_none());
     }
 }

@@ -290,3 +290,23 @@ def test_a_frozen_dds_event_loop_ends_the_node_with_the_arm_stopped(harness):
     finally:
         if h.node.alive():
             libc.ptrace(PTRACE_DETACH, tids[0], None, None)
+
+
+@pytest.mark.parametrize("harness", [dict(FAST)], indirect=True)
+def test_describe_with_30k_names_is_refused_at_once_and_the_service_goes_on(harness):
+    """Cost amplification: 30,000 names in one describe_parameters (22.8 s before) are
+    answered empty (as for an unknown name) and warned about; a normal request follows."""
+    from rcl_interfaces.srv import DescribeParameters
+
+    h = harness
+    t0 = time.monotonic()
+    reply = h.ros.call(DescribeParameters, "/arm8r/describe_parameters",
+                       DescribeParameters.Request(names=["rate_hz"] * 30_000), timeout=10)
+    took = time.monotonic() - t0
+    print(f"\ndescribe_parameters with 30,000 names: answered empty in {took * 1e3:.0f} ms "
+          f"(incl. matching the client)")
+    assert len(reply.descriptors) == 0
+    assert "30000 names in one request" in h.node.wait_log("30000 names")
+    reply = h.ros.call(DescribeParameters, "/arm8r/describe_parameters",
+                       DescribeParameters.Request(names=["rate_hz", "goal"]))
+    assert [d.name for d in reply.descriptors] == ["rate_hz", "goal"]
