@@ -15,6 +15,7 @@
 //!   more: no `__`, which rcl allows but ros2-client's `Name` refuses.
 
 use super::ros_args::{RemapKind, RemapRule, RemapScope};
+use crate::error::quote;
 use crate::Error;
 
 /// rmw's limit on a fully-qualified topic name (255 less 8 for DDS prefixes).
@@ -41,11 +42,15 @@ pub fn validate_node_name(name: &str) -> Result<(), String> {
         .find(|c| !(c.is_ascii_alphanumeric() || *c == '_'))
     {
         return Err(format!(
-            "node name '{name}' contains '{c}': only letters, digits and underscores are allowed"
+            "node name '{}' contains '{c}': only letters, digits and underscores are allowed",
+            quote(name)
         ));
     }
     if name.as_bytes()[0].is_ascii_digit() {
-        return Err(format!("node name '{name}' must not start with a digit"));
+        return Err(format!(
+            "node name '{}' must not start with a digit",
+            quote(name)
+        ));
     }
     if name.len() > NODE_NAME_MAX_LEN {
         return Err(format!(
@@ -66,7 +71,7 @@ pub fn validate_node_name(name: &str) -> Result<(), String> {
 /// assert!(validate_full_name("/a//b").is_err());
 /// ```
 pub fn validate_full_name(name: &str) -> Result<(), String> {
-    let fail = |why: &str| Err(format!("'{name}' is not a valid name: {why}"));
+    let fail = |why: &str| Err(format!("'{}' is not a valid name: {why}", quote(name)));
     if name.is_empty() {
         return fail("it is empty");
     }
@@ -118,7 +123,12 @@ pub fn validate_namespace(ns: &str) -> Result<(), String> {
 /// Checks a name before expansion as `rcl_validate_topic_name` does: `~` only first
 /// and followed by `/`, balanced `{..}` substitutions, no digit-led token.
 pub fn validate_topic_name(name: &str) -> Result<(), String> {
-    let fail = |why: &str| Err(format!("'{name}' is not a valid topic name: {why}"));
+    let fail = |why: &str| {
+        Err(format!(
+            "'{}' is not a valid topic name: {why}",
+            quote(name)
+        ))
+    };
     if name.is_empty() {
         return fail("it is empty");
     }
@@ -259,7 +269,7 @@ impl NodeNames {
 
     /// Expands `name` against this node as `rcl_expand_topic_name` does (no remapping).
     pub fn expand(&self, name: &str) -> Result<String, Error> {
-        validate_topic_name(name).map_err(|e| Error::config(name, e))?;
+        validate_topic_name(name).map_err(|e| Error::config(quote(name), e))?;
         let mut out = match name.strip_prefix('~') {
             Some(rest) => format!("{}{rest}", self.fully_qualified_name()),
             None => name.to_string(),
@@ -309,7 +319,7 @@ impl NodeNames {
                 break;
             }
         }
-        validate_full_name(&out).map_err(|e| Error::config(name, e))?;
+        validate_full_name(&out).map_err(|e| Error::config(quote(name), e))?;
         Ok(out)
     }
 
@@ -419,5 +429,23 @@ mod tests {
     fn split_names() {
         assert_eq!(split_name("/a/b/c"), ("/a/b", "c"));
         assert_eq!(split_name("/c"), ("/", "c"));
+    }
+
+    #[test]
+    fn errors_quote_a_long_name_short() {
+        // A 120 kB remap target (issue 16): refused, quoting 64 characters and the size.
+        let long = format!("/{}-x", "a".repeat(120_000));
+        let e = parse_remap_rule(&format!("goal:={long}")).unwrap_err();
+        assert!(e.len() < 600 && e.contains("bytes)"), "{} bytes", e.len());
+        let argv = ["arm8r", "--ros-args", "-r", &format!("goal:={long}")].map(String::from);
+        let Err(e) = crate::node::ros_args::parse(argv) else {
+            panic!("a 120 kB remap accepted");
+        };
+        let e = e.to_string();
+        assert!(e.len() < 900 && e.contains("bytes)"), "{} bytes", e.len());
+        let e = NodeNames::new(&"n-".repeat(60_000), "/", &[])
+            .unwrap_err()
+            .to_string();
+        assert!(e.len() < 600, "{} bytes", e.len());
     }
 }

@@ -51,14 +51,14 @@ impl DuplicateWatch {
     }
 }
 
-/// Logs [`DuplicateWatch`]'s warnings for the graph events of `events` (ros2-client's
+/// Logs [`DuplicateWatch`]'s findings at ERROR (a twin applies every goal and set too) for the graph events of `events` (ros2-client's
 /// `Node::status_receiver`) until they end (the node's spinner stops).
 pub async fn warn_duplicates(events: impl Stream<Item = NodeEvent>, mut watch: DuplicateWatch) {
     futures::pin_mut!(events);
     while let Some(event) = events.next().await {
         if let NodeEvent::ParticipantEntities(info) = event {
             if let Some(w) = watch.check(&info) {
-                tracing::warn!("{w}");
+                tracing::error!("{w}");
             }
         }
     }

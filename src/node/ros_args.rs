@@ -23,6 +23,7 @@
 use std::path::PathBuf;
 
 use super::param_value::{parse_param_value, RosValue};
+use crate::error::quote;
 use crate::Error;
 
 /// What a remap rule applies to.
@@ -333,7 +334,10 @@ fn value_of<'a>(
 }
 
 fn arg_error(flag: &str, rule: &str, reason: &str) -> Error {
-    Error::input(format!("ROS argument '{flag} {rule}'"), reason.to_string())
+    Error::input(
+        format!("ROS argument '{flag} {}'", quote(rule)),
+        reason.to_string(),
+    )
 }
 
 /// A name token as rcl's lexer reads it: `(([a-zA-Z](_)?)|_)([0-9a-zA-Z](_)?)*`, i.e.
@@ -389,8 +393,9 @@ fn check_name_side(side: &str, what: &str) -> Result<(), String> {
         }
         if !is_token(part) {
             return Err(format!(
-                "'{side}' is not a valid {what}: names are letters, digits and single \
-                 underscores between slashes, not starting with a digit"
+                "'{}' is not a valid {what}: names are letters, digits and single \
+                 underscores between slashes, not starting with a digit",
+                quote(side)
             ));
         }
     }
@@ -467,11 +472,13 @@ pub fn parse_param_rule(rule: &str) -> Result<ParamSource, String> {
     let name_ok = !name.is_empty() && name.split(['.', '/']).all(is_token);
     if !name_ok {
         return Err(format!(
-            "'{name}' is not a valid parameter name: dot-separated tokens of letters, \
-             digits and single underscores, not starting with a digit"
+            "'{}' is not a valid parameter name: dot-separated tokens of letters, \
+             digits and single underscores, not starting with a digit",
+            quote(name)
         ));
     }
-    let value = parse_param_value(value).map_err(|e| format!("parameter '{name}': {e}"))?;
+    let value =
+        parse_param_value(value).map_err(|e| format!("parameter '{}': {e}", quote(name)))?;
     Ok(ParamSource::Override {
         node: node.unwrap_or("/**").to_string(),
         name: name.to_string(),

@@ -229,7 +229,7 @@ def test_a_second_node_of_the_same_name_is_warned_about(node, arm8r_bin, tmp_pat
     twin = NodeProcess(arm8r_bin, node.lease.id, tmp_path, params=NODE_PARAMS)
     try:
         def warned():
-            return [m for m in logs.msgs if m.level == 30 and "another node named /arm8r" in m.msg]
+            return [m for m in logs.msgs if m.level == 40 and "another node named /arm8r" in m.msg]
 
         node.ros.wait_until(warned, 15, "the duplicate-name warning on /rosout")
         assert "another node named /arm8r" in node.node.stderr()
