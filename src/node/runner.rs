@@ -15,6 +15,9 @@
 //!   control rate; it also wakes exactly when the state in hand goes stale.
 //! - **Sim time** (`use_sim_time`): ticks come when `/clock` crosses the next grid point
 //!   (none before the first `/clock`), stamped with sim time.
+//! - **DDS liveness** (`liveness.rs`): every step checks that the node still hears its
+//!   own heartbeat; if not, the loop commands zero velocity (external mode), logs the
+//!   fault at ERROR and ends, and the node exits non-zero.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
@@ -23,11 +26,12 @@ use std::time::Duration;
 use super::clock::{monotonic_ns, sleep_until, InstantMap, TimeSource};
 use super::control::{period_ns, ControlLoop};
 use super::diagnostics::{self, LoopStats, Snapshot};
+use super::liveness::{Heartbeat, Watchdog};
 use super::markers::MarkerBuilder;
 use super::msgs::{Float64MultiArray, Header, JointState, Time};
 use super::publish::{Outgoing, PublishQueue};
 use super::realtime;
-use super::shared::Shared;
+use super::shared::{Shared, WarnLimiter};
 use crate::{Mode, StatusCode};
 
 /// Period of the checks between ticks [ns]: the stale stop's worst delay, whatever
@@ -37,6 +41,11 @@ const MARKER_PERIOD: i64 = 40_000_000;
 const DIAG_PERIOD: i64 = 1_000_000_000;
 /// Status changes are logged at most this often (statuses can flicker per tick).
 const STATUS_LOG_PERIOD: i64 = 1_000_000_000;
+/// The shortest wall time between two ticks on sim time [ns]: `rate_hz`'s ceiling
+/// (1 kHz). A `/clock` flood (58k messages a second of 10 ms steps) would otherwise tick
+/// the loop as fast as the CPU allows; the sim-time grid points it passes meanwhile are
+/// counted missed, as on the wall clock.
+pub const MIN_SIM_TICK_SPACING: i64 = 1_000_000;
 
 /// A tick the [`Grid`] says is due.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -152,6 +161,8 @@ pub trait Timebase {
     /// Returns once tick time reaches `tick_deadline` or the monotonic clock
     /// `wall_deadline`, whichever is first, or earlier on a wake-up (a new `/clock`).
     fn wait(&mut self, tick_deadline: Option<i64>, wall_deadline: i64);
+    /// Whether ticks come from a clock that can stand still (sim time), not the wall.
+    fn is_sim(&self) -> bool;
 }
 
 /// The node's clocks: the monotonic clock, and the wall clock or `/clock`.
@@ -182,6 +193,10 @@ impl Timebase for RealTime {
 
     fn stamp(&self, t: i64) -> Time {
         self.source.stamp(t)
+    }
+
+    fn is_sim(&self) -> bool {
+        matches!(self.source, TimeSource::Sim(_))
     }
 
     fn wait(&mut self, tick_deadline: Option<i64>, wall_deadline: i64) {
@@ -231,6 +246,15 @@ impl Outbox for PublishQueue {
     }
 }
 
+/// Why the loop ended on its own.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Abnormal {
+    /// The loop panicked.
+    Panicked,
+    /// DDS stopped delivering (the liveness watchdog's reason).
+    Deaf(String),
+}
+
 /// The loop: a [`ControlLoop`] on a [`Grid`], with the checks between ticks.
 pub struct Runner<T: Timebase, O: Outbox> {
     control: ControlLoop,
@@ -251,6 +275,17 @@ pub struct Runner<T: Timebase, O: Outbox> {
     last_status_log: Option<i64>,
     /// A stale stop between ticks that could not be handed over yet.
     stop_unsent: bool,
+    /// The DDS liveness check, and the heartbeat it reads (none in most tests).
+    watchdog: Option<(Watchdog, Arc<Heartbeat>)>,
+    /// Set once the watchdog found the node deaf: the loop ends.
+    deaf: Option<String>,
+    /// The wall time of the last tick.
+    last_tick_wall: Option<i64>,
+    /// Clock anomalies (time going backwards) are logged through this.
+    clock_log: WarnLimiter,
+    /// The tick time last seen and the wall time it was first seen at: with sim time,
+    /// a `/clock` that stands still for `state_timeout` holds the arm (external mode).
+    tick_time_seen: Option<(i64, i64)>,
     /// Ticks run since start.
     pub ticks: u64,
     /// Grid points given up since start.
@@ -286,6 +321,11 @@ impl<T: Timebase, O: Outbox> Runner<T, O> {
             last_status: None,
             last_status_log: None,
             stop_unsent: false,
+            watchdog: None,
+            deaf: None,
+            tick_time_seen: None,
+            last_tick_wall: None,
+            clock_log: WarnLimiter::default(),
             ticks: 0,
             missed: 0,
         }
@@ -295,6 +335,17 @@ impl<T: Timebase, O: Outbox> Runner<T, O> {
     pub fn with_hardware_id(mut self, id: String) -> Self {
         self.hardware_id = id;
         self
+    }
+
+    /// Watches `heartbeat` (the node's own DDS heartbeat) from now on.
+    pub fn with_watchdog(mut self, heartbeat: Arc<Heartbeat>) -> Self {
+        self.watchdog = Some((Watchdog::new(self.time.wall()), heartbeat));
+        self
+    }
+
+    /// Why the watchdog stopped the loop, if it did.
+    pub fn deaf(&self) -> Option<&str> {
+        self.deaf.as_deref()
     }
 
     /// The control loop.
@@ -309,28 +360,64 @@ impl<T: Timebase, O: Outbox> Runner<T, O> {
 
     /// One thing: a tick if one is due, else the checks if due, else a wait for either.
     pub fn step(&mut self) {
-        if let Some(now) = self.time.tick_now() {
-            if self.grid.next().is_none_or(|next| now >= next) {
-                self.retime(now);
-            }
-            if let Some(due) = self.grid.due(now) {
-                self.tick(due);
+        let wall = self.time.wall();
+        if self.deaf.is_some() {
+            // Nothing more to do but wait for the end (only tests step on).
+            self.time.wait(None, wall + HOUSEKEEPING);
+            return;
+        }
+        if let Some((w, heartbeat)) = &mut self.watchdog {
+            let found = heartbeat.fault();
+            if let Some(why) = found.or_else(|| w.check(wall, heartbeat.last())) {
+                self.stop_deaf(why);
                 return;
             }
         }
-        let wall = self.time.wall();
+        if let Some(now) = self.time.tick_now() {
+            if self.tick_time_seen.is_none_or(|(seen, _)| seen != now) {
+                self.tick_time_seen = Some((now, wall));
+            }
+            if self.grid.next().is_none_or(|next| now >= next) {
+                self.retime(now);
+            }
+            if self.spaced(wall) {
+                if let Some(due) = self.grid.due(now) {
+                    self.last_tick_wall = Some(wall);
+                    self.tick(due);
+                    return;
+                }
+            }
+        }
         if wall >= self.hk_next {
             self.housekeeping(wall);
             return;
         }
-        self.time.wait(self.grid.next(), self.hk_next);
+        match self.spaced(wall) {
+            true => self.time.wait(self.grid.next(), self.hk_next),
+            false => {
+                let next = self
+                    .last_tick_wall
+                    .map_or(wall, |t| t + MIN_SIM_TICK_SPACING);
+                self.time.wait(None, self.hk_next.min(next));
+            }
+        }
     }
 
-    /// Steps until `stop` is set, then (external mode) commands a stop; returns the outbox
-    /// and whether the loop panicked (it then stops too, and still commands the stop).
-    pub fn run(mut self, stop: &AtomicBool) -> (O, bool) {
+    /// Whether a tick may run at `wall`: always on the wall clock, on sim time only
+    /// [`MIN_SIM_TICK_SPACING`] after the last.
+    fn spaced(&self, wall: i64) -> bool {
+        !self.time.is_sim()
+            || self
+                .last_tick_wall
+                .is_none_or(|t| wall - t >= MIN_SIM_TICK_SPACING)
+    }
+
+    /// Steps until `stop` is set or the watchdog finds the node deaf, then (external
+    /// mode) commands a stop; returns the outbox and why the loop ended on its own, if it
+    /// did (a panic or deafness; it still commands the stop).
+    pub fn run(mut self, stop: &AtomicBool) -> (O, Option<Abnormal>) {
         let stepping = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-            while !stop.load(Ordering::Acquire) {
+            while !stop.load(Ordering::Acquire) && self.deaf.is_none() {
                 self.step();
             }
         }));
@@ -338,19 +425,46 @@ impl<T: Timebase, O: Outbox> Runner<T, O> {
             tracing::error!("the control loop panicked: stopping the node");
         }
         if self.control.settings.node.mode == Mode::External {
-            // Leave the robot commanded to stand still.
-            let dof = self.control.arm.dof();
-            self.out
-                .send_blocking(Outgoing::Command(Float64MultiArray::stop(dof)));
+            // Leave the robot commanded to stand still; a deaf DDS may never take it, so
+            // then only without waiting.
+            let stop = Outgoing::Command(Float64MultiArray::stop(self.control.arm.dof()));
+            match self.deaf {
+                Some(_) => drop(self.out.send(stop)),
+                None => self.out.send_blocking(stop),
+            }
         }
-        (self.out, stepping.is_err())
+        let abnormal = match (stepping.is_err(), self.deaf.take()) {
+            (true, _) => Some(Abnormal::Panicked),
+            (false, Some(why)) => Some(Abnormal::Deaf(why)),
+            (false, None) => None,
+        };
+        (self.out, abnormal)
+    }
+
+    /// The watchdog's fault: zero velocity (external mode), the fault at ERROR, and the
+    /// loop ends.
+    fn stop_deaf(&mut self, why: String) {
+        let c = &mut self.control;
+        c.qdot.iter_mut().for_each(|v| *v = 0.0);
+        if c.settings.node.mode == Mode::External {
+            let stop = Float64MultiArray::stop(c.arm.dof());
+            self.out.send(Outgoing::Command(stop));
+        }
+        tracing::error!(
+            "{why}: zero velocity commanded, the node exits so that a supervisor can \
+             restart it"
+        );
+        self.deaf = Some(why);
     }
 
     fn tick(&mut self, due: Due) {
         let wall = self.time.wall();
         let stamp = self.time.stamp(due.now);
         if due.restarted {
-            tracing::warn!("time went backwards (a simulator reset?): the loop restarts its grid");
+            self.clock_log.warn(
+                "/clock",
+                &"time went backwards (a simulator reset?): the loop restarts its grid",
+            );
         }
         self.ticks += 1;
         self.missed += due.missed;
@@ -425,7 +539,15 @@ impl<T: Timebase, O: Outbox> Runner<T, O> {
                  until a fresh state comes"
             );
         }
-        if b.stopped || self.stop_unsent {
+        let halted = self.tick_time_halted(wall);
+        if halted {
+            tracing::warn!(
+                "/clock has not advanced for state_timeout ({} s) of wall time: zero \
+                 velocity commanded until it does",
+                self.control.settings.node.state_timeout
+            );
+        }
+        if b.stopped || halted || self.stop_unsent {
             let stop = Float64MultiArray::stop(self.control.arm.dof());
             self.stop_unsent = !self.out.send(Outgoing::Command(stop));
         }
@@ -435,10 +557,33 @@ impl<T: Timebase, O: Outbox> Runner<T, O> {
         let stamp = self.time.stamp(self.time.tick_now().unwrap_or(0));
         self.diagnostics_if_due(wall, stamp);
         self.hk_next = wall + HOUSEKEEPING;
-        if let Some(at) = b.stale_at.map(|at| self.map.mono(at)) {
-            if at > wall {
+        let halt_at = self.tick_time_halt_at();
+        for at in [b.stale_at.map(|at| self.map.mono(at)), halt_at] {
+            if let Some(at) = at.filter(|at| *at > wall) {
                 self.hk_next = self.hk_next.min(at);
             }
+        }
+    }
+
+    /// External mode: when the tick time, unchanged since it was last seen, counts as
+    /// stood still (`state_timeout` of wall time later). Only sim time can stand still.
+    fn tick_time_halt_at(&self) -> Option<i64> {
+        if self.control.settings.node.mode != Mode::External || !self.time.is_sim() {
+            return None;
+        }
+        // Validated: 0.001..=1 s.
+        let timeout = (self.control.settings.node.state_timeout * 1e9).round() as i64;
+        self.tick_time_seen
+            .map(|(_, since)| since.saturating_add(timeout))
+    }
+
+    /// Holds the arm if the tick time has stood still for `state_timeout` of wall time
+    /// (a paused `/clock`: no tick would ever replace the last command); whether that
+    /// changed anything.
+    fn tick_time_halted(&mut self, wall: i64) -> bool {
+        match self.tick_time_halt_at() {
+            Some(at) if wall >= at => self.control.hold(),
+            _ => false,
         }
     }
 
@@ -503,7 +648,7 @@ impl Drop for ExitGuard {
 pub struct RunnerHandle {
     stop: Arc<AtomicBool>,
     exited: Arc<tokio::sync::Notify>,
-    thread: std::thread::JoinHandle<(PublishQueue, bool)>,
+    thread: std::thread::JoinHandle<(PublishQueue, Option<Abnormal>)>,
 }
 
 /// How the control thread ended.
@@ -511,12 +656,13 @@ pub struct Stopped {
     /// The publishing queue, the last command handed over (`None` only if even the
     /// shutdown panicked).
     pub queue: Option<PublishQueue>,
-    /// Whether the loop had panicked.
-    pub panicked: bool,
+    /// Why the loop ended on its own, if it did.
+    pub abnormal: Option<Abnormal>,
 }
 
 impl RunnerHandle {
-    /// Resolves when the control thread has ended (it only does on its own by a panic).
+    /// Resolves when the control thread has ended (it only does on its own by a panic or
+    /// the liveness watchdog).
     pub async fn exited(&self) {
         self.exited.notified().await
     }
@@ -526,13 +672,13 @@ impl RunnerHandle {
         self.stop.store(true, Ordering::Release);
         self.thread.thread().unpark();
         match self.thread.join() {
-            Ok((queue, panicked)) => Stopped {
+            Ok((queue, abnormal)) => Stopped {
                 queue: Some(queue),
-                panicked,
+                abnormal,
             },
             Err(_) => Stopped {
                 queue: None,
-                panicked: true,
+                abnormal: Some(Abnormal::Panicked),
             },
         }
     }
@@ -540,7 +686,8 @@ impl RunnerHandle {
 
 /// Starts the control thread: real-time scheduling as `realtime.*` asks (a warning if
 /// refused), then the loop on `source`, publishing through `queue`; `base` is the markers'
-/// frame, `fqn` the node's fully-qualified name.
+/// frame, `fqn` the node's fully-qualified name; the loop watches `heartbeat`
+/// (`liveness.rs`).
 pub fn spawn(
     control: ControlLoop,
     shared: Arc<Mutex<Shared>>,
@@ -548,6 +695,7 @@ pub fn spawn(
     source: TimeSource,
     base: String,
     fqn: String,
+    heartbeat: Arc<Heartbeat>,
 ) -> std::io::Result<RunnerHandle> {
     let stop = Arc::new(AtomicBool::new(false));
     let exited = Arc::new(tokio::sync::Notify::new());
@@ -572,6 +720,7 @@ pub fn spawn(
             let time = RealTime::new(source, spin_ns_from_env());
             Runner::new(control, shared, time, queue, InstantMap::now(), base)
                 .with_hardware_id(fqn)
+                .with_watchdog(heartbeat)
                 .run(&s)
         })?;
     Ok(RunnerHandle {
