@@ -7,22 +7,12 @@ use std::time::{Duration, Instant};
 
 use nalgebra::Vector2;
 
-use super::limits::check_node_settings;
+use super::limits::build_pipeline;
 use super::shared::{Reconfigure, Shared};
 use crate::{
     forward_kinematics, integrate, ArmModel, ArmPose, ClosestPoint, ControlInput, Error, Mode,
     Obstacle, ObstacleSet, Params, Pipeline, Settings, StatusCode, StepReport,
 };
-
-/// The node's pipeline for `settings`: the simulator's, holding the arm still at the goal
-/// (the node runs on after reaching it; the simulator stops). Refused where the node's own
-/// rules for `arm` are broken ([`check_node_settings`]).
-pub fn build_pipeline(arm: &ArmModel, settings: &Settings) -> Result<Pipeline, Error> {
-    check_node_settings(arm, settings)?;
-    let mut pipeline = Pipeline::new(arm, &settings.pipeline)?;
-    pipeline.set_hold_at_goal(true);
-    Ok(pipeline)
-}
 
 /// The longest step one tick integrates (sim mode): however late a tick or slow the rate,
 /// the arm never moves in one jump by more than its velocity limits times this.

@@ -13,9 +13,21 @@ use std::time::Duration;
 use ros2_client::qos::{Durability, History, QosProfile, Reliability, WhenFull};
 use ros2_client::ros2::{policy, QosPolicies, QosPolicyBuilder};
 
-use super::param_server::{EVENTS_QOS, SERVICE_QOS};
 use super::rosout::ROSOUT_QOS;
 use crate::Mode;
+
+/// Service QoS: rclpy's `qos_profile_parameters` (reliable, volatile) with depth 64, the
+/// most RustDDS keeps per reader anyway, and ros2-client's own parameter servers' wait
+/// of 100 ms for a full send window.
+pub const SERVICE_QOS: QosProfile = QosProfile::publisher_default()
+    .reliability_reliable(WhenFull::DEFAULT)
+    .history(History::KeepLast { depth: 64 });
+
+/// `/parameter_events` QoS: rclpy's `qos_profile_parameter_events` (reliable, volatile)
+/// with depth 64; a full window drops the event rather than stalling the services.
+pub const EVENTS_QOS: QosProfile = QosProfile::publisher_default()
+    .reliability_reliable(WhenFull::Fail)
+    .history(History::KeepLast { depth: 64 });
 
 /// Reliable, never blocking the caller: a full send window fails the write instead.
 pub const OUT_QOS: QosProfile = QosProfile::publisher_default()

@@ -13,35 +13,22 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use futures::stream::{self, BoxStream, StreamExt};
-use ros2_client::qos::{History, QosProfile, WhenFull};
 use ros2_client::{
     MessageTypeName, Name, Node, Publisher, RmwRequestId, Server, ServiceMapping, ServiceTypeName,
 };
 
+use super::interface::{EVENTS_QOS, PARAMETER_SERVICES, SERVICE_QOS};
 use super::msgs::Time;
 use super::names::{split_name, NodeNames};
 use super::param_services::{ParamBackend, ParamServices};
 use super::rcl_interfaces::*;
 use crate::Error;
 
-/// Service QoS: rclpy's `qos_profile_parameters` (reliable, volatile) with depth 64, the
-/// most RustDDS keeps per reader anyway, and ros2-client's own parameter servers' wait
-/// of 100 ms for a full send window.
-pub const SERVICE_QOS: QosProfile = QosProfile::publisher_default()
-    .reliability_reliable(WhenFull::DEFAULT)
-    .history(History::KeepLast { depth: 64 });
-
-/// `/parameter_events` QoS: rclpy's `qos_profile_parameter_events` (reliable, volatile)
-/// with depth 64; a full window drops the event rather than stalling the services.
-pub const EVENTS_QOS: QosProfile = QosProfile::publisher_default()
-    .reliability_reliable(WhenFull::Fail)
-    .history(History::KeepLast { depth: 64 });
-
 /// The six service names for `node`, in the order describe, get, get_types, list,
 /// set, set_atomically (remap rules for services apply).
 pub fn service_names(node: &NodeNames) -> Result<[String; 6], Error> {
     let r = |base: &str| node.resolve_service(&format!("~/{base}"));
-    let [d, g, t, l, s, sa] = super::interface::PARAMETER_SERVICES;
+    let [d, g, t, l, s, sa] = PARAMETER_SERVICES;
     Ok([r(d)?, r(g)?, r(t)?, r(l)?, r(s)?, r(sa)?])
 }
 

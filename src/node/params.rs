@@ -1,7 +1,7 @@
 //! The node's parameters as ROS 2 parameters: the core's [`Params`] table (one
-//! declaration per parameter, `src/config/specs.rs`) plus the node's own
-//! [`node_specs`] (none today), served through [`super::param_services`] by
-//! [`NodeParams`], the [`ParamBackend`] over the shared state.
+//! declaration per parameter, `src/config/specs.rs`, the node's own included), served
+//! through [`super::param_services`] by [`NodeParams`], the [`ParamBackend`] over the
+//! shared state.
 //!
 //! - Descriptors come from the declarations ([`descriptor`]): description with its unit,
 //!   `read_only`, the numeric range the checks give, the checks in words.
@@ -18,67 +18,18 @@
 //!   An integer is accepted for a double (and integers for a double array), as ROS users
 //!   expect; other type changes are refused.
 
-use std::collections::BTreeMap;
-use std::sync::{Arc, Mutex, OnceLock};
+use std::sync::{Arc, Mutex};
 
-use super::control::build_pipeline;
+use super::limits::build_pipeline;
 use super::param_services::{cap_reason, Descriptor, NumericRange, ParamBackend};
 use super::param_value::RosValue;
 use super::shared::{Shared, WarnLimiter};
-use crate::{ArmModel, Check, Error, ParamSpec, ParamValue, Params, Pipeline};
+use crate::{ArmModel, Check, ParamSpec, ParamValue, Params, Pipeline};
 
-/// The node's own parameters, beyond the core's table (each only if the core does not
-/// declare it itself). None today: `use_sim_time`, the one every ROS 2 node has, is in the
-/// core's table because the control loop reads it; the layering, serving and checking of
-/// node parameters stays for the next one.
-pub fn node_specs() -> &'static [ParamSpec] {
-    static SPECS: OnceLock<Vec<ParamSpec>> = OnceLock::new();
-    SPECS.get_or_init(|| {
-        <[ParamSpec; 0]>::into_iter([])
-            .filter(|s| Params::spec(s.name).is_none())
-            .collect()
-    })
-}
-
-/// The declaration of `name`, core or node.
+/// The declaration of `name` (the core's table is the node's: every parameter the node
+/// serves, `use_sim_time` and the node-only ones included, is declared there).
 pub fn spec(name: &str) -> Option<&'static ParamSpec> {
-    Params::spec(name).or_else(|| node_specs().iter().find(|s| s.name == name))
-}
-
-/// The values of [`node_specs`], validated.
-#[derive(Debug, Clone, PartialEq)]
-pub struct NodeValues(BTreeMap<&'static str, ParamValue>);
-
-impl Default for NodeValues {
-    fn default() -> Self {
-        Self(
-            node_specs()
-                .iter()
-                .map(|s| (s.name, s.default.clone()))
-                .collect(),
-        )
-    }
-}
-
-impl NodeValues {
-    /// The value of `name`, if it is a node parameter.
-    pub fn get(&self, name: &str) -> Option<&ParamValue> {
-        self.0.get(name)
-    }
-
-    /// Sets the node parameter `name` (a value of its type, see [`to_core`]), checked;
-    /// the reason names the parameter.
-    pub fn set(&mut self, name: &str, value: ParamValue) -> Result<(), Error> {
-        let spec = node_specs()
-            .iter()
-            .find(|s| s.name == name)
-            .ok_or_else(|| Error::config(name, "not a node parameter"))?;
-        spec.validate(&value)?;
-        let mut next = self.clone();
-        next.0.insert(spec.name, value);
-        *self = next;
-        Ok(())
-    }
+    Params::spec(name)
 }
 
 /// A type name as ROS 2 names it.
@@ -220,46 +171,37 @@ pub fn descriptor(spec: &ParamSpec) -> Descriptor {
     }
 }
 
-/// A checked parameter set: the tables after it and, if the core table changes, the
-/// pipeline built for it.
+/// A checked parameter set: the table after it and, if it changes, the pipeline built
+/// for it.
 #[derive(Debug)]
 pub struct Checked {
-    /// The core table as it would be after the set.
+    /// The table as it would be after the set.
     pub params: Params,
-    /// The node's own values after the set.
-    pub node: NodeValues,
     /// The new pipeline, `None` when the core table does not change.
     pub pipeline: Option<Pipeline>,
     /// Whether anything changes.
     pub changed: bool,
 }
 
-/// Checks setting every one of `changes` together against `core` and `node`, without
-/// changing them, and builds the pipeline the result needs (the costly part: call it
+/// Checks setting every one of `changes` together against `core`, without changing it, and builds the pipeline the result needs (the costly part: call it
 /// without holding the shared lock). The reason names the parameter.
 pub fn check_set(
     arm: &ArmModel,
     core: &Params,
-    node: &NodeValues,
     changes: &[(String, RosValue)],
 ) -> Result<Checked, String> {
     let mut core_changes = Vec::new();
-    let mut new_node = node.clone();
     for (name, value) in changes {
         let spec = spec(name)
             .ok_or_else(|| format!("parameter '{name}' cannot be set: it is not declared"))?;
         let value = to_core(spec, value.clone()).map_err(|e| format!("parameter '{name}' {e}"))?;
-        let current = core.get(name).or_else(|| node.get(name));
+        let current = core.get(name);
         if spec.read_only && current != Some(&value) {
             return Err(format!(
                 "parameter '{name}' is read-only while the node runs (restart with a params file)"
             ));
         }
-        if Params::spec(name).is_some() {
-            core_changes.push((name.clone(), value));
-        } else {
-            new_node.set(name, value).map_err(|e| e.to_string())?;
-        }
+        core_changes.push((name.clone(), value));
     }
     let mut params = core.clone();
     params.set_many(core_changes).map_err(|e| e.to_string())?;
@@ -269,17 +211,14 @@ pub fn check_set(
     } else {
         None
     };
-    let changed = core_changed || new_node != *node;
     Ok(Checked {
         params,
-        node: new_node,
         pipeline,
-        changed,
+        changed: core_changed,
     })
 }
 
-/// The parameter table the services serve: the core's in [`Shared::params`], the node's
-/// in [`Shared::node_params`].
+/// The parameter table the services serve, [`Shared::params`].
 pub struct NodeParams {
     arm: Arc<ArmModel>,
     shared: Arc<Mutex<Shared>>,
@@ -298,16 +237,16 @@ impl NodeParams {
         }
     }
 
-    fn snapshot(&self) -> (Params, NodeValues, u64) {
+    fn snapshot(&self) -> (Params, u64) {
         let s = self.shared.lock().expect("shared state");
-        (s.params.clone(), s.node_params.clone(), s.params_generation)
+        (s.params.clone(), s.params_generation)
     }
 
     /// Checks and applies `changes`, all or none; `Ok(true)` if anything changed.
     fn try_set(&self, changes: &[(String, RosValue)]) -> Result<bool, String> {
         loop {
-            let (core, node, generation) = self.snapshot();
-            let checked = check_set(&self.arm, &core, &node, changes)?;
+            let (core, generation) = self.snapshot();
+            let checked = check_set(&self.arm, &core, changes)?;
             if !checked.changed {
                 return Ok(false);
             }
@@ -322,7 +261,6 @@ impl NodeParams {
                     .map_err(|e| e.to_string())?,
                 None => s.params_generation += 1,
             }
-            s.node_params = checked.node;
             return Ok(true);
         }
     }
@@ -336,19 +274,12 @@ fn names_of(changes: &[(String, RosValue)]) -> String {
 
 impl ParamBackend for NodeParams {
     fn names(&self) -> Vec<String> {
-        Params::specs()
-            .iter()
-            .chain(node_specs())
-            .map(|s| s.name.to_string())
-            .collect()
+        Params::specs().iter().map(|s| s.name.to_string()).collect()
     }
 
     fn get(&self, name: &str) -> Option<RosValue> {
         let s = self.shared.lock().expect("shared state");
-        s.params
-            .get(name)
-            .or_else(|| s.node_params.get(name))
-            .map(to_ros)
+        s.params.get(name).map(to_ros)
     }
 
     fn describe(&self, name: &str) -> Option<Descriptor> {

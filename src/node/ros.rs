@@ -424,11 +424,7 @@ fn spawn_liveness_watch(heartbeat: Arc<Heartbeat>, limit: RustddsLimit) -> JoinH
 /// Builds the node `names` on the start-up parameters `start` and runs it until
 /// SIGINT/SIGTERM; `logging`'s records go out on `/rosout`.
 pub async fn serve(names: NodeNames, start: StartupParams, logging: Logging) -> Result<(), Error> {
-    let StartupParams {
-        params,
-        node: node_values,
-        ..
-    } = start;
+    let StartupParams { params, .. } = start;
     let settings = params.settings().clone();
     let urdf = resolve_urdf(&settings.node.urdf)?;
     let arm = urdf.arm()?;
@@ -436,7 +432,6 @@ pub async fn serve(names: NodeNames, start: StartupParams, logging: Logging) -> 
     let base = arm.base_frame.clone();
     let mode = settings.node.mode;
     let shared = Arc::new(Mutex::new(Shared::new(params.clone())));
-    shared.lock().expect("shared state").node_params = node_values;
     let fqn = names.fully_qualified_name();
 
     let disc = discovery_settings()?;

@@ -17,7 +17,7 @@ use std::sync::Arc;
 use tracing::level_filters::LevelFilter;
 
 use super::names::NodeNames;
-use super::params::{self, NodeValues};
+use super::params;
 use super::params_layering::{self, Assignment, RclParams};
 use super::ros_args::{LogLevel, LogLevels, ParamSource, RosArgs};
 use super::rosout::{self, RosoutLayer, RosoutReceiver};
@@ -26,10 +26,8 @@ use crate::{Error, Params, NODE_DEFAULT_YAML};
 /// The node's tables at start-up.
 #[derive(Debug, Clone)]
 pub struct StartupParams {
-    /// The core's table.
+    /// The parameter table.
     pub params: Params,
-    /// The node's own parameters (`use_sim_time`).
-    pub node: NodeValues,
     /// Which values the command line set, and where: `(name, source)`.
     pub overridden: Vec<(String, String)>,
 }
@@ -65,7 +63,6 @@ pub fn layered(
     let defaults = params_layering::defaults_from_yaml(defaults, defaults_source)?;
     let all = params_layering::layer(defaults, command_line, fqn);
     let mut core = Vec::new();
-    let mut node = NodeValues::default();
     let mut overridden = Vec::new();
     for Assignment {
         name,
@@ -85,11 +82,7 @@ pub fn layered(
         if source != defaults_source {
             overridden.push((name.clone(), source.clone()));
         }
-        if Params::spec(name).is_some() {
-            core.push((name.clone(), value));
-        } else {
-            node.set(name, value).map_err(in_source)?;
-        }
+        core.push((name.clone(), value));
     }
     let mut params = Params::new();
     params.set_many(core).map_err(|e| {
@@ -102,11 +95,7 @@ pub fn layered(
             None => e,
         }
     })?;
-    Ok(StartupParams {
-        params,
-        node,
-        overridden,
-    })
+    Ok(StartupParams { params, overridden })
 }
 
 /// The stderr filter: `RUST_LOG` if set, else info with DDS internals at error; a
