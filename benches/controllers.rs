@@ -92,5 +92,64 @@ fn whole_run(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, step, whole_run);
+/// One step of the predictive safety filter (issue 15): the node's defaults
+/// (config/default.yaml: the URDF's acceleration limits, 1 m/s per point, backups of up to
+/// 10 s) at its 100 Hz, tprr, 8 joints, against 3 and 64 discs coming at the arm at
+/// 0.2 m/s. The pipeline steps along (each iteration one tick of a run), restarted every
+/// 300 ticks so the discs stay near.
+fn predictive(c: &mut Criterion) {
+    let mut group = c.benchmark_group("predictive");
+    group.measurement_time(std::time::Duration::from_secs(4));
+    let arm = ArmModel::default_arm();
+    let p = Params::from_yaml_str(arm8r::NODE_DEFAULT_YAML, "config/default.yaml").unwrap();
+    let s = p.settings().clone();
+    let q0 = s.initial_positions.clone();
+    let mut pose = arm8r::ArmPose::new(8);
+    arm8r::forward_kinematics(&arm, &q0, &mut pose);
+    for k in [3usize, 64] {
+        let start: Vec<Obstacle> = (0..k)
+            .map(|i| {
+                let p = pose.points[1 + i % 8];
+                let a = i as f64 * 2.4;
+                let dir = Vector2::new(a.cos(), a.sin());
+                let c = p + dir * (0.8 + 0.05 * (i % 5) as f64);
+                let mut o = Obstacle::disc(c.x, c.y, 0.05, 0.3);
+                o.velocity = -dir * 0.2;
+                o
+            })
+            .collect();
+        let mut pipeline = Pipeline::new(&arm, &s.pipeline).unwrap();
+        let mut q = q0.clone();
+        let mut obstacles = start.clone();
+        let mut qdot = vec![0.0; 8];
+        let mut tick = 0;
+        group.bench_function(BenchmarkId::new("tprr_8_joints", k), |b| {
+            b.iter(|| {
+                if tick % 300 == 0 {
+                    pipeline = Pipeline::new(&arm, &s.pipeline).unwrap();
+                    q.copy_from_slice(&q0);
+                    obstacles.clone_from(&start);
+                }
+                tick += 1;
+                let input = ControlInput {
+                    q: &q,
+                    goal: s.goal,
+                    obstacles: &obstacles,
+                    dt: 0.01,
+                };
+                let r = pipeline.step(black_box(&input), black_box(&mut qdot));
+                for (qi, v) in q.iter_mut().zip(&qdot) {
+                    *qi += v * 0.01;
+                }
+                for o in &mut obstacles {
+                    o.center += o.velocity * 0.01;
+                }
+                r
+            })
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, step, whole_run, predictive);
 criterion_main!(benches);

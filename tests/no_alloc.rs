@@ -46,13 +46,15 @@ fn pipeline_step_does_not_allocate() {
     let mut filtered_total = 0;
     for obstacles in obstacle_sets() {
         for controller in ["tprr", "tprr_sr", "apf", "qp"] {
-            // The last two with the motion limits of the node's default (issue 9).
-            for (method, filter, motion) in [
-                ("exact", false, false),
-                ("sampled", false, false),
-                ("exact", true, false),
-                ("exact", false, true),
-                ("exact", true, true),
+            // The last three with the motion limits of the node's default (issue 9), the
+            // last with the predictive gatekeeper (issue 15).
+            for (method, filter, motion, horizon) in [
+                ("exact", false, false, 0.0),
+                ("sampled", false, false, 0.0),
+                ("exact", true, false, 0.0),
+                ("exact", false, true, 0.0),
+                ("exact", true, true, 0.0),
+                ("exact", true, true, 10.0),
             ] {
                 let mut p = with(
                     Params::new(),
@@ -61,6 +63,8 @@ fn pipeline_step_does_not_allocate() {
                         ("closest_point", ParamValue::String(method.into())),
                         ("safety_filter", ParamValue::Bool(filter)),
                         ("link_radius", ParamValue::Double(-1.0)),
+                        ("safety_horizon", ParamValue::Double(horizon)),
+                        ("safety_prediction_growth", ParamValue::Double(0.02)),
                     ],
                 );
                 if motion {

@@ -97,6 +97,8 @@ fn every_status_code_is_documented() {
         StatusCode::NoSafeMotion,
         StatusCode::Stuck,
         StatusCode::LinkSpeedLimited,
+        StatusCode::FollowingBackup,
+        StatusCode::NoCertifiedBackup,
     ] {
         let row = format!("| {} | {} |", code.code(), code.text());
         assert!(text.contains(&row), "README lacks the status row {row}");

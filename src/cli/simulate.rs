@@ -3,7 +3,9 @@
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
-use arm8r::compare::{compare_arm, comparison_scene, filter_setting, ComparisonScene, RunRecord};
+use arm8r::compare::{
+    compare_arm, comparison_scene, filter_setting, witness_clearances, ComparisonScene, RunRecord,
+};
 use arm8r::{
     resolve_urdf, simulate, write_gif, write_svg, ArmModel, Error, ParamValue, Params, Pipeline,
     RunPicture, Scenario, SimOptions, SimRun,
@@ -30,6 +32,11 @@ pub struct SimulateArgs {
     /// With --scene: the safety filter on or off, as `compare --filter`.
     #[arg(long, value_name = "on|off", requires = "scene")]
     filter: Option<String>,
+    /// With --scene: instead of a controller's run, the witness — the certified
+    /// collision-free motion within the limits the comparison found, if any (its --csv
+    /// has q, q̇ and the swept clearance of every step; --svg and --gif draw it).
+    #[arg(long, requires = "scene")]
+    witness: bool,
     /// Controller: tprr, tprr_sr, apf or qp.
     #[arg(long)]
     controller: Option<String>,
@@ -200,6 +207,10 @@ pub fn run(a: SimulateArgs) -> Result<(), Error> {
         scene,
     } = setup(&a)?;
     let s = params.settings();
+    if a.witness {
+        let (_, sc) = scene.as_ref().expect("--witness requires --scene");
+        return run_witness(&a, &arm, &scenario, sc);
+    }
     if scenario.goal_out_of_reach(&arm) {
         eprintln!(
             "arm8r: warning: goal [{}, {}] is outside the arm's reach ({} m); the arm will stretch toward it",
@@ -333,6 +344,76 @@ fn print_summary(run: &SimRun) {
     if s.goal_out_of_reach {
         println!("note              goal outside the arm's reach");
     }
+}
+
+/// `--witness`: the scene's avoidability and, if witnessed, its witness written out.
+fn run_witness(
+    a: &SimulateArgs,
+    arm: &ArmModel,
+    scenario: &Scenario,
+    sc: &ComparisonScene,
+) -> Result<(), Error> {
+    println!("avoidable         {}", sc.avoidable);
+    let Some(w) = &sc.witness else {
+        return Err(Error::input(
+            "--witness",
+            format!("the scene is {}: no witness to write", sc.avoidable),
+        ));
+    };
+    for (start, steps, target) in &w.moves {
+        let deg: Vec<String> = target
+            .iter()
+            .map(|v| format!("{:.1}", v.to_degrees()))
+            .collect();
+        println!(
+            "move              at {:.2} s for {:.2} s to [{}]°",
+            *start as f64 * sc.limits.dt,
+            *steps as f64 * sc.limits.dt,
+            deg.join(", ")
+        );
+    }
+    let clearances = witness_clearances(arm, scenario, &sc.limits, w);
+    let min = clearances.iter().copied().fold(f64::INFINITY, f64::min);
+    println!("min swept clr.    {min:.4} m");
+    if let Some(p) = &a.csv {
+        let shown = p.display().to_string();
+        let io = |e: std::io::Error| Error::file(&shown, e);
+        let file = std::fs::File::create(p).map_err(io)?;
+        let mut out = std::io::BufWriter::new(file);
+        let n = arm.dof();
+        let mut header = String::from("step,t");
+        (1..=n).for_each(|i| header.push_str(&format!(",q{i}")));
+        (1..=n).for_each(|i| header.push_str(&format!(",qdot{i}")));
+        header.push_str(",swept_clearance");
+        writeln!(out, "{header}").map_err(io)?;
+        for (k, q) in w.q.iter().enumerate() {
+            let mut line = format!("{},{}", k, k as f64 * sc.limits.dt);
+            q.iter().for_each(|v| line.push_str(&format!(",{v}")));
+            match w.qdot.get(k) {
+                Some(rate) => {
+                    rate.iter().for_each(|v| line.push_str(&format!(",{v}")));
+                    line.push_str(&format!(",{}", clearances[k]));
+                }
+                None => line.push_str(&",".repeat(n + 1)),
+            }
+            writeln!(out, "{line}").map_err(io)?;
+        }
+        out.flush().map_err(io)?;
+    }
+    let pic = RunPicture {
+        arm,
+        trajectory: &w.q,
+        goal: scenario.goal,
+        obstacles: &scenario.obstacles,
+        title: format!("witness: {} move(s)", w.moves.len()),
+    };
+    if let Some(p) = &a.svg {
+        write_svg(p, &pic, 12)?;
+    }
+    if let Some(p) = &a.gif {
+        write_gif(p, &pic, w.q.len().min(300), 480)?;
+    }
+    Ok(())
 }
 
 fn write_csv(path: &Path, run: &SimRun) -> Result<(), Error> {

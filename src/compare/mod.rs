@@ -21,11 +21,13 @@ mod plots;
 mod record;
 mod scene;
 mod stats;
+mod witness;
 
 pub use plots::box_plot_svg;
 pub use record::{records_csv, RunRecord, RECORDS_CSV_HEADER};
 pub use scene::{avoidable, generate_scene, SceneOptions};
 pub use stats::{quantile, ControllerStats, Spread};
+pub use witness::{avoidability, witness_clearances, Avoidability, Witness, WitnessLimits};
 
 /// The comparison's tuning, a ROS 2 parameter file applied on top of the defaults
 /// (`config/compare.yaml`; docs/compare.md tells how its gains were picked).
@@ -214,8 +216,12 @@ pub struct ComparisonScene {
     pub scenario: Scenario,
     /// What the scene was generated from.
     pub options: SceneOptions,
-    /// See [`avoidable`].
-    pub avoidable: bool,
+    /// Witnessed, unknown or unavoidable (see [`avoidability`]).
+    pub avoidable: Avoidability,
+    /// The limits of a witness (the run's).
+    pub limits: WitnessLimits,
+    /// The certified collision-free motion, if one was found.
+    pub witness: Option<Witness>,
 }
 
 /// Scene `index` of `seed` as `compare` runs it for `controller`.
@@ -226,7 +232,8 @@ pub struct ComparisonScene {
 /// use arm8r::ControllerKind;
 /// let s = comparison_scene(1, 9, ControllerKind::Tprr, None, None, 1, false).unwrap();
 /// assert_eq!(s.scenario.obstacles.len(), 1);
-/// assert!(s.avoidable); // static obstacles start clear of the arm, base included
+/// // Static obstacles start clear of the arm: holding still is a witness.
+/// assert_eq!(s.avoidable, arm8r::compare::Avoidability::Witnessed);
 /// ```
 pub fn comparison_scene(
     seed: u64,
@@ -242,12 +249,15 @@ pub fn comparison_scene(
     let arm = compare_arm();
     let options = scene_options(&arm, s, obstacles, moving);
     let scenario = generate_scene(&arm, seed, index, &options);
-    let avoidable = avoidable(&scenario, options.link_radius, horizon(s));
+    let limits = WitnessLimits::from_settings(&arm, s)?;
+    let (avoidable, witness) = avoidability(&arm, &scenario, &limits, index);
     Ok(ComparisonScene {
         params,
         scenario,
         options,
         avoidable,
+        limits,
+        witness,
     })
 }
 
@@ -269,6 +279,8 @@ pub struct CompareReport {
     pub tuning: String,
     /// Per controller (and filter setting), in the order asked.
     pub controllers: Vec<ControllerStats>,
+    /// The scenes by avoidability.
+    pub scenes: SceneCounts,
     /// Wall-clock time of the runs [s].
     pub wall_time_s: f64,
     /// Every run, scene-major: `records[scene * controllers.len() + c]`.
@@ -320,9 +332,9 @@ pub fn compare(
         Pipeline::new(&arm, &s.pipeline)?;
     }
     let scene_opts = scene_options(&arm, settings[0], opts.obstacles, opts.moving);
-    let horizon = horizon(settings[0]);
+    let limits = WitnessLimits::from_settings(&arm, settings[0])?;
     let started = std::time::Instant::now();
-    let per_scene: Vec<(bool, Vec<SimSummary>)> = (0..opts.scenes as u64)
+    let per_scene: Vec<(Avoidability, Vec<SimSummary>)> = (0..opts.scenes as u64)
         .into_par_iter()
         .map(|i| {
             let scene = generate_scene(&arm, opts.seed, i, &scene_opts);
@@ -340,14 +352,16 @@ pub fn compare(
                 })
                 .collect();
             on_scene();
-            (avoidable(&scene, scene_opts.link_radius, horizon), runs)
+            (avoidability(&arm, &scene, &limits, i).0, runs)
         })
         .collect();
     let wall_time_s = started.elapsed().as_secs_f64();
     let filters: Vec<Option<bool>> = params.iter().map(filter_setting).collect();
     let mut records = Vec::with_capacity(opts.scenes * variants.len());
     let mut runs = Vec::with_capacity(records.capacity());
+    let mut scenes = SceneCounts::default();
     for (i, (avoidable, summaries)) in per_scene.into_iter().enumerate() {
+        scenes.add(avoidable);
         for (v, summary) in summaries.into_iter().enumerate() {
             records.push(RunRecord::new(
                 opts.seed, i as u64, filters[v], avoidable, &summary,
@@ -390,10 +404,32 @@ pub fn compare(
             None => tuning_parameters().to_string(),
         },
         controllers,
+        scenes,
         wall_time_s,
         records,
         runs,
     })
+}
+
+/// How many scenes of a comparison were witnessed, unknown and unavoidable.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
+pub struct SceneCounts {
+    /// A certified collision-free motion was found.
+    pub witnessed: usize,
+    /// No witness found, nothing proven.
+    pub unknown: usize,
+    /// Proven unavoidable (an obstacle crosses the base).
+    pub unavoidable: usize,
+}
+
+impl SceneCounts {
+    fn add(&mut self, a: Avoidability) {
+        match a {
+            Avoidability::Witnessed => self.witnessed += 1,
+            Avoidability::Unknown => self.unknown += 1,
+            Avoidability::Unavoidable => self.unavoidable += 1,
+        }
+    }
 }
 
 #[cfg(test)]

@@ -5,6 +5,7 @@ use std::fmt::Write as _;
 
 use serde::Serialize;
 
+use super::Avoidability;
 use crate::sim::{FirstCollision, Outcome, SimSummary};
 
 /// One run of one controller on one comparison scene: every figure is a function of the
@@ -19,9 +20,10 @@ pub struct RunRecord {
     pub controller: String,
     /// The `safety_filter` parameter of the run; null where the build has none.
     pub safety_filter: Option<bool>,
-    /// No obstacle passes within its radius + the link radius of the fixed base
-    /// ([`avoidable`](super::avoidable)).
-    pub avoidable: bool,
+    /// Whether a collision-free motion within the limits was found (`witnessed`), none was
+    /// (`unknown`) or an obstacle crosses the fixed base (`unavoidable`, proven); see
+    /// [`avoidability`](super::avoidability).
+    pub avoidable: Avoidability,
     /// How the run ended.
     pub outcome: Outcome,
     /// Loop iterations.
@@ -56,7 +58,7 @@ impl RunRecord {
         seed: u64,
         scene: u64,
         safety_filter: Option<bool>,
-        avoidable: bool,
+        avoidable: Avoidability,
         run: &SimSummary,
     ) -> Self {
         let m = &run.measured;
@@ -123,7 +125,7 @@ pub fn records_csv(records: &[RunRecord]) -> String {
             r.scene,
             r.controller,
             r.safety_filter.map_or(String::new(), |f| f.to_string()),
-            u8::from(r.avoidable),
+            r.avoidable,
             r.outcome,
             r.steps,
             opt(r.time_to_goal, 2),

@@ -4,7 +4,7 @@ use std::fmt::Write as _;
 
 use serde::Serialize;
 
-use super::{CompareReport, RunRecord};
+use super::{Avoidability, CompareReport, RunRecord};
 use crate::sim::{Outcome, SimSummary};
 
 /// Quantiles of one figure over runs (nearest rank); NaN (null in JSON) over no run.
@@ -69,12 +69,17 @@ pub struct ControllerStats {
     pub timed_out_rate: f64,
     /// Came within ε of the goal, with or without a collision, fraction of runs.
     pub converged_rate: f64,
-    /// Runs on avoidable scenes (no obstacle crosses the fixed base).
+    /// Runs on avoidable scenes (not proven unavoidable: no obstacle crosses the fixed
+    /// base).
     pub avoidable_runs: usize,
     /// Collisions among the runs on avoidable scenes, fraction of them.
     pub avoidable_collision_rate: f64,
     /// Collisions among the runs on unavoidable scenes, fraction of them.
     pub unavoidable_collision_rate: f64,
+    /// Runs on witnessed scenes (a collision-free motion within the limits exists).
+    pub witnessed_runs: usize,
+    /// Collisions among them: each one a collision that could have been avoided.
+    pub witnessed_collisions: usize,
     /// Certified minimum swept clearance of a run [m].
     pub min_swept_clearance: Spread,
     /// Time to goal of the successful runs [s].
@@ -125,13 +130,19 @@ pub(super) fn stats<'a>(
     let frac = |k: usize, n: usize| if n > 0 { k as f64 / n as f64 } else { f64::NAN };
     let n = records.clone().count();
     let count = |o: Outcome| records.clone().filter(|r| r.outcome == o).count();
-    let avoidable = records.clone().filter(|r| r.avoidable).count();
+    let avoidable = records
+        .clone()
+        .filter(|r| r.avoidable.is_avoidable())
+        .count();
     let collided_where = |a: bool| {
         records
             .clone()
-            .filter(|r| r.avoidable == a && r.outcome == Outcome::Collided)
+            .filter(|r| r.avoidable.is_avoidable() == a && r.outcome == Outcome::Collided)
             .count()
     };
+    let witnessed = records
+        .clone()
+        .filter(|r| r.avoidable == Avoidability::Witnessed);
     let success = || records.clone().filter(|r| r.outcome.is_success());
     let spread = |f: fn(&RunRecord) -> f64| Spread::of(records.clone().map(f));
     let (cost, steps) = runs.fold((0.0, 0usize), |(c, s), r| {
@@ -153,6 +164,8 @@ pub(super) fn stats<'a>(
         avoidable_runs: avoidable,
         avoidable_collision_rate: frac(collided_where(true), avoidable),
         unavoidable_collision_rate: frac(collided_where(false), n - avoidable),
+        witnessed_runs: witnessed.clone().count(),
+        witnessed_collisions: witnessed.filter(|r| r.outcome == Outcome::Collided).count(),
         min_swept_clearance: spread(|r| r.min_swept_clearance),
         time_to_goal: Spread::of(success().filter_map(|r| r.time_to_goal)),
         path_length: Spread::of(success().map(|r| r.path_length)),
@@ -189,7 +202,9 @@ fn pct(v: f64) -> String {
 const LEGEND: &str = "\
 clr: certified minimum swept clearance [m]; t: time to goal of the successes [s];
 v: cruise tool speed, the mean beyond 0.5 m from the goal [m/s]; vpk: peak tool speed [m/s];
-q̈: peak joint acceleration [rad/s²]; jerk: peak joint jerk [rad/s³]; quantiles over runs
+q̈: peak joint acceleration [rad/s²]; jerk: peak joint jerk [rad/s³]; quantiles over runs;
+witnessed: runs on scenes where a certified collision-free motion within the limits exists;
+w. coll: collisions among them (each one avoidable)
 ";
 
 impl CompareReport {
@@ -205,7 +220,7 @@ impl CompareReport {
         let mut out = String::new();
         let _ = writeln!(
             out,
-            "{:<w$} {:>7} {:>8} {:>7} {:>7} {:>7} {:>8} | {:>9} {:>8} {:>10}",
+            "{:<w$} {:>7} {:>8} {:>7} {:>7} {:>7} {:>8} | {:>9} {:>8} {:>10} | {:>9} {:>7}",
             "",
             "success",
             "collided",
@@ -215,12 +230,14 @@ impl CompareReport {
             "converged",
             "avoidable",
             "collided",
-            "unavoid. c"
+            "unavoid. c",
+            "witnessed",
+            "w. coll"
         );
         for c in &self.controllers {
             let _ = writeln!(
                 out,
-                "{:<w$} {:>7} {:>8} {:>7} {:>7} {:>7} {:>8} | {:>9} {:>8} {:>10}",
+                "{:<w$} {:>7} {:>8} {:>7} {:>7} {:>7} {:>8} | {:>9} {:>8} {:>10} | {:>9} {:>7}",
                 c.controller,
                 pct(c.success_rate),
                 pct(c.collision_rate),
@@ -231,6 +248,8 @@ impl CompareReport {
                 c.avoidable_runs,
                 pct(c.avoidable_collision_rate),
                 pct(c.unavoidable_collision_rate),
+                c.witnessed_runs,
+                c.witnessed_collisions,
             );
         }
         out.push('\n');
@@ -285,6 +304,15 @@ impl CompareReport {
         }
         out.push_str(LEGEND);
         let o = &self.options;
+        let sc = &self.scenes;
+        let _ = writeln!(
+            out,
+            "scenes: {} witnessed ({}), {} unknown, {} unavoidable",
+            sc.witnessed,
+            pct(sc.witnessed as f64 / o.scenes.max(1) as f64),
+            sc.unknown,
+            sc.unavoidable
+        );
         let _ = writeln!(
             out,
             "{} scenes × {} runs each, {} obstacle(s){}, seed {}, link radius {} m: {:.2} s wall",

@@ -298,6 +298,9 @@ fn pipeline(v: &Values<'_>) -> Result<PipelineConfig, Error> {
                 safety_distance: v.double("safety_distance")?,
                 gain: v.double("safety_gain")?,
                 step_fraction: v.double("safety_step_fraction")?,
+                horizon: v.double("safety_horizon")?,
+                prediction_growth: v.double("safety_prediction_growth")?,
+                tracking_margin: v.double("safety_tracking_margin")?,
             })
         } else {
             None

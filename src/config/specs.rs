@@ -410,6 +410,27 @@ pub(super) fn build_specs() -> Vec<ParamSpec> {
             "safety filter: one step closes at most this share of the clearance above safety_distance (γ·dt is capped at it)",
         ),
         p(
+            "safety_horizon",
+            d(0.0),
+            "s",
+            &[up_to!(60.0)],
+            "predictive safety filter: longest certified backup (braking, then a retreat to rest); a command is sent only if such a backup follows it, else the committed backup's next step; 0 turns the prediction off",
+        ),
+        p(
+            "safety_prediction_growth",
+            d(0.0),
+            "m/s",
+            &[up_to!(10.0)],
+            "predictive safety filter: every predicted obstacle's radius grows by this per second ahead and per second of the estimate's age",
+        ),
+        p(
+            "safety_tracking_margin",
+            d(0.0),
+            "m",
+            &[up_to!(1.0)],
+            "predictive safety filter: added to every predicted radius for the difference between commanded and measured motion (external mode)",
+        ),
+        p(
             "use_sim_time",
             Bool(false),
             "",

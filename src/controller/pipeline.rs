@@ -137,7 +137,7 @@ impl Pipeline {
             hold_at_goal: config.hold_at_goal,
             link_radius: config.link_radius.resolve(arm),
             grown: Vec::with_capacity(MAX_OBSTACLES),
-            safety: SafetyStage::new(arm.dof(), config.safety_filter),
+            safety: SafetyStage::new(arm.dof(), config.safety_filter).with_prediction(arm),
             arm: arm.clone(),
             prev: vec![0.0; n],
             step_lo: vec![0.0; n],
@@ -173,6 +173,19 @@ impl Pipeline {
         for (p, v) in self.prev.iter_mut().zip(qdot) {
             *p = if v.is_finite() { *v } else { 0.0 };
         }
+    }
+
+    /// Sets how old the obstacle estimates of the next steps are [s]: the predictive safety
+    /// filter predicts them that much further and grows their radius by
+    /// `safety_prediction_growth` per second of it (a non-finite or negative age is 0).
+    pub fn set_obstacle_age(&mut self, age: f64) {
+        self.safety.set_obstacle_age(age);
+    }
+
+    /// Whether the predictive safety filter holds a certified backup after the last step
+    /// (false when it is off).
+    pub fn backup_certified(&self) -> bool {
+        self.safety.backup_certified()
     }
 
     /// Turns holding at the goal on or off (see [`PipelineConfig::hold_at_goal`]).
@@ -262,6 +275,7 @@ impl Pipeline {
         let mut report = StepReport::unknown();
         if let Err(status) = check_input(input, self.arm.dof(), qdot) {
             self.prev.iter_mut().for_each(|v| *v = 0.0);
+            self.safety.reset_prediction();
             self.held.iter_mut().for_each(|h| *h = false);
             return halt(qdot, report, status);
         }
@@ -337,6 +351,15 @@ impl Pipeline {
             step_bounds,
             qdot,
         );
+        let safety = self.safety.predict(
+            &self.arm,
+            input,
+            &self.limits,
+            step_bounds,
+            &self.prev,
+            qdot,
+            safety,
+        );
         self.prev.copy_from_slice(qdot);
         let stuck = self
             .stuck
@@ -347,7 +370,10 @@ impl Pipeline {
         let collision = safety.contact.is_collision() || sight.min_clearance <= 0.0;
         // A failed controller is the news unless the step may touch or the safety stage
         // could not certify one (then that is what the command is).
-        let uncertified = matches!(safety.action, Action::AtRisk | Action::Halted);
+        let uncertified = matches!(
+            safety.action,
+            Action::AtRisk | Action::Halted | Action::Unprotected
+        );
         report.status = match failure {
             Some(status) if !collision && !uncertified => status,
             _ => classify(&Facts {

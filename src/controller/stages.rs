@@ -429,12 +429,16 @@ pub(super) struct Facts {
 pub(super) fn classify(f: &Facts) -> StatusCode {
     if f.collision {
         StatusCode::InCollision
+    } else if f.safety == Action::Unprotected {
+        StatusCode::NoCertifiedBackup
     } else if f.safety == Action::Halted {
         StatusCode::NoSafeMotion
     } else if f.safety == Action::AtRisk {
         StatusCode::ClearanceAtRisk
     } else if f.safety == (Action::Modified { cut: true }) {
         StatusCode::SafetyLimited
+    } else if f.safety == Action::Backup {
+        StatusCode::FollowingBackup
     } else if f.stuck {
         StatusCode::Stuck
     } else if f.joint_limit {

@@ -55,6 +55,13 @@ pub enum StatusCode {
     Stuck,
     /// q̇ was scaled down so no point of the arm moves faster than `max_link_speed`.
     LinkSpeedLimited,
+    /// The predictive safety filter found no certified backup after the controller's
+    /// command: the arm follows the backup it committed to (braking, or a retreat).
+    FollowingBackup,
+    /// The predictive safety filter has no certified backup from any step within the
+    /// acceleration, velocity, position and link-speed limits: the best step within them
+    /// is commanded, and a contact may not be avoidable within the limits.
+    NoCertifiedBackup,
 }
 
 impl StatusCode {
@@ -78,6 +85,8 @@ impl StatusCode {
             StatusCode::NoSafeMotion => 14,
             StatusCode::Stuck => 15,
             StatusCode::LinkSpeedLimited => 16,
+            StatusCode::FollowingBackup => 17,
+            StatusCode::NoCertifiedBackup => 18,
         }
     }
 
@@ -95,12 +104,14 @@ impl StatusCode {
             | StatusCode::ClearanceAtRisk
             | StatusCode::SafetyLimited
             | StatusCode::Stuck
-            | StatusCode::LinkSpeedLimited => 1,
+            | StatusCode::LinkSpeedLimited
+            | StatusCode::FollowingBackup => 1,
             StatusCode::StaleState
             | StatusCode::InvalidInput
             | StatusCode::SolverFailure
             | StatusCode::InCollision
-            | StatusCode::NoSafeMotion => 2,
+            | StatusCode::NoSafeMotion
+            | StatusCode::NoCertifiedBackup => 2,
         }
     }
 
@@ -128,6 +139,12 @@ impl StatusCode {
             StatusCode::NoSafeMotion => "halted: no safe motion",
             StatusCode::Stuck => "stuck: no progress toward the goal while the joints move",
             StatusCode::LinkSpeedLimited => "slowed so no point of the arm exceeds max_link_speed",
+            StatusCode::FollowingBackup => {
+                "following the safety backup: the command had no certified way out"
+            }
+            StatusCode::NoCertifiedBackup => {
+                "no certified backup within the acceleration limits: contact may be unavoidable"
+            }
         }
     }
 }

@@ -33,6 +33,7 @@
 //! that may touch is "in collision". Derivation, the status rule and costs:
 //! `docs/safety-filter.md`.
 
+mod backup;
 mod barrier;
 mod certify;
 mod solver;
@@ -47,6 +48,7 @@ use crate::arm::ArmModel;
 use crate::geometry::{Obstacle, MAX_OBSTACLES};
 use crate::kinematics::ArmPose;
 use crate::swept::{Contact, SweptClearance, SweptOptions, SweptReport};
+use backup::{Gate, Gatekeeper, Prediction};
 use solver::{BarrierSolver, DiagBarrier};
 
 /// The safety filter's gains.
@@ -55,6 +57,7 @@ use solver::{BarrierSolver, DiagBarrier};
 /// ```
 /// let c = arm8r::SafetyConfig::default();
 /// assert_eq!((c.safety_distance, c.gain, c.step_fraction), (0.05, 1.0, 0.5));
+/// assert_eq!(c.horizon, 0.0); // the predictive gatekeeper is off unless asked for
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SafetyConfig {
@@ -65,6 +68,15 @@ pub struct SafetyConfig {
     /// κ in (0, 1]: γ·dt is capped at it, so one step closes at most this share of the
     /// clearance above d_s.
     pub step_fraction: f64,
+    /// The predictive gatekeeper's longest backup [s]; 0 turns the gatekeeper off (see
+    /// `backup.rs` and docs/safety-filter.md).
+    pub horizon: f64,
+    /// Growth of every predicted obstacle's radius with the time ahead and with the age of
+    /// its estimate [m/s].
+    pub prediction_growth: f64,
+    /// Added to every predicted radius for the difference between the commanded motion
+    /// and the arm's (external mode) [m].
+    pub tracking_margin: f64,
 }
 
 impl Default for SafetyConfig {
@@ -73,6 +85,9 @@ impl Default for SafetyConfig {
             safety_distance: 0.05,
             gain: 1.0,
             step_fraction: 0.5,
+            horizon: 0.0,
+            prediction_growth: 0.0,
+            tracking_margin: 0.0,
         }
     }
 }
@@ -122,6 +137,11 @@ pub(super) enum Action {
     AtRisk,
     /// Nothing certified but standing still: zero is sent.
     Halted,
+    /// The command had no certified backup: the committed backup's next step is sent.
+    Backup,
+    /// No certified backup from any step within the limits: the best step within them is
+    /// sent.
+    Unprotected,
 }
 
 /// The safety stage's effect on one step.
@@ -207,6 +227,8 @@ pub(super) struct SafetyStage {
     solver: Box<dyn BarrierSolver>,
     /// A solve of this step succeeded: the next may start from its multipliers.
     solved_once: bool,
+    /// The predictive gatekeeper, if on.
+    gate: Option<Gatekeeper>,
 }
 
 impl std::fmt::Debug for SafetyStage {
@@ -253,6 +275,96 @@ impl SafetyStage {
             prefix_p: vec![Vector2::zeros(); n],
             solver: Box::new(DiagBarrier::new(m, pairs.max(1))),
             solved_once: false,
+            gate: None,
+        }
+    }
+
+    /// The same stage with the predictive gatekeeper of its config, if its horizon is > 0.
+    pub fn with_prediction(mut self, arm: &ArmModel) -> Self {
+        self.gate = self.config.filter(|c| c.horizon > 0.0).map(|c| {
+            let prediction = Prediction {
+                horizon: c.horizon,
+                growth: c.prediction_growth,
+                margin: c.tracking_margin,
+            };
+            Gatekeeper::new(arm, prediction, MAX_OBSTACLES)
+        });
+        self
+    }
+
+    /// Forgets the committed backup (after a halt for bad input).
+    pub fn reset_prediction(&mut self) {
+        if let Some(g) = &mut self.gate {
+            g.reset();
+        }
+    }
+
+    /// Sets the age of the obstacle estimates the next steps predict from [s].
+    pub fn set_obstacle_age(&mut self, age: f64) {
+        if let Some(g) = &mut self.gate {
+            g.age = if age.is_finite() { age.max(0.0) } else { 0.0 };
+        }
+    }
+
+    /// Whether the gatekeeper holds a certified backup.
+    pub fn backup_certified(&self) -> bool {
+        self.gate.as_ref().is_some_and(|g| g.committed())
+    }
+
+    /// The predictive gatekeeper on the stage's answer `qdot` (see `backup.rs`): kept if a
+    /// certified backup follows it, else replaced by the committed backup's next step.
+    /// `prev` is the last command; `outcome` is what [`run`](Self::run) returned.
+    #[allow(clippy::too_many_arguments)]
+    pub fn predict(
+        &mut self,
+        arm: &ArmModel,
+        input: &ControlInput<'_>,
+        limits: &Limits,
+        step: Option<(&[f64], &[f64])>,
+        prev: &[f64],
+        qdot: &mut [f64],
+        outcome: Outcome,
+    ) -> Outcome {
+        let n = self.n;
+        let Some(gate) = self.gate.as_mut() else {
+            return outcome;
+        };
+        if input.obstacles.is_empty() {
+            gate.reset();
+            return outcome;
+        }
+        let bounds = match step {
+            Some(b) => b,
+            None => (&self.lo[..n], &self.hi[..n]),
+        };
+        let decision = gate.gate(
+            arm,
+            input.q,
+            prev,
+            input.obstacles,
+            limits,
+            bounds,
+            input.dt,
+            qdot,
+        );
+        let action = match decision {
+            Gate::Accepted => return outcome,
+            Gate::Backup => Action::Backup,
+            Gate::Unprotected => Action::Unprotected,
+        };
+        let opts = swept_options(input.obstacles, self.config);
+        let report = self.check(arm, input, qdot, &opts);
+        let correction = qdot
+            .iter()
+            .zip(&self.nominal)
+            .map(|(v, w)| (v - w) * (v - w))
+            .sum::<f64>()
+            .sqrt();
+        Outcome {
+            action,
+            lower: report.lower,
+            contact: report.contact,
+            correction,
         }
     }
 

@@ -1,0 +1,794 @@
+//! The predictive part of the safety filter: a gatekeeper with a certified backup (Gurriet
+//! et al. 2018, Agrawal & Panagou 2023).
+//!
+//! Every obstacle is predicted at constant velocity, its radius growing by `growth·t`
+//! (and by `growth·age` for the age of the estimate) plus the tracking margin. A *backup*
+//! from a state (q, q̇) is a sequence of joint rates, one per control period, within the
+//! acceleration, velocity, position and link-speed limits, that ends at rest: braking
+//! every joint at its full rate, then possibly a rest-to-rest move to a retreat pose. It is
+//! *certified* when every step of it sweeps clear of every predicted obstacle and the pose
+//! it rests in is clear of every obstacle's whole remaining predicted path (a ray).
+//!
+//! A command is accepted only if a certified backup exists from the state it leads to;
+//! that backup is then committed. Otherwise the arm takes the next step of its committed
+//! backup. With exact predictions this keeps every step clear forever once a backup is
+//! certified (docs/safety-filter.md, "Recursive feasibility").
+
+use nalgebra::Vector2;
+
+use super::TOLERANCE;
+use crate::arm::ArmModel;
+use crate::controller::motion::max_point_speed;
+use crate::controller::stages::Limits;
+use crate::geometry::{segment_closest_point, Obstacle};
+use crate::kinematics::{forward_kinematics, ArmPose};
+use crate::swept::{SweptClearance, SweptOptions};
+
+/// Longest backup the buffers hold [steps] (a longer `horizon/dt` is cut to it).
+pub(super) const MAX_BACKUP_STEPS: usize = 2048;
+/// Swept checks over a backup, at most, before steps are grouped (each group checked as
+/// one straight joint-space step with the deviation from it added).
+const CHUNKS: usize = 24;
+/// Relative room on a limit (rounding of the same arithmetic as the pipeline's).
+const ROOM: f64 = 1e-9;
+/// Retreat distances tried in joint space, along the clearance gradient [rad].
+const PUSHES: [f64; 3] = [0.5, 1.0, 2.0];
+/// Fold angle of the folded retreat: the next link comes nearly straight back [rad].
+const FOLD: f64 = 3.0;
+/// The retreat follows the gradient in steps of at most this [rad], each from the pose the
+/// last one reached.
+const PUSH_STEP: f64 = 0.25;
+
+/// The predictive gatekeeper's settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) struct Prediction {
+    /// Longest backup [s].
+    pub horizon: f64,
+    /// Growth of every predicted radius with time [m/s].
+    pub growth: f64,
+    /// Added to every predicted radius: commanded-vs-measured motion [m].
+    pub margin: f64,
+}
+
+/// What the gatekeeper decided.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) enum Gate {
+    /// The command has a certified backup: sent as it is.
+    Accepted,
+    /// The command had none: the committed backup's next step is sent.
+    Backup,
+    /// No certified backup from any command tried: the best step within the limits is
+    /// sent (the committed backup's, or braking).
+    Unprotected,
+}
+
+/// A sequence of joint rates, one per period, after which the arm rests.
+#[derive(Debug, Clone)]
+struct Plan {
+    rates: Vec<f64>,
+    len: usize,
+    /// The pose it rests in.
+    end: Vec<f64>,
+}
+
+impl Plan {
+    fn new(n: usize) -> Self {
+        Self {
+            rates: vec![0.0; MAX_BACKUP_STEPS * n],
+            len: 0,
+            end: vec![0.0; n],
+        }
+    }
+}
+
+/// The gatekeeper's buffers and its committed backup.
+#[derive(Debug, Clone)]
+pub(super) struct Gatekeeper {
+    n: usize,
+    pub config: Prediction,
+    /// Age of the obstacle estimates at this step [s].
+    pub age: f64,
+    committed: Plan,
+    /// Steps of the committed plan already taken.
+    cursor: usize,
+    has_committed: bool,
+    trial: Plan,
+    /// q at the start of every step of a trial, and where it ends.
+    states: Vec<f64>,
+    pose: ArmPose,
+    swept: SweptClearance,
+    predicted: Vec<Obstacle>,
+    /// Σ of the link lengths from joint j outward: how far a point moves per radian of j.
+    levers: Vec<f64>,
+    rate: Vec<f64>,
+    first: Vec<f64>,
+    target: Vec<f64>,
+    /// Where the braking of the current trial stops.
+    stop: Vec<f64>,
+    /// Scratch joint positions.
+    first_pose: Vec<f64>,
+    /// Steps of the current trial that brake (the rest is a move checked when written).
+    braking: usize,
+    /// Backups certified and steps certified over the stage's life (figures).
+    pub certified: usize,
+}
+
+impl Gatekeeper {
+    pub fn new(arm: &ArmModel, config: Prediction, obstacles: usize) -> Self {
+        let n = arm.dof();
+        let mut levers = vec![0.0; n];
+        let mut sum = 0.0;
+        for j in (0..n).rev() {
+            sum += arm.link_lengths[j];
+            levers[j] = sum;
+        }
+        Self {
+            n,
+            config,
+            age: 0.0,
+            committed: Plan::new(n),
+            cursor: 0,
+            has_committed: false,
+            trial: Plan::new(n),
+            states: vec![0.0; (MAX_BACKUP_STEPS + 2) * n],
+            pose: ArmPose::new(n),
+            swept: SweptClearance::with_obstacles(n, obstacles),
+            predicted: Vec::with_capacity(obstacles),
+            levers,
+            rate: vec![0.0; n],
+            first: vec![0.0; n],
+            target: vec![0.0; n],
+            stop: vec![0.0; n],
+            first_pose: vec![0.0; n],
+            braking: 0,
+            certified: 0,
+        }
+    }
+
+    /// Forgets the committed backup (nothing to keep clear of, or a halt for bad input).
+    pub fn reset(&mut self) {
+        self.has_committed = false;
+        self.cursor = 0;
+    }
+
+    /// Whether a certified backup is committed.
+    pub fn committed(&self) -> bool {
+        self.has_committed
+    }
+
+    /// Decides the step from `q`: `qdot` (within the step bounds `lo..hi` if
+    /// `in_bounds`) if a certified backup follows it, else the committed backup's next
+    /// step, else braking from `prev`. `qdot` holds the step sent.
+    #[allow(clippy::too_many_arguments)]
+    pub fn gate(
+        &mut self,
+        arm: &ArmModel,
+        q: &[f64],
+        prev: &[f64],
+        obstacles: &[Obstacle],
+        limits: &Limits,
+        (lo, hi): (&[f64], &[f64]),
+        dt: f64,
+        qdot: &mut [f64],
+    ) -> Gate {
+        let n = self.n;
+        let in_bounds = (0..n).all(|i| qdot[i] >= lo[i] && qdot[i] <= hi[i]);
+        if in_bounds && self.find_backup(arm, q, qdot, obstacles, limits, dt, true) {
+            self.commit();
+            return Gate::Accepted;
+        }
+        // The committed backup's next step, if it is still within this step's bounds (the
+        // last command may have been replaced by a measured velocity).
+        let next_ok = self.has_committed && {
+            let k = self.cursor;
+            (0..n).all(|i| {
+                let v = self.committed_rate(k, i);
+                v >= lo[i] - ROOM && v <= hi[i] + ROOM
+            })
+        };
+        if next_ok {
+            for i in 0..n {
+                self.first[i] = self.committed_rate(self.cursor, i);
+            }
+            qdot.copy_from_slice(&self.first);
+            let first = std::mem::take(&mut self.first);
+            // Only braking or the committed retreat from here: the full search already
+            // failed this step for the candidate.
+            let found = self.find_backup(arm, q, &first, obstacles, limits, dt, false);
+            self.first = first;
+            if found {
+                self.commit();
+                return Gate::Backup;
+            }
+            // The rest of the committed backup, checked again against this step's
+            // predictions (with exact predictions it still holds by construction).
+            self.cursor += 1;
+            let rest = self.committed.len.saturating_sub(self.cursor);
+            self.trial.len = rest;
+            for k in 0..rest * n {
+                self.trial.rates[k] = self.committed.rates[self.cursor * n + k];
+            }
+            self.trial.end.copy_from_slice(&self.committed.end);
+            self.braking = rest;
+            let first = std::mem::take(&mut self.first);
+            let ok = self.certify(arm, q, &first, obstacles, limits, dt);
+            self.first = first;
+            return if ok { Gate::Backup } else { Gate::Unprotected };
+        }
+        // No backup to follow. The candidate, if it is within the bounds: the barrier's
+        // evasion is the best guess there is (braking would wait for the obstacle).
+        if in_bounds {
+            self.reset();
+            return Gate::Unprotected;
+        }
+        // Else brake as hard as the bounds allow.
+        for i in 0..n {
+            let dv = limits.dv(i, dt);
+            qdot[i] = (prev[i] - prev[i].clamp(-dv, dv)).clamp(lo[i], hi[i]);
+        }
+        self.first.copy_from_slice(qdot);
+        let first = std::mem::take(&mut self.first);
+        let found = self.find_backup(arm, q, &first, obstacles, limits, dt, true);
+        self.first = first;
+        if found {
+            self.commit();
+            Gate::Backup
+        } else {
+            self.reset();
+            Gate::Unprotected
+        }
+    }
+
+    /// Rate of joint `i` at step `k` of the committed plan (rest after its end).
+    fn committed_rate(&self, k: usize, i: usize) -> f64 {
+        if k < self.committed.len {
+            self.committed.rates[k * self.n + i]
+        } else {
+            0.0
+        }
+    }
+
+    /// Makes the trial the committed backup.
+    fn commit(&mut self) {
+        std::mem::swap(&mut self.committed, &mut self.trial);
+        self.cursor = 0;
+        self.has_committed = true;
+        self.certified += 1;
+    }
+
+    /// Tries the backups after the step `first` from `q`: braking, then braking and a
+    /// retreat to the committed backup's resting pose, then retreats pushed away from the
+    /// nearest predicted path (all of them if `full`, else only the committed retreat).
+    /// True (the trial holds it) if one is certified.
+    #[allow(clippy::too_many_arguments)]
+    fn find_backup(
+        &mut self,
+        arm: &ArmModel,
+        q: &[f64],
+        first: &[f64],
+        obstacles: &[Obstacle],
+        limits: &Limits,
+        dt: f64,
+        full: bool,
+    ) -> bool {
+        let cap = ((self.config.horizon / dt).ceil() as usize).clamp(1, MAX_BACKUP_STEPS);
+        if !self.brake(first, limits, dt, cap) {
+            return false;
+        }
+        if self.certify(arm, q, first, obstacles, limits, dt) {
+            return true;
+        }
+        // Where braking stops (`certify` set the trial's end); a move is appended after
+        // the braking steps, which stay in the trial.
+        let braking = self.trial.len;
+        self.braking = braking;
+        self.stop.copy_from_slice(&self.trial.end);
+        let attempts = if full { PUSHES.len() + 4 } else { 1 };
+        for attempt in 0..attempts {
+            let aimed = match attempt {
+                0 if self.has_committed => {
+                    self.target.copy_from_slice(&self.committed.end);
+                    true
+                }
+                0 => false,
+                1 => {
+                    // Folded where it stands: the base kept, every further link folded
+                    // back on the one before (the arm compact along its first link).
+                    self.target.copy_from_slice(&self.stop);
+                    for (j, v) in self.target.iter_mut().enumerate().skip(1) {
+                        *v = if j % 2 == 1 { FOLD } else { -FOLD };
+                    }
+                    true
+                }
+                2 | 3 => self.away_target(obstacles, attempt == 2),
+                k => self.push_target(arm, obstacles, PUSHES[k - 4]),
+            };
+            if aimed
+                && self.append_move(arm, limits, dt, braking, cap)
+                && self.certify(arm, q, first, obstacles, limits, dt)
+            {
+                return true;
+            }
+        }
+        false
+    }
+
+    /// The trial := every joint braking at its full rate from `first` until all rest;
+    /// false if that takes more than `cap` steps.
+    fn brake(&mut self, first: &[f64], limits: &Limits, dt: f64, cap: usize) -> bool {
+        let n = self.n;
+        self.rate.copy_from_slice(first);
+        let mut k = 0;
+        while self.rate.iter().any(|v| *v != 0.0) {
+            if k >= cap {
+                return false;
+            }
+            for i in 0..n {
+                let dv = limits.dv(i, dt);
+                self.rate[i] -= self.rate[i].clamp(-dv, dv);
+                self.trial.rates[k * n + i] = self.rate[i];
+            }
+            k += 1;
+        }
+        self.trial.len = k;
+        self.braking = k;
+        true
+    }
+
+    /// A retreat pointing away from where the obstacles' predicted paths pass the base
+    /// closest (the mean of those directions): the first half of the arm straight and the
+    /// rest folded back on itself (`half`), or the whole arm folded. False without a
+    /// direction.
+    fn away_target(&mut self, obstacles: &[Obstacle], half: bool) -> bool {
+        let mut sum = Vector2::zeros();
+        for o in obstacles {
+            let v2 = o.velocity.norm_squared();
+            let c = o.center + o.velocity * self.age;
+            let t = if v2 > 0.0 {
+                (-c.dot(&o.velocity) / v2).max(0.0)
+            } else {
+                0.0
+            };
+            let near = c + o.velocity * t;
+            let d = near.norm();
+            if d > 1e-9 {
+                // Nearer paths count more.
+                sum += near / (d * d.max(0.1));
+            }
+        }
+        if sum.norm() < 1e-12 {
+            return false;
+        }
+        let away = (-sum.y).atan2(-sum.x);
+        // The turn of the base nearest to where it is.
+        let base = self.stop[0];
+        let turn = (away - base + std::f64::consts::PI).rem_euclid(2.0 * std::f64::consts::PI)
+            - std::f64::consts::PI;
+        self.target[0] = base + turn;
+        let straight = if half { self.n / 2 } else { 1 };
+        for j in 1..self.n {
+            self.target[j] = if j < straight {
+                0.0
+            } else if (j - straight) % 2 == 0 {
+                FOLD
+            } else {
+                -FOLD
+            };
+        }
+        true
+    }
+
+    /// A retreat target `distance` rad (in joint space) from the braking's stop pose,
+    /// following the gradient of the clearance of the link nearest any predicted path (the
+    /// nearest pair taken again every [`PUSH_STEP`]); false if there is no gradient.
+    fn push_target(&mut self, arm: &ArmModel, obstacles: &[Obstacle], distance: f64) -> bool {
+        self.target.copy_from_slice(&self.stop);
+        let mut left = distance;
+        while left > 1e-9 {
+            let step = left.min(PUSH_STEP);
+            if !self.push_once(arm, obstacles, step) {
+                return left < distance;
+            }
+            left -= step;
+        }
+        true
+    }
+
+    /// Moves `self.target` by `step` rad along the gradient of its nearest pair's
+    /// clearance to a predicted path.
+    fn push_once(&mut self, arm: &ArmModel, obstacles: &[Obstacle], step: f64) -> bool {
+        forward_kinematics(arm, &self.target, &mut self.pose);
+        let reach = arm.reach();
+        // (clearance, obstacle, link, the link's point, the path's point)
+        type Nearest = (f64, usize, usize, Vector2<f64>, Vector2<f64>);
+        let mut best: Option<Nearest> = None;
+        for (k, o) in obstacles.iter().enumerate() {
+            let (from, to) = self.path(o, 0.0, reach);
+            for link in 0..self.n {
+                let (a, b) = self.pose.link(link);
+                let (p, c) = closest_between(a, b, from, to);
+                let d = (p - c).norm() - o.radius;
+                if best.is_none_or(|(bd, ..)| d < bd) {
+                    best = Some((d, k, link, p, c));
+                }
+            }
+        }
+        let Some((_, k, link, p, c)) = best else {
+            return false;
+        };
+        let away = p - c;
+        let normal = if away.norm() > 1e-9 {
+            away / away.norm()
+        } else {
+            // The path crosses the link: off the path, to the side of the link's inner end.
+            let o = obstacles[k].velocity;
+            let side = Vector2::new(-o.y, o.x);
+            if side.norm() < 1e-12 {
+                return false;
+            }
+            let inner = self.pose.points[link] - c;
+            let sign = if side.dot(&inner) >= 0.0 { 1.0 } else { -1.0 };
+            side / side.norm() * sign
+        };
+        let mut norm2 = 0.0;
+        for j in 0..self.n {
+            let g = if j <= link {
+                let r = p - self.pose.points[j];
+                // ∂p/∂q_j = ẑ × (p − p_j), along the normal.
+                normal.x * -r.y + normal.y * r.x
+            } else {
+                0.0
+            };
+            self.rate[j] = g;
+            norm2 += g * g;
+        }
+        if norm2 < 1e-18 {
+            return false;
+        }
+        let scale = step / norm2.sqrt();
+        for j in 0..self.n {
+            self.target[j] += scale * self.rate[j];
+        }
+        true
+    }
+
+    /// The obstacle's predicted path from `t` on, as far as the arm can reach: from its
+    /// centre at `t` to where it leaves the disc of radius `reach` around the base.
+    fn path(&self, o: &Obstacle, t: f64, reach: f64) -> (Vector2<f64>, Vector2<f64>) {
+        let from = o.center + o.velocity * (t + self.age);
+        let speed = o.velocity.norm();
+        let to = if speed > 0.0 {
+            from + o.velocity / speed * (from.norm() + reach + o.radius + 1.0)
+        } else {
+            from
+        };
+        (from, to)
+    }
+
+    /// Appends to the trial's `braking` steps a rest-to-rest move from where they stop to
+    /// `self.target` (clamped into the position limits), on the profile of
+    /// `rest_to_rest`: φ_j = (2/K)·sin²(π(j + ½)/K), in the fewest steps that keep the
+    /// velocity and acceleration limits; false if it does not fit in `cap`.
+    fn append_move(
+        &mut self,
+        arm: &ArmModel,
+        limits: &Limits,
+        dt: f64,
+        braking: usize,
+        cap: usize,
+    ) -> bool {
+        let n = self.n;
+        let mut k: f64 = 2.0;
+        for i in 0..n {
+            if let Some(p) = &limits.position {
+                self.target[i] = self.target[i].clamp(p[i].0, p[i].1);
+            }
+            let d = (self.target[i] - self.stop[i]).abs();
+            if let Some(v) = &limits.velocity {
+                k = k.max(2.0 * d / (v[i] * dt) * (1.0 + 1e-6));
+            }
+            let a = limits.dv(i, dt) / dt;
+            if a.is_finite() {
+                k = k.max((2.0 * std::f64::consts::PI * d / (a * dt * dt) * (1.0 + 1e-6)).sqrt());
+            }
+        }
+        let mut k = k.ceil() as usize;
+        // Every K follows the same path (the profile's shape is fixed), so the point speeds
+        // scale as 1/K: one stretch by the measured excess keeps `max_link_speed`.
+        for _ in 0..3 {
+            if braking + k > cap {
+                return false;
+            }
+            let peak = self.write_move(arm, limits, dt, braking, k);
+            match limits.link_speed {
+                Some(limit) if peak > limit => {
+                    k = ((k as f64) * peak / limit * 1.02).ceil() as usize;
+                }
+                _ => {
+                    self.trial.len = braking + k;
+                    return true;
+                }
+            }
+        }
+        false
+    }
+
+    /// Writes the move of `k` steps after `braking` and returns the fastest point speed
+    /// along it (at each step's start pose, as the pipeline judges it; 0 without a
+    /// link-speed limit).
+    fn write_move(
+        &mut self,
+        arm: &ArmModel,
+        limits: &Limits,
+        dt: f64,
+        braking: usize,
+        k: usize,
+    ) -> f64 {
+        let n = self.n;
+        let mut peak: f64 = 0.0;
+        // The start pose of each step, integrated as the certification will.
+        self.first_pose.copy_from_slice(&self.stop);
+        for j in 0..k {
+            let s = (std::f64::consts::PI * (j as f64 + 0.5) / k as f64).sin();
+            let phi = 2.0 / k as f64 * s * s;
+            let row = (braking + j) * n;
+            for i in 0..n {
+                let d = self.target[i] - self.stop[i];
+                self.trial.rates[row + i] = d * phi / dt;
+            }
+            if limits.link_speed.is_some() {
+                forward_kinematics(arm, &self.first_pose, &mut self.pose);
+                let rate = &self.trial.rates[row..row + n];
+                peak = peak.max(max_point_speed(&self.pose, rate));
+            }
+            for i in 0..n {
+                self.first_pose[i] += self.trial.rates[row + i] * dt;
+            }
+        }
+        peak
+    }
+
+    /// Whether the step `first` from `q` followed by the trial is certified: within the
+    /// limits at every step, every step sweeping clear of every predicted obstacle, the
+    /// resting pose clear of every obstacle's remaining path. Sets the trial's end pose.
+    fn certify(
+        &mut self,
+        arm: &ArmModel,
+        q: &[f64],
+        first: &[f64],
+        obstacles: &[Obstacle],
+        limits: &Limits,
+        dt: f64,
+    ) -> bool {
+        let n = self.n;
+        let len = self.trial.len;
+        // States: q, after `first`, after every trial step.
+        self.states[..n].copy_from_slice(q);
+        for k in 0..=len {
+            let rates = if k == 0 {
+                first
+            } else {
+                &self.trial.rates[(k - 1) * n..k * n]
+            };
+            let (done, next) = self.states.split_at_mut((k + 1) * n);
+            for ((x, from), v) in next[..n].iter_mut().zip(&done[k * n..]).zip(rates) {
+                *x = from + v * dt;
+            }
+        }
+        let end = (len + 1) * n;
+        self.trial.end.copy_from_slice(&self.states[end..end + n]);
+        // The cheapest test first: where it rests.
+        if !self.rests_clear(arm, obstacles, (len + 1) as f64 * dt)
+            || !self.within_limits(arm, first, limits, dt)
+        {
+            return false;
+        }
+        // The first step alone, exactly; then the trial in groups.
+        if !self.sweeps_clear(arm, 0, 1, obstacles, dt) {
+            return false;
+        }
+        // A group that is not clear is halved (the deviation from the straight step
+        // shrinks as the square of its length), down to single steps, which are exact.
+        let group = len.div_ceil(CHUNKS).max(1);
+        let mut a = 1;
+        while a <= len {
+            let b = (a + group).min(len + 1);
+            let mut stack = [(0usize, 0usize); 64];
+            stack[0] = (a, b);
+            let mut top = 1;
+            while top > 0 {
+                top -= 1;
+                let (x, y) = stack[top];
+                if self.sweeps_clear(arm, x, y, obstacles, dt) {
+                    continue;
+                }
+                if y - x == 1 || top + 2 > stack.len() {
+                    return false;
+                }
+                let mid = x + (y - x) / 2;
+                stack[top] = (mid, y);
+                stack[top + 1] = (x, mid);
+                top += 2;
+            }
+            a = b;
+        }
+        true
+    }
+
+    /// Velocity, acceleration (from `first` on, and to rest), position and link-speed
+    /// limits of the trial (trial step k goes from state k + 1 to state k + 2).
+    fn within_limits(&mut self, arm: &ArmModel, first: &[f64], limits: &Limits, dt: f64) -> bool {
+        let n = self.n;
+        let len = self.trial.len;
+        let out_of = |x: f64, (lo, hi): (f64, f64)| (lo - x).max(x - hi).max(0.0);
+        for k in 0..=len {
+            for i in 0..n {
+                let now = if k < len {
+                    self.trial.rates[k * n + i]
+                } else {
+                    0.0
+                };
+                let before = if k == 0 {
+                    first[i]
+                } else {
+                    self.trial.rates[(k - 1) * n + i]
+                };
+                if (now - before).abs() > limits.dv(i, dt) * (1.0 + ROOM) {
+                    return false;
+                }
+                if k == len {
+                    continue;
+                }
+                if let Some(v) = &limits.velocity {
+                    if now.abs() > v[i] * (1.0 + ROOM) {
+                        return false;
+                    }
+                }
+                if let Some(p) = &limits.position {
+                    // Inside, or no farther out than before (a joint at its margin may
+                    // come back in).
+                    let (x, from) = (self.states[(k + 2) * n + i], self.states[(k + 1) * n + i]);
+                    if out_of(x, p[i]) > out_of(from, p[i]) + ROOM {
+                        return false;
+                    }
+                }
+            }
+            // The move after braking was measured when it was written (`write_move`, the
+            // same states to the bit): only the braking steps are left to check.
+            if let (Some(limit), true) = (limits.link_speed, k < len.min(self.braking)) {
+                forward_kinematics(arm, &self.states[(k + 1) * n..(k + 2) * n], &mut self.pose);
+                let rate = &self.trial.rates[k * n..(k + 1) * n];
+                if max_point_speed(&self.pose, rate) > limit * (1.0 + ROOM) {
+                    return false;
+                }
+            }
+        }
+        true
+    }
+
+    /// Whether the motion through states a..b (steps a..b−1, times a·dt..b·dt) sweeps
+    /// clear of every predicted obstacle: checked as one straight step from state a to
+    /// state b, every radius grown by how far any point of the arm can be from that
+    /// straight step (the largest joint deviation times its lever, summed), by the
+    /// prediction's growth at b·dt and by the margin.
+    fn sweeps_clear(
+        &mut self,
+        arm: &ArmModel,
+        a: usize,
+        b: usize,
+        obstacles: &[Obstacle],
+        dt: f64,
+    ) -> bool {
+        let n = self.n;
+        let span = (b - a) as f64 * dt;
+        let mut deviation = 0.0;
+        for i in 0..n {
+            let (qa, qb) = (self.states[a * n + i], self.states[b * n + i]);
+            self.rate[i] = (qb - qa) / span;
+            let mut worst: f64 = 0.0;
+            for s in a + 1..b {
+                let chord = qa + self.rate[i] * (s - a) as f64 * dt;
+                worst = worst.max((self.states[s * n + i] - chord).abs());
+            }
+            deviation += worst * self.levers[i];
+        }
+        let (ta, tb) = (a as f64 * dt, b as f64 * dt);
+        self.predicted.clear();
+        for o in obstacles {
+            self.predicted.push(Obstacle {
+                center: o.center + o.velocity * (ta + self.age),
+                radius: o.radius + self.grown(tb) + deviation,
+                ..*o
+            });
+        }
+        let opts = SweptOptions {
+            link_radius: 0.0,
+            tolerance: TOLERANCE,
+            cutoff: 0.0,
+            ..SweptOptions::default()
+        };
+        let q = &self.states[a * n..(a + 1) * n];
+        self.swept
+            .check(arm, q, &self.rate, span, &self.predicted, &opts)
+            .is_ok_and(|r| !r.contact.is_collision())
+    }
+
+    /// How much a radius predicted `t` ahead grows: uncertainty and margin [m].
+    fn grown(&self, t: f64) -> f64 {
+        self.config.growth * (t + self.age) + self.config.margin
+    }
+
+    /// Whether the trial's resting pose, taken at `t`, is clear of every obstacle's
+    /// remaining predicted path (exact with exact predictions: a straight ray; the radius
+    /// is the prediction's at `t`).
+    fn rests_clear(&mut self, arm: &ArmModel, obstacles: &[Obstacle], t: f64) -> bool {
+        forward_kinematics(arm, &self.trial.end, &mut self.pose);
+        let reach = arm.reach();
+        let grown = self.grown(t);
+        obstacles.iter().all(|o| {
+            let (from, to) = self.path(o, t, reach);
+            (0..self.n).all(|link| {
+                let (a, b) = self.pose.link(link);
+                let (p, c) = closest_between(a, b, from, to);
+                (p - c).norm() - o.radius - grown > TOLERANCE
+            })
+        })
+    }
+}
+
+/// The closest points of segments a–b and c–d (the first on a–b); where they cross, the
+/// crossing (twice).
+fn closest_between(
+    a: Vector2<f64>,
+    b: Vector2<f64>,
+    c: Vector2<f64>,
+    d: Vector2<f64>,
+) -> (Vector2<f64>, Vector2<f64>) {
+    let cross = |u: Vector2<f64>, v: Vector2<f64>| u.x * v.y - u.y * v.x;
+    let (o1, o2) = (cross(b - a, c - a), cross(b - a, d - a));
+    let (o3, o4) = (cross(d - c, a - c), cross(d - c, b - c));
+    if o1 * o2 < 0.0 && o3 * o4 < 0.0 {
+        let t = o3 / (o3 - o4);
+        let x = a + (b - a) * t;
+        return (x, x);
+    }
+    let candidates = [
+        (segment_closest_point(a, b, c).point, c),
+        (segment_closest_point(a, b, d).point, d),
+        (a, segment_closest_point(c, d, a).point),
+        (b, segment_closest_point(c, d, b).point),
+    ];
+    let mut best = candidates[0];
+    for cand in &candidates[1..] {
+        if (cand.0 - cand.1).norm_squared() < (best.0 - best.1).norm_squared() {
+            best = *cand;
+        }
+    }
+    best
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::compare::{compare_arm, comparison_scene};
+    use crate::controller::{ControlInput, ControllerKind, Pipeline, StatusCode};
+
+    #[test]
+    fn a_resting_arm_on_the_paths_of_moving_discs_commits_a_retreat_at_once() {
+        // Comparison scene 1:8: three discs heading for the arm, each path across it, so
+        // braking where it stands is no backup; a retreat within the limits is.
+        let sc = comparison_scene(1, 8, ControllerKind::Tprr, None, Some(true), 3, true).unwrap();
+        let s = sc.params.settings();
+        let arm = compare_arm();
+        let mut pipeline = Pipeline::new(&arm, &s.pipeline).unwrap();
+        let mut qdot = vec![0.0; 8];
+        let input = ControlInput {
+            q: &sc.scenario.q0,
+            goal: sc.scenario.goal,
+            obstacles: &sc.scenario.obstacles,
+            dt: s.dt,
+        };
+        let r = pipeline.step(&input, &mut qdot);
+        assert!(pipeline.backup_certified(), "{:?}", r.status);
+        assert_ne!(r.status, StatusCode::NoCertifiedBackup);
+    }
+}
