@@ -93,15 +93,33 @@ fn whole_run(c: &mut Criterion) {
 }
 
 /// One step of the predictive safety filter (issue 15): the node's defaults
-/// (config/default.yaml: the URDF's acceleration limits, 1 m/s per point, backups of up to
-/// 10 s) at its 100 Hz, tprr, 8 joints, against 3 and 64 discs coming at the arm at
+/// (config/default.yaml: the URDF's acceleration limits, 1 m/s per point) with
+/// config/predictive.yaml (backups of up to 20 s), predictions growing 0.02 m/s and a
+/// 0.01 m tracking margin, at the node's 100 Hz, tprr, 8 joints, against 3 and 64 discs coming at the arm at
 /// 0.2 m/s. The pipeline steps along (each iteration one tick of a run), restarted every
 /// 300 ticks so the discs stay near.
 fn predictive(c: &mut Criterion) {
     let mut group = c.benchmark_group("predictive");
     group.measurement_time(std::time::Duration::from_secs(4));
     let arm = ArmModel::default_arm();
-    let p = Params::from_yaml_str(arm8r::NODE_DEFAULT_YAML, "config/default.yaml").unwrap();
+    let mut p = Params::from_yaml_str(arm8r::NODE_DEFAULT_YAML, "config/default.yaml").unwrap();
+    let root = env!("CARGO_MANIFEST_DIR");
+    p.merge_yaml_str(
+        &std::fs::read_to_string(format!("{root}/config/predictive.yaml")).unwrap(),
+        "config/predictive.yaml",
+    )
+    .unwrap();
+    p.set_many([
+        (
+            "safety_prediction_growth".to_string(),
+            ParamValue::Double(0.02),
+        ),
+        (
+            "safety_tracking_margin".to_string(),
+            ParamValue::Double(0.01),
+        ),
+    ])
+    .unwrap();
     let s = p.settings().clone();
     let q0 = s.initial_positions.clone();
     let mut pose = arm8r::ArmPose::new(8);

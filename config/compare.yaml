@@ -18,9 +18,6 @@ arm8r:
     position_limit_margin: 0.05
     link_radius: -1.0
     safety_filter: false
-    # With --filter on, the predictive part too: exact predictions (the scenes' obstacles
-    # keep their velocity), backups of up to 20 s.
-    safety_horizon: 20.0
     # The node's motion limits (config/default.yaml): the URDF's acceleration limits, no
     # point faster than 1 m/s, the avoidance blended in over 0.1 m, joint-limit hysteresis,
     # "stuck" after 3 s without progress. Commands a real arm could follow.

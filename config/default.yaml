@@ -17,13 +17,6 @@ arm8r:
     link_radius: -1.0
     safety_filter: true
     safety_distance: 0.05
-    # The predictive part (docs/safety-filter.md): a command is sent only if a backup
-    # within the limits (braking, a retreat) follows it that is certified clear of every
-    # obstacle predicted at constant velocity for up to 20 s, each predicted radius grown
-    # by 0.02 m per second ahead and by 1 cm for the arm lagging its command.
-    safety_horizon: 20.0
-    safety_prediction_growth: 0.02
-    safety_tracking_margin: 0.01
     # Commands a real arm can follow: each joint's q̇ changes by at most its acceleration
     # limit · dt per tick, every joint and link leaves room to brake at that rate before a
     # limit or an obstacle, and no point of the arm moves faster than 1 m/s (twice the task
