@@ -767,7 +767,8 @@ fn closest_between(
     best
 }
 
-#[cfg(test)]
+// The comparison's scenes come with the `cli` feature.
+#[cfg(all(test, feature = "cli"))]
 mod tests {
     use crate::compare::{compare_arm, comparison_scene};
     use crate::controller::{ControlInput, ControllerKind, Pipeline, StatusCode};
