@@ -124,7 +124,8 @@ fn a_disc_crossing_the_base_is_unavoidable_and_one_coming_at_the_arm_is_evaded()
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(12))]
+    // The search is slow unoptimised: a debug build runs a few cases.
+    #![proptest_config(ProptestConfig::with_cases(if cfg!(debug_assertions) { 4 } else { 24 }))]
     #[test]
     fn every_witness_passes_an_independent_check(index in 0u64..100_000, k in 1usize..4) {
         let arm = compare_arm();
