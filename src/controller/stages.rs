@@ -467,12 +467,14 @@ pub(super) fn conditions(f: &Facts) -> Conditions {
         }
     };
     add(f.collision, StatusCode::InCollision);
+    add(f.safety == Action::Unprotected, StatusCode::NoCertifiedBackup);
     add(f.safety == Action::Halted, StatusCode::NoSafeMotion);
     add(f.safety == Action::AtRisk, StatusCode::ClearanceAtRisk);
     add(
         f.safety == (Action::Modified { cut: true }),
         StatusCode::SafetyLimited,
     );
+    add(f.safety == Action::Backup, StatusCode::FollowingBackup);
     add(f.at_goal, StatusCode::GoalReached);
     add(f.stuck, StatusCode::Stuck);
     add(f.task_scaled, StatusCode::TaskScaled);

@@ -62,6 +62,13 @@ pub enum StatusCode {
     /// No combination of saturated joints keeps the controller's tasks whole inside this
     /// step's joint bounds: the tasks were scaled down (slower, same direction).
     TaskScaled,
+    /// The predictive safety filter found no certified backup after the controller's
+    /// command: the arm follows the backup it committed to (braking, or a retreat).
+    FollowingBackup,
+    /// The predictive safety filter has no certified backup from any step within the
+    /// acceleration, velocity, position and link-speed limits: the best step within them
+    /// is commanded, and a contact may not be avoidable within the limits.
+    NoCertifiedBackup,
 }
 
 impl StatusCode {
@@ -74,16 +81,18 @@ impl StatusCode {
     /// use arm8r::StatusCode;
     /// assert_eq!(StatusCode::ALL[0], StatusCode::InCollision);
     /// assert!(StatusCode::GoalReached.rank() < StatusCode::AvoidingObstacle.rank());
-    /// assert_eq!(StatusCode::ALL.len(), 19);
+    /// assert_eq!(StatusCode::ALL.len(), 21);
     /// ```
-    pub const ALL: [StatusCode; 19] = [
+    pub const ALL: [StatusCode; 21] = [
         StatusCode::InCollision,
+        StatusCode::NoCertifiedBackup,
         StatusCode::NoSafeMotion,
         StatusCode::ClearanceAtRisk,
         StatusCode::StaleState,
         StatusCode::InvalidInput,
         StatusCode::SolverFailure,
         StatusCode::SafetyLimited,
+        StatusCode::FollowingBackup,
         StatusCode::GoalReached,
         StatusCode::Stuck,
         StatusCode::TaskScaled,
@@ -178,6 +187,8 @@ impl StatusCode {
             StatusCode::LinkSpeedLimited => 16,
             StatusCode::JointSaturated => 17,
             StatusCode::TaskScaled => 18,
+            StatusCode::FollowingBackup => 19,
+            StatusCode::NoCertifiedBackup => 20,
         }
     }
 
@@ -197,12 +208,14 @@ impl StatusCode {
             | StatusCode::SafetyLimited
             | StatusCode::Stuck
             | StatusCode::LinkSpeedLimited
-            | StatusCode::TaskScaled => 1,
+            | StatusCode::TaskScaled
+            | StatusCode::FollowingBackup => 1,
             StatusCode::StaleState
             | StatusCode::InvalidInput
             | StatusCode::SolverFailure
             | StatusCode::InCollision
-            | StatusCode::NoSafeMotion => 2,
+            | StatusCode::NoSafeMotion
+            | StatusCode::NoCertifiedBackup => 2,
         }
     }
 
@@ -233,6 +246,12 @@ impl StatusCode {
             StatusCode::JointSaturated => "a joint saturated at its limit: task kept by the others",
             StatusCode::TaskScaled => {
                 "task scaled down by joint limits: no joint combination keeps it"
+            }
+            StatusCode::FollowingBackup => {
+                "following the safety backup: the command had no certified way out"
+            }
+            StatusCode::NoCertifiedBackup => {
+                "no certified backup within the acceleration limits: contact may be unavoidable"
             }
         }
     }
