@@ -1,10 +1,10 @@
 //! The pipeline around a controller: sense, solve, guard, as a sequence of named stages
 //! (see `stages.rs`).
 
-use super::safety::{Action, SafetyStage};
+use super::safety::SafetyStage;
 use super::stages::{
     check_input, classify, conditions, grow_obstacles, guard_non_finite, limit_accelerations,
-    limit_link_speed, limit_positions, limit_velocities, sense, solve, Facts, Limits,
+    limit_link_speed, limit_positions, limit_velocities, sense, solve, Action, Facts, Limits,
 };
 use super::stuck::StuckWatch;
 use super::{

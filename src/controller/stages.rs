@@ -6,7 +6,6 @@
 use nalgebra::Vector2;
 
 use super::motion::{acceleration_scale, braking_rates, max_point_speed, meet};
-use super::safety::Action;
 use super::{Conditions, ControlInput, Controller, ControllerReport, Sensed, StatusCode};
 use crate::arm::ArmModel;
 use crate::geometry::{ClosestPointMethod, Obstacle};
@@ -25,6 +24,25 @@ impl Effect {
         scale: 1.0,
         status: None,
     };
+}
+
+/// What the safety stage did to the command (declared with the stages that read it:
+/// the status classification below).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) enum Action {
+    /// Certified as it was (or nothing to check).
+    Passed,
+    /// Changed; `cut` if less than half of the nominal was kept along its direction.
+    Modified { cut: bool },
+    /// Nothing certified, not even standing still: the safest step found is sent.
+    AtRisk,
+    /// Nothing certified but standing still: zero is sent.
+    Halted,
+    /// The command had no certified backup: the committed backup's next step is sent.
+    Backup,
+    /// No certified backup from any step within the limits: the best step within them is
+    /// sent.
+    Unprotected,
 }
 
 /// The joint limits the guarding stages keep, derived from the arm once.
@@ -467,7 +485,10 @@ pub(super) fn conditions(f: &Facts) -> Conditions {
         }
     };
     add(f.collision, StatusCode::InCollision);
-    add(f.safety == Action::Unprotected, StatusCode::NoCertifiedBackup);
+    add(
+        f.safety == Action::Unprotected,
+        StatusCode::NoCertifiedBackup,
+    );
     add(f.safety == Action::Halted, StatusCode::NoSafeMotion);
     add(f.safety == Action::AtRisk, StatusCode::ClearanceAtRisk);
     add(

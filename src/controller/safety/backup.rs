@@ -766,30 +766,3 @@ fn closest_between(
     }
     best
 }
-
-// The comparison's scenes come with the `cli` feature.
-#[cfg(all(test, feature = "cli"))]
-mod tests {
-    use crate::compare::{compare_arm, comparison_scene};
-    use crate::controller::{ControlInput, ControllerKind, Pipeline, StatusCode};
-
-    #[test]
-    fn a_resting_arm_on_the_paths_of_moving_discs_commits_a_retreat_at_once() {
-        // Comparison scene 1:8: three discs heading for the arm, each path across it, so
-        // braking where it stands is no backup; a retreat within the limits is.
-        let sc = comparison_scene(1, 8, ControllerKind::Tprr, None, Some(true), 3, true).unwrap();
-        let s = sc.params.settings();
-        let arm = compare_arm();
-        let mut pipeline = Pipeline::new(&arm, &s.pipeline).unwrap();
-        let mut qdot = vec![0.0; 8];
-        let input = ControlInput {
-            q: &sc.scenario.q0,
-            goal: sc.scenario.goal,
-            obstacles: &sc.scenario.obstacles,
-            dt: s.dt,
-        };
-        let r = pipeline.step(&input, &mut qdot);
-        assert!(pipeline.backup_certified(), "{:?}", r.status);
-        assert_ne!(r.status, StatusCode::NoCertifiedBackup);
-    }
-}

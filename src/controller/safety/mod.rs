@@ -42,7 +42,7 @@ mod tests;
 
 use nalgebra::Vector2;
 
-use super::stages::Limits;
+use super::stages::{Action, Limits};
 use super::ControlInput;
 use crate::arm::ArmModel;
 use crate::geometry::{Obstacle, MAX_OBSTACLES};
@@ -125,24 +125,6 @@ const NOTHING_NEAR: SweptReport = SweptReport {
     converged: true,
     samples: 0,
 };
-
-/// What the safety stage did to the command.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub(super) enum Action {
-    /// Certified as it was (or nothing to check).
-    Passed,
-    /// Changed; `cut` if less than half of the nominal was kept along its direction.
-    Modified { cut: bool },
-    /// Nothing certified, not even standing still: the safest step found is sent.
-    AtRisk,
-    /// Nothing certified but standing still: zero is sent.
-    Halted,
-    /// The command had no certified backup: the committed backup's next step is sent.
-    Backup,
-    /// No certified backup from any step within the limits: the best step within them is
-    /// sent.
-    Unprotected,
-}
 
 /// The safety stage's effect on one step.
 #[derive(Debug, Clone, Copy, PartialEq)]
