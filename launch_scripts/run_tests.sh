@@ -20,6 +20,19 @@ cargo test --locked
 echo "== cargo test --no-default-features (math core)"
 cargo test --locked --no-default-features --lib --tests
 
+# The live view's browser test (tests/interop/test_live_browser.py) drives Debian's
+# chromium headless: installed here where it can be (root with apt-get); elsewhere that
+# one test skips and says why.
+if ! command -v chromium >/dev/null 2>&1; then
+  if [[ $(id -u) == 0 ]] && command -v apt-get >/dev/null 2>&1; then
+    echo "== installing chromium (apt-get)"
+    { apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium; } >/dev/null \
+      || echo "chromium could not be installed: the live view's browser test will skip"
+  else
+    echo "no chromium, and no root apt-get to install it: the live view's browser test will skip"
+  fi
+fi
+
 echo "== interop tests (node vs rclpy)"
 cargo build --locked --bin arm8r
 target_dir=$(cargo metadata --format-version 1 --no-deps | .venv/bin/python -c 'import json,sys; print(json.load(sys.stdin)["target_directory"])')

@@ -24,8 +24,11 @@ PACKAGES=(
   ros-jazzy-geometry-msgs ros-jazzy-diagnostic-msgs ros-jazzy-std-msgs
   ros-jazzy-rcl-interfaces ros-jazzy-rosgraph-msgs ros-jazzy-rmw-fastrtps-cpp
   pytest pyyaml numpy matplotlib "mujoco==3.17.0" "mcap-ros2-support==0.6.0"
+  # The live view's tests: a Foxglove WebSocket client and the DevTools protocol
+  # (websockets), the SceneUpdate/FrameTransforms schemas decoded (protobuf).
+  "websockets>=13" "protobuf>=4"
 )
-IMPORTS='import rclpy, sensor_msgs.msg, visualization_msgs.msg, diagnostic_msgs.msg, rosgraph_msgs.msg, pytest, yaml, numpy, matplotlib, mujoco, mcap_ros2.writer'
+IMPORTS='import rclpy, sensor_msgs.msg, visualization_msgs.msg, diagnostic_msgs.msg, rosgraph_msgs.msg, pytest, yaml, numpy, matplotlib, mujoco, mcap_ros2.writer, websockets, google.protobuf'
 here=$(pwd -P)/launch_scripts/arm8r_tools
 tools_here() {  # is the installed arm8r_tools this checkout's?
   [[ $("$VENV/bin/python" -c 'import os, arm8r_tools; print(os.path.dirname(os.path.realpath(arm8r_tools.__file__)))' \

@@ -40,6 +40,10 @@ pub struct NodeSettings {
     pub realtime_priority: i64,
     /// Lock the process's memory (`mlockall`).
     pub lock_memory: bool,
+    /// TCP port of the live view (0: off).
+    pub foxglove_port: u16,
+    /// Address the live view listens on.
+    pub foxglove_address: String,
 }
 
 /// The typed, validated view of [`Params`](super::Params).
@@ -342,6 +346,8 @@ impl Settings {
                 use_sim_time: v.boolean("use_sim_time")?,
                 realtime_priority: v.integer("realtime.priority")?,
                 lock_memory: v.boolean("realtime.lock_memory")?,
+                foxglove_port: v.integer("foxglove.port")? as u16,
+                foxglove_address: v.string("foxglove.address")?.to_string(),
             },
         })
     }

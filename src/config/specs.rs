@@ -433,6 +433,22 @@ pub(super) fn build_specs() -> Vec<ParamSpec> {
             "lock the node's memory with mlockall (a warning if refused)",
         )
         .read_only(),
+        p(
+            "foxglove.port",
+            Integer(0),
+            "",
+            &[Range { min: 0.0, max: 65535.0 }],
+            "TCP port of the live view (Foxglove WebSocket server and its own page, docs/live-view.md); 0 is off",
+        )
+        .read_only(),
+        p(
+            "foxglove.address",
+            s("127.0.0.1"),
+            "",
+            &[],
+            "address the live view listens on (loopback unless changed)",
+        )
+        .read_only(),
     ]);
     specs
 }

@@ -27,6 +27,17 @@ pub struct LoopStats {
     pub missed: u64,
     /// Longest single `publish` call (on the publishing thread) in this window.
     pub publish_max: Duration,
+    /// The live view's counters, when it is on.
+    pub live: Option<LiveCounts>,
+}
+
+/// The live view's counters (`foxglove_dropped`, `foxglove_clients`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct LiveCounts {
+    /// Frames dropped because the live view's encoder was behind, since start.
+    pub dropped: u64,
+    /// WebSocket clients connected now.
+    pub clients: usize,
 }
 
 impl LoopStats {
@@ -42,6 +53,7 @@ impl LoopStats {
             dropped: 0,
             missed: 0,
             publish_max: Duration::ZERO,
+            live: None,
         }
     }
 
@@ -119,7 +131,7 @@ fn num(v: f64) -> String {
 pub fn build(stamp: Time, frame: &str, s: &Snapshot, stats: &LoopStats) -> DiagnosticArray {
     let r = s.report;
     let status: StatusCode = r.status;
-    let values = vec![
+    let mut values = vec![
         kv("controller", s.controller),
         kv("mode", s.mode),
         kv("goal", format!("{} {}", num(s.goal.x), num(s.goal.y))),
@@ -153,6 +165,10 @@ pub fn build(stamp: Time, frame: &str, s: &Snapshot, stats: &LoopStats) -> Diagn
         kv("missed_ticks", stats.missed),
         kv("rejected_inputs", s.rejected_inputs),
     ];
+    if let Some(live) = stats.live {
+        values.push(kv("foxglove_dropped", live.dropped));
+        values.push(kv("foxglove_clients", live.clients));
+    }
     DiagnosticArray {
         header: Header::new(stamp, frame),
         status: vec![DiagnosticStatus {

@@ -27,6 +27,7 @@ pub mod diagnostics;
 pub mod inputs;
 pub mod interface;
 pub mod limits;
+pub mod live;
 pub mod markers;
 pub mod msgs;
 pub mod names;

@@ -19,6 +19,7 @@ use super::clock::{self, SimClock, TimeSource};
 use super::control::ControlLoop;
 use super::inputs;
 use super::interface::{self as decl, Topic, TopicName};
+use super::live;
 use super::msgs::*;
 use super::names::{split_name, NodeNames};
 use super::param_server::ParamServer;
@@ -190,10 +191,12 @@ fn empty_frame_note(warned: &mut bool, topic: &str, base: &str) {
 
 /// Decodes a goal message on a (resolved) topic for a base frame: the goal, and whether
 /// the frame was empty.
-type GoalDecoder<M> = fn(&str, &M, &str) -> Result<(nalgebra::Vector2<f64>, bool), Error>;
+pub(super) type GoalDecoder<M> =
+    fn(&str, &M, &str) -> Result<(nalgebra::Vector2<f64>, bool), Error>;
 
-/// The handler of one goal topic: `decode` turns its message into a goal.
-fn goal_handler<M: 'static>(
+/// The handler of one goal topic: `decode` turns its message into a goal. The live view's
+/// goals from a viewer go through it too (`live::goal`): one rule set for every goal.
+pub(super) fn goal_handler<M: 'static>(
     shared: &Arc<Mutex<Shared>>,
     topic: &'static str,
     base: &str,
@@ -491,6 +494,24 @@ pub async fn serve(names: NodeNames, start: StartupParams, logging: Logging) -> 
     } else {
         (TimeSource::Wall, None)
     };
+    let (live_server, live_sender) = match settings.node.foxglove_port {
+        0 => (None, None),
+        port => {
+            let cfg = live::LiveConfig {
+                address: settings.node.foxglove_address.clone(),
+                port,
+                arm: arm.clone(),
+                urdf: urdf.text.clone().into_owned(),
+                base: base.clone(),
+            };
+            let (server, sender) = live::start(cfg, &shared).await?;
+            tracing::info!(
+                "live view: http://{a}/ in a browser, ws://{a} in Foxglove (docs/live-view.md)",
+                a = server.addr
+            );
+            (Some(server), Some(sender))
+        }
+    };
     let runner = runner::spawn(
         control,
         shared.clone(),
@@ -498,6 +519,7 @@ pub async fn serve(names: NodeNames, start: StartupParams, logging: Logging) -> 
         source,
         base.clone(),
         fqn.clone(),
+        live_sender,
     )
     .map_err(rt("control thread"))?;
     let signal_name = tokio::select! {
@@ -509,6 +531,9 @@ pub async fn serve(names: NodeNames, start: StartupParams, logging: Logging) -> 
     tracing::info!("{signal_name}: shutting down");
     // The runner leaves the robot commanded to stand still (external mode) before it ends.
     let stopped = runner.stop();
+    if let Some(s) = live_server {
+        s.stop(); // after the runner: its sender is gone, so the encoder ends
+    }
     let tasks: Vec<_> = tasks.into_iter().chain(clock_task).collect();
     for t in tasks.iter().chain([&param_task]).chain(&rosout_task) {
         t.abort();

@@ -22,7 +22,8 @@ use std::time::Duration;
 
 use super::clock::{monotonic_ns, sleep_until, InstantMap, TimeSource};
 use super::control::{period_ns, ControlLoop};
-use super::diagnostics::{self, LoopStats, Snapshot};
+use super::diagnostics::{self, LiveCounts, LoopStats, Snapshot};
+use super::live::{LiveFrame, LiveSender, LIVE_PERIOD};
 use super::markers::MarkerBuilder;
 use super::msgs::{Float64MultiArray, Header, JointState, Time};
 use super::publish::{Outgoing, PublishQueue};
@@ -251,6 +252,9 @@ pub struct Runner<T: Timebase, O: Outbox> {
     last_status_log: Option<i64>,
     /// A stale stop between ticks that could not be handed over yet.
     stop_unsent: bool,
+    /// The live view's frames (`foxglove.port` > 0), and when the next is due.
+    live: Option<LiveSender>,
+    next_live: i64,
     /// Ticks run since start.
     pub ticks: u64,
     /// Grid points given up since start.
@@ -286,6 +290,8 @@ impl<T: Timebase, O: Outbox> Runner<T, O> {
             last_status: None,
             last_status_log: None,
             stop_unsent: false,
+            live: None,
+            next_live: wall,
             ticks: 0,
             missed: 0,
         }
@@ -294,6 +300,12 @@ impl<T: Timebase, O: Outbox> Runner<T, O> {
     /// Names the node in `/diagnostics` (its fully-qualified name).
     pub fn with_hardware_id(mut self, id: String) -> Self {
         self.hardware_id = id;
+        self
+    }
+
+    /// Hands a [`LiveFrame`] to the live view every [`LIVE_PERIOD`] while a client watches.
+    pub fn with_live(mut self, live: Option<LiveSender>) -> Self {
+        self.live = live;
         self
     }
 
@@ -386,6 +398,13 @@ impl<T: Timebase, O: Outbox> Runner<T, O> {
             );
             self.out.send(Outgoing::Markers(msg));
         }
+        if let Some(live) = self.live.as_ref().filter(|_| wall >= self.next_live) {
+            self.next_live = wall + LIVE_PERIOD;
+            if live.watched() {
+                // A try_send: a full channel drops the frame (counted), never waits.
+                live.send(LiveFrame::capture(stamp.to_nanos(), c));
+            }
+        }
         let status = c.report.status;
         if self.last_status != Some(status)
             && self
@@ -475,6 +494,10 @@ impl<T: Timebase, O: Outbox> Runner<T, O> {
         };
         self.stats.dropped = self.out.dropped();
         self.stats.publish_max = self.out.take_publish_max();
+        self.stats.live = self.live.as_ref().map(|l| LiveCounts {
+            dropped: l.dropped(),
+            clients: l.stats.clients.load(Ordering::Relaxed),
+        });
         let msg = diagnostics::build(stamp, &self.base, &snap, &self.stats);
         self.out.send(Outgoing::Diagnostics(msg));
         self.stats = LoopStats::new();
@@ -540,7 +563,7 @@ impl RunnerHandle {
 
 /// Starts the control thread: real-time scheduling as `realtime.*` asks (a warning if
 /// refused), then the loop on `source`, publishing through `queue`; `base` is the markers'
-/// frame, `fqn` the node's fully-qualified name.
+/// frame, `fqn` the node's fully-qualified name; `live` the live view's sender, if on.
 pub fn spawn(
     control: ControlLoop,
     shared: Arc<Mutex<Shared>>,
@@ -548,6 +571,7 @@ pub fn spawn(
     source: TimeSource,
     base: String,
     fqn: String,
+    live: Option<LiveSender>,
 ) -> std::io::Result<RunnerHandle> {
     let stop = Arc::new(AtomicBool::new(false));
     let exited = Arc::new(tokio::sync::Notify::new());
@@ -572,6 +596,7 @@ pub fn spawn(
             let time = RealTime::new(source, spin_ns_from_env());
             Runner::new(control, shared, time, queue, InstantMap::now(), base)
                 .with_hardware_id(fqn)
+                .with_live(live)
                 .run(&s)
         })?;
     Ok(RunnerHandle {
