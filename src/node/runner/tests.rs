@@ -499,3 +499,47 @@ fn a_panicking_loop_still_leaves_the_robot_commanded_to_stop() {
         "{last:?}"
     );
 }
+
+#[test]
+fn the_live_view_gets_a_frame_per_live_period_only_while_watched_and_drops_are_counted() {
+    use crate::node::live::{LiveFrame, LiveSender, LIVE_PERIOD};
+    let mut rig = Rig::new(saturating(1000.0), FakeTime::wall_ticks);
+    let (live, rx) = LiveSender::channel();
+    rig.runner = rig.runner.with_live(Some(live.clone()));
+    rig.run_until(100 * MS);
+    assert_eq!(rx.try_iter().count(), 0, "no client: no frame built");
+
+    live.stats.clients.store(1, Ordering::Relaxed);
+    rig.run_until(200 * MS);
+    // Five frames are due in 100 ms; the channel holds four and nobody reads: one dropped.
+    let frames: Vec<LiveFrame> = rx.try_iter().collect();
+    let stamps: Vec<i64> = frames.iter().map(|f| f.stamp_ns).collect();
+    assert_eq!(stamps, [100, 120, 140, 160].map(|ms| ms * MS));
+    assert_eq!(frames[1].stamp_ns - frames[0].stamp_ns, LIVE_PERIOD);
+    assert_eq!(live.dropped(), 1);
+    // A frame is the tick's state: the JointState of the same stamp has its positions.
+    let states = rig.states();
+    for f in &frames {
+        let (_, q) = states.iter().find(|(t, _)| *t == f.stamp_ns).unwrap();
+        assert_eq!(q, &f.q);
+    }
+
+    rig.run_until(1_300 * MS);
+    let msgs = rig.runner.outbox().msgs.borrow();
+    let diag = msgs
+        .iter()
+        .rev()
+        .find_map(|(_, m)| match m {
+            Outgoing::Diagnostics(d) => Some(d),
+            _ => None,
+        })
+        .unwrap();
+    let kv = |k: &str| {
+        let v = diag.status[0].values.iter().find(|v| v.key == k);
+        v.map(|v| v.value.clone())
+            .unwrap_or_else(|| panic!("no {k} in /diagnostics"))
+    };
+    assert_eq!(kv("foxglove_clients"), "1");
+    let dropped: u64 = kv("foxglove_dropped").parse().unwrap();
+    assert!(dropped > 1 && dropped <= live.dropped(), "{dropped}");
+}
