@@ -380,6 +380,25 @@ pub async fn serve(names: NodeNames, start: StartupParams, logging: Logging) -> 
     let shared = Arc::new(Mutex::new(Shared::new(params.clone())));
     shared.lock().expect("shared state").node_params = node_values;
     let fqn = names.fully_qualified_name();
+    // Before DDS: a bad address or a port in use stops start-up with nothing to undo.
+    let (live_server, live_sender) = match settings.node.foxglove_port {
+        0 => (None, None),
+        port => {
+            let cfg = live::LiveConfig {
+                address: settings.node.foxglove_address.clone(),
+                port,
+                arm: arm.clone(),
+                urdf: urdf.text.clone().into_owned(),
+                base: base.clone(),
+            };
+            let (server, sender) = live::start(cfg, &shared).await?;
+            tracing::info!(
+                "live view: http://{a}/ in a browser, ws://{a} in Foxglove (docs/live-view.md)",
+                a = server.addr
+            );
+            (Some(server), Some(sender))
+        }
+    };
 
     let disc = discovery_settings()?;
     let participant = participant(&disc)?;
@@ -493,24 +512,6 @@ pub async fn serve(names: NodeNames, start: StartupParams, logging: Logging) -> 
         (TimeSource::Sim(sim), Some(task))
     } else {
         (TimeSource::Wall, None)
-    };
-    let (live_server, live_sender) = match settings.node.foxglove_port {
-        0 => (None, None),
-        port => {
-            let cfg = live::LiveConfig {
-                address: settings.node.foxglove_address.clone(),
-                port,
-                arm: arm.clone(),
-                urdf: urdf.text.clone().into_owned(),
-                base: base.clone(),
-            };
-            let (server, sender) = live::start(cfg, &shared).await?;
-            tracing::info!(
-                "live view: http://{a}/ in a browser, ws://{a} in Foxglove (docs/live-view.md)",
-                a = server.addr
-            );
-            (Some(server), Some(sender))
-        }
     };
     let runner = runner::spawn(
         control,

@@ -143,7 +143,9 @@ def colour_near(img, x, y, want, radius=2):
 
 def test_the_page_draws_the_arm_where_joint_states_say_and_a_click_moves_the_goal(arm8r, tmp_path):
     ros = arm8r.ros
-    js = ros.subscribe(JointState, "/joint_states")
+    # A deep history: rclpy is not spun while the browser is being asked, and the tick the
+    # page drew must still be there afterwards (10 s at 100 Hz).
+    js = ros.subscribe(JointState, "/joint_states", qos=1000)
     diag = ros.subscribe(DiagnosticArray, "/diagnostics")
     eps = FAST["eps"]
 
@@ -175,11 +177,18 @@ def test_the_page_draws_the_arm_where_joint_states_say_and_a_click_moves_the_goa
         px = [(mp["ox"] + x * mp["scale"], mp["oy"] - y * mp["scale"]) for x, y in pts]
         for (ax, ay), (bx, by) in zip(px, m["pointsPx"]):
             assert math.hypot(ax - bx, ay - by) < 0.5
-        status = json.loads(browser.eval(
-            "JSON.stringify(document.getElementById('status').dataset)"))
-        ros.wait_until(lambda: diag.items, 3, "/diagnostics")
-        kv = a8.diag_values(diag.last())[2]
-        assert status["code"] == kv["status_code"], (status, kv["status"])
+        # The status shown is the drawn tick's, and (once the arm has settled, the 1 Hz
+        # diagnostics caught up) the one /diagnostics reports.
+        def shown():
+            code, view = json.loads(browser.eval(
+                "JSON.stringify([document.getElementById('status').dataset.code,"
+                " document.getElementById('model').dataset.view])"))
+            assert code == str(json.loads(view)["status"]["code"]), "the header shows the drawn tick"
+            return code
+
+        ros.wait_until(
+            lambda: diag.items and shown() == a8.diag_values(diag.last())[2]["status_code"] == "1",
+            15, "goal reached (status code 1) on the page and in /diagnostics")
 
         # The screenshot: orange at the middle of every link, green at the goal.
         left, top = canvas_offset(browser)

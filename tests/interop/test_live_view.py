@@ -192,3 +192,24 @@ def test_the_page_and_the_urdf_over_plain_http(arm8r):
     with pytest.raises(urllib.error.HTTPError) as e:
         urllib.request.urlopen(f"http://127.0.0.1:{PORT}/nothing", timeout=5)
     assert e.value.code == 404
+
+
+def test_a_bad_address_or_a_port_in_use_stops_start_up_naming_the_parameter(arm8r_bin, tmp_path):
+    from conftest import DomainLease, NodeProcess
+
+    lease = DomainLease()
+    try:
+        with socket.socket() as busy:
+            busy.bind(("127.0.0.1", 0))
+            busy.listen()
+            cases = [
+                ({"foxglove.port": free_port(), "foxglove.address": "localhost"}, "foxglove.address"),
+                ({"foxglove.port": busy.getsockname()[1]}, "foxglove.port"),
+            ]
+            for params, name in cases:
+                node = NodeProcess(arm8r_bin, lease.id, tmp_path, params=params)
+                rc = node.proc.wait(20)
+                err = node.stderr()
+                assert rc != 0 and f"'{name}'" in err, (rc, err[-2000:])
+    finally:
+        lease.release()
