@@ -29,6 +29,7 @@ pub mod interface;
 pub mod limits;
 pub mod liveness;
 pub mod log_limit;
+pub mod live;
 pub mod markers;
 pub mod msgs;
 pub mod names;

@@ -25,8 +25,9 @@ use std::time::Duration;
 
 use super::clock::{monotonic_ns, sleep_until, InstantMap, TimeSource};
 use super::control::{period_ns, ControlLoop};
-use super::diagnostics::{self, LoopStats, Snapshot};
 use super::liveness::{Heartbeat, Watchdog};
+use super::diagnostics::{self, LiveCounts, LoopStats, Snapshot};
+use super::live::{LiveFrame, LiveSender, LIVE_PERIOD};
 use super::markers::MarkerBuilder;
 use super::msgs::{Float64MultiArray, Header, JointState, Time};
 use super::publish::{Outgoing, PublishQueue};
@@ -286,6 +287,9 @@ pub struct Runner<T: Timebase, O: Outbox> {
     /// The tick time last seen and the wall time it was first seen at: with sim time,
     /// a `/clock` that stands still for `state_timeout` holds the arm (external mode).
     tick_time_seen: Option<(i64, i64)>,
+    /// The live view's frames (`foxglove.port` > 0), and when the next is due.
+    live: Option<LiveSender>,
+    next_live: i64,
     /// Ticks run since start.
     pub ticks: u64,
     /// Grid points given up since start.
@@ -326,6 +330,8 @@ impl<T: Timebase, O: Outbox> Runner<T, O> {
             tick_time_seen: None,
             last_tick_wall: None,
             clock_log: WarnLimiter::default(),
+            live: None,
+            next_live: wall,
             ticks: 0,
             missed: 0,
         }
@@ -346,6 +352,12 @@ impl<T: Timebase, O: Outbox> Runner<T, O> {
     /// Why the watchdog stopped the loop, if it did.
     pub fn deaf(&self) -> Option<&str> {
         self.deaf.as_deref()
+    }
+
+    /// Hands a [`LiveFrame`] to the live view every [`LIVE_PERIOD`] while a client watches.
+    pub fn with_live(mut self, live: Option<LiveSender>) -> Self {
+        self.live = live;
+        self
     }
 
     /// The control loop.
@@ -500,6 +512,13 @@ impl<T: Timebase, O: Outbox> Runner<T, O> {
             );
             self.out.send(Outgoing::Markers(msg));
         }
+        if let Some(live) = self.live.as_ref().filter(|_| wall >= self.next_live) {
+            self.next_live = wall + LIVE_PERIOD;
+            if live.watched() {
+                // A try_send: a full channel drops the frame (counted), never waits.
+                live.send(LiveFrame::capture(stamp.to_nanos(), c));
+            }
+        }
         let status = c.report.status;
         if self.last_status != Some(status)
             && self
@@ -620,6 +639,10 @@ impl<T: Timebase, O: Outbox> Runner<T, O> {
         };
         self.stats.dropped = self.out.dropped();
         self.stats.publish_max = self.out.take_publish_max();
+        self.stats.live = self.live.as_ref().map(|l| LiveCounts {
+            dropped: l.dropped(),
+            clients: l.stats.clients.load(Ordering::Relaxed),
+        });
         let msg = diagnostics::build(stamp, &self.base, &snap, &self.stats);
         self.out.send(Outgoing::Diagnostics(msg));
         self.stats = LoopStats::new();
@@ -687,7 +710,7 @@ impl RunnerHandle {
 /// Starts the control thread: real-time scheduling as `realtime.*` asks (a warning if
 /// refused), then the loop on `source`, publishing through `queue`; `base` is the markers'
 /// frame, `fqn` the node's fully-qualified name; the loop watches `heartbeat`
-/// (`liveness.rs`).
+/// (`liveness.rs`); `live` is the live view's sender, if on.
 pub fn spawn(
     control: ControlLoop,
     shared: Arc<Mutex<Shared>>,
@@ -696,6 +719,7 @@ pub fn spawn(
     base: String,
     fqn: String,
     heartbeat: Arc<Heartbeat>,
+    live: Option<LiveSender>,
 ) -> std::io::Result<RunnerHandle> {
     let stop = Arc::new(AtomicBool::new(false));
     let exited = Arc::new(tokio::sync::Notify::new());
@@ -721,6 +745,7 @@ pub fn spawn(
             Runner::new(control, shared, time, queue, InstantMap::now(), base)
                 .with_hardware_id(fqn)
                 .with_watchdog(heartbeat)
+                .with_live(live)
                 .run(&s)
         })?;
     Ok(RunnerHandle {
