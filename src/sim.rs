@@ -222,6 +222,15 @@ pub struct SimSummary {
     /// stuck watch).
     #[serde(skip_serializing_if = "is_zero")]
     pub stuck_steps: usize,
+    /// How far the goal error rose above its value at the start, at its largest over the
+    /// run [m] (0: never above it): ground lost (`compare` counts runs above
+    /// [`crate::compare::LOST_GROUND`]). Not in the JSON, which stays the study's.
+    #[serde(skip)]
+    pub lost_ground: f64,
+    /// The largest rise of the goal error above the smallest it had been before [m]: a
+    /// detour (around an obstacle) or ground lost after coming closer. Not in the JSON.
+    #[serde(skip)]
+    pub largest_rise: f64,
 }
 
 fn is_zero(n: &usize) -> bool {
@@ -287,6 +296,8 @@ pub fn simulate(
     let mut steps = 0;
     let mut step_time = 0.0;
     let mut stuck_steps = 0;
+    let (mut best_error, mut largest_rise) = (f64::INFINITY, 0.0f64);
+    let (mut start_error, mut lost_ground) = (f64::NAN, 0.0f64);
     let mut obstacles = scenario.obstacles.clone();
     let moving = obstacles.iter().any(|o| o.velocity != Vector2::zeros());
     let limits = opts.clamp_to_limits.then_some(&arm.limits[..]);
@@ -302,6 +313,14 @@ pub fn simulate(
         step_time += started.elapsed().as_secs_f64();
         last_step_clearance = report.min_clearance;
         stuck_steps += usize::from(report.status == StatusCode::Stuck);
+        if report.goal_error.is_finite() {
+            if start_error.is_nan() {
+                start_error = report.goal_error;
+            }
+            best_error = best_error.min(report.goal_error);
+            largest_rise = largest_rise.max(report.goal_error - best_error);
+            lost_ground = lost_ground.max(report.goal_error - start_error);
+        }
         forward_kinematics(arm, &q, &mut pose);
         min_clear = min_clear.min(surface_clearance(&pose, &obstacles, lr));
         q_next.copy_from_slice(&q);
@@ -404,6 +423,8 @@ pub fn simulate(
                 0.0
             },
             stuck_steps,
+            lost_ground: lost_ground.max(final_error - start_error),
+            largest_rise: largest_rise.max(final_error - best_error),
         },
         trajectory,
         records,

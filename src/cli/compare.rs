@@ -25,6 +25,9 @@ pub struct CompareArgs {
     /// Give each obstacle a constant velocity toward the arm.
     #[arg(long)]
     moving: bool,
+    /// Start poses with 1–3 joints at or near their position limits.
+    #[arg(long)]
+    start_at_limits: bool,
     /// Run every controller with the safety filter on, off, or both (the parameter
     /// `safety_filter`); default: as the tuning sets it.
     #[arg(long, value_name = "on|off|both")]
@@ -54,6 +57,7 @@ pub fn run(a: CompareArgs) -> Result<(), Error> {
             .collect::<Result<_, _>>()?,
         obstacles: a.obstacles as usize,
         moving: a.moving,
+        start_at_limits: a.start_at_limits,
         filter: match &a.filter {
             Some(f) => f.parse()?,
             None => arm8r::compare::FilterChoice::Configured,

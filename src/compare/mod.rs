@@ -24,12 +24,18 @@ mod stats;
 
 pub use plots::box_plot_svg;
 pub use record::{records_csv, RunRecord, RECORDS_CSV_HEADER};
-pub use scene::{avoidable, generate_scene, SceneOptions};
+pub use scene::{avoidable, generate_scene, start_at_limits, SceneOptions};
 pub use stats::{quantile, ControllerStats, Spread};
 
 /// The comparison's tuning, a ROS 2 parameter file applied on top of the defaults
 /// (`config/compare.yaml`; docs/compare.md tells how its gains were picked).
 pub const COMPARE_YAML: &str = include_str!("../../config/compare.yaml");
+
+/// A run "lost ground" when its goal error rose, at any time, more than this above its
+/// value at the start [m] ([`SimSummary::lost_ground`]); the same margin above the
+/// smallest error before counts a rise ([`SimSummary::largest_rise`]: a detour around
+/// an obstacle, or ground lost after coming closer).
+pub const LOST_GROUND: f64 = 0.05;
 
 /// The parameter that switches the safety filter under every controller.
 pub const SAFETY_FILTER: &str = "safety_filter";
@@ -109,6 +115,9 @@ pub struct CompareOptions {
     pub moving: bool,
     /// The safety filter's settings to run every controller with.
     pub filter: FilterChoice,
+    /// Start poses with joints at and near their position limits
+    /// ([`scene::start_at_limits`]).
+    pub start_at_limits: bool,
     /// A ROS 2 parameter file's text applied on top of [`COMPARE_YAML`] for every
     /// controller (e.g. another dt or gains), with the name to report errors under.
     pub overrides: Option<(String, String)>,
@@ -123,6 +132,7 @@ impl Default for CompareOptions {
             obstacles: 1,
             moving: false,
             filter: FilterChoice::Configured,
+            start_at_limits: false,
             overrides: None,
         }
     }
@@ -320,12 +330,16 @@ pub fn compare(
         Pipeline::new(&arm, &s.pipeline)?;
     }
     let scene_opts = scene_options(&arm, settings[0], opts.obstacles, opts.moving);
+    let margin = settings[0].pipeline.position_limit_margin.unwrap_or(0.0);
     let horizon = horizon(settings[0]);
     let started = std::time::Instant::now();
     let per_scene: Vec<(bool, Vec<SimSummary>)> = (0..opts.scenes as u64)
         .into_par_iter()
         .map(|i| {
-            let scene = generate_scene(&arm, opts.seed, i, &scene_opts);
+            let mut scene = generate_scene(&arm, opts.seed, i, &scene_opts);
+            if opts.start_at_limits {
+                scene::start_at_limits(&arm, &mut scene, opts.seed, i, &scene_opts, margin);
+            }
             let runs = settings
                 .iter()
                 .map(|s| {

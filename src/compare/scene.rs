@@ -122,6 +122,67 @@ pub fn generate_scene(arm: &ArmModel, seed: u64, index: u64, opts: &SceneOptions
     }
 }
 
+/// Moves some joints of `scene`'s start to their position limits (`compare
+/// --start-at-limits`): 1–3 joints, each at its limit less `margin` (half of them), at
+/// the URDF's limit itself (a quarter: outside what the pipeline keeps, so it may only
+/// move back in) or up to 0.05 rad inside the margin (a quarter), on a random side. The
+/// moved start keeps the scene's clearance rule (every obstacle's influence plus
+/// [`START_MARGIN`] away); a draw that breaks it is drawn again (up to 100 times, then the
+/// start is left as it was). Drawn from the scene's own stream (`index` + 2³²), so the
+/// rest of the scene is the one without the option.
+///
+/// # Examples
+/// ```
+/// use arm8r::compare::{compare_arm, generate_scene, start_at_limits, SceneOptions};
+/// let arm = compare_arm();
+/// let opts = SceneOptions { obstacles: 1, moving: false, influence: 0.3, link_radius: 0.025 };
+/// let mut scene = generate_scene(&arm, 1, 3, &opts);
+/// start_at_limits(&arm, &mut scene, 1, 3, &opts, 0.05);
+/// let at = |q: f64, l: f64| (q.abs() - l).abs() <= 0.1;
+/// assert!(scene.q0.iter().zip(&arm.limits).any(|(q, l)| at(*q, l.upper)));
+/// ```
+pub fn start_at_limits(
+    arm: &ArmModel,
+    scene: &mut Scenario,
+    seed: u64,
+    index: u64,
+    opts: &SceneOptions,
+    margin: f64,
+) {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    rng.set_stream(index + (1 << 32));
+    let n = arm.dof();
+    let mut pose = ArmPose::new(n);
+    for _ in 0..100 {
+        let mut q = scene.q0.clone();
+        let k = rng.gen_range(1..=3.min(n));
+        for _ in 0..k {
+            let i = rng.gen_range(0..n);
+            let l = &arm.limits[i];
+            let m = margin.min(0.5 * (l.upper - l.lower));
+            let inside = match rng.gen_range(0..4) {
+                0 => 0.0,
+                1 => rng.gen_range(0.0..0.05),
+                _ => m,
+            };
+            q[i] = if rng.gen_bool(0.5) {
+                l.upper - inside
+            } else {
+                l.lower + inside
+            };
+        }
+        forward_kinematics(arm, &q, &mut pose);
+        let clear = scene.obstacles.iter().all(|o| {
+            min_clearance(&pose, std::slice::from_ref(o)) - opts.link_radius
+                > o.influence + START_MARGIN
+        });
+        if clear {
+            scene.q0 = q;
+            return;
+        }
+    }
+}
+
 /// Whether a collision can be avoided at all within `horizon` seconds: no obstacle's body,
 /// moving on its straight path, comes within its radius + `link_radius` of the arm's base
 /// (joint 1 at the origin, which no joint can move). A scene that fails this is

@@ -65,6 +65,12 @@ pub struct ControllerStats {
     pub halted_rate: f64,
     /// Outcome `stuck`, fraction of runs.
     pub stuck_rate: f64,
+    /// Runs that lost ground: the goal error rose more than [`super::LOST_GROUND`] above
+    /// its value at the start.
+    pub lost_ground_runs: usize,
+    /// Runs whose goal error rose more than [`super::LOST_GROUND`] above the smallest it
+    /// had been before (detours included).
+    pub rise_runs: usize,
     /// Outcome `timed_out`, fraction of runs.
     pub timed_out_rate: f64,
     /// Came within ε of the goal, with or without a collision, fraction of runs.
@@ -134,8 +140,15 @@ pub(super) fn stats<'a>(
     };
     let success = || records.clone().filter(|r| r.outcome.is_success());
     let spread = |f: fn(&RunRecord) -> f64| Spread::of(records.clone().map(f));
-    let (cost, steps) = runs.fold((0.0, 0usize), |(c, s), r| {
-        (c + r.mean_step_us * r.steps as f64, s + r.steps)
+    let (cost, steps, lost, rise) = runs.fold((0.0, 0, 0, 0), |(c, s, l, d), r| {
+        let lost = usize::from(r.lost_ground > super::LOST_GROUND);
+        let rise = usize::from(r.largest_rise > super::LOST_GROUND);
+        (
+            c + r.mean_step_us * r.steps as f64,
+            s + r.steps,
+            l + lost,
+            d + rise,
+        )
     });
     ControllerStats {
         controller: name,
@@ -145,6 +158,8 @@ pub(super) fn stats<'a>(
         collision_rate: frac(count(Outcome::Collided), n),
         halted_rate: frac(count(Outcome::Halted), n),
         stuck_rate: frac(count(Outcome::Stuck), n),
+        lost_ground_runs: lost,
+        rise_runs: rise,
         timed_out_rate: frac(count(Outcome::TimedOut), n),
         converged_rate: frac(
             records.clone().filter(|r| r.time_to_goal.is_some()).count(),
@@ -284,14 +299,31 @@ impl CompareReport {
             );
         }
         out.push_str(LEGEND);
+        let lost: Vec<String> = self
+            .controllers
+            .iter()
+            .map(|c| format!("{} {}/{}", c.controller, c.lost_ground_runs, c.rise_runs))
+            .collect();
+        let _ = writeln!(
+            out,
+            "lost ground/rises (runs whose goal error rose > {} m above its start/above its \
+             smallest before): {}",
+            super::LOST_GROUND,
+            lost.join(", ")
+        );
         let o = &self.options;
         let _ = writeln!(
             out,
-            "{} scenes × {} runs each, {} obstacle(s){}, seed {}, link radius {} m: {:.2} s wall",
+            "{} scenes × {} runs each, {} obstacle(s){}{}, seed {}, link radius {} m: {:.2} s wall",
             o.scenes,
             self.controllers.len(),
             o.obstacles,
             if o.moving { ", moving" } else { "" },
+            if o.start_at_limits {
+                ", starts at joint limits"
+            } else {
+                ""
+            },
             o.seed,
             self.scene_options.link_radius,
             self.wall_time_s

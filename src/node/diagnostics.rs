@@ -7,6 +7,7 @@ use std::time::{Duration, Instant};
 use nalgebra::Vector2;
 
 use super::msgs::{DiagnosticArray, DiagnosticStatus, Header, KeyValue, Time};
+use super::status_dwell::Shown;
 use crate::{StatusCode, StepReport};
 
 /// Name of the status in the DiagnosticArray.
@@ -115,10 +116,30 @@ fn num(v: f64) -> String {
     }
 }
 
-/// The DiagnosticArray for this window.
+/// The DiagnosticArray for this window, reporting the last step's status alone.
 pub fn build(stamp: Time, frame: &str, s: &Snapshot, stats: &LoopStats) -> DiagnosticArray {
+    build_shown(stamp, frame, s, stats, &Shown::of(s.report))
+}
+
+/// The DiagnosticArray for this window, reporting `shown` (the status held over the
+/// dwell, see [`super::status_dwell`]): its level and message, `status`/`status_code`
+/// for it, `status_now` for the last step's own, `conditions` for everything seen over
+/// the dwell (an obstacle near at the goal, a joint at its limit while stuck).
+pub fn build_shown(
+    stamp: Time,
+    frame: &str,
+    s: &Snapshot,
+    stats: &LoopStats,
+    shown: &Shown,
+) -> DiagnosticArray {
     let r = s.report;
-    let status: StatusCode = r.status;
+    let status: StatusCode = shown.status;
+    let conditions: Vec<&str> = shown
+        .conditions
+        .iter()
+        .filter(|c| *c != status)
+        .map(|c| c.text())
+        .collect();
     let values = vec![
         kv("controller", s.controller),
         kv("mode", s.mode),
@@ -136,6 +157,10 @@ pub fn build(stamp: Time, frame: &str, s: &Snapshot, stats: &LoopStats) -> Diagn
         kv("velocity_scale", num(r.velocity_scale)),
         kv("status_code", status.code()),
         kv("status", status.text()),
+        kv("status_now", r.status.text()),
+        kv("conditions", conditions.join("; ")),
+        kv("saturated_joints", r.saturated_joints),
+        kv("task_scale", num(r.task_scale)),
         kv("rate_target_hz", num(s.rate_target_hz)),
         kv("rate_achieved_hz", num(stats.rate_hz())),
         kv(
@@ -158,7 +183,7 @@ pub fn build(stamp: Time, frame: &str, s: &Snapshot, stats: &LoopStats) -> Diagn
         status: vec![DiagnosticStatus {
             level: status.level(),
             name: STATUS_NAME.to_string(),
-            message: status.text().to_string(),
+            message: shown.message.clone(),
             hardware_id: s.hardware_id.to_string(),
             values,
         }],

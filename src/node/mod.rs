@@ -44,6 +44,7 @@ pub mod rosout;
 pub mod runner;
 pub mod shared;
 pub mod startup;
+pub mod status_dwell;
 
 mod control;
 mod ros;

@@ -28,6 +28,7 @@ use super::msgs::{Float64MultiArray, Header, JointState, Time};
 use super::publish::{Outgoing, PublishQueue};
 use super::realtime;
 use super::shared::Shared;
+use super::status_dwell::StatusDwell;
 use crate::{Mode, StatusCode};
 
 /// Period of the checks between ticks [ns]: the stale stop's worst delay, whatever
@@ -35,8 +36,6 @@ use crate::{Mode, StatusCode};
 pub const HOUSEKEEPING: i64 = 20_000_000;
 const MARKER_PERIOD: i64 = 40_000_000;
 const DIAG_PERIOD: i64 = 1_000_000_000;
-/// Status changes are logged at most this often (statuses can flicker per tick).
-const STATUS_LOG_PERIOD: i64 = 1_000_000_000;
 
 /// A tick the [`Grid`] says is due.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -247,8 +246,8 @@ pub struct Runner<T: Timebase, O: Outbox> {
     markers: MarkerBuilder,
     next_markers: i64,
     next_diag: i64,
-    last_status: Option<StatusCode>,
-    last_status_log: Option<i64>,
+    /// The status reported in `/diagnostics` and the log, held over a dwell.
+    status: StatusDwell,
     /// A stale stop between ticks that could not be handed over yet.
     stop_unsent: bool,
     /// Ticks run since start.
@@ -283,8 +282,7 @@ impl<T: Timebase, O: Outbox> Runner<T, O> {
             markers: MarkerBuilder::default(),
             next_markers: wall,
             next_diag: wall + DIAG_PERIOD,
-            last_status: None,
-            last_status_log: None,
+            status: StatusDwell::new(),
             stop_unsent: false,
             ticks: 0,
             missed: 0,
@@ -386,20 +384,9 @@ impl<T: Timebase, O: Outbox> Runner<T, O> {
             );
             self.out.send(Outgoing::Markers(msg));
         }
-        let status = c.report.status;
-        if self.last_status != Some(status)
-            && self
-                .last_status_log
-                .is_none_or(|t| wall - t >= STATUS_LOG_PERIOD)
-        {
-            self.last_status = Some(status);
-            self.last_status_log = Some(wall);
-            tracing::info!(
-                "status: {} (error {:.4} m, clearance {:.4} m)",
-                status.text(),
-                c.report.goal_error,
-                c.report.min_clearance
-            );
+        if let Some(status) = self.status.observe(wall, c.goal, &c.report) {
+            // Logged when it changes, at the level `/diagnostics` gives it.
+            log_status(status, &self.status.shown().message, &c.report);
         }
         if c.rate_changed {
             tracing::info!("loop rate now {} Hz", c.settings.node.rate_hz);
@@ -475,9 +462,23 @@ impl<T: Timebase, O: Outbox> Runner<T, O> {
         };
         self.stats.dropped = self.out.dropped();
         self.stats.publish_max = self.out.take_publish_max();
-        let msg = diagnostics::build(stamp, &self.base, &snap, &self.stats);
+        let shown = self.status.shown();
+        let msg = diagnostics::build_shown(stamp, &self.base, &snap, &self.stats, shown);
         self.out.send(Outgoing::Diagnostics(msg));
         self.stats = LoopStats::new();
+    }
+}
+
+/// Logs a change of the reported status at its `/diagnostics` level (ERROR, WARN, INFO).
+fn log_status(status: StatusCode, message: &str, report: &crate::StepReport) {
+    let line = format!(
+        "status: {message} (error {:.4} m, clearance {:.4} m)",
+        report.goal_error, report.min_clearance
+    );
+    match status.level() {
+        2 => tracing::error!("{line}"),
+        1 => tracing::warn!("{line}"),
+        _ => tracing::info!("{line}"),
     }
 }
 
