@@ -5,7 +5,7 @@
 # `controller` at run time keeps the arm moving at a similar pace.
 arm8r:
   ros__parameters:
-    controller: tprr
+    controller: qp
     rate_hz: 100.0
     eps: 0.001
     goal: [3.0, 1.0]

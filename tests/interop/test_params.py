@@ -64,7 +64,7 @@ def test_list_and_get(arm8r):
     ):
         assert n in names, n
     assert get(arm8r.ros, "controller", "rate_hz", "eps", "urdf") == [
-        "tprr",
+        "qp",  # config/default.yaml's (README: why qp)
         100.0,
         FAST["eps"],
         "urdf/arm8r.urdf",

@@ -117,12 +117,12 @@ fn obstacles_from_the_topics_are_taken_with_the_influence_parameter() {
 fn parameter_sets_are_built_outside_and_swapped_in_at_the_tick() {
     let mut rig = Rig::new(params(&[]));
     rig.tick();
-    assert_eq!(rig.control.controller_name(), "tprr");
+    assert_eq!(rig.control.controller_name(), "qp");
     rig.set("controller", RosValue::String("apf".into()))
         .unwrap();
     // The set action left a built pipeline for the loop; the loop has not run yet.
     assert!(rig.shared().pending.is_some());
-    assert_eq!(rig.control.controller_name(), "tprr");
+    assert_eq!(rig.control.controller_name(), "qp");
     rig.tick();
     assert!(rig.shared().pending.is_none());
     assert_eq!(rig.control.controller_name(), "apf");

@@ -25,10 +25,12 @@ fn params(changes: &[(&str, ParamValue)]) -> Params {
     p
 }
 
-/// A fast far goal: the controller asks for more than the joints may do, so the velocity
-/// limits are what moves the arm (the motion limits off: from the first tick on).
+/// A fast far goal: the controller (tprr, whose task speed is a parameter) asks for more
+/// than the joints may do, so the velocity limits are what moves the arm (the motion
+/// limits off: from the first tick on).
 fn saturating(rate_hz: f64) -> Params {
     let mut p = params(&[
+        ("controller", ParamValue::String("tprr".into())),
         ("rate_hz", ParamValue::Double(rate_hz)),
         ("goal", ParamValue::DoubleArray(vec![-3.0, 3.0])),
         ("obstacles", ParamValue::DoubleArray(vec![])),
