@@ -27,9 +27,9 @@ pub mod diagnostics;
 pub mod inputs;
 pub mod interface;
 pub mod limits;
+pub mod live;
 pub mod liveness;
 pub mod log_limit;
-pub mod live;
 pub mod markers;
 pub mod msgs;
 pub mod names;
@@ -47,6 +47,7 @@ pub mod rosout;
 pub mod runner;
 pub mod shared;
 pub mod startup;
+pub mod status_dwell;
 
 mod control;
 mod ros;
