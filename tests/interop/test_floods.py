@@ -7,6 +7,7 @@ every 40 ms), so a latency is "published → marker at the new goal", ±40 ms. F
 to docs/hostile-input.md ("Floods"); `pytest tests/interop/test_floods.py -q -s`."""
 
 import math
+import os
 import subprocess
 import sys
 import time
@@ -20,6 +21,14 @@ from visualization_msgs.msg import MarkerArray
 NODE_PARAMS = dict(FAST, goal=[3.0, 1.0])
 FLOOD_SECONDS = 12.0
 PEER = Path(__file__).parent / "peers" / "flooder.py"
+
+
+@pytest.fixture(scope="module")
+def arm8r_bin(arm8r_bin):
+    """The release node where run_tests.sh built one (ARM8R_RELEASE_BIN), so the figure is
+    measured in CI too; else the suite's binary."""
+    release = os.environ.get("ARM8R_RELEASE_BIN")
+    return Path(release) if release and Path(release).is_file() else arm8r_bin
 
 
 def goal_in(markers):
