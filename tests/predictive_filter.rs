@@ -119,7 +119,21 @@ fn a_resting_arm_on_the_paths_of_moving_discs_commits_a_retreat_at_once() {
     // braking where it stands is no backup; a retreat within the limits is.
     use arm8r::compare::{compare_arm, comparison_scene};
     use arm8r::StatusCode;
-    let sc = comparison_scene(1, 8, ControllerKind::Tprr, None, Some(true), 3, true).unwrap();
+    // The comparison's tuning with the prediction on, as `--config config/predictive.yaml`.
+    let predictive = (
+        "config/predictive.yaml".to_string(),
+        include_str!("../config/predictive.yaml").to_string(),
+    );
+    let sc = comparison_scene(
+        1,
+        8,
+        ControllerKind::Tprr,
+        Some(&predictive),
+        Some(true),
+        3,
+        true,
+    )
+    .unwrap();
     let s = sc.params.settings();
     let arm = compare_arm();
     let mut pipeline = Pipeline::new(&arm, &s.pipeline).unwrap();
