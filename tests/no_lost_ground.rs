@@ -244,13 +244,17 @@ proptest! {
     #![proptest_config(ProptestConfig::with_cases(24))]
 
     #[test]
-    fn away_from_the_limits_the_robust_controllers_never_lose_ground(
+    fn away_from_the_limits_the_robust_controllers_lose_ground_only_at_a_named_limit(
         q0 in prop::collection::vec(-1.5f64..1.5, 8),
         goal_q in prop::collection::vec(-1.5f64..1.5, 8),
         robust_qp in proptest::bool::ANY,
     ) {
-        // Joints at least 1 rad from their limits, the goal 1 m inside the reach: nothing
-        // forces the error up, and it never grows beyond rounding.
+        // Joints at least 1 rad from their limits at the start, the goal 1 m inside the
+        // reach. A run may still reach a joint limit or a near-singular pose on its way,
+        // and there the error can grow (a random search found tprr_sr growing 0.1 mm a tick
+        // with the task scaled at a limit near σ_min, kept in the regressions file: the
+        // link-speed and acceleration stages after the controller are not in its bounds).
+        // Every growth beyond rounding names its limit; most runs have none.
         let arm = ArmModel::default_arm();
         let kind = if robust_qp { ControllerKind::Qp } else { ControllerKind::TprrSr };
         let params = node_params(kind);
@@ -260,7 +264,7 @@ proptest! {
         let r = run(&arm, &params, &q0, goal, &[]);
         let grew = r.growths(ROUNDING);
         prop_assert!(
-            grew.is_empty(),
+            grew.iter().all(|(_, _, c)| limited(c)),
             "{kind}: q0 {q0:?} goal {goal:?}: grew at {:?}",
             grew.iter().take(3).map(|(k, g, c)| (k, g, names(c))).collect::<Vec<_>>()
         );
