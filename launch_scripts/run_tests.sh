@@ -40,8 +40,6 @@ cargo build --locked --bin arm8r
 bash launch_scripts/build_release.sh --locked
 target_dir=$(cargo metadata --format-version 1 --no-deps | .venv/bin/python -c 'import json,sys; print(json.load(sys.stdin)["target_directory"])')
 export ARM8R_BIN="$target_dir/debug/arm8r"
-# The flood test's 200 ms bound is a release-build figure (test_floods.py).
-export ARM8R_RELEASE_BIN="$target_dir/release/arm8r"
 
 # The ROS package: colcon build (colcon-ros-cargo + cargo-ament-build, from the Python
 # registry, in their own venv) into a workspace whose build dir is the target dir above,

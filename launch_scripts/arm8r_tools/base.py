@@ -95,8 +95,9 @@ class SendAndConfirm(ToolNode):
             return
         stamp = msg.stamp.sec * 1_000_000_000 + msg.stamp.nanosec
         topic = self.resolved_topic()
-        # The node names the topic as it subscribed it ("/goal"); accept "goal" as well.
-        if stamp >= self.sent_stamp_ns - 50_000_000 and (topic in msg.msg or topic.lstrip("/") in msg.msg):
+        # The node names the topic as it subscribed it, resolved ("/goal point ..."): the
+        # bare word would also match its status lines ("goal out of reach", WARN).
+        if stamp >= self.sent_stamp_ns - 50_000_000 and topic in msg.msg:
             self.refusal = self.refusal or msg.msg
 
     def tick(self):

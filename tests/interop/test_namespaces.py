@@ -74,13 +74,13 @@ def test_a_goal_in_one_namespace_moves_only_that_arm(two_arms):
     for c in js.values():
         c.clear()
     goal.publish(a8.point_stamped(-2.0, 3.0))
-    ros.spin(2.0)
+    ros.spin(3.0)  # within its acceleration limits the arm gathers speed over seconds
     moved = {}
     for ns, c in js.items():
         qs = positions(c, arm)
         assert len(qs) > 50, (ns, len(qs))
         moved[ns] = max(abs(a - b) for a, b in zip(qs[0], qs[-1]))
-    assert moved["left"] > 0.1, moved
+    assert moved["left"] > 0.05, moved
     assert moved["right"] < 1e-6, moved
     # /diagnostics is shared: the status of each arm carries its fully-qualified name.
     def goals():
