@@ -584,10 +584,12 @@ pub async fn serve(names: NodeNames, start: StartupParams, logging: Logging) -> 
         shared.clone(),
         queue,
         source,
-        base.clone(),
-        fqn.clone(),
-        heartbeat,
-        live_sender,
+        runner::LoopLinks {
+            base: base.clone(),
+            fqn: fqn.clone(),
+            heartbeat,
+            live: live_sender,
+        },
     )
     .map_err(rt("control thread"))?;
     let signal_name = tokio::select! {

@@ -708,20 +708,34 @@ impl RunnerHandle {
     }
 }
 
+/// What the control thread is wired to besides its loop: the node's names and the other
+/// threads it watches or feeds.
+pub struct LoopLinks {
+    /// The markers' frame.
+    pub base: String,
+    /// The node's fully-qualified name (the diagnostics' hardware_id).
+    pub fqn: String,
+    /// The DDS side's heartbeat the loop watches (`liveness.rs`).
+    pub heartbeat: Arc<Heartbeat>,
+    /// The live view's sender, if it is on.
+    pub live: Option<LiveSender>,
+}
+
 /// Starts the control thread: real-time scheduling as `realtime.*` asks (a warning if
-/// refused), then the loop on `source`, publishing through `queue`; `base` is the markers'
-/// frame, `fqn` the node's fully-qualified name; the loop watches `heartbeat`
-/// (`liveness.rs`); `live` is the live view's sender, if on.
+/// refused), then the loop on `source`, publishing through `queue`, wired as `links` says.
 pub fn spawn(
     control: ControlLoop,
     shared: Arc<Mutex<Shared>>,
     queue: PublishQueue,
     source: TimeSource,
-    base: String,
-    fqn: String,
-    heartbeat: Arc<Heartbeat>,
-    live: Option<LiveSender>,
+    links: LoopLinks,
 ) -> std::io::Result<RunnerHandle> {
+    let LoopLinks {
+        base,
+        fqn,
+        heartbeat,
+        live,
+    } = links;
     let stop = Arc::new(AtomicBool::new(false));
     let exited = Arc::new(tokio::sync::Notify::new());
     let (s, guard) = (stop.clone(), ExitGuard(exited.clone()));
