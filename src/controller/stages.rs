@@ -91,18 +91,24 @@ impl Limits {
             return false;
         }
         for i in 0..q.len() {
-            let (mut l, mut h) = match &self.velocity {
-                Some(v) => (-v[i], v[i]),
-                None => (f64::NEG_INFINITY, f64::INFINITY),
-            };
-            if let Some(p) = &self.position {
-                let (rl, rh) = self.position_rates(i, q[i], p[i], dt);
-                l = l.max(rl);
-                h = h.min(rh);
-            }
-            (lo[i], hi[i]) = (l, h);
+            (lo[i], hi[i]) = self.velocity_and_braking(i, q[i], dt);
         }
         true
+    }
+
+    /// Joint `i`'s velocity limits at `q` met with the braking rates before its position
+    /// limits (each side unbounded where its stage is off).
+    fn velocity_and_braking(&self, i: usize, q: f64, dt: f64) -> (f64, f64) {
+        let (mut l, mut h) = match &self.velocity {
+            Some(v) => (-v[i], v[i]),
+            None => (f64::NEG_INFINITY, f64::INFINITY),
+        };
+        if let Some(p) = &self.position {
+            let (rl, rh) = self.position_rates(i, q, p[i], dt);
+            l = l.max(rl);
+            h = h.min(rh);
+        }
+        (l, h)
     }
 
     /// The bounds of every joint's q̇ this step when the acceleration stage is on: the
@@ -121,15 +127,7 @@ impl Limits {
             return false;
         };
         for i in 0..q.len() {
-            let (mut l, mut h) = match &self.velocity {
-                Some(v) => (-v[i], v[i]),
-                None => (f64::NEG_INFINITY, f64::INFINITY),
-            };
-            if let Some(p) = &self.position {
-                let (rl, rh) = self.position_rates(i, q[i], p[i], dt);
-                l = l.max(rl);
-                h = h.min(rh);
-            }
+            let (l, h) = self.velocity_and_braking(i, q[i], dt);
             let room = accel[i] * dt;
             (lo[i], hi[i]) = meet(l, h, prev[i] - room, prev[i] + room);
         }

@@ -549,29 +549,41 @@ fn a_deaf_dds_stops_the_arm_and_ends_the_loop() {
     assert!(matches!(ended, Some(Abnormal::Deaf(w)) if w == why));
 }
 
+/// `saturating(100 Hz)` in external mode with `state_timeout` [s].
+fn external_saturating(state_timeout: f64) -> Params {
+    let mut p = saturating(100.0);
+    let changes = [
+        ("mode", ParamValue::String("external".into())),
+        ("state_timeout", ParamValue::Double(state_timeout)),
+    ];
+    p.set_many(changes.iter().map(|(k, v)| (k.to_string(), v.clone())))
+        .unwrap();
+    p
+}
+
+/// Steps the loop until wall time `until` [ns], the arm reporting its start pose, fresh,
+/// before every step.
+fn feed_fresh_states(rig: &mut Rig, until: i64) {
+    let q = rig.runner.control().settings.initial_positions.clone();
+    let mut t = 0;
+    while t < until {
+        rig.shared.lock().unwrap().joint_state = Some((q.clone(), rig.map.instant(t)));
+        rig.runner.step();
+        t = rig.wall();
+    }
+}
+
 #[test]
 fn a_paused_clock_holds_the_arm_within_state_timeout_of_wall_time() {
     // External mode on sim time: /clock every 10 ms (sim at real time) until 1 s, then
     // paused; the arm's states keep coming, fresh, every 10 ms throughout.
-    let mut p = saturating(100.0);
-    let changes = [
-        ("mode", ParamValue::String("external".into())),
-        ("state_timeout", ParamValue::Double(0.2)),
-    ];
-    p.set_many(changes.iter().map(|(k, v)| (k.to_string(), v.clone())))
-        .unwrap();
+    let p = external_saturating(0.2);
     let clock: Vec<(i64, i64)> = (0..=100).map(|k| (10 * MS * k, 10 * MS * k)).collect();
     let mut rig = Rig::new(p, |t| FakeTime {
         clock: Some(clock.clone()),
         ..FakeTime::wall_ticks(t)
     });
-    let q = rig.runner.control().settings.initial_positions.clone();
-    let mut t = 0;
-    while t < 3_000 * MS {
-        rig.shared.lock().unwrap().joint_state = Some((q.clone(), rig.map.instant(t)));
-        rig.runner.step();
-        t = rig.wall();
-    }
+    feed_fresh_states(&mut rig, 3_000 * MS);
     let cmds = rig.commands();
     let moving = |v: &[f64]| v.iter().any(|x| *x != 0.0);
     assert!(
@@ -597,21 +609,9 @@ fn a_paused_clock_holds_the_arm_within_state_timeout_of_wall_time() {
 #[test]
 fn wall_time_never_counts_as_a_paused_clock() {
     // The same stream on wall time: the loop commands motion throughout.
-    let mut p = saturating(100.0);
-    let changes = [
-        ("mode", ParamValue::String("external".into())),
-        ("state_timeout", ParamValue::Double(0.2)),
-    ];
-    p.set_many(changes.iter().map(|(k, v)| (k.to_string(), v.clone())))
-        .unwrap();
+    let p = external_saturating(0.2);
     let mut rig = Rig::new(p, FakeTime::wall_ticks);
-    let q = rig.runner.control().settings.initial_positions.clone();
-    let mut t = 0;
-    while t < 2_000 * MS {
-        rig.shared.lock().unwrap().joint_state = Some((q.clone(), rig.map.instant(t)));
-        rig.runner.step();
-        t = rig.wall();
-    }
+    feed_fresh_states(&mut rig, 2_000 * MS);
     let cmds = rig.commands();
     assert!(cmds.len() > 150);
     assert!(cmds.iter().all(|(_, v)| v.iter().any(|x| *x != 0.0)));
