@@ -212,11 +212,6 @@ pub fn scene_options(
     }
 }
 
-/// The time a run may take, the horizon of [`avoidable`] [s].
-pub fn horizon(settings: &Settings) -> f64 {
-    settings.max_steps as f64 * settings.dt
-}
-
 /// One comparison scene, ready to run or rerun: what `arm8r simulate --scene` runs.
 #[derive(Debug, Clone)]
 pub struct ComparisonScene {
