@@ -9,7 +9,8 @@
 //!   joint bounds, or damping near a singularity (on the way to a goal whose reach needs a
 //!   joint past its limit, the arm nearly stretched). Far from the limits and the
 //!   workspace's border the error never grows. Plain tprr: the same, and its growth is
-//!   bounded by the link-speed limit's step.
+//!   bounded by the arc the link-speed limit allows in a tick, unless a joint brakes at
+//!   its position limit.
 //! - With an obstacle: the error grows only on ticks whose conditions name what forced it
 //!   (the safety filter, a joint limit, avoidance first inside the critical clearance,
 //!   the link-speed or velocity limit).
@@ -24,9 +25,11 @@ use common::{preset, with};
 use nalgebra::Vector2;
 use proptest::prelude::*;
 
-/// Growth of the goal error from one tick to the next that counts as rounding [m]: the
-/// tool moves along J·q̇·dt to first order, never away from the goal, and the second-order
-/// term of a step of at most 1 m/s · 0.01 s stays far below this.
+/// Growth of the goal error from one tick to the next that counts as rounding [m]: a
+/// controller that commands the tool toward the goal moves it along J·q̇·dt to first
+/// order, never away; the integrator's second-order term (the arc's curvature, see
+/// [`tick_travel_bound`]) is what may remain, and where it exceeds this the tick's
+/// conditions must name the limit that bent the command.
 const ROUNDING: f64 = 1e-6;
 /// Ticks per run (8 s at the node's 100 Hz).
 const TICKS: usize = 800;
@@ -70,6 +73,8 @@ fn start_pose(arm: &ArmModel, kinds: &[(u8, f64)], margin: f64) -> Vec<f64> {
 /// What a run saw, tick by tick.
 struct Run {
     reports: Vec<StepReport>,
+    /// The joint velocities commanded on each tick [rad/s].
+    commands: Vec<Vec<f64>>,
 }
 
 impl Run {
@@ -100,6 +105,7 @@ fn run(
     let mut q = q0.to_vec();
     let mut qdot = vec![0.0; arm.dof()];
     let mut reports = Vec::with_capacity(TICKS);
+    let mut commands = Vec::with_capacity(TICKS);
     for _ in 0..TICKS {
         let input = ControlInput {
             q: &q,
@@ -109,12 +115,32 @@ fn run(
         };
         let report = pipeline.step(&input, &mut qdot);
         reports.push(report);
+        commands.push(qdot.clone());
         if report.status == StatusCode::GoalReached {
             break;
         }
         integrate(&mut q, &qdot, dt, Some(&arm.limits));
     }
-    Run { reports }
+    Run { reports, commands }
+}
+
+/// How far the tool can travel in one tick of `dt` under the constant joint velocities
+/// `qdot` when its speed at the tick's start is at most `speed` [m]: link i turns at
+/// ω_i = Σ_{j≤i} q̇_j, so the tool's acceleration is at most A = Σ l_i ω_i², its speed
+/// at most `speed` + A·t, and the arc at most `speed`·dt + A·dt²/2. The second term is
+/// the integrator's curvature, not a slack: with 8 joints at 1.5 rad/s it reaches mm.
+fn tick_travel_bound(arm: &ArmModel, qdot: &[f64], speed: f64, dt: f64) -> f64 {
+    let mut omega = 0.0;
+    let accel: f64 = arm
+        .link_lengths
+        .iter()
+        .zip(qdot)
+        .map(|(l, w)| {
+            omega += w;
+            l * omega * omega
+        })
+        .sum();
+    (speed * dt + 0.5 * accel * dt * dt) * (1.0 + 1e-9)
 }
 
 /// Whether `goal` lies at least 0.25 m inside the arm's reach: a goal on the border of
@@ -205,10 +231,15 @@ proptest! {
         let goal = tool_of(&arm, &goal_q);
         prop_assume!((goal - tool_of(&arm, &q0)).norm() > 0.05);
         let r = run(&arm, &params, &q0, goal, &[]);
-        // No point of the arm moves faster than max_link_speed: the tool neither.
-        let bound = s.pipeline.max_link_speed.unwrap_or(f64::INFINITY) * node_dt(&params) * (1.0 + 1e-9);
+        // No point of the arm starts a tick faster than max_link_speed, so the tick's
+        // growth is at most the arc that speed allows; except where a joint at its
+        // position limit brakes: its acceleration bound outranks the link-speed scale
+        // (the pipeline clamps into the step bounds after scaling), and the condition says so.
+        let speed = s.pipeline.max_link_speed.unwrap_or(f64::INFINITY);
         for (k, g, c) in r.growths(ROUNDING) {
-            prop_assert!(g <= bound, "tick {k}: grew {g} > {bound}");
+            let bound = tick_travel_bound(&arm, &r.commands[k], speed, node_dt(&params));
+            let braking = c.contains(StatusCode::JointLimit);
+            prop_assert!(g <= bound || braking, "tick {k}: grew {g} > {bound} with {:?}", names(&c));
             prop_assert!(limited(&c), "tick {k}: grew {g} m with only {:?}", names(&c));
         }
     }
