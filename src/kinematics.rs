@@ -4,7 +4,7 @@
 
 use nalgebra::{Matrix2xX, Vector2};
 
-use crate::arm::ArmModel;
+use crate::arm::{ArmModel, JointLimits};
 
 /// Positions of every joint and the tool for one configuration.
 ///
@@ -232,6 +232,40 @@ pub(crate) fn jacobian_of_point(
         } else {
             jac[(0, j)] = 0.0;
             jac[(1, j)] = 0.0;
+        }
+    }
+}
+
+/// One integration step: q ← q + q̇·dt, then, when `limits` is given, each joint clamped
+/// into its URDF position limits.
+///
+/// Pass the limits exactly when the pipeline's position-limit stage is on: that stage
+/// already keeps every step inside the limits less a margin, so the clamp only removes
+/// rounding and can never bend a step; with the stage off (the study's presets) q runs
+/// free, as the study's driver lets it.
+///
+/// # Examples
+/// ```
+/// use arm8r::{integrate, ArmModel};
+/// let arm = ArmModel::uniform(2, 1.0, 1.5).unwrap(); // limits ±π
+/// let mut q = [3.0, 0.0];
+/// integrate(&mut q, &[1.0, 0.5], 0.5, Some(&arm.limits));
+/// assert_eq!(q, [std::f64::consts::PI, 0.25]);
+/// let mut q = [3.0, 0.0];
+/// integrate(&mut q, &[1.0, 0.5], 0.5, None);
+/// assert_eq!(q, [3.5, 0.25]);
+/// ```
+pub fn integrate(q: &mut [f64], qdot: &[f64], dt: f64, limits: Option<&[JointLimits]>) {
+    match limits {
+        Some(limits) => {
+            for ((q, v), lim) in q.iter_mut().zip(qdot).zip(limits) {
+                *q = (*q + v * dt).clamp(lim.lower, lim.upper);
+            }
+        }
+        None => {
+            for (q, v) in q.iter_mut().zip(qdot) {
+                *q += v * dt;
+            }
         }
     }
 }

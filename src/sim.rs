@@ -9,7 +9,7 @@ use std::time::Instant;
 use nalgebra::Vector2;
 use serde::Serialize;
 
-use crate::arm::{ArmModel, JointLimits};
+use crate::arm::ArmModel;
 use crate::config::Settings;
 use crate::controller::{ControlInput, Pipeline, StatusCode};
 use crate::error::Error;
@@ -17,6 +17,8 @@ use crate::geometry::Obstacle;
 use crate::kinematics::{forward_kinematics, ArmPose};
 use crate::swept::{SweptClearance, SweptOptions};
 use meter::surface_clearance;
+
+pub use crate::kinematics::integrate;
 
 pub use meter::{
     FirstCollision, Outcome, RunFigures, RunMeter, CRUISE_DISTANCE, STUCK_WINDOW_MIN_STEPS,
@@ -118,40 +120,6 @@ impl SimOptions {
     }
 }
 
-/// One integration step: q ← q + q̇·dt, then, when `limits` is given, each joint clamped
-/// into its URDF position limits.
-///
-/// Pass the limits exactly when the pipeline's position-limit stage is on: that stage
-/// already keeps every step inside the limits less a margin, so the clamp only removes
-/// rounding and can never bend a step; with the stage off (the study's presets) q runs
-/// free, as the study's driver lets it.
-///
-/// # Examples
-/// ```
-/// use arm8r::{integrate, ArmModel};
-/// let arm = ArmModel::uniform(2, 1.0, 1.5).unwrap(); // limits ±π
-/// let mut q = [3.0, 0.0];
-/// integrate(&mut q, &[1.0, 0.5], 0.5, Some(&arm.limits));
-/// assert_eq!(q, [std::f64::consts::PI, 0.25]);
-/// let mut q = [3.0, 0.0];
-/// integrate(&mut q, &[1.0, 0.5], 0.5, None);
-/// assert_eq!(q, [3.5, 0.25]);
-/// ```
-pub fn integrate(q: &mut [f64], qdot: &[f64], dt: f64, limits: Option<&[JointLimits]>) {
-    match limits {
-        Some(limits) => {
-            for ((q, v), lim) in q.iter_mut().zip(qdot).zip(limits) {
-                *q = (*q + v * dt).clamp(lim.lower, lim.upper);
-            }
-        }
-        None => {
-            for (q, v) in q.iter_mut().zip(qdot) {
-                *q += v * dt;
-            }
-        }
-    }
-}
-
 /// One row of a recorded run: the state a step starts from, or (the last row) the final
 /// configuration, which starts no step.
 #[derive(Debug, Clone, PartialEq)]
@@ -222,6 +190,10 @@ pub struct SimSummary {
     /// stuck watch).
     #[serde(skip_serializing_if = "is_zero")]
     pub stuck_steps: usize,
+    /// Steps the predictive filter sent without a certified backup (status 20, "no
+    /// certified backup within the acceleration limits"; left out of the JSON when none).
+    #[serde(skip_serializing_if = "is_zero")]
+    pub unprotected_steps: usize,
     /// How far the goal error rose above its value at the start, at its largest over the
     /// run [m] (0: never above it): ground lost (`compare` counts runs above
     /// [`crate::compare::LOST_GROUND`]). Not in the JSON, which stays the study's.
@@ -296,6 +268,7 @@ pub fn simulate(
     let mut steps = 0;
     let mut step_time = 0.0;
     let mut stuck_steps = 0;
+    let mut unprotected_steps = 0;
     let (mut best_error, mut largest_rise) = (f64::INFINITY, 0.0f64);
     let (mut start_error, mut lost_ground) = (f64::NAN, 0.0f64);
     let mut obstacles = scenario.obstacles.clone();
@@ -313,6 +286,7 @@ pub fn simulate(
         step_time += started.elapsed().as_secs_f64();
         last_step_clearance = report.min_clearance;
         stuck_steps += usize::from(report.status == StatusCode::Stuck);
+        unprotected_steps += usize::from(report.conditions.contains(StatusCode::NoCertifiedBackup));
         if report.goal_error.is_finite() {
             if start_error.is_nan() {
                 start_error = report.goal_error;
@@ -423,6 +397,7 @@ pub fn simulate(
                 0.0
             },
             stuck_steps,
+            unprotected_steps,
             lost_ground: lost_ground.max(final_error - start_error),
             largest_rise: largest_rise.max(final_error - best_error),
         },

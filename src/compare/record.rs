@@ -50,6 +50,8 @@ pub struct RunRecord {
     pub peak_joint_acceleration: f64,
     /// Largest joint jerk [rad/s³].
     pub peak_jerk: f64,
+    /// Steps the predictive filter sent without a certified backup (status 20).
+    pub unprotected_steps: usize,
 }
 
 impl RunRecord {
@@ -81,6 +83,7 @@ impl RunRecord {
             peak_joint_speed: m.peak_joint_speed,
             peak_joint_acceleration: m.peak_joint_acceleration,
             peak_jerk: m.peak_jerk,
+            unprotected_steps: run.unprotected_steps,
         }
     }
 }
@@ -88,7 +91,8 @@ impl RunRecord {
 /// The CSV header of [`records_csv`].
 pub const RECORDS_CSV_HEADER: &str = "seed,scene,controller,safety_filter,avoidable,outcome,steps,\
 time_to_goal,final_error,min_swept_clearance,min_clearance,first_collision_step,path_length,\
-cruise_tool_speed,peak_tool_speed,peak_joint_speed,peak_joint_acceleration,peak_jerk";
+cruise_tool_speed,peak_tool_speed,peak_joint_speed,peak_joint_acceleration,peak_jerk,\
+unprotected_steps";
 
 /// The records as CSV, rounded so the file stays small: clearances and the goal error to
 /// 0.1 mm (the swept bound is certified to 1 mm), times to 0.01 s (a step is 0.05 s),
@@ -120,7 +124,7 @@ pub fn records_csv(records: &[RunRecord]) -> String {
     for r in records {
         let _ = writeln!(
             out,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             r.seed,
             r.scene,
             r.controller,
@@ -140,6 +144,7 @@ pub fn records_csv(records: &[RunRecord]) -> String {
             num(r.peak_joint_speed, 3),
             num(r.peak_joint_acceleration, 2),
             num(r.peak_jerk, 0),
+            r.unprotected_steps,
         );
     }
     out

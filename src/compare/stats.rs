@@ -71,6 +71,9 @@ pub struct ControllerStats {
     /// Runs whose goal error rose more than [`super::LOST_GROUND`] above the smallest it
     /// had been before (detours included).
     pub rise_runs: usize,
+    /// Runs with at least one step the predictive filter sent without a certified backup
+    /// (status 20): where it could not keep the arm safe, counted.
+    pub unprotected_runs: usize,
     /// Outcome `timed_out`, fraction of runs.
     pub timed_out_rate: f64,
     /// Came within ε of the goal, with or without a collision, fraction of runs.
@@ -171,6 +174,7 @@ pub(super) fn stats<'a>(
         stuck_rate: frac(count(Outcome::Stuck), n),
         lost_ground_runs: lost,
         rise_runs: rise,
+        unprotected_runs: records.clone().filter(|r| r.unprotected_steps > 0).count(),
         timed_out_rate: frac(count(Outcome::TimedOut), n),
         converged_rate: frac(
             records.clone().filter(|r| r.time_to_goal.is_some()).count(),
@@ -342,6 +346,18 @@ impl CompareReport {
             super::LOST_GROUND,
             lost.join(", ")
         );
+        if self.controllers.iter().any(|c| c.unprotected_runs > 0) {
+            let runs: Vec<String> = self
+                .controllers
+                .iter()
+                .map(|c| format!("{} {}", c.controller, c.unprotected_runs))
+                .collect();
+            let _ = writeln!(
+                out,
+                "runs with steps sent without a certified backup (status 20): {}",
+                runs.join(", ")
+            );
+        }
         let o = &self.options;
         let sc = &self.scenes;
         let _ = writeln!(
