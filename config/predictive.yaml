@@ -8,4 +8,4 @@
 arm8r:
   ros__parameters:
     safety_filter: true
-    safety_horizon: 20.0
+    safety_horizon: 30.0

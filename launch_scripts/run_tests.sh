@@ -38,6 +38,9 @@ cargo build --locked --bin arm8r
 # The README's first run (test_first_run.py) starts the node with `cargo run --release`:
 # build it here, with cargo's progress, rather than inside a test.
 bash launch_scripts/build_release.sh --locked
+# Whole 30 s runs of the predictive filter with its planner (ignored unoptimised).
+echo "== cargo test --release --test predictive_filter"
+cargo test --locked --release --test predictive_filter
 target_dir=$(cargo metadata --format-version 1 --no-deps | .venv/bin/python -c 'import json,sys; print(json.load(sys.stdin)["target_directory"])')
 export ARM8R_BIN="$target_dir/debug/arm8r"
 

@@ -42,6 +42,7 @@ pub use controller::{
     ControllerReport, LinkRadius, Pipeline, PipelineConfig, Qp, QpConfig, SafetyConfig, Sensed,
     SpeedProfile, SrConfig, StatusCode, StepReport, Tprr, TprrConfig, VelocityLimits,
 };
+pub use controller::{plan_motion, Forecast, PlanLimits, PlannedMotion, Rest, PLAN_STREAM};
 pub use controller::{DiagQp, DiagQpError, DiagQpInfo, DiagQpProblem, DiagQpStart};
 pub use dynamics::{
     acceleration_profile, ArmDesign, DesignAcceleration, DesignedArm, JointFigures, LinkInertial,

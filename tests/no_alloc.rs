@@ -65,6 +65,9 @@ fn pipeline_step_does_not_allocate() {
                         ("link_radius", ParamValue::Double(-1.0)),
                         ("safety_horizon", ParamValue::Double(horizon)),
                         ("safety_prediction_growth", ParamValue::Double(0.02)),
+                        // The planning search allocates (at most once per interval; see
+                        // docs/safety-filter.md): the per-step path is what is counted.
+                        ("safety_plan_interval", ParamValue::Double(0.0)),
                     ],
                 );
                 if motion {

@@ -3,7 +3,9 @@
 //! backup no later step touches anything — judged by an independent swept check of every
 //! step taken — and every step keeps the acceleration limits. On random comparison scenes
 //! with moving discs, every controller (a run that never certifies a backup checks only
-//! the acceleration limits).
+//! the acceleration limits). And where the comparison's oracle witnesses a collision-free
+//! motion, the filter (whose planner runs the same search) certifies a backup at the first
+//! step and never touches.
 
 use arm8r::compare::{compare_params_with, generate_scene, SceneOptions};
 use arm8r::{
@@ -13,11 +15,19 @@ use arm8r::{
 use proptest::prelude::*;
 
 /// The comparison's tuning (the URDF's acceleration limits, 1 m/s per point) with the
-/// filter on and a backup of up to 20 s (config/predictive.yaml).
+/// filter on and a backup of up to 30 s, the run's length (config/predictive.yaml).
 fn params(controller: ControllerKind) -> arm8r::Params {
     let mut p = compare_params_with(controller, None, Some(true)).unwrap();
-    p.set("safety_horizon", ParamValue::Double(20.0)).unwrap();
+    p.set("safety_horizon", ParamValue::Double(30.0)).unwrap();
     p
+}
+
+/// config/predictive.yaml, as `compare --config` applies it.
+fn predictive() -> (String, String) {
+    (
+        "config/predictive.yaml".to_string(),
+        include_str!("../config/predictive.yaml").to_string(),
+    )
 }
 
 /// Runs `steps` steps of scene `index` of `seed`; panics (with the step) where a step
@@ -120,15 +130,11 @@ fn a_resting_arm_on_the_paths_of_moving_discs_commits_a_retreat_at_once() {
     use arm8r::compare::{compare_arm, comparison_scene};
     use arm8r::StatusCode;
     // The comparison's tuning with the prediction on, as `--config config/predictive.yaml`.
-    let predictive = (
-        "config/predictive.yaml".to_string(),
-        include_str!("../config/predictive.yaml").to_string(),
-    );
     let sc = comparison_scene(
         1,
         8,
         ControllerKind::Tprr,
-        Some(&predictive),
+        Some(&predictive()),
         Some(true),
         3,
         true,
@@ -147,4 +153,103 @@ fn a_resting_arm_on_the_paths_of_moving_discs_commits_a_retreat_at_once() {
     let r = pipeline.step(&input, &mut qdot);
     assert!(pipeline.backup_certified(), "{:?}", r.status);
     assert_ne!(r.status, StatusCode::NoCertifiedBackup);
+}
+
+/// Runs comparison scene `index` of `seed` (`k` moving obstacles) as `compare --config
+/// config/predictive.yaml --filter on` does, for its whole length; `Err` names the first
+/// step that touches by an independent swept check (links with their thickness). Also
+/// returns whether the scene was witnessed and whether a backup was certified at step 0.
+fn run_compared(
+    controller: ControllerKind,
+    seed: u64,
+    index: u64,
+    k: usize,
+) -> (bool, bool, Result<(), String>) {
+    use arm8r::compare::{compare_arm, comparison_scene, Avoidability};
+    let sc = comparison_scene(
+        seed,
+        index,
+        controller,
+        Some(&predictive()),
+        Some(true),
+        k,
+        true,
+    )
+    .unwrap();
+    let s = sc.params.settings();
+    let arm = compare_arm();
+    let mut pipeline = Pipeline::new(&arm, &s.pipeline).unwrap();
+    let lr = pipeline.link_radius();
+    let check = SweptOptions {
+        link_radius: lr,
+        cutoff: 0.0,
+        ..SweptOptions::default()
+    };
+    let mut swept = SweptClearance::new(arm.dof());
+    let mut q = sc.scenario.q0.clone();
+    let mut obstacles = sc.scenario.obstacles.clone();
+    let mut qdot = vec![0.0; arm.dof()];
+    let mut at_once = false;
+    for step in 0..s.max_steps {
+        let input = ControlInput {
+            q: &q,
+            goal: sc.scenario.goal,
+            obstacles: &obstacles,
+            dt: s.dt,
+        };
+        let report = pipeline.step(&input, &mut qdot);
+        at_once |= step == 0 && pipeline.backup_certified();
+        let r = swept
+            .check(&arm, &q, &qdot, s.dt, &obstacles, &check)
+            .unwrap();
+        let witnessed = sc.avoidable == Avoidability::Witnessed;
+        if r.contact.is_collision() {
+            let why = format!(
+                "{controller} scene {seed}:{index} step {step}: touches ({:?}, bound {})",
+                report.status, r.lower
+            );
+            return (witnessed, at_once, Err(why));
+        }
+        if report.status == arm8r::StatusCode::GoalReached {
+            break;
+        }
+        integrate(&mut q, &qdot, s.dt, Some(&arm.limits));
+        for o in &mut obstacles {
+            o.center += o.velocity * s.dt;
+        }
+    }
+    (sc.avoidable == Avoidability::Witnessed, at_once, Ok(()))
+}
+
+// Whole 30 s runs with the planner: minutes unoptimised. launch_scripts/run_tests.sh runs
+// them with `cargo test --release --test predictive_filter`.
+#[test]
+#[cfg_attr(debug_assertions, ignore = "whole runs: cargo test --release --test predictive_filter")]
+fn a_witnessed_scene_the_one_step_filter_lost_is_kept_clear_by_every_controller() {
+    // Comparison scene 1:31 (three moving obstacles): witnessed, and tprr, tprr_sr and qp
+    // touched with the gatekeeper's short list of retreats alone (a move had to start at
+    // once). The planned backup is certified at the first step.
+    for c in ControllerKind::ALL {
+        let (witnessed, at_once, clear) = run_compared(c, 1, 31, 3);
+        assert!(witnessed);
+        assert!(at_once, "{c}: no backup certified at the first step");
+        clear.unwrap();
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(24))]
+    /// Where the comparison's oracle finds a collision-free motion, the filter certifies a
+    /// backup at the first step and no step touches: the oracle and the filter's planner
+    /// are one search with one library, and the planner's backup, once certified, keeps
+    /// every later step clear (recursive feasibility, exact predictions).
+    #[test]
+    #[cfg_attr(debug_assertions, ignore = "whole runs: cargo test --release --test predictive_filter")]
+    fn on_a_witnessed_scene_no_step_touches(index in 0u64..100_000, k in 1usize..5, c in 0usize..4) {
+        let (witnessed, at_once, clear) = run_compared(ControllerKind::ALL[c], 7, index, k);
+        if witnessed {
+            prop_assert!(clear.is_ok(), "{}", clear.unwrap_err());
+            prop_assert!(at_once, "no backup certified at the first step");
+        }
+    }
 }

@@ -27,7 +27,9 @@ pub use plots::box_plot_svg;
 pub use record::{records_csv, RunRecord, RECORDS_CSV_HEADER};
 pub use scene::{avoidable, generate_scene, start_at_limits, SceneOptions};
 pub use stats::{quantile, ControllerStats, Spread};
-pub use witness::{avoidability, witness_clearances, Avoidability, Witness, WitnessLimits};
+pub use witness::{
+    avoidability, witness_clearances, witness_limits, Avoidability, Witness, WitnessLimits,
+};
 
 /// The comparison's tuning, a ROS 2 parameter file applied on top of the defaults
 /// (`config/compare.yaml`; docs/compare.md tells how its gains were picked).
@@ -254,8 +256,8 @@ pub fn comparison_scene(
     let arm = compare_arm();
     let options = scene_options(&arm, s, obstacles, moving);
     let scenario = generate_scene(&arm, seed, index, &options);
-    let limits = WitnessLimits::from_settings(&arm, s)?;
-    let (avoidable, witness) = avoidability(&arm, &scenario, &limits, index);
+    let limits = witness_limits(&arm, s)?;
+    let (avoidable, witness) = avoidability(&arm, &scenario, &limits);
     Ok(ComparisonScene {
         params,
         scenario,
@@ -340,7 +342,7 @@ pub fn compare(
     }
     let scene_opts = scene_options(&arm, settings[0], opts.obstacles, opts.moving);
     let motion_limits = describe_motion_limits(&arm, &settings[0].pipeline)?;
-    let limits = WitnessLimits::from_settings(&arm, settings[0])?;
+    let limits = witness_limits(&arm, settings[0])?;
     let margin = settings[0].pipeline.position_limit_margin.unwrap_or(0.0);
     let started = std::time::Instant::now();
     let per_scene: Vec<(Avoidability, Vec<SimSummary>)> = (0..opts.scenes as u64)
@@ -364,7 +366,7 @@ pub fn compare(
                 })
                 .collect();
             on_scene();
-            (avoidability(&arm, &scene, &limits, i).0, runs)
+            (avoidability(&arm, &scene, &limits).0, runs)
         })
         .collect();
     let wall_time_s = started.elapsed().as_secs_f64();

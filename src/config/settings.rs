@@ -305,6 +305,7 @@ fn pipeline(v: &Values<'_>) -> Result<PipelineConfig, Error> {
                 horizon: v.double("safety_horizon")?,
                 prediction_growth: v.double("safety_prediction_growth")?,
                 tracking_margin: v.double("safety_tracking_margin")?,
+                plan_interval: v.double("safety_plan_interval")?,
             })
         } else {
             None

@@ -431,6 +431,13 @@ pub(super) fn build_specs() -> Vec<ParamSpec> {
             "predictive safety filter: added to every predicted radius for the difference between commanded and measured motion (external mode)",
         ),
         p(
+            "safety_plan_interval",
+            d(1.0),
+            "s",
+            &[up_to!(60.0)],
+            "predictive safety filter: where no retreat of its short list is certified, search a backup plan (holds and rest-to-rest moves to a library of poses, resting clear of every predicted path) at most once per this interval; the search runs in the control step and allocates; 0 turns it off",
+        ),
+        p(
             "use_sim_time",
             Bool(false),
             "",

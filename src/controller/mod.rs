@@ -30,7 +30,9 @@ pub use diag_qp::{DiagQp, DiagQpError, DiagQpInfo, DiagQpProblem, DiagQpStart};
 pub use motion::{max_point_speed, stopping_speed};
 pub use pipeline::{limit_velocity, Pipeline};
 pub use qp::{Qp, QpConfig};
-pub use safety::SafetyConfig;
+pub use safety::{
+    plan_motion, Forecast, PlanLimits, PlannedMotion, Rest, SafetyConfig, PLAN_STREAM,
+};
 pub use setup::{
     AccelerationLimits, ControllerConfig, ControllerKind, LinkRadius, PipelineConfig,
     VelocityLimits,

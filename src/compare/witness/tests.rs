@@ -9,7 +9,7 @@ use crate::kinematics::{forward_kinematics, ArmPose};
 
 fn limits() -> WitnessLimits {
     let p = compare_params(ControllerKind::Tprr).unwrap();
-    WitnessLimits::from_settings(&compare_arm(), p.settings()).unwrap()
+    witness_limits(&compare_arm(), p.settings()).unwrap()
 }
 
 /// An independent check of a witness: the limits on every step, and the clearance of
@@ -84,7 +84,7 @@ fn a_static_scene_is_witnessed_by_holding_still() {
         link_radius: l.link_radius,
     };
     let scene = generate_scene(&arm, 1, 4, &opts);
-    let (a, w) = avoidability(&arm, &scene, &l, 4);
+    let (a, w) = avoidability(&arm, &scene, &l);
     assert_eq!(a, Avoidability::Witnessed);
     let w = w.unwrap();
     assert!(w.moves.is_empty());
@@ -104,10 +104,7 @@ fn a_disc_crossing_the_base_is_unavoidable_and_one_coming_at_the_arm_is_evaded()
         goal: Vector2::new(3.0, 3.0),
         obstacles: vec![over],
     };
-    assert_eq!(
-        avoidability(&arm, &scene, &l, 0).0,
-        Avoidability::Unavoidable
-    );
+    assert_eq!(avoidability(&arm, &scene, &l).0, Avoidability::Unavoidable);
     // Down onto the stretched arm's outer half, stopping nowhere: the arm must get out of
     // the way, and the witness does.
     let mut down = Obstacle::disc(5.0, 4.0, 0.3, 0.3);
@@ -116,7 +113,7 @@ fn a_disc_crossing_the_base_is_unavoidable_and_one_coming_at_the_arm_is_evaded()
         obstacles: vec![down],
         ..scene
     };
-    let (a, w) = avoidability(&arm, &scene, &l, 0);
+    let (a, w) = avoidability(&arm, &scene, &l);
     assert_eq!(a, Avoidability::Witnessed);
     let w = w.unwrap();
     assert!(!w.moves.is_empty());
@@ -133,7 +130,7 @@ proptest! {
         let opts = SceneOptions { obstacles: k, moving: true, influence: 0.3,
                                   link_radius: l.link_radius };
         let scene = generate_scene(&arm, 11, index, &opts);
-        let (a, w) = avoidability(&arm, &scene, &l, index);
+        let (a, w) = avoidability(&arm, &scene, &l);
         prop_assert_eq!(a == Avoidability::Witnessed, w.is_some());
         if let Some(w) = w {
             if let Err(e) = check_independently(&scene, &l, &w) {

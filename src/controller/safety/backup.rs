@@ -16,6 +16,7 @@
 
 use nalgebra::Vector2;
 
+use super::planner::{plan_motion, Forecast, PlanLimits, Rest, PLAN_STREAM};
 use super::TOLERANCE;
 use crate::arm::ArmModel;
 use crate::controller::motion::max_point_speed;
@@ -25,7 +26,7 @@ use crate::kinematics::{forward_kinematics, ArmPose};
 use crate::swept::{SweptClearance, SweptOptions};
 
 /// Longest backup the buffers hold [steps] (a longer `horizon/dt` is cut to it).
-pub(super) const MAX_BACKUP_STEPS: usize = 2048;
+pub(super) const MAX_BACKUP_STEPS: usize = 6144;
 /// Swept checks over a backup, at most, before steps are grouped (each group checked as
 /// one straight joint-space step with the deviation from it added).
 const CHUNKS: usize = 24;
@@ -48,6 +49,9 @@ pub(super) struct Prediction {
     pub growth: f64,
     /// Added to every predicted radius: commanded-vs-measured motion [m].
     pub margin: f64,
+    /// Where no backup of the short list is certified, a backup is planned by the search
+    /// ([`plan_motion`]) at most once per this interval [s]; 0: never.
+    pub plan_interval: f64,
 }
 
 /// What the gatekeeper decided.
@@ -69,6 +73,9 @@ struct Plan {
     len: usize,
     /// The pose it rests in.
     end: Vec<f64>,
+    /// Certified clear only to its last step (a planned backup that holds its pose to the
+    /// horizon's end), not resting clear forever: its guarantee ends with it.
+    expires: bool,
 }
 
 impl Plan {
@@ -77,6 +84,7 @@ impl Plan {
             rates: vec![0.0; MAX_BACKUP_STEPS * n],
             len: 0,
             end: vec![0.0; n],
+            expires: false,
         }
     }
 }
@@ -111,6 +119,11 @@ pub(super) struct Gatekeeper {
     braking: usize,
     /// Backups certified and steps certified over the stage's life (figures).
     pub certified: usize,
+    /// Steps since the last planning search (it may run again after the interval).
+    since_plan: usize,
+    /// Planning searches run, and backups they found that were certified (figures).
+    pub plans: usize,
+    pub planned: usize,
 }
 
 impl Gatekeeper {
@@ -142,13 +155,18 @@ impl Gatekeeper {
             first_pose: vec![0.0; n],
             braking: 0,
             certified: 0,
+            since_plan: usize::MAX,
+            plans: 0,
+            planned: 0,
         }
     }
 
-    /// Forgets the committed backup (nothing to keep clear of, or a halt for bad input).
+    /// Forgets the committed backup (nothing to keep clear of, or a halt for bad input);
+    /// the next step may plan at once.
     pub fn reset(&mut self) {
         self.has_committed = false;
         self.cursor = 0;
+        self.since_plan = usize::MAX;
     }
 
     /// Whether a certified backup is committed.
@@ -172,10 +190,19 @@ impl Gatekeeper {
         qdot: &mut [f64],
     ) -> Gate {
         let n = self.n;
+        self.since_plan = self.since_plan.saturating_add(1);
         let in_bounds = (0..n).all(|i| qdot[i] >= lo[i] && qdot[i] <= hi[i]);
         if in_bounds && self.find_backup(arm, q, qdot, obstacles, limits, dt, true) {
             self.commit();
             return Gate::Accepted;
+        }
+        // A committed backup whose guarantee ends with the horizon: plan again while it
+        // holds, for one that rests clear forever or ends later.
+        if self.has_committed
+            && self.committed.expires
+            && self.plan_backup(arm, q, prev, obstacles, limits, (lo, hi), dt, qdot)
+        {
+            return Gate::Backup;
         }
         // The committed backup's next step, if it is still within this step's bounds (the
         // last command may have been replaced by a measured velocity).
@@ -209,16 +236,31 @@ impl Gatekeeper {
                 self.trial.rates[k] = self.committed.rates[self.cursor * n + k];
             }
             self.trial.end.copy_from_slice(&self.committed.end);
+            self.trial.expires = self.committed.expires;
             self.braking = rest;
             let first = std::mem::take(&mut self.first);
             let ok = self.certify(arm, q, &first, obstacles, limits, dt);
             self.first = first;
-            return if ok { Gate::Backup } else { Gate::Unprotected };
+            if ok {
+                return Gate::Backup;
+            }
+            // With exact predictions the rest still holds; with new ones, plan anew (the
+            // committed step stays in `qdot` if no plan is found).
+            let planned = self.plan_backup(arm, q, prev, obstacles, limits, (lo, hi), dt, qdot);
+            return if planned {
+                Gate::Backup
+            } else {
+                Gate::Unprotected
+            };
         }
-        // No backup to follow. The candidate, if it is within the bounds: the barrier's
-        // evasion is the best guess there is (braking would wait for the obstacle).
+        // No backup to follow: plan one, if the interval allows.
+        if self.plan_backup(arm, q, prev, obstacles, limits, (lo, hi), dt, qdot) {
+            return Gate::Backup;
+        }
+        // Else the candidate, if it is within the bounds: the barrier's evasion is the best
+        // guess there is (braking would wait for the obstacle).
         if in_bounds {
-            self.reset();
+            self.reset_keeping_plan_clock();
             return Gate::Unprotected;
         }
         // Else brake as hard as the bounds allow.
@@ -234,9 +276,159 @@ impl Gatekeeper {
             self.commit();
             Gate::Backup
         } else {
-            self.reset();
+            self.reset_keeping_plan_clock();
             Gate::Unprotected
         }
+    }
+
+    /// Forgets the committed backup, but not when the last plan was searched.
+    fn reset_keeping_plan_clock(&mut self) {
+        self.has_committed = false;
+        self.cursor = 0;
+    }
+
+    /// Plans a backup with the search ([`plan_motion`]), if no search ran within the
+    /// interval: braking from `prev` at full rate (within the step bounds), then, from
+    /// where it stops, holds and rest-to-rest moves against the predicted paths, resting
+    /// clear forever; committed if certified like any backup. `qdot` gets its first step.
+    #[allow(clippy::too_many_arguments)]
+    fn plan_backup(
+        &mut self,
+        arm: &ArmModel,
+        q: &[f64],
+        prev: &[f64],
+        obstacles: &[Obstacle],
+        limits: &Limits,
+        (lo, hi): (&[f64], &[f64]),
+        dt: f64,
+        qdot: &mut [f64],
+    ) -> bool {
+        let interval = self.config.plan_interval;
+        let every = (interval / dt).ceil().max(1.0) as usize;
+        if interval <= 0.0 || self.since_plan < every || obstacles.is_empty() {
+            return false;
+        }
+        self.since_plan = 0;
+        self.plans += 1;
+        let n = self.n;
+        let mut first = std::mem::take(&mut self.first);
+        for i in 0..n {
+            let dv = limits.dv(i, dt);
+            first[i] = (prev[i] - prev[i].clamp(-dv, dv)).clamp(lo[i], hi[i]);
+        }
+        let cap = ((self.config.horizon / dt).ceil() as usize).clamp(1, MAX_BACKUP_STEPS);
+        // At rest the plan starts now (its first step is the one sent); moving, it starts
+        // where braking stops. A plan that must wait a step can miss a gap in time.
+        let at_rest = prev.iter().all(|v| *v == 0.0);
+        let found = if at_rest {
+            self.stop.copy_from_slice(q);
+            self.write_plan(arm, obstacles, limits, dt, 0, cap, 0.0) && self.trial.len > 0 && {
+                // The plan's first step is sent; the rest is the backup after it.
+                first.copy_from_slice(&self.trial.rates[..n]);
+                self.trial.rates.copy_within(n..self.trial.len * n, 0);
+                self.trial.len -= 1;
+                self.braking = 0;
+                (0..n).all(|i| first[i] >= lo[i] - ROOM && first[i] <= hi[i] + ROOM)
+            }
+        } else {
+            self.brake(&first, limits, dt, cap) && {
+                let braking = self.trial.len;
+                // Where the braking stops, and when.
+                for i in 0..n {
+                    let rates = (0..braking).map(|k| self.trial.rates[k * n + i]);
+                    self.stop[i] = q[i] + first[i] * dt + rates.sum::<f64>() * dt;
+                }
+                let start = (braking + 1) as f64 * dt;
+                let steps = cap.saturating_sub(braking);
+                steps >= 2 && self.write_plan(arm, obstacles, limits, dt, braking, steps, start)
+            }
+        };
+        let found = found && self.certify(arm, q, &first, obstacles, limits, dt);
+        if found {
+            qdot.copy_from_slice(&first);
+            self.commit();
+            self.planned += 1;
+        }
+        self.first = first;
+        found
+    }
+
+    /// Appends to the trial's `braking` steps the search's plan of `steps` steps from the
+    /// stop pose, `start` s ahead: one that rests clear forever (trailing rest trimmed),
+    /// else one clear to the horizon's end (its holds kept, the trial marked `expires`);
+    /// false if it finds neither.
+    #[allow(clippy::too_many_arguments)]
+    fn write_plan(
+        &mut self,
+        arm: &ArmModel,
+        obstacles: &[Obstacle],
+        limits: &Limits,
+        dt: f64,
+        braking: usize,
+        steps: usize,
+        start: f64,
+    ) -> bool {
+        let n = self.n;
+        let ahead = start + self.age;
+        let grown = self.grown(start);
+        let predicted: Vec<Obstacle> = obstacles
+            .iter()
+            .map(|o| Obstacle {
+                center: o.center + o.velocity * ahead,
+                radius: o.radius + grown,
+                ..*o
+            })
+            .collect();
+        let plan_limits = PlanLimits {
+            velocity: limits
+                .velocity
+                .clone()
+                .unwrap_or_else(|| arm.velocity_limits().collect()),
+            acceleration: (0..n).map(|i| limits.dv(i, dt) / dt).collect(),
+            position: limits
+                .position
+                .clone()
+                .unwrap_or_else(|| arm.limits.iter().map(|l| (l.lower, l.upper)).collect()),
+            link_speed: limits.link_speed,
+            // The obstacles arrive grown by the links' radius.
+            link_radius: 0.0,
+            dt,
+            steps,
+        };
+        let forecast = Forecast {
+            obstacles: &predicted,
+            growth: self.config.growth,
+        };
+        let forever = Rest::Forever {
+            reach: arm.reach(),
+            margin: 2.0 * TOLERANCE,
+        };
+        let plan = |rest| plan_motion(arm, &self.stop, forecast, &plan_limits, rest, PLAN_STREAM);
+        let (plan, expires) = match plan(forever) {
+            Some(p) => (p, false),
+            None => match plan(Rest::UntilEnd) {
+                Some(p) => (p, true),
+                None => return false,
+            },
+        };
+        let used = if expires {
+            plan.qdot.len()
+        } else {
+            plan.qdot
+                .iter()
+                .rposition(|r| r.iter().any(|v| *v != 0.0))
+                .map_or(0, |k| k + 1)
+        };
+        self.trial.expires = expires;
+        for (k, rates) in plan.qdot.iter().take(used).enumerate() {
+            let row = (braking + k) * n;
+            self.trial.rates[row..row + n].copy_from_slice(rates);
+        }
+        self.trial.len = braking + used;
+        // The search measured its moves' link speed at the same poses: only the braking
+        // steps are left for `within_limits`.
+        self.braking = braking;
+        true
     }
 
     /// Rate of joint `i` at step `k` of the committed plan (rest after its end).
@@ -317,6 +509,7 @@ impl Gatekeeper {
     /// false if that takes more than `cap` steps.
     fn brake(&mut self, first: &[f64], limits: &Limits, dt: f64, cap: usize) -> bool {
         let n = self.n;
+        self.trial.expires = false;
         self.rate.copy_from_slice(first);
         let mut k = 0;
         while self.rate.iter().any(|v| *v != 0.0) {
@@ -578,7 +771,7 @@ impl Gatekeeper {
         let end = (len + 1) * n;
         self.trial.end.copy_from_slice(&self.states[end..end + n]);
         // The cheapest test first: where it rests.
-        if !self.rests_clear(arm, obstacles, (len + 1) as f64 * dt)
+        if !(self.trial.expires || self.rests_clear(arm, obstacles, (len + 1) as f64 * dt))
             || !self.within_limits(arm, first, limits, dt)
         {
             return false;

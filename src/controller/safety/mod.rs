@@ -36,6 +36,7 @@
 mod backup;
 mod barrier;
 mod certify;
+mod planner;
 mod solver;
 #[cfg(test)]
 mod tests;
@@ -50,6 +51,8 @@ use crate::kinematics::ArmPose;
 use crate::swept::{Contact, SweptClearance, SweptOptions, SweptReport};
 use backup::{Gate, Gatekeeper, Prediction};
 use solver::{BarrierSolver, DiagBarrier};
+
+pub use planner::{plan_motion, Forecast, PlanLimits, PlannedMotion, Rest, PLAN_STREAM};
 
 /// The safety filter's gains.
 ///
@@ -77,6 +80,9 @@ pub struct SafetyConfig {
     /// Added to every predicted radius for the difference between the commanded motion
     /// and the arm's (external mode) [m].
     pub tracking_margin: f64,
+    /// Where the gatekeeper's short list of retreats has no certified backup, it plans one
+    /// with the search at most once per this interval [s] (the search allocates); 0: never.
+    pub plan_interval: f64,
 }
 
 impl Default for SafetyConfig {
@@ -88,6 +94,7 @@ impl Default for SafetyConfig {
             horizon: 0.0,
             prediction_growth: 0.0,
             tracking_margin: 0.0,
+            plan_interval: 1.0,
         }
     }
 }
@@ -268,6 +275,7 @@ impl SafetyStage {
                 horizon: c.horizon,
                 growth: c.prediction_growth,
                 margin: c.tracking_margin,
+                plan_interval: c.plan_interval,
             };
             Gatekeeper::new(arm, prediction, MAX_OBSTACLES)
         });

@@ -1,18 +1,17 @@
-//! Plans of the witness search (holds and rest-to-rest moves), their quick screens, and
-//! the certification every found plan must pass step by step.
+//! Plans of the search (holds and rest-to-rest moves), their quick screens, and the
+//! certification every found plan must pass step by step.
 
 use nalgebra::Vector2;
 
-use super::WitnessLimits;
+use super::{PlanLimits, PlannedMotion};
 use crate::arm::ArmModel;
-use crate::controller::max_point_speed;
+use crate::controller::motion::max_point_speed;
 use crate::geometry::{segment_closest_point, Obstacle};
-use crate::kinematics::{forward_kinematics, ArmPose};
-use crate::sim::{integrate, Scenario};
+use crate::kinematics::{forward_kinematics, integrate, ArmPose};
 use crate::swept::{SweptClearance, SweptOptions};
 
-/// A held pose must clear every obstacle's path by this much in the screen [m] (rounding
-/// only: the certification decides).
+/// A held pose must clear every obstacle's path by at least this much in the screen [m]
+/// (rounding only: the certification decides).
 const SCREEN_MARGIN: f64 = 1e-6;
 /// Hold times of the start pose tried, every this many steps (the earliest possible
 /// one is always tried too).
@@ -26,17 +25,6 @@ const STRETCHES: usize = 8;
 /// An acceleration is within its limit with this relative room (the plan is judged by
 /// the same rounding as the pipeline's commands).
 const LIMIT_ROOM: f64 = 1e-9;
-
-/// A certified collision-free motion over the whole run, within the limits.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Witness {
-    /// The joint rates of every step [rad/s] (`steps` rows).
-    pub qdot: Vec<Vec<f64>>,
-    /// The joint positions at the start of every step and at the end (`steps + 1` rows).
-    pub q: Vec<Vec<f64>>,
-    /// Each move: (first step, steps, target pose).
-    pub moves: Vec<(usize, usize, Vec<f64>)>,
-}
 
 /// A rest-to-rest move of `steps` steps, every joint on the same profile: step j moves
 /// Δ·φ_j with φ_j = (2/K)·sin²(π(j + ½)/K), which sums to 1 (K ≥ 2), starts and ends near
@@ -57,14 +45,18 @@ impl Move {
     }
 }
 
-/// The search's state for one scene.
+/// The search's state for one start and one prediction.
 pub(super) struct Search<'a> {
     arm: &'a ArmModel,
-    scene: &'a Scenario,
-    limits: &'a WitnessLimits,
-    /// Every obstacle at the start of every step, as the simulator moves them
-    /// (`steps + 1` rows).
+    q0: Vec<f64>,
+    limits: &'a PlanLimits,
+    /// Every obstacle at the start of every step (`steps + 1` rows), and, for a plan that
+    /// must rest clear forever, one more row: where its path leaves the arm's reach.
     obstacles: Vec<Vec<Obstacle>>,
+    /// The row that stands for "the end": `steps`, or the extra row.
+    last: usize,
+    /// A held pose must clear every obstacle's path by more than this in the screen [m].
+    screen: f64,
     swept: SweptClearance,
     opts: SweptOptions,
     pose: ArmPose,
@@ -73,22 +65,24 @@ pub(super) struct Search<'a> {
 }
 
 impl<'a> Search<'a> {
-    pub fn new(arm: &'a ArmModel, scene: &'a Scenario, limits: &'a WitnessLimits) -> Self {
-        let mut now = scene.obstacles.clone();
-        let mut obstacles = Vec::with_capacity(limits.steps + 1);
-        for _ in 0..=limits.steps {
-            obstacles.push(now.clone());
-            for o in &mut now {
-                o.center += o.velocity * limits.dt;
-            }
-        }
+    pub fn new(
+        arm: &'a ArmModel,
+        q0: &[f64],
+        obstacles: Vec<Vec<Obstacle>>,
+        limits: &'a PlanLimits,
+        margin: f64,
+    ) -> Self {
         let n = arm.dof();
+        let last = obstacles.len() - 1;
+        let count = obstacles[0].len();
         let mut s = Self {
             arm,
-            scene,
+            q0: q0.to_vec(),
             limits,
             obstacles,
-            swept: SweptClearance::with_obstacles(n, scene.obstacles.len()),
+            last,
+            screen: SCREEN_MARGIN.max(margin),
+            swept: SweptClearance::with_obstacles(n, count),
             opts: SweptOptions {
                 link_radius: limits.link_radius,
                 cutoff: 0.0,
@@ -98,17 +92,17 @@ impl<'a> Search<'a> {
             start_hold: None,
         };
         let first = ((MAX_FIRST_HOLD / limits.dt).round() as usize).min(limits.steps);
-        let q0 = scene.q0.clone();
+        let q0 = s.q0.clone();
         s.start_hold = s.latest_hold(&q0, 0, first);
         s
     }
 
     /// The first certified plan over `library`: one move to each pose, then two moves.
-    pub fn find(&mut self, library: &[Vec<f64>]) -> Option<Witness> {
+    pub fn find(&mut self, library: &[Vec<f64>]) -> Option<PlannedMotion> {
         let last = self.start_hold?;
-        let q0 = self.scene.q0.clone();
+        let q0 = self.q0.clone();
         // Holding the start pose throughout.
-        if last == self.limits.steps || self.hold_clear(&q0, 0, self.limits.steps) {
+        if self.hold_clear(&q0, 0, self.last) {
             if let Some(w) = self.certify(&[]) {
                 return Some(w);
             }
@@ -129,7 +123,8 @@ impl<'a> Search<'a> {
                 if let Some(k0) = self.first_clear_start(&m, 0, last, false) {
                     let arrive = k0 + m.steps();
                     let end = m.end().to_vec();
-                    if let Some(stay) = self.latest_hold(&end, arrive, self.limits.steps) {
+                    let until = self.limits.steps.min(self.last);
+                    if let Some(stay) = self.latest_hold(&end, arrive, until) {
                         firsts.push((k0, stay, m));
                     }
                 }
@@ -280,20 +275,20 @@ impl<'a> Search<'a> {
     }
 
     /// The earliest step from `from` on at which pose `q` can be taken and held to the
-    /// end of the run.
+    /// end (of the run, or forever).
     fn earliest_stay(&mut self, q: &[f64], from: usize) -> Option<usize> {
-        let steps = self.limits.steps;
-        if !self.hold_clear(q, steps, steps) {
+        let end = self.last;
+        if !self.hold_clear(q, end, end) {
             return None;
         }
         // Clear from k to the end is monotone in k: bisect.
-        let (mut lo, mut hi) = (from, steps);
-        if self.hold_clear(q, lo, steps) {
+        let (mut lo, mut hi) = (from.min(end), end);
+        if self.hold_clear(q, lo, end) {
             return Some(lo);
         }
         while hi - lo > 1 {
             let mid = (lo + hi) / 2;
-            if self.hold_clear(q, mid, steps) {
+            if self.hold_clear(q, mid, end) {
                 hi = mid;
             } else {
                 lo = mid;
@@ -322,17 +317,19 @@ impl<'a> Search<'a> {
         Some(lo)
     }
 
-    /// Whether pose `q`, held from step `from` to step `to`, stays clear of every
+    /// Whether pose `q`, held from row `from` to row `to`, stays clear of every
     /// obstacle: each obstacle's centre moves on a segment over that time, so this is the
-    /// distance from every link to that segment (exact).
+    /// distance from every link to that segment (exact), less the larger of the two radii
+    /// (a predicted radius only grows).
     fn hold_clear(&mut self, q: &[f64], from: usize, to: usize) -> bool {
         forward_kinematics(self.arm, q, &mut self.pose);
         let lr = self.limits.link_radius;
         let (a, b) = (&self.obstacles[from], &self.obstacles[to]);
         a.iter().zip(b).all(|(oa, ob)| {
+            let radius = oa.radius.max(ob.radius);
             (0..self.arm.dof()).all(|i| {
                 let (p, r) = self.pose.link(i);
-                segment_distance(p, r, oa.center, ob.center) - oa.radius - lr > SCREEN_MARGIN
+                segment_distance(p, r, oa.center, ob.center) - radius - lr > self.screen
             })
         })
     }
@@ -340,7 +337,7 @@ impl<'a> Search<'a> {
     /// The whole run of `plan` (moves with their first steps, in order; holds between),
     /// checked step by step as the simulator would take it: every limit, and the swept
     /// clearance of every step (links with their thickness) above 0.
-    fn certify(&mut self, plan: &[(usize, &Move)]) -> Option<Witness> {
+    fn certify(&mut self, plan: &[(usize, &Move)]) -> Option<PlannedMotion> {
         let n = self.arm.dof();
         let l = self.limits;
         let mut qdot = vec![vec![0.0; n]; l.steps];
@@ -352,7 +349,7 @@ impl<'a> Search<'a> {
             moves.push((*start, m.steps(), m.end().to_vec()));
         }
         let mut q = Vec::with_capacity(l.steps + 1);
-        let mut now = self.scene.q0.clone();
+        let mut now = self.q0.clone();
         let mut before = vec![0.0; n];
         for (k, rate) in qdot.iter().enumerate() {
             for i in 0..n {
@@ -383,12 +380,17 @@ impl<'a> Search<'a> {
             before.clone_from(rate);
         }
         q.push(now);
-        Some(Witness { qdot, q, moves })
+        Some(PlannedMotion { qdot, q, moves })
     }
 }
 
 /// The distance between segments a–b and c–d (0 where they cross).
-fn segment_distance(a: Vector2<f64>, b: Vector2<f64>, c: Vector2<f64>, d: Vector2<f64>) -> f64 {
+pub(super) fn segment_distance(
+    a: Vector2<f64>,
+    b: Vector2<f64>,
+    c: Vector2<f64>,
+    d: Vector2<f64>,
+) -> f64 {
     let cross = |u: Vector2<f64>, v: Vector2<f64>| u.x * v.y - u.y * v.x;
     let (o1, o2) = (cross(b - a, c - a), cross(b - a, d - a));
     let (o3, o4) = (cross(d - c, a - c), cross(d - c, b - c));
@@ -400,33 +402,6 @@ fn segment_distance(a: Vector2<f64>, b: Vector2<f64>, c: Vector2<f64>, d: Vector
         .min(segment_closest_point(a, b, d).distance())
         .min(segment_closest_point(c, d, a).distance())
         .min(segment_closest_point(c, d, b).distance())
-}
-
-/// The swept clearance (every pair refined, links' surface) of every step of `witness` on
-/// `scene`: what `simulate --witness --csv` writes.
-pub fn witness_clearances(
-    arm: &ArmModel,
-    scene: &Scenario,
-    limits: &WitnessLimits,
-    witness: &Witness,
-) -> Vec<f64> {
-    let mut swept = SweptClearance::with_obstacles(arm.dof(), scene.obstacles.len());
-    let opts = SweptOptions {
-        link_radius: limits.link_radius,
-        ..SweptOptions::default()
-    };
-    let mut obstacles = scene.obstacles.clone();
-    let mut out = Vec::with_capacity(witness.qdot.len());
-    for (q, rate) in witness.q.iter().zip(&witness.qdot) {
-        let lower = swept
-            .check(arm, q, rate, limits.dt, &obstacles, &opts)
-            .map_or(f64::NAN, |r| r.lower);
-        out.push(lower);
-        for o in &mut obstacles {
-            o.center += o.velocity * limits.dt;
-        }
-    }
-    out
 }
 
 #[cfg(test)]

@@ -1,4 +1,4 @@
-//! The poses the witness search moves to: folded away from each obstacle's path, folded
+//! The poses the plan search moves to: folded away from each obstacle's path, folded
 //! and stretched in every direction, the start pose turned at the base or with its outer
 //! links folded, and random ones. None is tuned to a scene: they are shapes of the arm.
 
@@ -8,9 +8,9 @@ use nalgebra::Vector2;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use super::WitnessLimits;
+use super::PlanLimits;
 use crate::arm::ArmModel;
-use crate::sim::Scenario;
+use crate::geometry::Obstacle;
 
 /// Base directions of the shapes drawn all around.
 const DIRECTIONS: usize = 16;
@@ -18,16 +18,18 @@ const DIRECTIONS: usize = 16;
 const RANDOM: usize = 32;
 /// Fold angle of a zigzag: the next link comes nearly straight back [rad].
 const FOLD: f64 = 3.0;
-/// Seed of the random poses (the stream is the scene's).
+/// Seed of the random poses (the stream is the caller's: [`super::PLAN_STREAM`]).
 const SEED: u64 = 0x5749_544e;
 
-/// The library for `scene`, most promising first: shapes pointing away from each
-/// obstacle's path, then the start pose turned or folded, then shapes all around, then
-/// random poses; each clamped into the position limits.
+/// The library for a start pose `q0` among `obstacles` (where they are now, moving at
+/// their velocities), most promising first: shapes pointing away from each obstacle's
+/// path, then the start pose turned or folded, then shapes all around, then random poses;
+/// each clamped into the position limits.
 pub(super) fn library(
     arm: &ArmModel,
-    scene: &Scenario,
-    limits: &WitnessLimits,
+    q0: &[f64],
+    obstacles: &[Obstacle],
+    limits: &PlanLimits,
     stream: u64,
 ) -> Vec<Vec<f64>> {
     let n = arm.dof();
@@ -37,7 +39,7 @@ pub(super) fn library(
     // those directions.
     let mut sum = Vector2::zeros();
     let mut aways = Vec::new();
-    for o in &scene.obstacles {
+    for o in obstacles {
         let v2 = o.velocity.norm_squared();
         let t = if v2 > 0.0 {
             (-o.center.dot(&o.velocity) / v2).clamp(0.0, horizon)
@@ -62,12 +64,12 @@ pub(super) fn library(
     for d in [
         0.3, -0.3, 0.6, -0.6, 1.0, -1.0, 1.6, -1.6, 2.3, -2.3, 3.0, -3.0,
     ] {
-        let mut q = scene.q0.clone();
+        let mut q = q0.to_vec();
         q[0] += d;
         out.push(q);
     }
     for keep in 1..n {
-        let mut q = scene.q0.clone();
+        let mut q = q0.to_vec();
         for (i, v) in q.iter_mut().enumerate().skip(keep) {
             *v = if (i - keep) % 2 == 0 { FOLD } else { -FOLD };
         }
