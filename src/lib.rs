@@ -69,5 +69,6 @@ pub use tracking::{
     POINT_NS, WORKSPACE_BOUND,
 };
 pub use urdf::{
-    generate_urdf, load_urdf, parse_urdf, resolve_urdf, UrdfSource, DEFAULT_URDF, DEFAULT_URDF_PATH,
+    generate_urdf, load_urdf, parse_urdf, resolve_urdf, UrdfSource, DEFAULT_URDF,
+    DEFAULT_URDF_PATH, MAX_URDF_JOINTS,
 };

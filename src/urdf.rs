@@ -29,6 +29,14 @@ pub const DEFAULT_URDF: &str = include_str!("../urdf/arm8r.urdf");
 /// no such file is found.
 pub const DEFAULT_URDF_PATH: &str = "urdf/arm8r.urdf";
 
+/// The most revolute joints arm8r reads from a URDF. Far past any planar arm (the committed
+/// one has 8), and the largest size the controllers are benched at (docs/performance.md):
+/// several of the pipeline's buffers grow with the square of the joint count (a
+/// 10,000-joint URDF asked for 800 MB, 51 GB for the qp), so a bigger count is refused
+/// right after the XML is read, before the chain is walked or anything is sized by it.
+/// (`arm8r urdf --dof` writes up to 1000 joints for other tools.)
+pub const MAX_URDF_JOINTS: usize = 128;
+
 /// Tolerance for "zero" offsets and rotations and for the +z axis.
 const EPS: f64 = 1e-9;
 /// Where a URDF error comes from until the caller names the file.
@@ -160,7 +168,7 @@ fn default_links(arm: &ArmModel) -> Vec<LinkInertial> {
 /// Link *i*'s length is the x of the origin of the joint after it; the last one comes from
 /// the fixed tool joint. Rejects, with a message naming the joint or link: branches, cycles,
 /// undefined or duplicate names, joint types other than revolute (and one fixed tool joint at
-/// the tip), fewer than 2 revolute joints, a missing tool joint, axes other than +z, origins
+/// the tip), fewer than 2 or more than [`MAX_URDF_JOINTS`] revolute joints, a missing tool joint, axes other than +z, origins
 /// with a y/z offset or a rotation, a first joint not at the root origin, non-positive
 /// lengths, and missing limits or limits with lower ≥ upper or velocity ≤ 0.
 ///
@@ -184,6 +192,7 @@ fn default_links(arm: &ArmModel) -> Vec<LinkInertial> {
 /// assert!(err.contains("'j2' is prismatic"), "{err}");
 /// ```
 pub fn parse_urdf(text: &str, source: &str) -> Result<ArmModel, Error> {
+    count_joint_tags(text).map_err(|e| e.with_urdf_origin(source))?;
     let robot = urdf_rs::read_from_string(text)
         .map_err(|e| Error::urdf_caused(source, format!("not a valid URDF: {e}"), e))?;
     ArmModel::try_from(&robot).map_err(|e| e.with_urdf_origin(source))
@@ -223,7 +232,8 @@ impl TryFrom<&Robot> for ArmModel {
     type Error = Error;
 
     fn try_from(robot: &Robot) -> Result<Self, Error> {
-        serial_chain(robot)
+        check_joint_count(robot)
+            .and_then(|()| serial_chain(robot))
             .and_then(|(root, chain)| arm_from_chain(root, &chain, link_radius(robot, &chain)))
             .map_err(|e| e.with_urdf_origin(&format!("robot '{}'", robot.name)))
     }
@@ -418,6 +428,54 @@ fn is_zero(v: f64) -> bool {
 /// A URDF error whose source the caller names.
 fn bad(message: impl Into<String>) -> Error {
     Error::urdf(ORIGIN, message)
+}
+
+/// `<joint` tags a URDF of [`MAX_URDF_JOINTS`] joints may hold per joint: the kinematic
+/// `<joint>`, and the same name again in a `<ros2_control>` block and a `<transmission>`,
+/// with one to spare (for comments).
+const JOINT_TAGS_PER_JOINT: usize = 4;
+
+/// Refuses, before any XML parser sees the text, more `<joint` tags than a URDF of
+/// [`MAX_URDF_JOINTS`] joints holds ([`JOINT_TAGS_PER_JOINT`] each): the parser's tree
+/// of a 10,000-joint URDF takes a second to build in a debug build. The exact count is
+/// [`check_joint_count`]'s, after parsing.
+fn count_joint_tags(text: &str) -> Result<(), Error> {
+    let most = JOINT_TAGS_PER_JOINT * (MAX_URDF_JOINTS + 1);
+    let tags = text
+        .match_indices("<joint")
+        .filter(|(at, tag)| {
+            text[at + tag.len()..]
+                .chars()
+                .next()
+                .is_some_and(|c| c.is_whitespace() || c == '>' || c == '/')
+        })
+        .take(most + 1)
+        .count();
+    if tags > most {
+        return Err(bad(format!(
+            "more than {most} <joint> tags: arm8r reads at most {MAX_URDF_JOINTS} revolute \
+             joints and one fixed tool joint (MAX_URDF_JOINTS), refused before parsing"
+        )));
+    }
+    Ok(())
+}
+
+/// Refuses more than [`MAX_URDF_JOINTS`] revolute joints (or more joints in all than such
+/// an arm has: each one and the tool joint), counted without building anything.
+fn check_joint_count(robot: &Robot) -> Result<(), Error> {
+    let revolute = robot
+        .joints
+        .iter()
+        .filter(|j| j.joint_type == JointType::Revolute)
+        .count();
+    if revolute > MAX_URDF_JOINTS || robot.joints.len() > MAX_URDF_JOINTS + 1 {
+        return Err(bad(format!(
+            "{} joints ({revolute} revolute): arm8r reads at most {MAX_URDF_JOINTS} revolute \
+             joints and one fixed tool joint (MAX_URDF_JOINTS), refused before building the arm",
+            robot.joints.len()
+        )));
+    }
+    Ok(())
 }
 
 /// The root link and the joints from it to the tip, checking the graph is one serial chain.
@@ -760,6 +818,57 @@ mod tests {
         let back = parse_urdf(&generate_urdf(&arm), "t").unwrap();
         assert_eq!(back.joint_names[0], "a b<&>\"'");
         assert_eq!(back.tool_frame, "tip ");
+    }
+
+    /// A serial chain of `n` revolute joints 1 mm apart and a fixed tool joint, as plain
+    /// text (the generator would size its buffers by the count first).
+    fn chain_urdf(n: usize) -> String {
+        let mut text = String::from("<robot name=\"big\"><link name=\"l0\"/>");
+        for i in 1..=n + 1 {
+            let (x, kind) = (
+                if i == 1 { 0.0 } else { 0.001 },
+                if i > n { "fixed" } else { "revolute" },
+            );
+            text += &format!(
+                "<link name=\"l{i}\"/><joint name=\"j{i}\" type=\"{kind}\"><parent link=\"l{}\"/>\
+                 <child link=\"l{i}\"/><origin xyz=\"{x} 0 0\"/><axis xyz=\"0 0 1\"/>\
+                 <limit lower=\"-1\" upper=\"1\" velocity=\"1\" effort=\"1\"/></joint>",
+                i - 1
+            );
+        }
+        text + "</robot>"
+    }
+
+    /// Issue 16 item 6: a 10,000-joint URDF aborted allocating 800 MB; now it is refused
+    /// naming the count and the cap, before the chain is walked. The time is printed
+    /// (`cargo test --lib urdf::tests::huge -- --nocapture`), not asserted.
+    #[test]
+    fn huge_joint_counts_are_refused_naming_the_count_and_the_cap() {
+        assert_eq!(
+            parse_urdf(&chain_urdf(MAX_URDF_JOINTS), "t").unwrap().dof(),
+            MAX_URDF_JOINTS
+        );
+        for n in [MAX_URDF_JOINTS + 1, 515, 516, 10_000] {
+            let text = chain_urdf(n);
+            let t0 = std::time::Instant::now();
+            let err = parse_urdf(&text, "big.urdf").unwrap_err();
+            println!(
+                "{n} joints ({} kB): refused in {:?}",
+                text.len() / 1000,
+                t0.elapsed()
+            );
+            assert_eq!(err.subject(), Some("big.urdf"));
+            let msg = err.to_string();
+            let counted = if n < JOINT_TAGS_PER_JOINT * (MAX_URDF_JOINTS + 1) {
+                format!("{} joints ({n} revolute)", n + 1)
+            } else {
+                "more than 516 <joint> tags".into()
+            };
+            assert!(
+                msg.contains(&counted) && msg.contains("at most 128 revolute joints"),
+                "{msg}"
+            );
+        }
     }
 
     #[test]

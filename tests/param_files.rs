@@ -12,16 +12,25 @@ use std::time::{Duration, Instant};
 /// Runs `arm8r node --params-file <file>`; returns (exit status, stderr, wall time, peak
 /// RSS [MiB]). Killed after 20 s (a FIFO that blocks start-up never returns by itself).
 fn refuse(file: &str) -> (std::process::ExitStatus, String, Duration, f64) {
+    refuse_args(&["node", "--params-file", file])
+}
+
+/// Runs `arm8r <args>` as [`refuse`] does.
+fn refuse_args(args: &[&str]) -> (std::process::ExitStatus, String, Duration, f64) {
     let err_path = std::env::temp_dir().join(format!(
         "arm8r-param-files-{}-{}.err",
         std::process::id(),
-        file.replace('/', "_")
+        args.join("_")
+            .replace('/', "_")
+            .chars()
+            .take(100)
+            .collect::<String>()
     ));
     let t0 = Instant::now();
     // Reaped by wait4 below (which also gives the peak RSS), not by Child::wait.
     #[allow(clippy::zombie_processes)]
     let mut child = Command::new(env!("CARGO_BIN_EXE_arm8r"))
-        .args(["node", "--params-file", file])
+        .args(args)
         .current_dir(common::root())
         .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
         .env("ROS_DOMAIN_ID", "231")
@@ -119,6 +128,78 @@ fn hostile_parameter_files_are_refused_quickly_naming_the_file() {
         // the 20 s kill above catches a read that never ends).
         assert!(rss < 50.0, "{file}: peak RSS {rss:.1} MiB");
         assert!(took < Duration::from_secs(20), "{file}: {took:?}");
+    }
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+/// Issue 16 item 6: a 10,000-joint URDF (through the `urdf` parameter) aborted allocating
+/// 800 MB; 200 kB of `[` (in a parameter file or `simulate --config`) cost 18 s of CPU in
+/// the YAML parser before its recursion limit refused it. Each is refused by a check
+/// before any parser sees the text: the reasons asserted here are those checks' own
+/// ("refused before parsing"), not the parser's.
+#[test]
+fn a_huge_urdf_and_deep_brackets_are_refused_before_parsing() {
+    let d = std::env::temp_dir().join(format!("arm8r-brackets-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    let urdf = d.join("big.urdf");
+    let mut text = String::from("<robot name=\"big\"><link name=\"l0\"/>");
+    for i in 1..=10_000 {
+        text += &format!(
+            "<link name=\"l{i}\"/><joint name=\"j{i}\" type=\"revolute\"><parent link=\"l{}\"/>\
+             <child link=\"l{i}\"/><origin xyz=\"0.001 0 0\"/><axis xyz=\"0 0 1\"/>\
+             <limit lower=\"-1\" upper=\"1\" velocity=\"1\" effort=\"1\"/></joint>",
+            i - 1
+        );
+    }
+    std::fs::write(&urdf, text + "</robot>").unwrap();
+    let urdf_param = format!("urdf:={}", urdf.display());
+    let brackets = d.join("brackets.yaml");
+    std::fs::write(&brackets, "[".repeat(200_000)).unwrap();
+    let in_value = d.join("in_value.yaml");
+    let text = format!(
+        "/**:\n  ros__parameters:\n    goal: {}\n",
+        "[".repeat(200_000)
+    );
+    std::fs::write(&in_value, text).unwrap();
+    let b = brackets.display().to_string();
+    let v = in_value.display().to_string();
+    let cases: [(&[&str], &str, &str); 4] = [
+        (
+            &["node", "--ros-args", "-p", &urdf_param],
+            "big.urdf: more than 516 <joint> tags",
+            "at most 128 revolute joints",
+        ),
+        (
+            &["node", "--params-file", &b],
+            "brackets.yaml: nested deeper than 32",
+            "refused before parsing",
+        ),
+        (
+            &["node", "--params-file", &v],
+            "in_value.yaml: nested deeper than 32",
+            "refused before parsing",
+        ),
+        (
+            &["simulate", "--config", &b],
+            "brackets.yaml: nested deeper than 32",
+            "refused before parsing",
+        ),
+    ];
+    for (args, what, why) in cases {
+        let (status, stderr, took, rss) = refuse_args(args);
+        println!(
+            "{}: exit {:?}, {:.0} ms, peak RSS {rss:.1} MiB: {}",
+            args.join(" "),
+            status.code(),
+            took.as_secs_f64() * 1e3,
+            stderr.lines().last().unwrap_or("")
+        );
+        assert_eq!(status.code(), Some(1), "{args:?}: {stderr}");
+        assert!(
+            stderr.contains(what) && stderr.contains(why),
+            "{args:?}: {stderr}"
+        );
+        assert!(rss < 50.0, "{args:?}: peak RSS {rss:.1} MiB");
     }
     std::fs::remove_dir_all(&d).unwrap();
 }
