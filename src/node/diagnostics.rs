@@ -108,8 +108,33 @@ pub struct Snapshot<'a> {
     pub rate_target_hz: f64,
     pub obstacles: usize,
     pub rejected_inputs: u64,
-    /// The node's fully-qualified name, so several arms on one `/diagnostics` are told apart.
+    /// [`hardware_id`]: the node's fully-qualified name and where it runs, so several
+    /// arms on one `/diagnostics` are told apart, two of one name too.
     pub hardware_id: &'a str,
+}
+
+/// `/diagnostics`' hardware_id of the node named `fqn` (e.g. `/left/arm8r`):
+/// `fqn@host:pid:tag`, where `tag` is 8 hex digits of its DDS participant's GUID prefix
+/// (`participant`: 2 bytes of vendor id, then random ones; the same digits appear in the
+/// participant GID that `peers.rs`'s ERROR names). ROS lets two nodes share a name and
+/// each then applies every goal and set: their statuses must not look like one source.
+/// Host and pid say which process to look at; the random tag tells apart processes whose
+/// host name and pid are equal (containers).
+///
+/// # Examples
+/// ```
+/// use arm8r::node::diagnostics::hardware_id;
+/// let prefix = [0x01, 0x12, 0xab, 0xcd, 0x00, 0x7f, 9, 9, 9, 9, 9, 9];
+/// assert_eq!(hardware_id("/left/arm8r", "lab1", 4242, &prefix), "/left/arm8r@lab1:4242:abcd007f");
+/// ```
+pub fn hardware_id(fqn: &str, host: &str, pid: u32, participant: &[u8]) -> String {
+    let tag: String = participant
+        .iter()
+        .skip(2)
+        .take(4)
+        .map(|b| format!("{b:02x}"))
+        .collect();
+    format!("{fqn}@{host}:{pid}:{tag}")
 }
 
 fn kv(key: &str, value: impl std::fmt::Display) -> KeyValue {

@@ -275,9 +275,9 @@ pub const DIAGNOSTICS: Topic = topic(
     OUT_QOS,
     Out,
     Modes::Both,
-    "1 Hz: status `arm8r: controller` with `hardware_id` the node's fully-qualified name \
-     (`/arm8r`, `/left/arm8r`), level and message from the status code; KeyValues \
-     listed below",
+    "1 Hz: status `arm8r: controller` with `hardware_id` the node's fully-qualified name, \
+     host, pid and a participant tag (`/left/arm8r@host:4242:1a2b3c4d`: unique for two \
+     nodes of one name), level and message from the status code; KeyValues listed below",
 );
 
 /// Every topic, in the README's order.

@@ -17,6 +17,7 @@ use tokio::task::JoinHandle;
 
 use super::clock::{self, SimClock, TimeSource};
 use super::control::ControlLoop;
+use super::diagnostics;
 use super::inputs;
 use super::interface::{self as decl, Topic, TopicName};
 use super::live;
@@ -555,8 +556,15 @@ pub async fn serve(names: NodeNames, start: StartupParams, logging: Logging) -> 
 
     let mut sigint = signal(SignalKind::interrupt()).map_err(rt("SIGINT handler"))?;
     let mut sigterm = signal(SignalKind::terminate()).map_err(rt("SIGTERM handler"))?;
+    let hardware_id = diagnostics::hardware_id(
+        &fqn,
+        &host_name(),
+        std::process::id(),
+        node.participant.guid().prefix.as_ref(),
+    );
     tracing::info!(
-        "node {fqn} up: domain {}, {}, mode {:?}, controller {}, {} Hz, {} joints from {}",
+        "node {fqn} up: domain {}, {}, mode {:?}, controller {}, {} Hz, {} joints from {}; \
+         hardware_id {hardware_id}",
         disc.domain_id,
         if disc.localhost_only {
             "loopback only"
@@ -586,7 +594,7 @@ pub async fn serve(names: NodeNames, start: StartupParams, logging: Logging) -> 
         source,
         runner::LoopLinks {
             base: base.clone(),
-            fqn: fqn.clone(),
+            hardware_id: hardware_id.clone(),
             heartbeat,
             live: live_sender,
         },
@@ -632,5 +640,18 @@ pub async fn serve(names: NodeNames, start: StartupParams, logging: Logging) -> 
         Some(Abnormal::Panicked) => Err(Error::runtime("the control thread panicked")),
         Some(Abnormal::Deaf(why)) => Err(Error::runtime(why)),
         None => Ok(()),
+    }
+}
+
+/// This host's name (`gethostname`), "unknown-host" if it cannot be read.
+fn host_name() -> String {
+    let mut buf = [0u8; 256];
+    // SAFETY: `buf` is valid for writes of its length; on success the name is
+    // NUL-terminated within it (the last byte stays 0 if it was cut).
+    let r = unsafe { libc::gethostname(buf.as_mut_ptr().cast(), buf.len() - 1) };
+    let end = buf.iter().position(|&b| b == 0).unwrap_or(buf.len());
+    match std::str::from_utf8(&buf[..end]) {
+        Ok(name) if r == 0 && !name.is_empty() => name.to_string(),
+        _ => "unknown-host".into(),
     }
 }

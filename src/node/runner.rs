@@ -264,7 +264,7 @@ pub struct Runner<T: Timebase, O: Outbox> {
     map: InstantMap,
     grid: Grid,
     base: String,
-    /// The node's fully-qualified name: `/diagnostics`' hardware_id.
+    /// `/diagnostics`' hardware_id ([`super::diagnostics::hardware_id`]).
     hardware_id: String,
     hk_next: i64,
     stats: LoopStats,
@@ -713,8 +713,8 @@ impl RunnerHandle {
 pub struct LoopLinks {
     /// The markers' frame.
     pub base: String,
-    /// The node's fully-qualified name (the diagnostics' hardware_id).
-    pub fqn: String,
+    /// The diagnostics' hardware_id ([`super::diagnostics::hardware_id`]).
+    pub hardware_id: String,
     /// The DDS side's heartbeat the loop watches (`liveness.rs`).
     pub heartbeat: Arc<Heartbeat>,
     /// The live view's sender, if it is on.
@@ -732,7 +732,7 @@ pub fn spawn(
 ) -> std::io::Result<RunnerHandle> {
     let LoopLinks {
         base,
-        fqn,
+        hardware_id,
         heartbeat,
         live,
     } = links;
@@ -758,7 +758,7 @@ pub fn spawn(
             }
             let time = RealTime::new(source, spin_ns_from_env());
             Runner::new(control, shared, time, queue, InstantMap::now(), base)
-                .with_hardware_id(fqn)
+                .with_hardware_id(hardware_id)
                 .with_watchdog(heartbeat)
                 .with_live(live)
                 .run(&s)

@@ -224,10 +224,29 @@ def test_other_ranges_still_bind_every_interface(arm8r_bin):
 
 
 def test_a_second_node_of_the_same_name_is_warned_about(node, arm8r_bin, tmp_path):
-    """Last in the module: a second /arm8r on the domain. Both warn (stderr and /rosout)."""
+    """Last in the module: a second /arm8r on the domain. Both warn (stderr and /rosout),
+    and their /diagnostics statuses carry different hardware_ids, each the name first."""
     logs = node.ros.subscribe(Log, "/rosout", a8.latched_qos(depth=100))
+    diag = node.ros.subscribe(DiagnosticArray, "/diagnostics")
     twin = NodeProcess(arm8r_bin, node.lease.id, tmp_path, params=NODE_PARAMS)
     try:
+        pids = {node.node.proc.pid, twin.proc.pid}
+
+        def hardware_ids():
+            # By pid: /diagnostics is global, and other tests' nodes may share the domain.
+            return {st.hardware_id for m in diag.msgs for st in m.status
+                    if st.name == a8.STATUS_NAME and st.hardware_id.count(":") == 2
+                    and int(st.hardware_id.split(":")[1]) in pids}
+
+        node.ros.wait_until(lambda: len(hardware_ids()) >= 2, 15, "both nodes' diagnostics")
+        ids = hardware_ids()
+        assert len(ids) == 2, ids
+        for hw in ids:
+            name, _, where = hw.partition("@")
+            host, pid, tag = where.split(":")
+            assert name == "/arm8r" and host and len(tag) == 8, hw
+        assert len({hw.split(":")[2] for hw in ids}) == 2, ids
+
         def warned():
             return [m for m in logs.msgs if m.level == 40 and "another node named /arm8r" in m.msg]
 

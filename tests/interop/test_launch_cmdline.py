@@ -119,7 +119,7 @@ def test_the_command_line_lands_in_the_node(arm8r_bin, tmp_path):
         def goal_of_left_arm():
             for m in diag.msgs:
                 for st in m.status:
-                    if st.hardware_id == "/lab/left_arm":
+                    if st.hardware_id.split("@")[0] == "/lab/left_arm":
                         yield dict((kv.key, kv.value) for kv in st.values)["goal"]
 
         ros.wait_until(lambda: "-1.500000 2.500000" in list(goal_of_left_arm()), 5,

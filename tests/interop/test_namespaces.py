@@ -33,16 +33,19 @@ def two_arms(arm8r_bin, tmp_path_factory):
         for ns in ("left", "right")
     }
     ros = Ros(lease.id, name="ns_probe")
-    for ns, n in nodes.items():
-        desc = ros.subscribe(String, f"/{ns}/robot_description", a8.latched_qos())
-        ros.wait_until(lambda: desc.items or not n.alive(), 15, f"/{ns}/robot_description")
-        assert n.alive(), n.stderr()
-    yield ros, nodes, arm
-    ros.close()
-    for n in nodes.values():
-        rc, _ = n.stop()
-        assert rc == 0, n.stderr()[-2000:]
-    lease.release()
+    try:
+        for ns, n in nodes.items():
+            desc = ros.subscribe(String, f"/{ns}/robot_description", a8.latched_qos())
+            ros.wait_until(lambda: desc.items or not n.alive(), 15, f"/{ns}/robot_description")
+            assert n.alive(), n.stderr()
+        yield ros, nodes, arm
+    finally:
+        # Also when start-up fails: a node left running would join the next test's domain.
+        ros.close()
+        codes = {ns: n.stop()[0] for ns, n in nodes.items()}
+        lease.release()
+    for ns, rc in codes.items():
+        assert rc == 0, nodes[ns].stderr()[-2000:]
 
 
 def test_each_node_has_its_own_names(two_arms):
@@ -82,13 +85,14 @@ def test_a_goal_in_one_namespace_moves_only_that_arm(two_arms):
         moved[ns] = max(abs(a - b) for a, b in zip(qs[0], qs[-1]))
     assert moved["left"] > 0.05, moved
     assert moved["right"] < 1e-6, moved
-    # /diagnostics is shared: the status of each arm carries its fully-qualified name.
+    # /diagnostics is shared: the status of each arm carries its fully-qualified name
+    # (hardware_id: name@host:pid:tag).
     def goals():
         out = {}
         for m in diag.msgs:
             for st in m.status:
                 if st.name == a8.STATUS_NAME:
-                    out[st.hardware_id] = dict((kv.key, kv.value) for kv in st.values)["goal"]
+                    out[st.hardware_id.split("@")[0]] = dict((kv.key, kv.value) for kv in st.values)["goal"]
         return out
     ros.wait_until(lambda: {"/left/arm8r", "/right/arm8r"} <= set(goals()) and
                    goals()["/left/arm8r"].startswith("-2.0"), 5, "both statuses")
