@@ -17,7 +17,7 @@ use std::sync::{Arc, Mutex};
 
 use arm8r::node::msgs::Time;
 use arm8r::node::names::NodeNames;
-use arm8r::node::param_server::ParamServer;
+use arm8r::node::param_server::{ParamServer, ServerHost};
 use arm8r::node::param_services::{Descriptor, NumericRange, ParamBackend, ParamServices};
 use arm8r::node::param_value::RosValue;
 use arm8r::node::rosout::{self, RosoutLayer};
@@ -207,18 +207,22 @@ fn main() -> Result<(), Error> {
         if disc.localhost_only {
             builder = builder.with_only_networks([Ipv4Addr::LOCALHOST]);
         }
-        let context = Context::from_domain_participant(builder.build().map_err(rt("participant"))?)
-            .map_err(rt("context"))?;
+        let participant = builder.build().map_err(rt("participant"))?;
+        let context =
+            Context::from_domain_participant(participant.clone()).map_err(rt("context"))?;
         let options = NodeOptions::new()
             .enable_rosout(false)
             .start_parameter_services(false);
+        let node_name = NodeName::new(names.namespace(), names.name()).map_err(rt("node name"))?;
         let mut node = context
-            .new_node(
-                NodeName::new(names.namespace(), names.name()).map_err(rt("node name"))?,
-                options,
-            )
+            .new_node(node_name.clone(), options)
             .map_err(rt("node"))?;
-        let server = ParamServer::new(&mut node, &names)?;
+        let host = ServerHost {
+            node: &mut node,
+            participant: &participant,
+            node_name: &node_name,
+        };
+        let server = ParamServer::new(host, &names)?;
         let rosout_pub = rosout::publisher(&mut node)?;
         // ROSOUT_QOS fails rather than waits on a full window, so a plain publish
         // never blocks the task.

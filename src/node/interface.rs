@@ -16,12 +16,13 @@ use ros2_client::ros2::{policy, QosPolicies, QosPolicyBuilder};
 use super::rosout::ROSOUT_QOS;
 use crate::Mode;
 
-/// Service QoS: rclpy's `qos_profile_parameters` (reliable, volatile) with depth 64, the
-/// most RustDDS keeps per reader anyway, and ros2-client's own parameter servers' wait
-/// of 100 ms for a full send window.
+/// Service QoS: reliable, volatile, depth 10 (rcl's `rmw_qos_profile_services_default`),
+/// and ros2-client's own parameter servers' wait of 100 ms for a full send window. The
+/// request topics keep at most this many requests (`param_server::request_topic`): a
+/// flood of large requests pins 10 of them per service, not RustDDS's default 64.
 pub const SERVICE_QOS: QosProfile = QosProfile::publisher_default()
     .reliability_reliable(WhenFull::DEFAULT)
-    .history(History::KeepLast { depth: 64 });
+    .history(History::KeepLast { depth: 10 });
 
 /// `/parameter_events` QoS: rclpy's `qos_profile_parameter_events` (reliable, volatile)
 /// with depth 64; a full window drops the event rather than stalling the services.

@@ -14,10 +14,12 @@ use std::time::{Duration, Instant};
 
 use futures::stream::{self, BoxStream, StreamExt};
 use ros2_client::{
-    MessageTypeName, Name, Node, Publisher, RmwRequestId, Server, ServiceMapping, ServiceTypeName,
+    MessageTypeName, Name, Node, NodeName, Publisher, RmwRequestId, Server, ServiceMapping,
+    ServiceTypeName,
 };
+use rustdds::{DomainParticipant, TopicKind};
 
-use super::interface::{EVENTS_QOS, PARAMETER_SERVICES, SERVICE_QOS};
+use super::interface::{input_policies, EVENTS_QOS, PARAMETER_SERVICES, SERVICE_QOS};
 use super::msgs::Time;
 use super::names::{split_name, NodeNames};
 use super::param_services::{ParamBackend, ParamServices};
@@ -41,9 +43,41 @@ pub struct ParamServer {
     set: Server<SetParametersRequest, SetParametersResponse>,
     set_atomic: Server<SetParametersRequest, SetParametersAtomicallyResponse>,
     events: Publisher<ParameterEvent>,
+    /// The request topics as [`request_topic`] made them (kept with their servers).
+    _request_topics: Vec<rustdds::Topic>,
 }
 
-fn server<Req, Resp>(node: &mut Node, full: &str, ty: &str) -> Result<Server<Req, Resp>, Error>
+/// Where a server is made: the node, and its participant and name for the request
+/// topic made beforehand.
+pub struct ServerHost<'a> {
+    pub node: &'a mut Node,
+    pub participant: &'a DomainParticipant,
+    pub node_name: &'a NodeName,
+}
+
+/// Makes the request topic of service `name` (type `rcl_interfaces/srv/<ty>`) on the
+/// participant before ros2-client does, with ResourceLimits of [`SERVICE_QOS`]'s depth:
+/// RustDDS keeps a topic's samples up to its most generous creator's limit, 64 for one
+/// without limits (ros2-client's QosProfile has none), so a request flood pinned 64
+/// requests (≤ 1 MiB each) per service. With vendored patch 5 (docs/dds-limits.md) the
+/// limit given first holds when ros2-client's reader joins.
+fn request_topic(host: &ServerHost, name: &Name, ty: &str) -> Result<rustdds::Topic, Error> {
+    host.participant
+        .create_topic(
+            name.to_dds_name("rq", host.node_name, "Request"),
+            format!("rcl_interfaces::srv::dds_::{ty}_Request_"),
+            &input_policies(&SERVICE_QOS),
+            TopicKind::NoKey,
+        )
+        .map_err(|e| Error::runtime(format!("cannot create the request topic of {name}: {e:?}")))
+}
+
+fn server<Req, Resp>(
+    host: &mut ServerHost,
+    topics: &mut Vec<rustdds::Topic>,
+    full: &str,
+    ty: &str,
+) -> Result<Server<Req, Resp>, Error>
 where
     Req: ros2_client::Message + Clone + 'static,
     Resp: ros2_client::Message + 'static,
@@ -51,14 +85,16 @@ where
     let (ns, base) = split_name(full);
     let name =
         Name::new(ns, base).map_err(|e| Error::config(full, format!("bad service name: {e}")))?;
-    node.create_server(
-        ServiceMapping::Enhanced,
-        &name,
-        &ServiceTypeName::new("rcl_interfaces", ty),
-        SERVICE_QOS,
-        SERVICE_QOS,
-    )
-    .map_err(|e| Error::runtime(format!("cannot create service {full}: {e:?}")))
+    topics.push(request_topic(host, &name, ty)?);
+    host.node
+        .create_server(
+            ServiceMapping::Enhanced,
+            &name,
+            &ServiceTypeName::new("rcl_interfaces", ty),
+            SERVICE_QOS,
+            SERVICE_QOS,
+        )
+        .map_err(|e| Error::runtime(format!("cannot create service {full}: {e:?}")))
 }
 
 enum Request {
@@ -109,28 +145,32 @@ impl Quiet {
 }
 
 impl ParamServer {
-    /// Creates the six servers under the node's name and the `/parameter_events`
-    /// publisher on `node`.
-    pub fn new(node: &mut Node, names: &NodeNames) -> Result<Self, Error> {
+    /// Creates the six servers under the node's name (request topics bounded to
+    /// [`SERVICE_QOS`]'s depth, [`request_topic`]) and the `/parameter_events` publisher.
+    pub fn new(mut host: ServerHost, names: &NodeNames) -> Result<Self, Error> {
         let [d, g, t, l, s, sa] = service_names(names)?;
-        let topic = node
+        let topic = host
+            .node
             .create_topic(
                 &Name::new("/", "parameter_events").expect("valid name"),
                 MessageTypeName::new("rcl_interfaces", "ParameterEvent"),
                 &EVENTS_QOS,
             )
             .map_err(|e| Error::runtime(format!("/parameter_events: {e:?}")))?;
-        let events = node
+        let events = host
+            .node
             .create_publisher(&topic, Some(EVENTS_QOS))
             .map_err(|e| Error::runtime(format!("/parameter_events: {e:?}")))?;
+        let (h, mut topics) = (&mut host, Vec::with_capacity(6));
         Ok(Self {
-            describe: server(node, &d, "DescribeParameters")?,
-            get: server(node, &g, "GetParameters")?,
-            types: server(node, &t, "GetParameterTypes")?,
-            list: server(node, &l, "ListParameters")?,
-            set: server(node, &s, "SetParameters")?,
-            set_atomic: server(node, &sa, "SetParametersAtomically")?,
+            describe: server(h, &mut topics, &d, "DescribeParameters")?,
+            get: server(h, &mut topics, &g, "GetParameters")?,
+            types: server(h, &mut topics, &t, "GetParameterTypes")?,
+            list: server(h, &mut topics, &l, "ListParameters")?,
+            set: server(h, &mut topics, &s, "SetParameters")?,
+            set_atomic: server(h, &mut topics, &sa, "SetParametersAtomically")?,
             events,
+            _request_topics: topics,
         })
     }
 

@@ -25,7 +25,7 @@ use super::liveness::{self, Heartbeat};
 use super::log_limit::{self, RustddsLimit};
 use super::msgs::*;
 use super::names::{split_name, NodeNames};
-use super::param_server::ParamServer;
+use super::param_server::{ParamServer, ServerHost};
 use super::param_services::ParamServices;
 use super::params::NodeParams;
 use super::peers::{self, DuplicateWatch};
@@ -518,7 +518,12 @@ pub async fn serve(names: NodeNames, start: StartupParams, logging: Logging) -> 
         }
         None => None,
     };
-    let param_server = ParamServer::new(&mut node, &names)?;
+    let host = ServerHost {
+        node: &mut node.node,
+        participant: &node.participant,
+        node_name: &node.name,
+    };
+    let param_server = ParamServer::new(host, &names)?;
     let services = Arc::new(ParamServices::new(
         NodeParams::new(Arc::new(arm.clone()), shared.clone()),
         fqn.clone(),

@@ -162,6 +162,67 @@ def test_an_input_topic_holds_at_most_its_depth(node):
     node.ros.wait_until(lambda: goal_in_force(node) == (2.5, 3.5), 5, "the valid goal")
 
 
+SERVICE_DEPTH = 10  # interface::SERVICE_QOS: a request topic keeps at most this (+1)
+
+
+@pytest.mark.parametrize("flooded", [1, 6])
+def test_parameter_service_request_floods_are_bounded(node, flooded):
+    """Issue 16 item 5: 80 requests of ~0.95 MB (237 names of 4000 bytes, under the
+    256-name cap) to each of `flooded` parameter services, sent without waiting for the
+    replies. Each request topic keeps SERVICE_DEPTH (+1) of them (the node makes the
+    topics with that limit first, vendored patch 5 keeps it), not RustDDS's default 64
+    (the issue: ~390 MB for six). The services answer normally afterwards."""
+    from rcl_interfaces.msg import Parameter
+    from rcl_interfaces.srv import (DescribeParameters, GetParameters, GetParameterTypes,
+                                    ListParameters, SetParameters, SetParametersAtomically)
+
+    pid = node.node.proc.pid
+    names = ["n" * 4000] * 237
+    params = [Parameter(name=n) for n in names]
+    services = [
+        (DescribeParameters, "describe_parameters", DescribeParameters.Request(names=names)),
+        (GetParameters, "get_parameters", GetParameters.Request(names=names)),
+        (GetParameterTypes, "get_parameter_types", GetParameterTypes.Request(names=names)),
+        (ListParameters, "list_parameters", ListParameters.Request(prefixes=names)),
+        (SetParameters, "set_parameters", SetParameters.Request(parameters=params)),
+        (SetParametersAtomically, "set_parameters_atomically",
+         SetParametersAtomically.Request(parameters=params)),
+    ][:flooded]
+    size = len(serialize_message(services[0][2]))
+    assert 900_000 < size < MAX_SAMPLE, size
+    clients = []
+    for srv, name, req in services:
+        cli = node.ros.node.create_client(srv, f"/arm8r/{name}")
+        node.ros.wait_until(cli.service_is_ready, 10, f"/arm8r/{name}")
+        clients.append((cli, req))
+    node.ros.spin(1.0)
+    before = rss(pid)
+    peak, t0, futures = before, time.monotonic(), []
+    for i in range(80):
+        for cli, req in clients:
+            futures.append(cli.call_async(req))
+            node.ros.spin(0.005)
+            peak = max(peak, rss(pid))
+    end = time.monotonic() + 5  # let the node take what is on its way
+    while time.monotonic() < end:
+        node.ros.spin(0.05)
+        peak = max(peak, rss(pid))
+    answered = sum(f.done() for f in futures)
+    # Per flooded topic: its cache, one sample being reassembled, one being decoded, one
+    # crossing the withheld limit; one topic's withheld allowance; the allocator's slack.
+    bound = flooded * (SERVICE_DEPTH + 1 + 3) * size + WITHHELD + SLACK
+    print(f"\n{len(futures)} requests of {size / 1e6:.2f} MB in {end - 5 - t0:.1f} s "
+          f"({answered} answered): RSS {before / MIB:.0f} -> peak {peak / MIB:.0f} MiB "
+          f"(+{(peak - before) / MIB:.0f}; bound {bound / MIB:.0f}), "
+          f"after {rss(pid) / MIB:.0f} MiB")
+    assert peak - before < bound, f"RSS grew {(peak - before) / MIB:.0f} MiB"
+    reply = node.ros.call(DescribeParameters, "/arm8r/describe_parameters",
+                          DescribeParameters.Request(names=["rate_hz"]))
+    assert [d.name for d in reply.descriptors] == ["rate_hz"]
+    for cli, _ in clients:
+        node.ros.node.destroy_client(cli)
+
+
 def udp_sockets(pid):
     """Local (address, port) of every UDP socket process `pid` holds (/proc/net/udp)."""
     inodes = set()
