@@ -70,5 +70,5 @@ pub use tracking::{
 };
 pub use urdf::{
     generate_urdf, load_urdf, parse_urdf, resolve_urdf, UrdfSource, DEFAULT_URDF,
-    DEFAULT_URDF_PATH, MAX_URDF_JOINTS,
+    DEFAULT_URDF_PATH, MAX_URDF_BYTES, MAX_URDF_JOINTS,
 };

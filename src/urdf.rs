@@ -37,6 +37,13 @@ pub const DEFAULT_URDF_PATH: &str = "urdf/arm8r.urdf";
 /// (`arm8r urdf --dof` writes up to 1000 joints for other tools.)
 pub const MAX_URDF_JOINTS: usize = 128;
 
+/// The largest URDF arm8r reads [bytes]: a 128-joint arm with ros2_control and
+/// transmission blocks takes ~5 kB a joint, so this is ~6 times that. The whole text is
+/// read and parsed into a tree, which costs several times its size (a 300 MB file took
+/// 20 s and 2 GB before it was refused for having no links), so a bigger file or text is
+/// refused before reading or parsing it.
+pub const MAX_URDF_BYTES: usize = 4 << 20;
+
 /// Tolerance for "zero" offsets and rotations and for the +z axis.
 const EPS: f64 = 1e-9;
 /// Where a URDF error comes from until the caller names the file.
@@ -86,7 +93,7 @@ impl UrdfSource {
 pub fn resolve_urdf(path: &str) -> Result<UrdfSource, Error> {
     if let Some(found) = crate::share::find_data_file(path) {
         let shown = found.display().to_string();
-        let text = std::fs::read_to_string(&found).map_err(|e| Error::file(&shown, e))?;
+        let text = read_bounded(&found, &shown)?;
         return Ok(UrdfSource {
             origin: shown,
             text: Cow::Owned(text),
@@ -168,7 +175,8 @@ fn default_links(arm: &ArmModel) -> Vec<LinkInertial> {
 /// Link *i*'s length is the x of the origin of the joint after it; the last one comes from
 /// the fixed tool joint. Rejects, with a message naming the joint or link: branches, cycles,
 /// undefined or duplicate names, joint types other than revolute (and one fixed tool joint at
-/// the tip), fewer than 2 or more than [`MAX_URDF_JOINTS`] revolute joints, a missing tool joint, axes other than +z, origins
+/// the tip), fewer than 2 or more than [`MAX_URDF_JOINTS`] revolute joints, text over
+/// [`MAX_URDF_BYTES`], a missing tool joint, axes other than +z, origins
 /// with a y/z offset or a rotation, a first joint not at the root origin, non-positive
 /// lengths, and missing limits or limits with lower ≥ upper or velocity ≤ 0.
 ///
@@ -192,6 +200,15 @@ fn default_links(arm: &ArmModel) -> Vec<LinkInertial> {
 /// assert!(err.contains("'j2' is prismatic"), "{err}");
 /// ```
 pub fn parse_urdf(text: &str, source: &str) -> Result<ArmModel, Error> {
+    if text.len() > MAX_URDF_BYTES {
+        return Err(Error::urdf(
+            source,
+            format!(
+                "{} bytes: a URDF has at most {MAX_URDF_BYTES} (MAX_URDF_BYTES), refused before parsing",
+                text.len()
+            ),
+        ));
+    }
     count_joint_tags(text).map_err(|e| e.with_urdf_origin(source))?;
     let robot = urdf_rs::read_from_string(text)
         .map_err(|e| Error::urdf_caused(source, format!("not a valid URDF: {e}"), e))?;
@@ -213,8 +230,35 @@ pub fn parse_urdf(text: &str, source: &str) -> Result<ArmModel, Error> {
 pub fn load_urdf(path: impl AsRef<Path>) -> Result<ArmModel, Error> {
     let path = path.as_ref();
     let name = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| Error::file(name.as_str(), e))?;
+    let text = read_bounded(path, &name)?;
     parse_urdf(&text, &name)
+}
+
+/// Reads the URDF file `path` (named `shown` in errors): its size checked before reading
+/// and the read limited, both to [`MAX_URDF_BYTES`]. (Only regular files get here:
+/// [`crate::share::find_data_file`] skips anything else, and a FIFO opened here by
+/// [`load_urdf`] blocks as any reader of it would.)
+fn read_bounded(path: &Path, shown: &str) -> Result<String, Error> {
+    use std::io::Read;
+    let too_big = |n: u64| {
+        Error::urdf(
+            shown,
+            format!("{n} bytes: a URDF has at most {MAX_URDF_BYTES} (MAX_URDF_BYTES), refused without reading"),
+        )
+    };
+    let file = std::fs::File::open(path).map_err(|e| Error::file(shown, e))?;
+    let len = file.metadata().map_err(|e| Error::file(shown, e))?.len();
+    if len > MAX_URDF_BYTES as u64 {
+        return Err(too_big(len));
+    }
+    let mut text = String::with_capacity(len as usize);
+    file.take(MAX_URDF_BYTES as u64 + 1)
+        .read_to_string(&mut text)
+        .map_err(|e| Error::file(shown, e))?;
+    if text.len() > MAX_URDF_BYTES {
+        return Err(too_big(text.len() as u64));
+    }
+    Ok(text)
 }
 
 /// Reads the arm a parsed URDF describes (the checks of [`parse_urdf`]); errors name the

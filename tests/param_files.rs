@@ -133,7 +133,7 @@ fn hostile_parameter_files_are_refused_quickly_naming_the_file() {
 }
 
 /// Issue 16 item 6: a 10,000-joint URDF (through the `urdf` parameter) aborted allocating
-/// 800 MB; 200 kB of `[` (in a parameter file or `simulate --config`) cost 18 s of CPU in
+/// 800 MB, and a URDF of any size was read and parsed whole; 200 kB of `[` (in a parameter file or `simulate --config`) cost 18 s of CPU in
 /// the YAML parser before its recursion limit refused it. Each is refused by a check
 /// before any parser sees the text: the reasons asserted here are those checks' own
 /// ("refused before parsing"), not the parser's.
@@ -153,6 +153,12 @@ fn a_huge_urdf_and_deep_brackets_are_refused_before_parsing() {
     }
     std::fs::write(&urdf, text + "</robot>").unwrap();
     let urdf_param = format!("urdf:={}", urdf.display());
+    // A URDF past MAX_URDF_BYTES (a long comment, so nothing else refuses it): it was
+    // read and parsed whole (300 MB: 20 s, 2 GB).
+    let long = d.join("long.urdf");
+    let text = format!("<robot name=\"x\"><!-- {} --></robot>", "a".repeat(5 << 20));
+    std::fs::write(&long, text).unwrap();
+    let long_param = format!("urdf:={}", long.display());
     let brackets = d.join("brackets.yaml");
     std::fs::write(&brackets, "[".repeat(200_000)).unwrap();
     let in_value = d.join("in_value.yaml");
@@ -163,11 +169,16 @@ fn a_huge_urdf_and_deep_brackets_are_refused_before_parsing() {
     std::fs::write(&in_value, text).unwrap();
     let b = brackets.display().to_string();
     let v = in_value.display().to_string();
-    let cases: [(&[&str], &str, &str); 4] = [
+    let cases: [(&[&str], &str, &str); 5] = [
         (
             &["node", "--ros-args", "-p", &urdf_param],
             "big.urdf: more than 516 <joint> tags",
             "at most 128 revolute joints",
+        ),
+        (
+            &["node", "--ros-args", "-p", &long_param],
+            "long.urdf: 5242913 bytes: a URDF has at most 4194304",
+            "refused without reading",
         ),
         (
             &["node", "--params-file", &b],
