@@ -17,6 +17,8 @@
 
 use yaml_serde::Value as Y;
 
+use crate::error::quote;
+
 /// A parameter value with the types a ROS 2 parameter can have (byte arrays aside).
 #[derive(Debug, Clone, PartialEq)]
 pub enum RosValue {
@@ -216,7 +218,7 @@ fn cli_scalar(text: &str) -> Result<Elem, String> {
     if t.starts_with('\'') || t.starts_with('"') {
         return yaml_serde::from_str::<String>(t)
             .map(Elem::Str)
-            .map_err(|e| format!("bad quoted string {t}: {e}"));
+            .map_err(|e| format!("bad quoted string {}: {e}", quote(t)));
     }
     if let Some(rest) = t.strip_prefix("!!str ") {
         return Ok(Elem::Str(rest.trim().to_string()));
@@ -226,7 +228,8 @@ fn cli_scalar(text: &str) -> Result<Elem, String> {
         || t.ends_with(':')
     {
         return Err(format!(
-            "'{t}' is not a parameter value (a scalar or a flow sequence [a, b])"
+            "'{}' is not a parameter value (a scalar or a flow sequence [a, b])",
+            quote(t)
         ));
     }
     Ok(plain_scalar(t))
@@ -295,7 +298,7 @@ pub fn parse_param_value(text: &str) -> Result<RosValue, String> {
     if let Some(inner) = t.strip_prefix('[') {
         let inner = inner
             .strip_suffix(']')
-            .ok_or_else(|| format!("'{t}': a sequence must end with ']'"))?;
+            .ok_or_else(|| format!("'{}': a sequence must end with ']'", quote(t)))?;
         let items = split_flow(inner)?
             .into_iter()
             .map(cli_scalar)
@@ -395,6 +398,21 @@ mod tests {
         let e = parse_param_value("[1, x]").unwrap_err();
         assert!(e.contains("string") && e.contains("integer"), "{e}");
         assert!(parse_param_value("[[1], 2]").is_err());
+        // A long value is quoted by its first 64 characters (a 120 kB one filled the
+        // error line before).
+        for long in [
+            "[".repeat(120_000),
+            format!("{}x", "[".repeat(119_999) + "]"),
+            format!("{{{}", "a".repeat(120_000)),
+        ] {
+            let e = parse_param_value(&long).unwrap_err();
+            assert!(
+                e.len() < 300 && e.contains(" bytes)"),
+                "{} bytes: {}",
+                e.len(),
+                &e[..200.min(e.len())]
+            );
+        }
         assert!(parse_param_value("[1, 2").is_err());
     }
 

@@ -347,7 +347,12 @@ impl RclParams {
                     name,
                     value,
                     rule,
-                } => out.add_override(node, name, value.clone(), &format!("-p {rule}")),
+                } => out.add_override(
+                    node,
+                    name,
+                    value.clone(),
+                    &format!("-p {}", crate::error::quote(rule)),
+                ),
             }
         }
         Ok(out)
