@@ -89,6 +89,8 @@ impl UrdfSource {
 /// let err = arm8r::resolve_urdf("/no/such/arm.urdf").unwrap_err();
 /// assert_eq!(err.subject(), Some("urdf"));
 /// assert!(err.to_string().contains("/no/such/arm.urdf"));
+/// let err = arm8r::resolve_urdf("/dev/zero").unwrap_err().to_string();
+/// assert!(err.contains("'/dev/zero' is not a regular file"), "{err}");
 /// ```
 pub fn resolve_urdf(path: &str) -> Result<UrdfSource, Error> {
     if let Some(found) = crate::share::find_data_file(path) {
@@ -105,6 +107,17 @@ pub fn resolve_urdf(path: &str) -> Result<UrdfSource, Error> {
             text: Cow::Borrowed(DEFAULT_URDF),
         });
     }
+    if Path::new(path).exists() {
+        // find_data_file takes regular files only: /dev/zero or a FIFO would never end.
+        return Err(Error::config(
+            "urdf",
+            format!(
+                "'{}' is not a regular file (a directory, FIFO, device or socket): a URDF \
+                 must be one, refused without reading",
+                crate::error::quote(path)
+            ),
+        ));
+    }
     let looked = if Path::new(path).is_absolute() {
         String::new()
     } else {
@@ -115,7 +128,7 @@ pub fn resolve_urdf(path: &str) -> Result<UrdfSource, Error> {
     };
     Err(Error::config(
         "urdf",
-        format!("file '{path}' not found{looked}"),
+        format!("file '{}' not found{looked}", crate::error::quote(path)),
     ))
 }
 
