@@ -50,8 +50,11 @@ pub struct ParamServer {
 /// Where a server is made: the node, and its participant and name for the request
 /// topic made beforehand.
 pub struct ServerHost<'a> {
+    /// The node the servers belong to.
     pub node: &'a mut Node,
+    /// The node's participant (the one its context was made from).
     pub participant: &'a DomainParticipant,
+    /// The node's name, which the request topics' DDS names include.
     pub node_name: &'a NodeName,
 }
 
