@@ -29,6 +29,21 @@ pub const DEFAULT_URDF: &str = include_str!("../urdf/arm8r.urdf");
 /// no such file is found.
 pub const DEFAULT_URDF_PATH: &str = "urdf/arm8r.urdf";
 
+/// The most revolute joints arm8r reads from a URDF. Far past any planar arm (the committed
+/// one has 8), and the largest size the controllers are benched at (docs/performance.md):
+/// several of the pipeline's buffers grow with the square of the joint count (a
+/// 10,000-joint URDF asked for 800 MB, 51 GB for the qp), so a bigger count is refused
+/// right after the XML is read, before the chain is walked or anything is sized by it.
+/// (`arm8r urdf --dof` writes up to 1000 joints for other tools.)
+pub const MAX_URDF_JOINTS: usize = 128;
+
+/// The largest URDF arm8r reads [bytes]: a 128-joint arm with ros2_control and
+/// transmission blocks takes ~5 kB a joint, so this is ~6 times that. The whole text is
+/// read and parsed into a tree, which costs several times its size (a 300 MB file took
+/// 20 s and 2 GB before it was refused for having no links), so a bigger file or text is
+/// refused before reading or parsing it.
+pub const MAX_URDF_BYTES: usize = 4 << 20;
+
 /// Tolerance for "zero" offsets and rotations and for the +z axis.
 const EPS: f64 = 1e-9;
 /// Where a URDF error comes from until the caller names the file.
@@ -74,11 +89,13 @@ impl UrdfSource {
 /// let err = arm8r::resolve_urdf("/no/such/arm.urdf").unwrap_err();
 /// assert_eq!(err.subject(), Some("urdf"));
 /// assert!(err.to_string().contains("/no/such/arm.urdf"));
+/// let err = arm8r::resolve_urdf("/dev/zero").unwrap_err().to_string();
+/// assert!(err.contains("'/dev/zero' is not a regular file"), "{err}");
 /// ```
 pub fn resolve_urdf(path: &str) -> Result<UrdfSource, Error> {
     if let Some(found) = crate::share::find_data_file(path) {
         let shown = found.display().to_string();
-        let text = std::fs::read_to_string(&found).map_err(|e| Error::file(&shown, e))?;
+        let text = read_bounded(&found, &shown)?;
         return Ok(UrdfSource {
             origin: shown,
             text: Cow::Owned(text),
@@ -90,6 +107,17 @@ pub fn resolve_urdf(path: &str) -> Result<UrdfSource, Error> {
             text: Cow::Borrowed(DEFAULT_URDF),
         });
     }
+    if Path::new(path).exists() {
+        // find_data_file takes regular files only: /dev/zero or a FIFO would never end.
+        return Err(Error::config(
+            "urdf",
+            format!(
+                "'{}' is not a regular file (a directory, FIFO, device or socket): a URDF \
+                 must be one, refused without reading",
+                crate::error::quote(path)
+            ),
+        ));
+    }
     let looked = if Path::new(path).is_absolute() {
         String::new()
     } else {
@@ -100,7 +128,7 @@ pub fn resolve_urdf(path: &str) -> Result<UrdfSource, Error> {
     };
     Err(Error::config(
         "urdf",
-        format!("file '{path}' not found{looked}"),
+        format!("file '{}' not found{looked}", crate::error::quote(path)),
     ))
 }
 
@@ -160,7 +188,8 @@ fn default_links(arm: &ArmModel) -> Vec<LinkInertial> {
 /// Link *i*'s length is the x of the origin of the joint after it; the last one comes from
 /// the fixed tool joint. Rejects, with a message naming the joint or link: branches, cycles,
 /// undefined or duplicate names, joint types other than revolute (and one fixed tool joint at
-/// the tip), fewer than 2 revolute joints, a missing tool joint, axes other than +z, origins
+/// the tip), fewer than 2 or more than [`MAX_URDF_JOINTS`] revolute joints, text over
+/// [`MAX_URDF_BYTES`], a missing tool joint, axes other than +z, origins
 /// with a y/z offset or a rotation, a first joint not at the root origin, non-positive
 /// lengths, and missing limits or limits with lower ≥ upper or velocity ≤ 0.
 ///
@@ -184,6 +213,16 @@ fn default_links(arm: &ArmModel) -> Vec<LinkInertial> {
 /// assert!(err.contains("'j2' is prismatic"), "{err}");
 /// ```
 pub fn parse_urdf(text: &str, source: &str) -> Result<ArmModel, Error> {
+    if text.len() > MAX_URDF_BYTES {
+        return Err(Error::urdf(
+            source,
+            format!(
+                "{} bytes: a URDF has at most {MAX_URDF_BYTES} (MAX_URDF_BYTES), refused before parsing",
+                text.len()
+            ),
+        ));
+    }
+    count_joint_tags(text).map_err(|e| e.with_urdf_origin(source))?;
     let robot = urdf_rs::read_from_string(text)
         .map_err(|e| Error::urdf_caused(source, format!("not a valid URDF: {e}"), e))?;
     ArmModel::try_from(&robot).map_err(|e| e.with_urdf_origin(source))
@@ -204,8 +243,35 @@ pub fn parse_urdf(text: &str, source: &str) -> Result<ArmModel, Error> {
 pub fn load_urdf(path: impl AsRef<Path>) -> Result<ArmModel, Error> {
     let path = path.as_ref();
     let name = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| Error::file(name.as_str(), e))?;
+    let text = read_bounded(path, &name)?;
     parse_urdf(&text, &name)
+}
+
+/// Reads the URDF file `path` (named `shown` in errors): its size checked before reading
+/// and the read limited, both to [`MAX_URDF_BYTES`]. (Only regular files get here:
+/// [`crate::share::find_data_file`] skips anything else, and a FIFO opened here by
+/// [`load_urdf`] blocks as any reader of it would.)
+fn read_bounded(path: &Path, shown: &str) -> Result<String, Error> {
+    use std::io::Read;
+    let too_big = |n: u64| {
+        Error::urdf(
+            shown,
+            format!("{n} bytes: a URDF has at most {MAX_URDF_BYTES} (MAX_URDF_BYTES), refused without reading"),
+        )
+    };
+    let file = std::fs::File::open(path).map_err(|e| Error::file(shown, e))?;
+    let len = file.metadata().map_err(|e| Error::file(shown, e))?.len();
+    if len > MAX_URDF_BYTES as u64 {
+        return Err(too_big(len));
+    }
+    let mut text = String::with_capacity(len as usize);
+    file.take(MAX_URDF_BYTES as u64 + 1)
+        .read_to_string(&mut text)
+        .map_err(|e| Error::file(shown, e))?;
+    if text.len() > MAX_URDF_BYTES {
+        return Err(too_big(text.len() as u64));
+    }
+    Ok(text)
 }
 
 /// Reads the arm a parsed URDF describes (the checks of [`parse_urdf`]); errors name the
@@ -223,7 +289,8 @@ impl TryFrom<&Robot> for ArmModel {
     type Error = Error;
 
     fn try_from(robot: &Robot) -> Result<Self, Error> {
-        serial_chain(robot)
+        check_joint_count(robot)
+            .and_then(|()| serial_chain(robot))
             .and_then(|(root, chain)| arm_from_chain(root, &chain, link_radius(robot, &chain)))
             .map_err(|e| e.with_urdf_origin(&format!("robot '{}'", robot.name)))
     }
@@ -418,6 +485,54 @@ fn is_zero(v: f64) -> bool {
 /// A URDF error whose source the caller names.
 fn bad(message: impl Into<String>) -> Error {
     Error::urdf(ORIGIN, message)
+}
+
+/// `<joint` tags a URDF of [`MAX_URDF_JOINTS`] joints may hold per joint: the kinematic
+/// `<joint>`, and the same name again in a `<ros2_control>` block and a `<transmission>`,
+/// with one to spare (for comments).
+const JOINT_TAGS_PER_JOINT: usize = 4;
+
+/// Refuses, before any XML parser sees the text, more `<joint` tags than a URDF of
+/// [`MAX_URDF_JOINTS`] joints holds ([`JOINT_TAGS_PER_JOINT`] each): the parser's tree
+/// of a 10,000-joint URDF takes a second to build in a debug build. The exact count is
+/// [`check_joint_count`]'s, after parsing.
+fn count_joint_tags(text: &str) -> Result<(), Error> {
+    let most = JOINT_TAGS_PER_JOINT * (MAX_URDF_JOINTS + 1);
+    let tags = text
+        .match_indices("<joint")
+        .filter(|(at, tag)| {
+            text[at + tag.len()..]
+                .chars()
+                .next()
+                .is_some_and(|c| c.is_whitespace() || c == '>' || c == '/')
+        })
+        .take(most + 1)
+        .count();
+    if tags > most {
+        return Err(bad(format!(
+            "more than {most} <joint> tags: arm8r reads at most {MAX_URDF_JOINTS} revolute \
+             joints and one fixed tool joint (MAX_URDF_JOINTS), refused before parsing"
+        )));
+    }
+    Ok(())
+}
+
+/// Refuses more than [`MAX_URDF_JOINTS`] revolute joints (or more joints in all than such
+/// an arm has: each one and the tool joint), counted without building anything.
+fn check_joint_count(robot: &Robot) -> Result<(), Error> {
+    let revolute = robot
+        .joints
+        .iter()
+        .filter(|j| j.joint_type == JointType::Revolute)
+        .count();
+    if revolute > MAX_URDF_JOINTS || robot.joints.len() > MAX_URDF_JOINTS + 1 {
+        return Err(bad(format!(
+            "{} joints ({revolute} revolute): arm8r reads at most {MAX_URDF_JOINTS} revolute \
+             joints and one fixed tool joint (MAX_URDF_JOINTS), refused before building the arm",
+            robot.joints.len()
+        )));
+    }
+    Ok(())
 }
 
 /// The root link and the joints from it to the tip, checking the graph is one serial chain.
@@ -760,6 +875,57 @@ mod tests {
         let back = parse_urdf(&generate_urdf(&arm), "t").unwrap();
         assert_eq!(back.joint_names[0], "a b<&>\"'");
         assert_eq!(back.tool_frame, "tip ");
+    }
+
+    /// A serial chain of `n` revolute joints 1 mm apart and a fixed tool joint, as plain
+    /// text (the generator would size its buffers by the count first).
+    fn chain_urdf(n: usize) -> String {
+        let mut text = String::from("<robot name=\"big\"><link name=\"l0\"/>");
+        for i in 1..=n + 1 {
+            let (x, kind) = (
+                if i == 1 { 0.0 } else { 0.001 },
+                if i > n { "fixed" } else { "revolute" },
+            );
+            text += &format!(
+                "<link name=\"l{i}\"/><joint name=\"j{i}\" type=\"{kind}\"><parent link=\"l{}\"/>\
+                 <child link=\"l{i}\"/><origin xyz=\"{x} 0 0\"/><axis xyz=\"0 0 1\"/>\
+                 <limit lower=\"-1\" upper=\"1\" velocity=\"1\" effort=\"1\"/></joint>",
+                i - 1
+            );
+        }
+        text + "</robot>"
+    }
+
+    /// Issue 16 item 6: a 10,000-joint URDF aborted allocating 800 MB; now it is refused
+    /// naming the count and the cap, before the chain is walked. The time is printed
+    /// (`cargo test --lib urdf::tests::huge -- --nocapture`), not asserted.
+    #[test]
+    fn huge_joint_counts_are_refused_naming_the_count_and_the_cap() {
+        assert_eq!(
+            parse_urdf(&chain_urdf(MAX_URDF_JOINTS), "t").unwrap().dof(),
+            MAX_URDF_JOINTS
+        );
+        for n in [MAX_URDF_JOINTS + 1, 515, 516, 10_000] {
+            let text = chain_urdf(n);
+            let t0 = std::time::Instant::now();
+            let err = parse_urdf(&text, "big.urdf").unwrap_err();
+            println!(
+                "{n} joints ({} kB): refused in {:?}",
+                text.len() / 1000,
+                t0.elapsed()
+            );
+            assert_eq!(err.subject(), Some("big.urdf"));
+            let msg = err.to_string();
+            let counted = if n < JOINT_TAGS_PER_JOINT * (MAX_URDF_JOINTS + 1) {
+                format!("{} joints ({n} revolute)", n + 1)
+            } else {
+                "more than 516 <joint> tags".into()
+            };
+            assert!(
+                msg.contains(&counted) && msg.contains("at most 128 revolute joints"),
+                "{msg}"
+            );
+        }
     }
 
     #[test]
