@@ -379,6 +379,12 @@ fn huge_sizes_on_the_command_line_are_refused_naming_the_flag() {
             "{args:?}: {err}"
         );
     }
-    let out = arm8r(&["urdf", "--dof", "1000"]);
+    // The largest arm it writes is the largest the node reads back.
+    let cap = arm8r::MAX_URDF_JOINTS.to_string();
+    let out = arm8r(&["urdf", "--dof", &cap]);
     assert!(out.status.success());
+    let written = String::from_utf8(out.stdout).unwrap();
+    arm8r::parse_urdf(&written, "urdf --dof").expect("the node reads back what urdf writes");
+    let over = (arm8r::MAX_URDF_JOINTS + 1).to_string();
+    assert!(!arm8r(&["urdf", "--dof", &over]).status.success());
 }

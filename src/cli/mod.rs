@@ -52,11 +52,13 @@ struct NodeArgs {
 
 /// The most joints `arm8r urdf` builds: far past any arm, and a bound before anything is
 /// allocated for them.
-const MAX_DOF: u64 = 1000;
+/// As many joints as the node reads back ([`arm8r::MAX_URDF_JOINTS`]): no `urdf` output
+/// that `urdf:=` would refuse.
+const MAX_DOF: u64 = arm8r::MAX_URDF_JOINTS as u64;
 
 #[derive(clap::Args, Debug)]
 struct UrdfArgs {
-    /// Number of revolute joints, 1 to 1000 (default 8, or one per link length).
+    /// Number of revolute joints, 1 to 128 (default 8, or one per link length).
     #[arg(long, value_parser = clap::value_parser!(u64).range(1..=MAX_DOF))]
     dof: Option<u64>,
     /// Link lengths [m], comma-separated (default: 1 m each).
