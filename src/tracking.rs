@@ -285,6 +285,13 @@ impl ObstacleSet {
         Ok(())
     }
 
+    /// When each obstacle's estimate was last updated (`None`: configured, or updated
+    /// without a time), in the order of [`materialize`](Self::materialize).
+    pub fn update_times(&self, out: &mut Vec<Option<Instant>>) {
+        out.clear();
+        out.extend(self.entries.values().map(|e| e.updated));
+    }
+
     /// The obstacles with the given influence radius, in key order, with their slots.
     pub fn materialize(&self, influence: f64, out: &mut Vec<(i32, Obstacle)>) {
         out.clear();

@@ -11,7 +11,7 @@ use super::limits::build_pipeline;
 use super::shared::{Reconfigure, Shared};
 use crate::{
     forward_kinematics, integrate, ArmModel, ArmPose, ClosestPoint, ControlInput, Error, Mode,
-    Obstacle, ObstacleSet, Params, Pipeline, Settings, StatusCode, StepReport,
+    Obstacle, Params, Pipeline, Settings, StatusCode, StepReport,
 };
 
 /// The longest step one tick integrates (sim mode): however late a tick or slow the rate,
@@ -68,6 +68,9 @@ pub struct ControlLoop {
     pub goal: Vector2<f64>,
     /// Obstacles with their marker slots, same order as the pipeline's closest points.
     pub obstacles: Vec<(i32, Obstacle)>,
+    /// When each estimate of `obstacles` was last updated (see [`age_obstacles`]).
+    obstacle_updates: Vec<Option<Instant>>,
+    /// What the pipeline gets: `obstacles` carried forward to the tick's time.
     obstacle_list: Vec<Obstacle>,
     pub report: StepReport,
     goal_generation: u64,
@@ -103,6 +106,7 @@ impl ControlLoop {
             pose,
             goal: settings.goal,
             obstacles: Vec::new(),
+            obstacle_updates: Vec::new(),
             obstacle_list: Vec::new(),
             report: StepReport::unknown(),
             goal_generation: 0,
@@ -171,12 +175,8 @@ impl ControlLoop {
         {
             self.obstacles_generation = s.obstacles.generation();
             self.influence = self.settings.influence_radius;
-            materialize(
-                &s.obstacles,
-                self.influence,
-                &mut self.obstacles,
-                &mut self.obstacle_list,
-            );
+            s.obstacles.materialize(self.influence, &mut self.obstacles);
+            s.obstacles.update_times(&mut self.obstacle_updates);
         }
         self.rejected_inputs = s.rejected_inputs;
         let age = match &s.joint_state {
@@ -236,6 +236,19 @@ impl ControlLoop {
             self.step_time = Duration::ZERO;
             return;
         }
+        let growth = self
+            .settings
+            .pipeline
+            .safety_filter
+            .filter(|c| c.horizon > 0.0)
+            .map_or(0.0, |c| c.prediction_growth);
+        age_obstacles(
+            &self.obstacles,
+            &self.obstacle_updates,
+            now,
+            growth,
+            &mut self.obstacle_list,
+        );
         let input = ControlInput {
             q: &self.q,
             goal: self.goal,
@@ -308,15 +321,30 @@ impl ControlLoop {
     }
 }
 
-fn materialize(
-    set: &ObstacleSet,
-    influence: f64,
-    with_slots: &mut Vec<(i32, Obstacle)>,
+/// The obstacles as the pipeline should see them at `now`: each moving one carried
+/// forward at its estimated velocity for the age of its estimate (constant-velocity
+/// prediction, the gatekeeper's model, applied per obstacle), its radius grown by
+/// `growth`·age (the predictive filter's uncertainty; 0 when it is off). A static or
+/// configured obstacle is used as it is: its age says nothing about where it is.
+fn age_obstacles(
+    with_slots: &[(i32, Obstacle)],
+    updates: &[Option<Instant>],
+    now: Instant,
+    growth: f64,
     list: &mut Vec<Obstacle>,
 ) {
-    set.materialize(influence, with_slots);
     list.clear();
-    list.extend(with_slots.iter().map(|(_, o)| *o));
+    list.extend(with_slots.iter().zip(updates).map(|((_, o), at)| {
+        let age = at.map_or(0.0, |t| now.saturating_duration_since(t).as_secs_f64());
+        if o.velocity == Vector2::zeros() || age <= 0.0 {
+            return *o;
+        }
+        Obstacle {
+            center: o.center + o.velocity * age,
+            radius: o.radius + growth * age,
+            ..*o
+        }
+    }));
 }
 
 #[cfg(test)]

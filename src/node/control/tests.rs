@@ -334,3 +334,28 @@ fn config_obstacles_reach_the_loop() {
     let expected = Obstacle::point(0.9, 1.8, rig.control.settings.influence_radius);
     assert_eq!(rig.control.obstacles[0].1, expected);
 }
+
+#[test]
+fn a_moving_obstacle_is_carried_forward_for_the_age_of_its_estimate() {
+    let t0 = Instant::now();
+    let mut moving = Obstacle::disc(1.0, 2.0, 0.1, 0.3);
+    moving.velocity = Vector2::new(0.2, -0.4);
+    let still = Obstacle::disc(-1.0, 0.5, 0.2, 0.3);
+    let configured = {
+        let mut o = Obstacle::point(0.0, 3.0, 0.3);
+        o.velocity = Vector2::new(1.0, 0.0);
+        o
+    };
+    let with_slots = [(0, moving), (1, still), (2, configured)];
+    let updates = [Some(t0), Some(t0), None];
+    let mut list = Vec::new();
+    let now = t0 + Duration::from_millis(500);
+    super::age_obstacles(&with_slots, &updates, now, 0.02, &mut list);
+    assert!((list[0].center - Vector2::new(1.1, 1.8)).norm() < 1e-12);
+    assert!((list[0].radius - 0.11).abs() < 1e-12);
+    // A static estimate stays where it was seen; one without a time is not aged.
+    assert_eq!((list[1], list[2]), (still, configured));
+    // A fresh estimate is used as it is.
+    super::age_obstacles(&with_slots, &updates, t0, 0.02, &mut list);
+    assert_eq!(list[0], moving);
+}
