@@ -73,9 +73,10 @@ struct Plan {
     len: usize,
     /// The pose it rests in.
     end: Vec<f64>,
-    /// Certified clear only to its last step (a planned backup that holds its pose to the
-    /// horizon's end), not resting clear forever: its guarantee ends with it.
-    expires: bool,
+    /// `Some(k)`: certified clear only up to the state of gate call `k` (a planned backup
+    /// that holds its pose to the horizon's end, or a backup certified under one), its
+    /// pose not known to rest clear forever; `None`: it rests clear forever.
+    expires_at: Option<usize>,
 }
 
 impl Plan {
@@ -84,7 +85,7 @@ impl Plan {
             rates: vec![0.0; MAX_BACKUP_STEPS * n],
             len: 0,
             end: vec![0.0; n],
-            expires: false,
+            expires_at: None,
         }
     }
 }
@@ -124,6 +125,8 @@ pub(super) struct Gatekeeper {
     /// Planning searches run, and backups they found that were certified (figures).
     pub plans: usize,
     pub planned: usize,
+    /// Gate calls so far (the clock of `expires_at`).
+    tick: usize,
 }
 
 impl Gatekeeper {
@@ -158,6 +161,7 @@ impl Gatekeeper {
             since_plan: usize::MAX,
             plans: 0,
             planned: 0,
+            tick: 0,
         }
     }
 
@@ -191,6 +195,11 @@ impl Gatekeeper {
     ) -> Gate {
         let n = self.n;
         self.since_plan = self.since_plan.saturating_add(1);
+        self.tick += 1;
+        // A committed backup whose guarantee has run out is no backup.
+        if self.committed.expires_at.is_some_and(|e| e <= self.tick) {
+            self.reset_keeping_plan_clock();
+        }
         let in_bounds = (0..n).all(|i| qdot[i] >= lo[i] && qdot[i] <= hi[i]);
         if in_bounds && self.find_backup(arm, q, qdot, obstacles, limits, dt, true) {
             self.commit();
@@ -199,7 +208,7 @@ impl Gatekeeper {
         // A committed backup whose guarantee ends with the horizon: plan again while it
         // holds, for one that rests clear forever or ends later.
         if self.has_committed
-            && self.committed.expires
+            && self.committed.expires_at.is_some()
             && self.plan_backup(arm, q, prev, obstacles, limits, (lo, hi), dt, qdot)
         {
             return Gate::Backup;
@@ -236,7 +245,7 @@ impl Gatekeeper {
                 self.trial.rates[k] = self.committed.rates[self.cursor * n + k];
             }
             self.trial.end.copy_from_slice(&self.committed.end);
-            self.trial.expires = self.committed.expires;
+            self.trial.expires_at = self.committed.expires_at;
             self.braking = rest;
             let first = std::mem::take(&mut self.first);
             let ok = self.certify(arm, q, &first, obstacles, limits, dt);
@@ -419,7 +428,9 @@ impl Gatekeeper {
                 .rposition(|r| r.iter().any(|v| *v != 0.0))
                 .map_or(0, |k| k + 1)
         };
-        self.trial.expires = expires;
+        // The state the plan's rows start from (0: now) and the one after its last row.
+        let offset = (start / dt).round() as usize;
+        self.trial.expires_at = expires.then_some(self.tick + offset + used);
         for (k, rates) in plan.qdot.iter().take(used).enumerate() {
             let row = (braking + k) * n;
             self.trial.rates[row..row + n].copy_from_slice(rates);
@@ -509,7 +520,12 @@ impl Gatekeeper {
     /// false if that takes more than `cap` steps.
     fn brake(&mut self, first: &[f64], limits: &Limits, dt: f64, cap: usize) -> bool {
         let n = self.n;
-        self.trial.expires = false;
+        // Under a committed backup that expires, a new one need only stay clear as long.
+        self.trial.expires_at = if self.has_committed {
+            self.committed.expires_at
+        } else {
+            None
+        };
         self.rate.copy_from_slice(first);
         let mut k = 0;
         while self.rate.iter().any(|v| *v != 0.0) {
@@ -771,7 +787,11 @@ impl Gatekeeper {
         let end = (len + 1) * n;
         self.trial.end.copy_from_slice(&self.states[end..end + n]);
         // The cheapest test first: where it rests.
-        if !(self.trial.expires || self.rests_clear(arm, obstacles, (len + 1) as f64 * dt))
+        let until = self
+            .trial
+            .expires_at
+            .map(|e| e.saturating_sub(self.tick) as f64 * dt);
+        if !self.rests_clear(arm, obstacles, (len + 1) as f64 * dt, until)
             || !self.within_limits(arm, first, limits, dt)
         {
             return false;
@@ -913,13 +933,24 @@ impl Gatekeeper {
 
     /// Whether the trial's resting pose, taken at `t`, is clear of every obstacle's
     /// remaining predicted path (exact with exact predictions: a straight ray; the radius
-    /// is the prediction's at `t`).
-    fn rests_clear(&mut self, arm: &ArmModel, obstacles: &[Obstacle], t: f64) -> bool {
+    /// is the prediction's at `t`), or, with `until`, of its path from `t` to `until`
+    /// (the radius the prediction's at `until`; nothing to check if `until` ≤ `t`).
+    fn rests_clear(
+        &mut self,
+        arm: &ArmModel,
+        obstacles: &[Obstacle],
+        t: f64,
+        until: Option<f64>,
+    ) -> bool {
+        if until.is_some_and(|u| u <= t) {
+            return true;
+        }
         forward_kinematics(arm, &self.trial.end, &mut self.pose);
         let reach = arm.reach();
-        let grown = self.grown(t);
+        let grown = self.grown(until.unwrap_or(t));
         obstacles.iter().all(|o| {
-            let (from, to) = self.path(o, t, reach);
+            let (from, ray_end) = self.path(o, t, reach);
+            let to = until.map_or(ray_end, |u| o.center + o.velocity * (u + self.age));
             (0..self.n).all(|link| {
                 let (a, b) = self.pose.link(link);
                 let (p, c) = closest_between(a, b, from, to);
