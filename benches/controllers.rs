@@ -94,7 +94,7 @@ fn whole_run(c: &mut Criterion) {
 
 /// One step of the predictive safety filter (issue 15): the node's defaults
 /// (config/default.yaml: the URDF's acceleration limits, 1 m/s per point) with
-/// config/predictive.yaml (backups of up to 20 s), predictions growing 0.02 m/s and a
+/// config/predictive.yaml (backups of up to 30 s, the planner at most once a second), predictions growing 0.02 m/s and a
 /// 0.01 m tracking margin, at the node's 100 Hz, tprr, 8 joints, against 3 and 64 discs coming at the arm at
 /// 0.2 m/s. The pipeline steps along (each iteration one tick of a run), restarted every
 /// 300 ticks so the discs stay near.
