@@ -1,7 +1,7 @@
 //! What the predictive filter's planning search costs: `plan_motion` from the start pose of
 //! each of the first N comparison scenes of seed 1 with three moving obstacles (as the
 //! gatekeeper calls it at the first step: the run's 30 s, dt = 0.05 s, resting clear
-//! forever), one line per scene and the quantiles.
+//! forever, else clear to the horizon), one line per scene and the quantiles.
 //!
 //! `cargo run --release --example plan_cost [-- SCENES]` (default 100).
 
@@ -17,7 +17,7 @@ fn main() {
     let arm = compare_arm();
     let mut times = Vec::new();
     let mut found = 0;
-    println!("scene,found,moves,ms");
+    println!("scene,rests_clear,moves,ms");
     for index in 0..scenes {
         let sc = comparison_scene(1, index, ControllerKind::Tprr, None, Some(true), 3, true)
             .expect("comparison scene");
@@ -37,16 +37,21 @@ fn main() {
             obstacles: &grown,
             growth: 0.0,
         };
-        let rest = Rest::Forever {
+        let forever = Rest::Forever {
             reach: arm.reach(),
             margin: 2e-4,
         };
         let t = Instant::now();
-        let plan = plan_motion(&arm, &sc.scenario.q0, forecast, &limits, rest, PLAN_STREAM);
+        let plan = |rest| plan_motion(&arm, &sc.scenario.q0, forecast, &limits, rest, PLAN_STREAM);
+        let (plan, rest) = match plan(forever) {
+            Some(p) => (Some(p), "forever"),
+            None => (plan(Rest::UntilEnd), "horizon"),
+        };
         let ms = t.elapsed().as_secs_f64() * 1e3;
         let moves = plan.as_ref().map_or(0, |p| p.moves.len());
+        let rest = if plan.is_some() { rest } else { "none" };
         found += usize::from(plan.is_some());
-        println!("{index},{},{moves},{ms:.2}", plan.is_some());
+        println!("{index},{rest},{moves},{ms:.2}");
         times.push(ms);
     }
     times.sort_by(f64::total_cmp);

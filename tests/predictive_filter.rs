@@ -224,7 +224,10 @@ fn run_compared(
 // Whole 30 s runs with the planner: minutes unoptimised. launch_scripts/run_tests.sh runs
 // them with `cargo test --release --test predictive_filter`.
 #[test]
-#[cfg_attr(debug_assertions, ignore = "whole runs: cargo test --release --test predictive_filter")]
+#[cfg_attr(
+    debug_assertions,
+    ignore = "whole runs: cargo test --release --test predictive_filter"
+)]
 fn a_witnessed_scene_the_one_step_filter_lost_is_kept_clear_by_every_controller() {
     // Comparison scene 1:31 (three moving obstacles): witnessed, and tprr, tprr_sr and qp
     // touched with the gatekeeper's short list of retreats alone (a move had to start at
