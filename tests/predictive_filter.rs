@@ -256,3 +256,72 @@ proptest! {
         }
     }
 }
+
+/// A disc whose path covers every pose of the arm (20 m across, through the base) comes at
+/// 1 m/s from 60 m: nothing within the limits stays clear once it arrives. While it is
+/// more than a horizon away, holding still is clear to the horizon's end: the planner
+/// commits such a backup, marked as expiring, and the status is not 20. Before the disc
+/// touches, no backup is certified any more and the status says so (20), seconds early.
+#[test]
+#[cfg_attr(
+    debug_assertions,
+    ignore = "whole runs: cargo test --release --test predictive_filter"
+)]
+fn an_unavoidable_disc_is_reported_before_it_touches_and_not_while_it_is_far() {
+    use arm8r::{Obstacle, StatusCode};
+    let arm = ArmModel::default_arm();
+    let p = params(ControllerKind::Tprr);
+    let s = p.settings();
+    let mut pipeline = Pipeline::new(&arm, &s.pipeline).unwrap();
+    let lr = pipeline.link_radius();
+    let check = SweptOptions {
+        link_radius: lr,
+        cutoff: 0.0,
+        ..SweptOptions::default()
+    };
+    let mut swept = SweptClearance::new(arm.dof());
+    let mut q = arm8r::study_start_pose();
+    let mut disc = Obstacle::disc(60.0, 0.0, 20.0, 0.3);
+    disc.velocity = nalgebra::Vector2::new(-1.0, 0.0);
+    let mut obstacles = vec![disc];
+    let mut qdot = vec![0.0; arm.dof()];
+    let (mut first_unprotected, mut first_contact) = (None, None);
+    let steps = (60.0 / s.dt) as usize;
+    for step in 0..steps {
+        let input = ControlInput {
+            q: &q,
+            goal: nalgebra::Vector2::new(3.0, 1.0),
+            obstacles: &obstacles,
+            dt: s.dt,
+        };
+        let report = pipeline.step(&input, &mut qdot);
+        let t = step as f64 * s.dt;
+        if report.conditions.contains(StatusCode::NoCertifiedBackup) {
+            first_unprotected.get_or_insert(t);
+        } else if first_unprotected.is_none() {
+            assert!(pipeline.backup_certified(), "t = {t}: {:?}", report.status);
+        }
+        let r = swept
+            .check(&arm, &q, &qdot, s.dt, &obstacles, &check)
+            .unwrap();
+        if r.contact.is_collision() {
+            first_contact = Some(t);
+            break;
+        }
+        integrate(&mut q, &qdot, s.dt, Some(&arm.limits));
+        for o in &mut obstacles {
+            o.center += o.velocity * s.dt;
+        }
+    }
+    let contact = first_contact.expect("the disc reaches the arm");
+    let warned = first_unprotected.expect("status 20 before the contact");
+    // More than a horizon away at the start (its edge 40 m off, the arm's reach 8 m).
+    assert!(
+        warned > 1.0,
+        "status 20 at {warned} s, while the disc was far"
+    );
+    assert!(
+        contact - warned > 2.0,
+        "status 20 at {warned} s, contact at {contact} s"
+    );
+}
