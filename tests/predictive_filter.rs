@@ -22,6 +22,31 @@ fn params(controller: ControllerKind) -> arm8r::Params {
     p
 }
 
+/// The independent judge of a step: the swept clearance between its samples, every pair
+/// refined, links `link_radius` thick.
+fn independent_check(link_radius: f64) -> SweptOptions {
+    SweptOptions {
+        link_radius,
+        cutoff: 0.0,
+        ..SweptOptions::default()
+    }
+}
+
+/// One step of the world, as the simulator takes it: q integrated (clamped to the URDF's
+/// limits), every obstacle moved on at its velocity.
+fn advance(
+    arm: &ArmModel,
+    q: &mut [f64],
+    qdot: &[f64],
+    obstacles: &mut [arm8r::Obstacle],
+    dt: f64,
+) {
+    integrate(q, qdot, dt, Some(&arm.limits));
+    for o in obstacles {
+        o.center += o.velocity * dt;
+    }
+}
+
 /// config/predictive.yaml, as `compare --config` applies it.
 fn predictive() -> (String, String) {
     (
@@ -63,11 +88,7 @@ fn run(
     let mut qdot = vec![0.0; arm.dof()];
     let mut prev = vec![0.0; arm.dof()];
     let mut swept = SweptClearance::new(arm.dof());
-    let check = SweptOptions {
-        link_radius: lr,
-        cutoff: 0.0,
-        ..SweptOptions::default()
-    };
+    let check = independent_check(lr);
     let mut certified_at = None;
     for step in 0..steps {
         let input = ControlInput {
@@ -99,10 +120,7 @@ fn run(
                 r.lower
             );
         }
-        integrate(&mut q, &qdot, s.dt, Some(&arm.limits));
-        for o in &mut obstacles {
-            o.center += o.velocity * s.dt;
-        }
+        advance(&arm, &mut q, &qdot, &mut obstacles, s.dt);
         prev.copy_from_slice(&qdot);
     }
     certified_at
@@ -180,11 +198,7 @@ fn run_compared(
     let arm = compare_arm();
     let mut pipeline = Pipeline::new(&arm, &s.pipeline).unwrap();
     let lr = pipeline.link_radius();
-    let check = SweptOptions {
-        link_radius: lr,
-        cutoff: 0.0,
-        ..SweptOptions::default()
-    };
+    let check = independent_check(lr);
     let mut swept = SweptClearance::new(arm.dof());
     let mut q = sc.scenario.q0.clone();
     let mut obstacles = sc.scenario.obstacles.clone();
@@ -213,10 +227,7 @@ fn run_compared(
         if report.status == arm8r::StatusCode::GoalReached {
             break;
         }
-        integrate(&mut q, &qdot, s.dt, Some(&arm.limits));
-        for o in &mut obstacles {
-            o.center += o.velocity * s.dt;
-        }
+        advance(&arm, &mut q, &qdot, &mut obstacles, s.dt);
     }
     (sc.avoidable == Avoidability::Witnessed, at_once, Ok(()))
 }
@@ -274,11 +285,7 @@ fn an_unavoidable_disc_is_reported_before_it_touches_and_not_while_it_is_far() {
     let s = p.settings();
     let mut pipeline = Pipeline::new(&arm, &s.pipeline).unwrap();
     let lr = pipeline.link_radius();
-    let check = SweptOptions {
-        link_radius: lr,
-        cutoff: 0.0,
-        ..SweptOptions::default()
-    };
+    let check = independent_check(lr);
     let mut swept = SweptClearance::new(arm.dof());
     let mut q = arm8r::study_start_pose();
     let mut disc = Obstacle::disc(60.0, 0.0, 20.0, 0.3);
@@ -308,10 +315,7 @@ fn an_unavoidable_disc_is_reported_before_it_touches_and_not_while_it_is_far() {
             first_contact = Some(t);
             break;
         }
-        integrate(&mut q, &qdot, s.dt, Some(&arm.limits));
-        for o in &mut obstacles {
-            o.center += o.velocity * s.dt;
-        }
+        advance(&arm, &mut q, &qdot, &mut obstacles, s.dt);
     }
     let contact = first_contact.expect("the disc reaches the arm");
     let warned = first_unprotected.expect("status 20 before the contact");

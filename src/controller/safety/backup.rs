@@ -168,8 +168,7 @@ impl Gatekeeper {
     /// Forgets the committed backup (nothing to keep clear of, or a halt for bad input);
     /// the next step may plan at once.
     pub fn reset(&mut self) {
-        self.has_committed = false;
-        self.cursor = 0;
+        self.reset_keeping_plan_clock();
         self.since_plan = usize::MAX;
     }
 
@@ -273,10 +272,7 @@ impl Gatekeeper {
             return Gate::Unprotected;
         }
         // Else brake as hard as the bounds allow.
-        for i in 0..n {
-            let dv = limits.dv(i, dt);
-            qdot[i] = (prev[i] - prev[i].clamp(-dv, dv)).clamp(lo[i], hi[i]);
-        }
+        braking_step(prev, limits, (lo, hi), dt, qdot);
         self.first.copy_from_slice(qdot);
         let first = std::mem::take(&mut self.first);
         let found = self.find_backup(arm, q, &first, obstacles, limits, dt, true);
@@ -294,6 +290,11 @@ impl Gatekeeper {
     fn reset_keeping_plan_clock(&mut self) {
         self.has_committed = false;
         self.cursor = 0;
+    }
+
+    /// The longest backup at a step of `dt` [steps]: the horizon, within the buffers.
+    fn longest_backup(&self, dt: f64) -> usize {
+        ((self.config.horizon / dt).ceil() as usize).clamp(1, MAX_BACKUP_STEPS)
     }
 
     /// Plans a backup with the search ([`plan_motion`]), if no search ran within the
@@ -321,11 +322,8 @@ impl Gatekeeper {
         self.plans += 1;
         let n = self.n;
         let mut first = std::mem::take(&mut self.first);
-        for i in 0..n {
-            let dv = limits.dv(i, dt);
-            first[i] = (prev[i] - prev[i].clamp(-dv, dv)).clamp(lo[i], hi[i]);
-        }
-        let cap = ((self.config.horizon / dt).ceil() as usize).clamp(1, MAX_BACKUP_STEPS);
+        braking_step(prev, limits, (lo, hi), dt, &mut first);
+        let cap = self.longest_backup(dt);
         // At rest the plan starts now (its first step is the one sent); moving, it starts
         // where braking stops. A plan that must wait a step can miss a gap in time.
         let at_rest = prev.iter().all(|v| *v == 0.0);
@@ -474,7 +472,7 @@ impl Gatekeeper {
         dt: f64,
         full: bool,
     ) -> bool {
-        let cap = ((self.config.horizon / dt).ceil() as usize).clamp(1, MAX_BACKUP_STEPS);
+        let cap = self.longest_backup(dt);
         if !self.brake(first, limits, dt, cap) {
             return false;
         }
@@ -957,6 +955,21 @@ impl Gatekeeper {
                 (p - c).norm() - o.radius - grown > TOLERANCE
             })
         })
+    }
+}
+
+/// `out` := the step that brakes every joint from `prev` as hard as its acceleration limit
+/// allows, within the step bounds `[lo, hi]`.
+fn braking_step(
+    prev: &[f64],
+    limits: &Limits,
+    (lo, hi): (&[f64], &[f64]),
+    dt: f64,
+    out: &mut [f64],
+) {
+    for (i, v) in out.iter_mut().enumerate() {
+        let dv = limits.dv(i, dt);
+        *v = (prev[i] - prev[i].clamp(-dv, dv)).clamp(lo[i], hi[i]);
     }
 }
 
