@@ -164,12 +164,16 @@ fn poses() -> impl Strategy<Value = (Vec<(u8, f64)>, Vec<f64>)> {
     )
 }
 
-/// Conditions of a limit that may force the goal error up (without obstacles).
+/// Conditions of a limit that may force the goal error up (without obstacles): the arm's
+/// momentum past what the acceleration window can brake in a tick (the goal-progress
+/// stage's "losing ground"), and the second-order drift of steps the stage left tangent to
+/// the error's level set where a joint limit, a scaled task or damping bent the command.
 fn limited(c: &Conditions) -> bool {
     [
         StatusCode::TaskScaled,
         StatusCode::JointLimit,
         StatusCode::NearSingularity,
+        StatusCode::LosingGround,
     ]
     .iter()
     .any(|s| c.contains(*s))
@@ -189,6 +193,7 @@ fn forced(c: &Conditions) -> bool {
         StatusCode::JointLimit,
         StatusCode::AvoidingObstacle,
         StatusCode::NearSingularity,
+        StatusCode::LosingGround,
     ]
     .iter()
     .any(|s| c.contains(*s))

@@ -15,6 +15,7 @@ mod apf;
 // solver gives no verdict, and the reference both are tested against.
 mod dense_qp;
 mod diag_qp;
+mod ground;
 mod motion;
 mod pipeline;
 mod qp;
@@ -307,6 +308,9 @@ pub struct ControllerReport {
     /// The factor the controller scaled its task by to stay in the bounds (1: kept; < 1
     /// only where no combination of saturated joints keeps the task whole).
     pub task_scale: f64,
+    /// The goal task gave way to avoidance this step (the robust TPRR's avoidance first,
+    /// inside the critical clearance): the pipeline lets the tool lose ground for it.
+    pub goal_yielded: bool,
 }
 
 impl ControllerReport {
@@ -324,6 +328,7 @@ impl ControllerReport {
             failed: false,
             saturated: 0,
             task_scale: 1.0,
+            goal_yielded: false,
         }
     }
 }
@@ -361,4 +366,12 @@ pub trait Controller: Send {
         sensed: &Sensed,
         qdot: &mut [f64],
     ) -> ControllerReport;
+
+    /// Whether the goal task comes first, so the pipeline keeps the step from moving the
+    /// tool away from the goal where some step in the bounds does not (the task-priority
+    /// controllers and the qp; not a potential field, whose repulsion may push the tool
+    /// back by design).
+    fn keeps_ground(&self) -> bool {
+        false
+    }
 }

@@ -1,6 +1,7 @@
 //! The pipeline around a controller: sense, solve, guard, as a sequence of named stages
 //! (see `stages.rs`).
 
+use super::ground::{keep_ground, Ground};
 use super::safety::SafetyStage;
 use super::stages::{
     check_input, classify, conditions, grow_obstacles, guard_non_finite, limit_accelerations,
@@ -308,6 +309,7 @@ impl Pipeline {
             &mut s.qdot_hi,
         );
         let ctrl = self.controller.as_mut();
+        let ctrl_keeps_ground = ctrl.keeps_ground();
         let held = self.hysteresis.then_some(&mut self.held[..]);
         let out = solve(
             ctrl,
@@ -351,6 +353,30 @@ impl Pipeline {
             }
         }
         report.link_speed_scale = link.scale;
+        let ground = if failure.is_none() && !hold && ctrl_keeps_ground && !out.goal_yielded {
+            keep_ground(
+                qdot,
+                &self.sensed.pose,
+                self.sensed.goal_offset,
+                step_bounds,
+                &self.sensed.locked,
+            )
+        } else {
+            Ground::Kept
+        };
+        if ground != Ground::Kept {
+            // The projection moves joints the link-speed stage had not seen at that speed.
+            let again = limit_link_speed(qdot, &self.sensed.pose, self.limits.link_speed);
+            if again.status.is_some() {
+                if let Some((lo, hi)) = step_bounds {
+                    for (v, (l, h)) in qdot.iter_mut().zip(lo.iter().zip(hi)) {
+                        *v = v.clamp(*l, *h);
+                    }
+                }
+                report.link_speed_scale *= again.scale;
+                link.status = again.status;
+            }
+        }
         let safety = self.safety.run(
             &self.arm,
             &self.sensed.pose,
@@ -398,6 +424,7 @@ impl Pipeline {
             stuck,
             saturated: out.saturated > 0 && out.task_scale >= 1.0,
             task_scaled: out.task_scale < 1.0,
+            losing_ground: ground == Ground::Forced,
         };
         report.conditions = conditions(&facts);
         report.status = match failure {

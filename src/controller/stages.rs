@@ -472,6 +472,8 @@ pub(super) struct Facts {
     pub saturated: bool,
     /// The controller scaled its tasks down for the joint bounds.
     pub task_scaled: bool,
+    /// Every step in the bounds moved the tool away from the goal (the goal-progress stage).
+    pub losing_ground: bool,
 }
 
 /// Every condition of a step.
@@ -496,6 +498,7 @@ pub(super) fn conditions(f: &Facts) -> Conditions {
     add(f.safety == Action::Backup, StatusCode::FollowingBackup);
     add(f.at_goal, StatusCode::GoalReached);
     add(f.stuck, StatusCode::Stuck);
+    add(f.losing_ground, StatusCode::LosingGround);
     add(f.task_scaled, StatusCode::TaskScaled);
     add(f.joint_limit, StatusCode::JointLimit);
     // At the goal a small σ is no news.
@@ -541,6 +544,7 @@ mod tests {
             stuck: false,
             saturated: false,
             task_scaled: false,
+            losing_ground: false,
         }
     }
 
@@ -560,10 +564,11 @@ mod tests {
             stuck: true,
             saturated: true,
             task_scaled: true,
+            losing_ground: true,
             ..facts()
         };
         type Step = (StatusCode, fn(&mut Facts));
-        let order: [Step; 16] = [
+        let order: [Step; 17] = [
             (StatusCode::InCollision, |f| f.collision = false),
             (StatusCode::NoSafeMotion, |f| f.safety = Action::AtRisk),
             (StatusCode::ClearanceAtRisk, |f| {
@@ -575,6 +580,7 @@ mod tests {
             // At the goal, that is the news (and a small σ none).
             (StatusCode::GoalReached, |f| f.at_goal = false),
             (StatusCode::Stuck, |f| f.stuck = false),
+            (StatusCode::LosingGround, |f| f.losing_ground = false),
             (StatusCode::TaskScaled, |f| f.task_scaled = false),
             (StatusCode::JointLimit, |f| f.joint_limit = false),
             (StatusCode::NearSingularity, |f| f.sigma_min = 1.0),

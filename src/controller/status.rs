@@ -69,6 +69,11 @@ pub enum StatusCode {
     /// acceleration, velocity, position and link-speed limits: the best step within them
     /// is commanded, and a contact may not be avoidable within the limits.
     NoCertifiedBackup,
+    /// Every step inside this step's joint bounds moves the tool away from the goal: the
+    /// arm's speed cannot be braked within the acceleration limits in one step, so the
+    /// step that loses least ground is commanded (a controller that keeps its goal task
+    /// otherwise never moves the tool away from the goal).
+    LosingGround,
 }
 
 impl StatusCode {
@@ -81,9 +86,9 @@ impl StatusCode {
     /// use arm8r::StatusCode;
     /// assert_eq!(StatusCode::ALL[0], StatusCode::InCollision);
     /// assert!(StatusCode::GoalReached.rank() < StatusCode::AvoidingObstacle.rank());
-    /// assert_eq!(StatusCode::ALL.len(), 21);
+    /// assert_eq!(StatusCode::ALL.len(), 22);
     /// ```
-    pub const ALL: [StatusCode; 21] = [
+    pub const ALL: [StatusCode; 22] = [
         StatusCode::InCollision,
         StatusCode::NoCertifiedBackup,
         StatusCode::NoSafeMotion,
@@ -95,6 +100,7 @@ impl StatusCode {
         StatusCode::FollowingBackup,
         StatusCode::GoalReached,
         StatusCode::Stuck,
+        StatusCode::LosingGround,
         StatusCode::TaskScaled,
         StatusCode::JointLimit,
         StatusCode::NearSingularity,
@@ -189,6 +195,7 @@ impl StatusCode {
             StatusCode::TaskScaled => 18,
             StatusCode::FollowingBackup => 19,
             StatusCode::NoCertifiedBackup => 20,
+            StatusCode::LosingGround => 21,
         }
     }
 
@@ -209,6 +216,7 @@ impl StatusCode {
             | StatusCode::Stuck
             | StatusCode::LinkSpeedLimited
             | StatusCode::TaskScaled
+            | StatusCode::LosingGround
             | StatusCode::FollowingBackup => 1,
             StatusCode::StaleState
             | StatusCode::InvalidInput
@@ -252,6 +260,9 @@ impl StatusCode {
             }
             StatusCode::NoCertifiedBackup => {
                 "no certified backup within the acceleration limits: contact may be unavoidable"
+            }
+            StatusCode::LosingGround => {
+                "losing ground: the acceleration limits cannot brake the motion away from the goal"
             }
         }
     }

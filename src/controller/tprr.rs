@@ -338,6 +338,8 @@ pub struct Tprr {
     /// Whether the search runs on the family anchored at the last command, where that
     /// family starts this solve, and the start's part in the tasks' null space.
     anchored: bool,
+    /// Whether the last solve blended avoidance first in (inside the critical clearance).
+    goal_yielded: bool,
     anchor: Vec<f64>,
     anchor_null: Vec<f64>,
     /// Each avoidance task's target at the solve's scale.
@@ -403,6 +405,7 @@ impl Tprr {
             qdot_best: vec![0.0; dof],
             qdot_unsaturated: vec![0.0; dof],
             anchored: false,
+            goal_yielded: false,
             anchor: vec![0.0; dof],
             anchor_null: vec![0.0; dof],
             x2_targets: Vec::with_capacity(MAX_OBSTACLES),
@@ -483,7 +486,12 @@ impl Controller for Tprr {
             failed: false,
             saturated,
             task_scale,
+            goal_yielded: self.goal_yielded,
         }
+    }
+
+    fn keeps_ground(&self) -> bool {
+        true
     }
 }
 
@@ -592,6 +600,7 @@ impl Tprr {
         qdot: &mut [f64],
     ) -> (f64, usize) {
         let closest = &sensed.closest;
+        self.goal_yielded = false;
         // Where the family starts: 0, or the last command (anchored); the saturated
         // joints at their bounds either way. Each task's target moves from what the start
         // gives it (J·start; 0 when not anchored) to its own by `scale`.
@@ -643,6 +652,7 @@ impl Tprr {
             let rho = closest[nearest].clearance;
             if c > 0.0 && rho < 2.0 * c {
                 let h = ((2.0 * c - rho) / c).clamp(0.0, 1.0);
+                self.goal_yielded = h > 0.0;
                 let stack = &mut self.avoid_first;
                 stack.reset(&self.saturated);
                 self.qdot_avoid_first.copy_from_slice(&self.anchor);

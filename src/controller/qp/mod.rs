@@ -434,6 +434,11 @@ impl Controller for Qp {
             failed: !ok,
             saturated,
             task_scale,
+            goal_yielded: false,
         }
     }
+    // Not `keeps_ground`: the qp already solves inside the step's bounds with the goal as
+    // its objective, and the goal-progress stage after it was measured to cost it (10,000
+    // static scenes of seed 1 from the joint limits: runs that lost ground 0 → 13,
+    // success 87.0 → 86.7 %), where it helps tprr (docs/controllers.md).
 }

@@ -1,0 +1,342 @@
+//! The goal-progress stage: a controller that keeps its goal task (the task-priority
+//! controllers and the qp) never moves the tool away from the goal, to first order, while
+//! some step inside this step's joint bounds does not (issue 21).
+//!
+//! Why a stage and not only the solve: the controllers solve their tasks inside the step's
+//! bounds, but with the acceleration window the step is anchored at the last command. An
+//! arm that built up speed along a direction that stops paying (the tool passing the
+//! closest point it can reach with the joints left free, a swing between two saturated
+//! sets) keeps moving that way while the window lets it brake only by a·dt a tick: the
+//! goal error grows and the controller swings back, a limit cycle. Taking out, each tick,
+//! the part of the step that moves the tool away from the goal brakes exactly that motion,
+//! as early as it starts, and only that motion.
+
+use nalgebra::Vector2;
+
+use crate::kinematics::ArmPose;
+
+/// What [`keep_ground`] did to the step.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) enum Ground {
+    /// The step did not move the tool away from the goal: unchanged.
+    Kept,
+    /// The step would have; it is now the closest step inside the bounds that does not.
+    Projected,
+    /// Every step inside the bounds moves the tool away from the goal (the arm's speed
+    /// cannot be braked in one tick within the acceleration limits): every free joint
+    /// braked as hard as its bounds let it, or the step as it came where that loses less.
+    Forced,
+}
+
+/// Relative rounding allowance on the goal error's rate: below it a step keeps its ground.
+const ROUNDING: f64 = 1e-12;
+
+/// The goal error's gradient g (d|x − goal|/dt = g·q̇) at `pose` for the goal at
+/// `goal_offset` from the tool, component `i`: ê·J_i with ê = (x − goal)/|x − goal| and
+/// J_i = ẑ × (tool − joint i), the true column whether or not the joint is locked.
+fn gradient(pose: &ArmPose, away: Vector2<f64>, i: usize) -> f64 {
+    let r = pose.tool() - pose.points[i];
+    away.x * -r.y + away.y * r.x
+}
+
+/// Makes `qdot` keep its ground: if it moves the tool away from the goal (the goal
+/// error's rate g·q̇ above rounding), it becomes the closest step (Euclidean, in joint
+/// space) inside `bounds` whose rate is ≤ 0, the joints in `fixed` kept as they are.
+///
+/// That closest step is q̇(μ) = clamp(q̇ − μ·g, lo, hi) at the least μ ≥ 0 with
+/// g·q̇(μ) ≤ 0 (the KKT conditions of min |q̇′ − q̇|² over the box and the half-space);
+/// g·q̇(μ) is continuous, piecewise linear and non-increasing in μ, so μ is found by
+/// bracketing and bisection, and the final piece solved as the line it is. If no step of
+/// the box has a rate ≤ 0 (its least rate, every free joint at the bound g pushes it
+/// to, is positive), every free joint is braked as hard as the box lets it (unless the
+/// step as it came loses less) and the result is [`Ground::Forced`]. Allocates nothing.
+///
+/// `qdot` is expected inside `bounds` (the pipeline's limit stages put it there); `None`
+/// means no bounds (the half-space projection alone).
+pub(super) fn keep_ground(
+    qdot: &mut [f64],
+    pose: &ArmPose,
+    goal_offset: Vector2<f64>,
+    bounds: Option<(&[f64], &[f64])>,
+    fixed: &[bool],
+) -> Ground {
+    let distance = goal_offset.norm();
+    if distance.is_nan() || distance <= 0.0 {
+        return Ground::Kept;
+    }
+    let away = -goal_offset / distance;
+    let n = qdot.len();
+    let free = |i: usize| !fixed.get(i).copied().unwrap_or(false);
+    let bound = |i: usize| match bounds {
+        Some((lo, hi)) => (lo[i], hi[i]),
+        None => (f64::NEG_INFINITY, f64::INFINITY),
+    };
+    let (mut rate, mut g_norm2, mut size) = (0.0, 0.0, 0.0);
+    for (i, v) in qdot.iter().enumerate() {
+        let g = gradient(pose, away, i);
+        rate += g * v;
+        size += (g * v).abs();
+        if free(i) {
+            g_norm2 += g * g;
+        }
+    }
+    if rate <= ROUNDING * size || g_norm2 == 0.0 {
+        return Ground::Kept;
+    }
+    // The rate at μ, from the step as it came (`qdot` is only written at the end).
+    let rate_at = |mu: f64, qdot: &[f64]| -> f64 {
+        (0..n)
+            .map(|i| {
+                let g = gradient(pose, away, i);
+                if free(i) {
+                    let (lo, hi) = bound(i);
+                    g * (qdot[i] - mu * g).clamp(lo, hi)
+                } else {
+                    g * qdot[i]
+                }
+            })
+            .sum()
+    };
+    let braked: f64 = (0..n)
+        .map(|i| {
+            let g = gradient(pose, away, i);
+            let (lo, hi) = bound(i);
+            match () {
+                _ if !free(i) || g == 0.0 => g * qdot[i],
+                _ if g > 0.0 => g * lo,
+                _ => g * hi,
+            }
+        })
+        .sum();
+    if braked > 0.0 {
+        // No step in the bounds keeps ground: the arm's momentum carries the tool away.
+        // The step of least rate would push joints to their far bounds and build the
+        // speed that carries the tool away next tick too; braking every free joint as hard
+        // as the bounds let it bounds the ground lost by the arm's stopping distance,
+        // after which a step from rest keeps it again. The controller's own step is kept
+        // where it loses less now than braking would.
+        let braking: f64 = (0..n)
+            .map(|i| {
+                let g = gradient(pose, away, i);
+                let (lo, hi) = bound(i);
+                g * if free(i) {
+                    0.0f64.clamp(lo, hi)
+                } else {
+                    qdot[i]
+                }
+            })
+            .sum();
+        if braking < rate {
+            for (i, v) in qdot.iter_mut().enumerate().filter(|(i, _)| free(*i)) {
+                let (lo, hi) = bound(i);
+                *v = 0.0f64.clamp(lo, hi);
+            }
+        }
+        return Ground::Forced;
+    }
+    // Without clamping μ = rate/|g|² would do; clamping only flattens the descent, so the
+    // root is at or beyond it: bracket by doubling, then bisect.
+    let mut lo_mu = 0.0;
+    let mut hi_mu = rate / g_norm2;
+    for _ in 0..1100 {
+        if rate_at(hi_mu, qdot) <= 0.0 {
+            break;
+        }
+        lo_mu = hi_mu;
+        hi_mu *= 2.0;
+    }
+    for _ in 0..60 {
+        let mid = 0.5 * (lo_mu + hi_mu);
+        if rate_at(mid, qdot) <= 0.0 {
+            hi_mu = mid;
+        } else {
+            lo_mu = mid;
+        }
+    }
+    // The last bracket is (to rounding) one linear piece: its root, if it keeps the rate
+    // ≤ 0, else the bracket's safe end.
+    let (r_lo, r_hi) = (rate_at(lo_mu, qdot), rate_at(hi_mu, qdot));
+    let mut mu = hi_mu;
+    if r_lo > r_hi {
+        let root = lo_mu + r_lo * (hi_mu - lo_mu) / (r_lo - r_hi);
+        if rate_at(root, qdot) <= 0.0 {
+            mu = root;
+        }
+    }
+    for (i, v) in qdot.iter_mut().enumerate().filter(|(i, _)| free(*i)) {
+        let (lo, hi) = bound(i);
+        *v = (*v - mu * gradient(pose, away, i)).clamp(lo, hi);
+    }
+    Ground::Projected
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::arm::ArmModel;
+    use crate::kinematics::forward_kinematics;
+    use proptest::prelude::*;
+
+    fn rate(pose: &ArmPose, goal_offset: Vector2<f64>, qdot: &[f64]) -> f64 {
+        let away = -goal_offset / goal_offset.norm();
+        (0..qdot.len())
+            .map(|i| gradient(pose, away, i) * qdot[i])
+            .sum()
+    }
+
+    /// A pose, a step, the box's half-widths below and above the step, a goal.
+    type Case = (Vec<f64>, Vec<f64>, Vec<(f64, f64)>, (f64, f64));
+
+    fn case() -> impl Strategy<Value = Case> {
+        (
+            prop::collection::vec(-3.0..3.0f64, 8),
+            prop::collection::vec(-1.5..1.5f64, 8),
+            prop::collection::vec((0.0..1.0f64, 0.0..1.0f64), 8),
+            (-8.0..8.0f64, -8.0..8.0f64),
+        )
+    }
+
+    /// A box around `qdot` (so `qdot` is inside it), from shares of 0.5 rad/s.
+    fn boxed(qdot: &[f64], widths: &[(f64, f64)]) -> (Vec<f64>, Vec<f64>) {
+        let lo = qdot
+            .iter()
+            .zip(widths)
+            .map(|(v, w)| v - 0.5 * w.0)
+            .collect();
+        let hi = qdot
+            .iter()
+            .zip(widths)
+            .map(|(v, w)| v + 0.5 * w.1)
+            .collect();
+        (lo, hi)
+    }
+
+    proptest! {
+        /// The step stays in its bounds, and either keeps its ground (rate ≤ rounding) or
+        /// was forced, and then no step of the box does better than it.
+        #[test]
+        fn the_step_stays_in_its_bounds_and_never_loses_ground_where_a_step_would_not(
+            (q, qdot, widths, goal) in case(),
+        ) {
+            let arm = ArmModel::default_arm();
+            let mut pose = ArmPose::new(8);
+            forward_kinematics(&arm, &q, &mut pose);
+            let offset = Vector2::new(goal.0, goal.1) - pose.tool();
+            let (lo, hi) = boxed(&qdot, &widths);
+            let mut step = qdot.clone();
+            let fixed = [false; 8];
+            let what = keep_ground(&mut step, &pose, offset, Some((&lo, &hi)), &fixed);
+            for i in 0..8 {
+                prop_assert!(step[i] >= lo[i] && step[i] <= hi[i], "joint {i} left its bounds");
+            }
+            let after = rate(&pose, offset, &step);
+            let size: f64 = qdot.iter().map(|v| v.abs()).sum::<f64>() * 8.0;
+            match what {
+                Ground::Kept => {
+                    prop_assert_eq!(&step, &qdot);
+                    prop_assert!(after <= 1e-10 * size.max(1.0));
+                }
+                Ground::Projected => prop_assert!(after <= 1e-10 * size.max(1.0), "rate {after}"),
+                Ground::Forced => {
+                    // No corner of the box keeps ground (so no step of it does), and the
+                    // step is the braked one or, where that loses more, the one that came.
+                    let mut least = 0.0;
+                    let braked: Vec<f64> = (0..8).map(|i| 0.0f64.clamp(lo[i], hi[i])).collect();
+                    for i in 0..8 {
+                        let g = gradient(&pose, -offset / offset.norm(), i);
+                        least += g * if g > 0.0 { lo[i] } else { hi[i] };
+                    }
+                    prop_assert!(least > 0.0);
+                    let (r_braked, r_came) = (rate(&pose, offset, &braked), rate(&pose, offset, &qdot));
+                    if r_braked < r_came {
+                        prop_assert_eq!(&step, &braked);
+                    } else {
+                        prop_assert_eq!(&step, &qdot);
+                    }
+                }
+            }
+        }
+
+        /// The projected step is the closest one that keeps its ground (the KKT
+        /// conditions): it is clamp(q̇ − μ·g) for one μ ≥ 0, so every joint strictly
+        /// inside its bounds moved by the same multiple of its gradient, every clamped one
+        /// by at most that multiple, and the rate is 0 (the half-space is tight).
+        #[test]
+        fn the_projection_changes_the_step_no_more_than_it_must(
+            (q, qdot, widths, goal) in case(),
+        ) {
+            let arm = ArmModel::default_arm();
+            let mut pose = ArmPose::new(8);
+            forward_kinematics(&arm, &q, &mut pose);
+            let offset = Vector2::new(goal.0, goal.1) - pose.tool();
+            let away = -offset / offset.norm();
+            let (lo, hi) = boxed(&qdot, &widths);
+            let mut step = qdot.clone();
+            let what = keep_ground(&mut step, &pose, offset, Some((&lo, &hi)), &[false; 8]);
+            prop_assume!(what == Ground::Projected);
+            let g: Vec<f64> = (0..8).map(|i| gradient(&pose, away, i)).collect();
+            let inside: Vec<f64> = (0..8)
+                .filter(|&i| step[i] > lo[i] + 1e-9 && step[i] < hi[i] - 1e-9 && g[i].abs() > 1e-6)
+                .map(|i| (qdot[i] - step[i]) / g[i])
+                .collect();
+            let scale = 1.0 + g.iter().map(|v| v.abs()).fold(0.0, f64::max);
+            if let Some(&mu) = inside.first() {
+                prop_assert!(mu >= -1e-9);
+                for m in &inside {
+                    prop_assert!((m - mu).abs() <= 1e-6 * (1.0 + mu.abs()) * scale, "{inside:?}");
+                }
+                for i in 0..8 {
+                    // A clamped joint stopped at its bound before the multiple ran out.
+                    prop_assert!((qdot[i] - step[i]).abs() <= (mu * g[i]).abs() + 1e-9);
+                }
+            }
+            prop_assert!(rate(&pose, offset, &step).abs() <= 1e-9 * scale, "not tight");
+        }
+    }
+
+    #[test]
+    fn without_bounds_the_step_is_projected_onto_the_half_space() {
+        let arm = ArmModel::default_arm();
+        let mut pose = ArmPose::new(8);
+        forward_kinematics(&arm, &[0.0; 8], &mut pose);
+        // The arm lies along x; a goal straight ahead of the tool, a step that pulls the
+        // tool back along x (joint 1 cannot move it along x, so take a folded pose).
+        let q = [0.3, -0.6, 0.9, -0.4, 0.2, 0.5, -0.7, 0.1];
+        forward_kinematics(&arm, &q, &mut pose);
+        let offset = Vector2::new(1.0, 0.5);
+        let mut step: Vec<f64> = (0..8)
+            .map(|i| -gradient(&pose, -offset / offset.norm(), i))
+            .collect();
+        step.iter_mut().for_each(|v| *v = -*v); // straight up the gradient: away from the goal
+        assert!(rate(&pose, offset, &step) > 0.0);
+        assert_eq!(
+            keep_ground(&mut step, &pose, offset, None, &[false; 8]),
+            Ground::Projected
+        );
+        let r = rate(&pose, offset, &step);
+        assert!(r.abs() < 1e-9, "{r}");
+        assert!(
+            step.iter().all(|v| v.abs() < 1e-9),
+            "a step along g projects to zero"
+        );
+    }
+
+    #[test]
+    fn fixed_joints_keep_their_step() {
+        let arm = ArmModel::default_arm();
+        let mut pose = ArmPose::new(8);
+        let q = [0.3, -0.6, 0.9, -0.4, 0.2, 0.5, -0.7, 0.1];
+        forward_kinematics(&arm, &q, &mut pose);
+        let offset = Vector2::new(-2.0, 1.0);
+        let away = -offset / offset.norm();
+        let mut step: Vec<f64> = (0..8).map(|i| gradient(&pose, away, i)).collect();
+        let before = step.clone();
+        let mut fixed = [false; 8];
+        fixed[2] = true;
+        fixed[5] = true;
+        let what = keep_ground(&mut step, &pose, offset, None, &fixed);
+        assert_eq!(what, Ground::Projected);
+        assert_eq!((step[2], step[5]), (before[2], before[5]));
+        assert!(rate(&pose, offset, &step) <= 1e-9);
+    }
+}
