@@ -194,6 +194,11 @@ pub struct SimSummary {
     /// certified backup within the acceleration limits"; left out of the JSON when none).
     #[serde(skip_serializing_if = "is_zero")]
     pub unprotected_steps: usize,
+    /// Steps the safety filter halted the arm at (status 14, "halted: no safe motion":
+    /// no step it could certify but standing still, commanded at once whatever the
+    /// acceleration limits; left out of the JSON when none).
+    #[serde(skip_serializing_if = "is_zero")]
+    pub halted_steps: usize,
     /// How far the goal error rose above its value at the start, at its largest over the
     /// run [m] (0: never above it): ground lost (`compare` counts runs above
     /// [`crate::compare::LOST_GROUND`]). Not in the JSON, which stays the study's.
@@ -269,6 +274,7 @@ pub fn simulate(
     let mut step_time = 0.0;
     let mut stuck_steps = 0;
     let mut unprotected_steps = 0;
+    let mut halted_steps = 0;
     let (mut best_error, mut largest_rise) = (f64::INFINITY, 0.0f64);
     let (mut start_error, mut lost_ground) = (f64::NAN, 0.0f64);
     let mut obstacles = scenario.obstacles.clone();
@@ -287,6 +293,7 @@ pub fn simulate(
         last_step_clearance = report.min_clearance;
         stuck_steps += usize::from(report.status == StatusCode::Stuck);
         unprotected_steps += usize::from(report.conditions.contains(StatusCode::NoCertifiedBackup));
+        halted_steps += usize::from(report.conditions.contains(StatusCode::NoSafeMotion));
         if report.goal_error.is_finite() {
             if start_error.is_nan() {
                 start_error = report.goal_error;
@@ -398,6 +405,7 @@ pub fn simulate(
             },
             stuck_steps,
             unprotected_steps,
+            halted_steps,
             lost_ground: lost_ground.max(final_error - start_error),
             largest_rise: largest_rise.max(final_error - best_error),
         },

@@ -432,3 +432,53 @@ fn the_avoidance_is_blended_in_across_the_influence_boundary() {
     // C1: the weight's slope is 0 at the boundary, so the change is second order.
     assert!(smooth < 1e-5, "with the blend q̇ changes by {smooth} rad/s");
 }
+
+/// Issue 15, item 3: where the safety filter finds no step it can certify but standing
+/// still, it halts the arm at once (status 14), past the acceleration limits; the record
+/// counts those steps, so no run breaks a joint's acceleration limit silently. On the
+/// comparison's own scenes (the URDF's limits, static and moving): every run whose peak
+/// joint acceleration is above the largest limit has halted steps.
+#[cfg(feature = "cli")]
+#[test]
+fn every_run_past_the_acceleration_limits_counts_its_halts() {
+    use arm8r::compare::{compare, compare_arm, compare_params_with, CompareOptions};
+    let scenes = if cfg!(debug_assertions) { 24 } else { 300 };
+    let tuning = compare_params_with(ControllerKind::Qp, None, None).unwrap();
+    let largest = tuning
+        .settings()
+        .pipeline
+        .acceleration_limits
+        .resolve(&compare_arm())
+        .unwrap()
+        .expect("the comparison limits acceleration")
+        .into_iter()
+        .fold(0.0f64, f64::max);
+    let (mut past, mut halted) = (0, 0);
+    for moving in [false, true] {
+        let opts = CompareOptions {
+            scenes,
+            seed: 1,
+            obstacles: 2,
+            moving,
+            filter: arm8r::compare::FilterChoice::On,
+            ..Default::default()
+        };
+        let report = compare(&opts, &|| {}).unwrap();
+        for r in &report.records {
+            // The meter's acceleration is a second difference of the joint positions:
+            // rounding on top of the limit, a margin of 1 %.
+            if r.peak_joint_acceleration > 1.01 * largest {
+                past += 1;
+                assert!(
+                    r.halted_steps > 0,
+                    "scene {} {}: {} rad/s² with no halted step",
+                    r.scene,
+                    r.controller,
+                    r.peak_joint_acceleration
+                );
+            }
+            halted += usize::from(r.halted_steps > 0);
+        }
+    }
+    eprintln!("{past} runs past the limits, {halted} with halted steps");
+}

@@ -52,6 +52,8 @@ pub struct RunRecord {
     pub peak_jerk: f64,
     /// Steps the predictive filter sent without a certified backup (status 20).
     pub unprotected_steps: usize,
+    /// Steps the safety filter halted the arm at (status 14).
+    pub halted_steps: usize,
 }
 
 impl RunRecord {
@@ -84,6 +86,7 @@ impl RunRecord {
             peak_joint_acceleration: m.peak_joint_acceleration,
             peak_jerk: m.peak_jerk,
             unprotected_steps: run.unprotected_steps,
+            halted_steps: run.halted_steps,
         }
     }
 }
@@ -92,7 +95,7 @@ impl RunRecord {
 pub const RECORDS_CSV_HEADER: &str = "seed,scene,controller,safety_filter,avoidable,outcome,steps,\
 time_to_goal,final_error,min_swept_clearance,min_clearance,first_collision_step,path_length,\
 cruise_tool_speed,peak_tool_speed,peak_joint_speed,peak_joint_acceleration,peak_jerk,\
-unprotected_steps";
+unprotected_steps,halted_steps";
 
 /// The records as CSV, rounded so the file stays small: clearances and the goal error to
 /// 0.1 mm (the swept bound is certified to 1 mm), times to 0.01 s (a step is 0.05 s),
@@ -124,7 +127,7 @@ pub fn records_csv(records: &[RunRecord]) -> String {
     for r in records {
         let _ = writeln!(
             out,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             r.seed,
             r.scene,
             r.controller,
@@ -145,6 +148,7 @@ pub fn records_csv(records: &[RunRecord]) -> String {
             num(r.peak_joint_acceleration, 2),
             num(r.peak_jerk, 0),
             r.unprotected_steps,
+            r.halted_steps,
         );
     }
     out

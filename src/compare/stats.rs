@@ -74,6 +74,9 @@ pub struct ControllerStats {
     /// Runs with at least one step the predictive filter sent without a certified backup
     /// (status 20): where it could not keep the arm safe, counted.
     pub unprotected_runs: usize,
+    /// Runs with at least one step the safety filter halted the arm at (status 14): the
+    /// acceleration limits broken to stand still, counted.
+    pub halted_step_runs: usize,
     /// Outcome `timed_out`, fraction of runs.
     pub timed_out_rate: f64,
     /// Came within ε of the goal, with or without a collision, fraction of runs.
@@ -175,6 +178,7 @@ pub(super) fn stats<'a>(
         lost_ground_runs: lost,
         rise_runs: rise,
         unprotected_runs: records.clone().filter(|r| r.unprotected_steps > 0).count(),
+        halted_step_runs: records.clone().filter(|r| r.halted_steps > 0).count(),
         timed_out_rate: frac(count(Outcome::TimedOut), n),
         converged_rate: frac(
             records.clone().filter(|r| r.time_to_goal.is_some()).count(),
@@ -346,6 +350,18 @@ impl CompareReport {
             super::LOST_GROUND,
             lost.join(", ")
         );
+        if self.controllers.iter().any(|c| c.halted_step_runs > 0) {
+            let runs: Vec<String> = self
+                .controllers
+                .iter()
+                .map(|c| format!("{} {}", c.controller, c.halted_step_runs))
+                .collect();
+            let _ = writeln!(
+                out,
+                "runs with steps halted at once, past the acceleration limits (status 14): {}",
+                runs.join(", ")
+            );
+        }
         if self.controllers.iter().any(|c| c.unprotected_runs > 0) {
             let runs: Vec<String> = self
                 .controllers
