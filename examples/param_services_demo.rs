@@ -15,13 +15,14 @@ use std::collections::BTreeMap;
 use std::net::Ipv4Addr;
 use std::sync::{Arc, Mutex};
 
+use arm8r::node::discovery_settings;
 use arm8r::node::msgs::Time;
-use arm8r::node::names::NodeNames;
 use arm8r::node::param_server::{ParamServer, ServerHost};
 use arm8r::node::param_services::{Descriptor, NumericRange, ParamBackend, ParamServices};
-use arm8r::node::param_value::RosValue;
 use arm8r::node::rosout::{self, RosoutLayer};
-use arm8r::node::{discovery_settings, params_layering, ros_args};
+use arm8r::rcl::names::NodeNames;
+use arm8r::rcl::ParamValue;
+use arm8r::rcl::{params_layering, ros_args};
 use arm8r::Error;
 use ros2_client::{Context, NodeName, NodeOptions};
 
@@ -81,7 +82,7 @@ fn descriptor(name: &str) -> Option<Descriptor> {
 }
 
 struct Table {
-    values: Mutex<BTreeMap<String, RosValue>>,
+    values: Mutex<BTreeMap<String, ParamValue>>,
     started: Mutex<bool>,
 }
 
@@ -89,13 +90,13 @@ impl ParamBackend for Table {
     fn names(&self) -> Vec<String> {
         self.values.lock().expect("table").keys().cloned().collect()
     }
-    fn get(&self, name: &str) -> Option<RosValue> {
+    fn get(&self, name: &str) -> Option<ParamValue> {
         self.values.lock().expect("table").get(name).cloned()
     }
     fn describe(&self, name: &str) -> Option<Descriptor> {
         descriptor(name)
     }
-    fn set_atomically(&self, changes: &[(String, RosValue)]) -> Result<(), String> {
+    fn set_atomically(&self, changes: &[(String, ParamValue)]) -> Result<(), String> {
         let result = self.try_set(changes);
         if let Err(reason) = &result {
             tracing::warn!("parameter set refused: {reason}");
@@ -105,7 +106,7 @@ impl ParamBackend for Table {
 }
 
 impl Table {
-    fn try_set(&self, changes: &[(String, RosValue)]) -> Result<(), String> {
+    fn try_set(&self, changes: &[(String, ParamValue)]) -> Result<(), String> {
         let started = *self.started.lock().expect("table");
         let mut values = self.values.lock().expect("table");
         let mut trial = values.clone();
@@ -115,8 +116,10 @@ impl Table {
                 return Err(format!("parameter '{name}' is read-only"));
             }
             let value = match (&trial.get(name), value) {
-                (Some(RosValue::Double(_)) | None, RosValue::Integer(i)) if name != "rate_hz" => {
-                    RosValue::Double(*i as f64)
+                (Some(ParamValue::Double(_)) | None, ParamValue::Integer(i))
+                    if name != "rate_hz" =>
+                {
+                    ParamValue::Double(*i as f64)
                 }
                 (_, v) => v.clone(),
             };
@@ -126,10 +129,10 @@ impl Table {
                 }
             }
             let in_range = match (d.range, &value) {
-                (Some(NumericRange::Floating { from, to, .. }), RosValue::Double(x)) => {
+                (Some(NumericRange::Floating { from, to, .. }), ParamValue::Double(x)) => {
                     x.is_finite() && (from..=to).contains(x)
                 }
-                (Some(NumericRange::Integer { from, to, .. }), RosValue::Integer(x)) => {
+                (Some(NumericRange::Integer { from, to, .. }), ParamValue::Integer(x)) => {
                     (from..=to).contains(x)
                 }
                 (Some(_), _) => false,
@@ -144,7 +147,7 @@ impl Table {
             trial.insert(name.clone(), value);
         }
         let num = |k: &str| match trial.get(k) {
-            Some(RosValue::Double(d)) => *d,
+            Some(ParamValue::Double(d)) => *d,
             _ => f64::NAN,
         };
         if num("vmin") > num("vmax") {
@@ -183,7 +186,7 @@ fn main() -> Result<(), Error> {
     let defaults = params_layering::defaults_from_yaml(DEFAULTS, "defaults")?;
     let cmd =
         params_layering::RclParams::from_sources(&parsed.ros.params, params_layering::read_file)?;
-    let start: Vec<(String, RosValue)> = params_layering::layer(defaults, &cmd, &fqn)
+    let start: Vec<(String, ParamValue)> = params_layering::layer(defaults, &cmd, &fqn)
         .into_iter()
         .map(|a| (a.name, a.value))
         .collect();

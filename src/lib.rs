@@ -14,13 +14,14 @@ mod arm;
 pub mod compare;
 mod config;
 /// Reading parameter files, bounded (every path that reads one goes through it).
-pub use config::param_file;
 mod controller;
 mod dynamics;
 mod error;
 mod geometry;
 mod kinematics;
 mod linalg;
+pub mod rcl;
+pub use rcl::param_file;
 #[cfg(feature = "node")]
 pub mod node;
 mod render;

@@ -15,7 +15,7 @@ fn main() -> ExitCode {
     use clap::Parser;
     // rcl's arguments first (`--ros-args ... [--]`, as a launch file passes them), so
     // clap only sees the command's own.
-    let parsed = match arm8r::node::ros_args::parse(std::env::args()) {
+    let parsed = match arm8r::rcl::ros_args::parse(std::env::args()) {
         Ok(p) => p,
         Err(e) => {
             eprintln!("arm8r: error: {e}");

@@ -19,7 +19,6 @@ use arm8r::node::inputs;
 use arm8r::node::markers::MarkerBuilder;
 use arm8r::node::msgs::{stamp, Header, JointState, Marker, MarkerArray, Point, PointStamped};
 use arm8r::node::param_services::ParamBackend;
-use arm8r::node::param_value::RosValue;
 use arm8r::node::{params, shared::Shared, ControlLoop};
 use arm8r::{
     ArmModel, ParamValue, Params, StatusCode, VelocityLimits, CONFIG_NS, MAX_OBSTACLES, POINT_NS,
@@ -47,7 +46,7 @@ enum Event {
     Point(PointStamped),
     Markers(MarkerArray),
     Joints(JointState, StampKind),
-    Param(String, RosValue),
+    Param(String, ParamValue),
     Tick,
 }
 
@@ -186,8 +185,8 @@ fn joints(names: Vec<String>) -> impl Strategy<Value = Event> {
         })
 }
 
-fn param() -> impl Strategy<Value = (String, RosValue)> {
-    use RosValue::{Bool as Boolean, Double, DoubleArray, Integer, String as Str};
+fn param() -> impl Strategy<Value = (String, ParamValue)> {
+    use ParamValue::{Bool as Boolean, Double, DoubleArray, Integer, String as Str};
     let d = |name: &'static str, s: BoxedStrategy<f64>| {
         s.prop_map(move |v| (name.to_string(), Double(v)))
     };
@@ -445,7 +444,7 @@ impl Rig {
         Ok(())
     }
 
-    fn param(&mut self, name: &str, value: RosValue) -> Result<(), TestCaseError> {
+    fn param(&mut self, name: &str, value: ParamValue) -> Result<(), TestCaseError> {
         let before = self.shared.lock().unwrap().params.clone();
         let backend = params::NodeParams::new(self.arm.clone(), self.shared.clone());
         let got = backend.set_atomically(&[(name.to_string(), value.clone())]);
@@ -468,7 +467,7 @@ impl Rig {
             prop_assert_eq!(after.get(name), Some(&v));
         }
         if name == "obstacles" {
-            let RosValue::DoubleArray(a) = &value else {
+            let ParamValue::DoubleArray(a) = &value else {
                 unreachable!()
             };
             let changed = before.get("obstacles") != Some(&ParamValue::DoubleArray(a.clone()));

@@ -19,7 +19,7 @@ use std::path::Path;
 /// layer below its own, none of its own layer or above. Keep docs/architecture.md equal.
 const LAYERS: &[&[&str]] = &[
     &["error", "xml", "linalg", "share"],
-    &["arm"],
+    &["arm", "rcl"],
     &["kinematics"],
     &["geometry", "dynamics"],
     &["urdf", "swept", "tracking", "render"],

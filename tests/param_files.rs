@@ -214,3 +214,108 @@ fn a_huge_urdf_and_deep_brackets_are_refused_before_parsing() {
     }
     std::fs::remove_dir_all(&d).unwrap();
 }
+
+/// Files where the readers used to disagree (issue 17 item 2): `config/yaml.rs` took the
+/// first of `arm8r`, `/arm8r`, `/**` alone, the node merged every matching entry.
+const SAME_FILE_CASES: &[(&str, &str)] = &[
+    (
+        "wildcard_and_name.yaml",
+        "/**:\n  ros__parameters:\n    max_steps: 7\narm8r:\n  ros__parameters:\n    eps: 0.5\n",
+    ),
+    (
+        "name_then_wildcard.yaml",
+        "arm8r:\n  ros__parameters:\n    eps: 0.5\n    dt: 0.02\n\
+         /**:\n  ros__parameters:\n    eps: 0.2\n    tprr: {vmax: 0.3}\n",
+    ),
+    (
+        "every_key_form.yaml",
+        "/*:\n  ros__parameters:\n    max_steps: 40\n\
+         /**/arm8r:\n  ros__parameters:\n    goal: [2, 1.5]\n\
+         /arm8r:\n  ros__parameters:\n    controller: apf\n\
+         left/arm8r:\n  ros__parameters:\n    eps: 0.9\n\
+         ---\n/**:\n  ros__parameters:\n    max_steps: 41\n",
+    ),
+];
+
+/// The same parameter file gives the same table to `arm8r simulate --config` (and
+/// `compare --config`, `reproduce`: all through `Params::merge_yaml_str`) as to the
+/// node's `--params-file` (`node::startup`), over the same defaults: both read it with
+/// `arm8r::rcl::RclParams` for the node `/arm8r`.
+#[test]
+fn one_file_means_the_same_to_the_commands_and_the_node() {
+    use arm8r::node::startup;
+    use arm8r::rcl::{ParamSource, RclParams};
+    use arm8r::{ParamValue, Params};
+    let d = dir();
+    for (name, text) in SAME_FILE_CASES {
+        let path = d.join(name);
+        std::fs::write(&path, text).unwrap();
+        // simulate --config: the file over the study's defaults.
+        let simulate = Params::from_yaml_file(&path).unwrap();
+        // The node's layering, over the same (study) defaults: an empty defaults file.
+        let mut cmd = RclParams::new();
+        cmd.add_file(text, name).unwrap();
+        let node = startup::layered("", &cmd, "/arm8r").unwrap().params;
+        let table = |p: &Params| -> Vec<(String, ParamValue)> {
+            p.iter().map(|(k, v)| (k.to_string(), v.clone())).collect()
+        };
+        assert_eq!(table(&simulate), table(&node), "{name}");
+        assert_eq!(simulate.settings(), node.settings(), "{name}");
+        // Over the node's own defaults, the node's whole start-up path from disk.
+        let node = startup::parameters(&[ParamSource::File(path.clone())], "/arm8r")
+            .unwrap()
+            .params;
+        let mut commands = Params::node_default();
+        commands.merge_yaml_str(text, name).unwrap();
+        assert_eq!(table(&commands), table(&node), "{name}");
+        assert_eq!(commands.settings(), node.settings(), "{name}");
+    }
+    // What the files set, so the equalities above are not between two tables that both
+    // ignore the file.
+    let p = |text: &str| Params::from_yaml_str(text, "t.yaml").unwrap();
+    let wild = p(SAME_FILE_CASES[0].1);
+    assert_eq!(wild.get("max_steps"), Some(&ParamValue::Integer(7)));
+    assert_eq!(wild.get("eps"), Some(&ParamValue::Double(0.5)));
+    // `/**` created after `arm8r` is applied after it.
+    let later = p(SAME_FILE_CASES[1].1);
+    assert_eq!(later.get("eps"), Some(&ParamValue::Double(0.2)));
+    assert_eq!(later.get("dt"), Some(&ParamValue::Double(0.02)));
+    assert_eq!(later.get("tprr.vmax"), Some(&ParamValue::Double(0.3)));
+    let every = p(SAME_FILE_CASES[2].1);
+    assert_eq!(every.get("max_steps"), Some(&ParamValue::Integer(41)));
+    assert_eq!(
+        every.get("goal"),
+        Some(&ParamValue::DoubleArray(vec![2.0, 1.5]))
+    );
+    assert_eq!(
+        every.get("controller"),
+        Some(&ParamValue::String("apf".into()))
+    );
+    assert_eq!(
+        every.get("eps"),
+        Params::new().get("eps"),
+        "left/arm8r is not /arm8r"
+    );
+}
+
+/// The issue's example end to end: `arm8r simulate --config` with `/**: {max_steps: 7}`
+/// and `arm8r: {eps: 0.5}` stops after 7 steps (it ran 136, the `/**` entry ignored).
+#[test]
+fn simulate_applies_every_matching_entry_of_its_config() {
+    let path = dir().join("issue17.yaml");
+    std::fs::write(&path, SAME_FILE_CASES[0].1).unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_arm8r"))
+        .args(["simulate", "--config", path.to_str().unwrap()])
+        .current_dir(common::root())
+        .output()
+        .unwrap();
+    let text =
+        String::from_utf8_lossy(&out.stdout).to_string() + &String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{text}");
+    // The summary's line `steps             7`.
+    let steps = text
+        .lines()
+        .find_map(|l| l.strip_prefix("steps "))
+        .map(str::trim);
+    assert_eq!(steps, Some("7"), "{text}");
+}

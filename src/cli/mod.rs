@@ -6,7 +6,7 @@ mod simulate;
 
 use clap::{Parser, Subcommand};
 
-use arm8r::node::ros_args::{ParamSource, RosArgs};
+use arm8r::rcl::ros_args::{ParamSource, RosArgs};
 use arm8r::{ArmDesign, DesignAcceleration, Error};
 
 #[derive(Parser, Debug)]
@@ -124,7 +124,7 @@ impl UrdfArgs {
     }
 }
 
-/// Runs the command; `ros` are the ROS arguments [`arm8r::node::ros_args::parse`] took
+/// Runs the command; `ros` are the ROS arguments [`arm8r::rcl::ros_args::parse`] took
 /// off the command line before clap saw it (only the node takes any).
 pub fn run(cli: Cli, mut ros: RosArgs) -> Result<(), Error> {
     match cli.command {

@@ -6,7 +6,6 @@
 //! takes the new value or leaves everything as it was and says why.
 
 mod markdown;
-pub mod param_file;
 mod settings;
 mod specs;
 mod value;
@@ -203,7 +202,7 @@ impl Params {
     /// ```
     pub fn from_yaml_file(path: &Path) -> Result<Self, Error> {
         let shown = path.display().to_string();
-        let text = param_file::read(path)?;
+        let text = crate::rcl::param_file::read(path)?;
         Self::from_yaml_str(&text, &shown)
     }
 

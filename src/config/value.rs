@@ -1,79 +1,7 @@
-//! Parameter values, checks and declarations.
+//! Parameter checks and declarations (the value type is rcl's, [`crate::rcl::ParamValue`]).
 
 use crate::error::{quote, Error};
-
-/// A parameter value, with the types ROS 2 parameters use here.
-///
-/// # Examples
-/// ```
-/// use arm8r::ParamValue;
-/// let v = ParamValue::DoubleArray(vec![3.0, 1.0]);
-/// assert_eq!(v.type_name(), "double_array");
-/// assert_eq!(v.to_string(), "[3.0, 1.0]");
-/// assert_eq!(ParamValue::String("tprr".into()).to_string(), "\"tprr\"");
-/// ```
-#[derive(Debug, Clone, PartialEq)]
-pub enum ParamValue {
-    /// `bool`
-    Bool(bool),
-    /// `integer`
-    Integer(i64),
-    /// `double`
-    Double(f64),
-    /// `string`
-    String(String),
-    /// `double_array`
-    DoubleArray(Vec<f64>),
-}
-
-impl ParamValue {
-    /// The ROS 2 type name of this value.
-    pub fn type_name(&self) -> &'static str {
-        match self {
-            ParamValue::Bool(_) => "bool",
-            ParamValue::Integer(_) => "integer",
-            ParamValue::Double(_) => "double",
-            ParamValue::String(_) => "string",
-            ParamValue::DoubleArray(_) => "double_array",
-        }
-    }
-
-    /// Converts `self` to the type of `like`, where ROS users would expect it to work
-    /// (an integer for a double, an integer array for a double array).
-    pub(super) fn coerce_to(self, like: &ParamValue) -> Option<ParamValue> {
-        match (like, self) {
-            (ParamValue::Double(_), ParamValue::Integer(i)) => Some(ParamValue::Double(i as f64)),
-            (ParamValue::Bool(_), v @ ParamValue::Bool(_))
-            | (ParamValue::Integer(_), v @ ParamValue::Integer(_))
-            | (ParamValue::Double(_), v @ ParamValue::Double(_))
-            | (ParamValue::String(_), v @ ParamValue::String(_))
-            | (ParamValue::DoubleArray(_), v @ ParamValue::DoubleArray(_)) => Some(v),
-            _ => None,
-        }
-    }
-
-    /// The value as an error message shows it: strings cut to a short prefix
-    /// ([`quote`]), arrays by their size, so a refusal never echoes a huge value.
-    pub(super) fn brief(&self) -> String {
-        match self {
-            ParamValue::String(s) => format!("{:?}", quote(s)),
-            ParamValue::DoubleArray(a) if a.len() > 8 => format!("{} numbers", a.len()),
-            other => other.to_string(),
-        }
-    }
-}
-
-impl std::fmt::Display for ParamValue {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            ParamValue::Bool(b) => write!(f, "{b}"),
-            ParamValue::Integer(i) => write!(f, "{i}"),
-            ParamValue::Double(d) => write!(f, "{d}"),
-            ParamValue::String(s) => write!(f, "{s:?}"),
-            ParamValue::DoubleArray(a) => write!(f, "{a:?}"),
-        }
-    }
-}
+pub use crate::rcl::ParamValue;
 
 /// A rule a parameter's value must keep, as generate_parameter_library's validators.
 /// Numeric rules apply to doubles, integers and every element of a double array, `OneOf`
@@ -128,7 +56,10 @@ impl Check {
                 Check::OneOf(allowed) => allowed.contains(&s.as_str()),
                 _ => false,
             },
-            ParamValue::Bool(_) => false,
+            ParamValue::Bool(_)
+            | ParamValue::BoolArray(_)
+            | ParamValue::IntegerArray(_)
+            | ParamValue::StringArray(_) => false,
         }
     }
 

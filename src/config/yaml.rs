@@ -1,81 +1,48 @@
-//! ROS 2 parameter files: `arm8r:` (or `/**:`) → `ros__parameters:` → nested names.
+//! ROS 2 parameter files for `arm8r simulate`, `compare` and `reproduce`, read by the one
+//! reader the node reads its `--params-file`s with ([`crate::rcl::RclParams`]), as rcl
+//! reads them for the node `/arm8r`: every node entry whose key matches that name (`/**`,
+//! `/*`, `arm8r`, `/arm8r`, `/**/arm8r`, ...) applies, in rcl's entry order, a later
+//! value for a name replacing an earlier one.
 
-use yaml_serde::Value as Y;
-
-use super::param_file::check_text;
 use super::value::ParamValue;
-use crate::error::{quote, Error};
+use crate::error::Error;
+use crate::rcl::{node_key_matches, RclParams};
 
-/// The parameters of a ROS 2 parameter file's text, flattened to dotted names, in file
-/// order. Errors name `source` and, where there is one, the key.
+/// The fully-qualified name the commands read parameter files for: the node's default
+/// name in the root namespace (`arm8r node` without `__node`/`__ns` remaps).
+pub const COMMAND_NODE_FQN: &str = "/arm8r";
+
+/// The parameters of a ROS 2 parameter file's text for node [`COMMAND_NODE_FQN`],
+/// flattened to dotted names. A file none of whose entries applies to that node is
+/// refused (for the node it would set nothing; for a command it is a mistake). Errors
+/// name `source` and, where there is one, the key.
 pub(super) fn parameters(text: &str, source: &str) -> Result<Vec<(String, ParamValue)>, Error> {
-    check_text(text).map_err(|e| Error::file(source, e))?;
-    let doc: Y = yaml_serde::from_str(text).map_err(|e| Error::file(source, e))?;
-    let node = ["arm8r", "/arm8r", "/**"]
+    let mut file = RclParams::new();
+    file.add_file(text, source)?;
+    if !file
+        .entries()
         .iter()
-        .find_map(|k| doc.get(*k))
-        .ok_or_else(|| {
-            Error::file(
-                source,
-                "expected a top-level `arm8r:` (or `/**:`) node entry",
-            )
-        })?;
-    let params = node
-        .get("ros__parameters")
-        .ok_or_else(|| Error::file(source, "expected `ros__parameters:` under the node entry"))?;
-    let mut flat = Vec::new();
-    flatten("", params, &mut flat).map_err(|e| e.in_file(source))?;
-    Ok(flat)
-}
-
-fn flatten(prefix: &str, v: &Y, out: &mut Vec<(String, ParamValue)>) -> Result<(), Error> {
-    let Y::Mapping(map) = v else {
-        return Err(Error::config(
-            quote(prefix),
-            "expected a mapping of parameters",
+        .any(|e| node_key_matches(&e.key, COMMAND_NODE_FQN))
+    {
+        let keys: Vec<&str> = file.entries().iter().map(|e| e.key.as_str()).collect();
+        return Err(Error::file(
+            source,
+            format!(
+                "no node entry applies to {COMMAND_NODE_FQN} (found: {}); expected a \
+                 top-level `arm8r:` (or `/**:`) node entry with `ros__parameters:`",
+                if keys.is_empty() {
+                    "none".to_string()
+                } else {
+                    keys.join(", ")
+                }
+            ),
         ));
-    };
-    for (k, v) in map {
-        let key = match k {
-            Y::String(s) => s.clone(),
-            other => {
-                let shown = quote(&format!("{other:?}"));
-                return Err(Error::config(
-                    quote(prefix),
-                    format!("non-string key {shown}"),
-                ));
-            }
-        };
-        let name = if prefix.is_empty() {
-            key
-        } else {
-            format!("{prefix}.{key}")
-        };
-        let value = match v {
-            Y::Mapping(_) => {
-                flatten(&name, v, out)?;
-                continue;
-            }
-            Y::Bool(b) => ParamValue::Bool(*b),
-            Y::Number(n) if n.is_i64() => ParamValue::Integer(n.as_i64().unwrap_or_default()),
-            Y::Number(n) => ParamValue::Double(n.as_f64().unwrap_or(f64::NAN)),
-            Y::String(s) => ParamValue::String(s.clone()),
-            Y::Sequence(items) => {
-                let nums: Option<Vec<f64>> = items.iter().map(|i| i.as_f64()).collect();
-                ParamValue::DoubleArray(
-                    nums.ok_or_else(|| Error::config(quote(&name), "expected a list of numbers"))?,
-                )
-            }
-            other => {
-                return Err(Error::config(
-                    quote(&name),
-                    format!("unsupported value {}", quote(&format!("{other:?}"))),
-                ))
-            }
-        };
-        out.push((name, value));
     }
-    Ok(())
+    Ok(file
+        .for_node(COMMAND_NODE_FQN)
+        .into_iter()
+        .map(|a| (a.name, a.value))
+        .collect())
 }
 
 #[cfg(test)]
@@ -117,14 +84,44 @@ mod tests {
     }
 
     #[test]
+    fn every_matching_entry_applies_in_rcl_order() {
+        // The issue's file: before, the first matching key (`arm8r`) was taken alone.
+        let got = parameters(
+            "/**:\n  ros__parameters:\n    max_steps: 7\n    eps: 0.1\n\
+             arm8r:\n  ros__parameters:\n    eps: 0.5\n\
+             /**/arm8r:\n  ros__parameters:\n    dt: 0.02\n\
+             /*:\n  ros__parameters:\n    dt: 0.03\n\
+             left/arm8r:\n  ros__parameters:\n    dt: 9.0\n",
+            "t.yaml",
+        )
+        .unwrap();
+        use ParamValue::*;
+        assert_eq!(
+            got,
+            [
+                ("max_steps".to_string(), Integer(7)),
+                ("eps".into(), Double(0.5)),
+                ("dt".into(), Double(0.03)),
+            ]
+        );
+    }
+
+    #[test]
     fn malformed_files_name_the_file_and_the_key() {
         for (text, needle) in [
-            ("other:\n  ros__parameters: {}\n", "node entry"),
+            (
+                "other:\n  ros__parameters: {x: 1}\n",
+                "no node entry applies to /arm8r (found: other)",
+            ),
+            (
+                "left/arm8r:\n  ros__parameters: {x: 1}\n",
+                "found: left/arm8r",
+            ),
             ("arm8r:\n  params: {}\n", "ros__parameters"),
             ("arm8r:\n  ros__parameters:\n    goal: [1, x]\n", "goal"),
             ("arm8r:\n  ros__parameters:\n    a: ~\n", "'a'"),
-            ("arm8r:\n  ros__parameters:\n    1: 2\n", "non-string key"),
             ("arm8r: [", "line"),
+            ("", "found: none"),
         ] {
             let e = parameters(text, "f.yaml").unwrap_err().to_string();
             assert!(

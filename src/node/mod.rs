@@ -32,17 +32,13 @@ pub mod liveness;
 pub mod log_limit;
 pub mod markers;
 pub mod msgs;
-pub mod names;
 pub mod param_server;
 pub mod param_services;
-pub mod param_value;
 pub mod params;
-pub mod params_layering;
 pub mod peers;
 pub mod publish;
 pub mod rcl_interfaces;
 pub mod realtime;
-pub mod ros_args;
 pub mod rosout;
 pub mod runner;
 pub mod shared;
@@ -52,6 +48,7 @@ pub mod status_dwell;
 mod control;
 mod ros;
 
+use crate::rcl::{names, ros_args};
 use crate::Error;
 
 pub use crate::share;

@@ -21,9 +21,9 @@ use rustdds::{DomainParticipant, TopicKind};
 
 use super::interface::{input_policies, EVENTS_QOS, PARAMETER_SERVICES, SERVICE_QOS};
 use super::msgs::Time;
-use super::names::{split_name, NodeNames};
 use super::param_services::{ParamBackend, ParamServices};
 use super::rcl_interfaces::*;
+use crate::rcl::names::{split_name, NodeNames};
 use crate::Error;
 
 /// The six service names for `node`, in the order describe, get, get_types, list,

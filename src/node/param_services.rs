@@ -23,8 +23,8 @@
 //!   never answered; the node has about 60 parameters.
 
 use super::msgs::Time;
-use super::param_value::RosValue;
 use super::rcl_interfaces::*;
+use crate::rcl::ParamValue;
 
 /// Longest reason sent back in a `SetParametersResult`, in bytes.
 pub const REASON_MAX: usize = 256;
@@ -92,11 +92,11 @@ pub trait ParamBackend: Send + Sync {
     /// Every parameter name (the services sort them).
     fn names(&self) -> Vec<String>;
     /// A parameter's value, `None` if there is no such parameter.
-    fn get(&self, name: &str) -> Option<RosValue>;
+    fn get(&self, name: &str) -> Option<ParamValue>;
     /// A parameter's descriptor, `None` if there is no such parameter.
     fn describe(&self, name: &str) -> Option<Descriptor>;
     /// Sets all of `changes` or none; `Err` says why (any length: the services cut it).
-    fn set_atomically(&self, changes: &[(String, RosValue)]) -> Result<(), String>;
+    fn set_atomically(&self, changes: &[(String, ParamValue)]) -> Result<(), String>;
 }
 
 /// `reason` cut to at most [`REASON_MAX`] bytes at a character boundary, marked `…`.
@@ -271,7 +271,7 @@ impl<B: ParamBackend> ParamServices<B> {
     }
 
     /// Converts a request's parameters, refusing unknown names and unusable types.
-    fn changes(&self, params: &[Parameter]) -> Result<Vec<(String, RosValue)>, String> {
+    fn changes(&self, params: &[Parameter]) -> Result<Vec<(String, ParamValue)>, String> {
         params
             .iter()
             .map(|p| {
@@ -408,19 +408,19 @@ pub(crate) mod tests {
     /// A backend with `lo <= hi` as its cross-parameter rule, `gain` in [0, 10], `mode`
     /// read-only, `rate` an integer.
     pub(crate) struct Fake {
-        pub values: Mutex<BTreeMap<String, RosValue>>,
+        pub values: Mutex<BTreeMap<String, ParamValue>>,
     }
 
     impl Fake {
         pub(crate) fn new() -> Self {
             let v = [
-                ("lo", RosValue::Double(0.1)),
-                ("hi", RosValue::Double(0.5)),
-                ("gain", RosValue::Double(1.0)),
-                ("mode", RosValue::String("sim".into())),
-                ("rate", RosValue::Integer(100)),
-                ("tprr.a.b", RosValue::Bool(true)),
-                ("tprr.c", RosValue::Bool(true)),
+                ("lo", ParamValue::Double(0.1)),
+                ("hi", ParamValue::Double(0.5)),
+                ("gain", ParamValue::Double(1.0)),
+                ("mode", ParamValue::String("sim".into())),
+                ("rate", ParamValue::Integer(100)),
+                ("tprr.a.b", ParamValue::Bool(true)),
+                ("tprr.c", ParamValue::Bool(true)),
             ];
             Self {
                 values: Mutex::new(v.into_iter().map(|(k, v)| (k.to_string(), v)).collect()),
@@ -432,7 +432,7 @@ pub(crate) mod tests {
         fn names(&self) -> Vec<String> {
             self.values.lock().unwrap().keys().rev().cloned().collect()
         }
-        fn get(&self, name: &str) -> Option<RosValue> {
+        fn get(&self, name: &str) -> Option<ParamValue> {
             self.values.lock().unwrap().get(name).cloned()
         }
         fn describe(&self, name: &str) -> Option<Descriptor> {
@@ -456,7 +456,7 @@ pub(crate) mod tests {
                 },
             })
         }
-        fn set_atomically(&self, changes: &[(String, RosValue)]) -> Result<(), String> {
+        fn set_atomically(&self, changes: &[(String, ParamValue)]) -> Result<(), String> {
             let mut v = self.values.lock().unwrap();
             let mut trial = v.clone();
             for (name, value) in changes {
@@ -470,7 +470,7 @@ pub(crate) mod tests {
                 trial.insert(name.clone(), value.clone());
             }
             let num = |k: &str| match trial[k] {
-                RosValue::Double(d) => d,
+                ParamValue::Double(d) => d,
                 _ => f64::NAN,
             };
             if num("lo") > num("hi") {
@@ -488,7 +488,7 @@ pub(crate) mod tests {
         ParamServices::new(Fake::new(), "/ns/arm8r")
     }
 
-    fn param(name: &str, v: RosValue) -> Parameter {
+    fn param(name: &str, v: ParamValue) -> Parameter {
         Parameter {
             name: name.into(),
             value: ParameterValue::from_value(&v),
@@ -530,8 +530,8 @@ pub(crate) mod tests {
         let r = s.get(&GetParametersRequest {
             names: names(&["rate", "gain"]),
         });
-        assert_eq!(r.values[0].to_value().unwrap(), RosValue::Integer(100));
-        assert_eq!(r.values[1].to_value().unwrap(), RosValue::Double(1.0));
+        assert_eq!(r.values[0].to_value().unwrap(), ParamValue::Integer(100));
+        assert_eq!(r.values[1].to_value().unwrap(), ParamValue::Double(1.0));
         let t = s.get_types(&GetParameterTypesRequest {
             names: names(&["mode", "rate"]),
         });
@@ -593,10 +593,10 @@ pub(crate) mod tests {
         let t = Time::new(5, 6);
         let req = SetParametersRequest {
             parameters: vec![
-                param("gain", RosValue::Double(2.0)),
-                param("gain", RosValue::Double(20.0)),
-                param("mode", RosValue::String("external".into())),
-                param("nope", RosValue::Bool(true)),
+                param("gain", ParamValue::Double(2.0)),
+                param("gain", ParamValue::Double(20.0)),
+                param("mode", ParamValue::String("external".into())),
+                param("nope", ParamValue::Bool(true)),
                 Parameter {
                     name: "rate".into(),
                     value: ParameterValue::default(),
@@ -614,13 +614,13 @@ pub(crate) mod tests {
         assert!(resp.results[2].reason.contains("read-only"));
         assert!(resp.results[3].reason.contains("not declared"));
         assert!(resp.results[4].reason.contains("NOT_SET"));
-        assert_eq!(s.backend().get("gain"), Some(RosValue::Double(2.0)));
+        assert_eq!(s.backend().get("gain"), Some(ParamValue::Double(2.0)));
         assert_eq!(events.len(), 1);
         assert_eq!(events[0].node, "/ns/arm8r");
         assert_eq!(events[0].stamp, t);
         assert_eq!(
             events[0].changed_parameters,
-            [param("gain", RosValue::Double(2.0))]
+            [param("gain", ParamValue::Double(2.0))]
         );
     }
 
@@ -631,8 +631,8 @@ pub(crate) mod tests {
         // Valid together, invalid one at a time (lo 0.8 > hi 0.5 before hi moves).
         let together = SetParametersRequest {
             parameters: vec![
-                param("lo", RosValue::Double(0.8)),
-                param("hi", RosValue::Double(1.0)),
+                param("lo", ParamValue::Double(0.8)),
+                param("hi", ParamValue::Double(1.0)),
             ],
         };
         let (r, _) = s.set(&together, t);
@@ -641,27 +641,27 @@ pub(crate) mod tests {
         let (r, ev) = s.set_atomically(&together, t);
         assert!(r.result.successful, "{:?}", r.result);
         assert_eq!(ev.unwrap().changed_parameters.len(), 2);
-        assert_eq!(s.backend().get("lo"), Some(RosValue::Double(0.8)));
+        assert_eq!(s.backend().get("lo"), Some(ParamValue::Double(0.8)));
         // Invalid together: nothing changes, not even the valid half.
         let bad = SetParametersRequest {
             parameters: vec![
-                param("gain", RosValue::Double(3.0)),
-                param("lo", RosValue::Double(5.0)),
+                param("gain", ParamValue::Double(3.0)),
+                param("lo", ParamValue::Double(5.0)),
             ],
         };
         let (r, ev) = s.set_atomically(&bad, t);
         assert!(!r.result.successful && ev.is_none());
         assert!(r.result.reason.contains("lo"));
-        assert_eq!(s.backend().get("gain"), Some(RosValue::Double(1.0)));
+        assert_eq!(s.backend().get("gain"), Some(ParamValue::Double(1.0)));
         // An unknown name refuses the lot.
         let unknown = SetParametersRequest {
             parameters: vec![
-                param("gain", RosValue::Double(3.0)),
-                param("x", RosValue::Double(1.0)),
+                param("gain", ParamValue::Double(3.0)),
+                param("x", ParamValue::Double(1.0)),
             ],
         };
         assert!(!s.set_atomically(&unknown, t).0.result.successful);
-        assert_eq!(s.backend().get("gain"), Some(RosValue::Double(1.0)));
+        assert_eq!(s.backend().get("gain"), Some(ParamValue::Double(1.0)));
     }
 
     #[test]
@@ -670,7 +670,7 @@ pub(crate) mod tests {
         let huge = "x".repeat(70_000);
         let (r, _) = s.set(
             &SetParametersRequest {
-                parameters: vec![param("gain", RosValue::String(huge.clone()))],
+                parameters: vec![param("gain", ParamValue::String(huge.clone()))],
             },
             Time::ZERO,
         );
@@ -682,7 +682,7 @@ pub(crate) mod tests {
         );
         let (r, _) = s.set(
             &SetParametersRequest {
-                parameters: vec![param(&huge, RosValue::Bool(true))],
+                parameters: vec![param(&huge, ParamValue::Bool(true))],
             },
             Time::ZERO,
         );
@@ -727,7 +727,7 @@ pub(crate) mod tests {
         };
         assert!(s.list(&list).result.names.is_empty());
         let sets = SetParametersRequest {
-            parameters: vec![param("gain", RosValue::Double(1.0)); MAX_NAMES + 1],
+            parameters: vec![param("gain", ParamValue::Double(1.0)); MAX_NAMES + 1],
         };
         let (resp, events) = s.set(&sets, Time::ZERO);
         assert_eq!(resp.results.len(), MAX_NAMES + 1);

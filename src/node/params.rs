@@ -22,7 +22,6 @@ use std::sync::{Arc, Mutex};
 
 use super::limits::build_pipeline;
 use super::param_services::{cap_reason, Descriptor, NumericRange, ParamBackend};
-use super::param_value::RosValue;
 use super::shared::{Shared, WarnLimiter};
 use crate::{ArmModel, Check, ParamSpec, ParamValue, Params, Pipeline};
 
@@ -32,58 +31,23 @@ pub fn spec(name: &str) -> Option<&'static ParamSpec> {
     Params::spec(name)
 }
 
-/// A type name as ROS 2 names it.
-fn ros_type(v: &RosValue) -> &'static str {
-    match v {
-        RosValue::Bool(_) => "bool",
-        RosValue::Integer(_) => "integer",
-        RosValue::Double(_) => "double",
-        RosValue::String(_) => "string",
-        RosValue::BoolArray(_) => "bool_array",
-        RosValue::IntegerArray(_) => "integer_array",
-        RosValue::DoubleArray(_) => "double_array",
-        RosValue::StringArray(_) => "string_array",
-    }
-}
-
 /// `value` as a value of `spec`'s type: the same type, or an integer (array) for a double
-/// (array). Anything else is refused, naming both types (the caller names the parameter).
+/// (array) ([`ParamValue::coerce_to`]). Anything else is refused, naming both types (the
+/// caller names the parameter).
 ///
 /// # Examples
 /// ```
 /// use arm8r::node::params::{spec, to_core};
-/// use arm8r::node::param_value::RosValue;
 /// use arm8r::ParamValue;
 /// let rate = spec("rate_hz").unwrap();
-/// assert_eq!(to_core(rate, RosValue::Integer(50)).unwrap(), ParamValue::Double(50.0));
-/// assert!(to_core(rate, RosValue::String("fast".into())).unwrap_err().contains("type"));
+/// assert_eq!(to_core(rate, ParamValue::Integer(50)).unwrap(), ParamValue::Double(50.0));
+/// assert!(to_core(rate, ParamValue::String("fast".into())).unwrap_err().contains("type"));
 /// ```
-pub fn to_core(spec: &ParamSpec, value: RosValue) -> Result<ParamValue, String> {
-    let got = ros_type(&value);
-    let v = match (&spec.default, value) {
-        (ParamValue::Bool(_), RosValue::Bool(b)) => ParamValue::Bool(b),
-        (ParamValue::Integer(_), RosValue::Integer(i)) => ParamValue::Integer(i),
-        (ParamValue::Double(_), RosValue::Double(d)) => ParamValue::Double(d),
-        (ParamValue::Double(_), RosValue::Integer(i)) => ParamValue::Double(i as f64),
-        (ParamValue::String(_), RosValue::String(s)) => ParamValue::String(s),
-        (ParamValue::DoubleArray(_), RosValue::DoubleArray(a)) => ParamValue::DoubleArray(a),
-        (ParamValue::DoubleArray(_), RosValue::IntegerArray(a)) => {
-            ParamValue::DoubleArray(a.into_iter().map(|i| i as f64).collect())
-        }
-        _ => return Err(format!("has type {}, not {got}", spec.default.type_name())),
-    };
-    Ok(v)
-}
-
-/// A core value as a ROS 2 value.
-pub fn to_ros(value: &ParamValue) -> RosValue {
-    match value {
-        ParamValue::Bool(b) => RosValue::Bool(*b),
-        ParamValue::Integer(i) => RosValue::Integer(*i),
-        ParamValue::Double(d) => RosValue::Double(*d),
-        ParamValue::String(s) => RosValue::String(s.clone()),
-        ParamValue::DoubleArray(a) => RosValue::DoubleArray(a.clone()),
-    }
+pub fn to_core(spec: &ParamSpec, value: ParamValue) -> Result<ParamValue, String> {
+    let got = value.type_name();
+    value
+        .coerce_to(&spec.default)
+        .ok_or_else(|| format!("has type {}, not {got}", spec.default.type_name()))
 }
 
 /// The tightest (lower, lower exclusive, upper) bounds `checks` put on a number.
@@ -188,7 +152,7 @@ pub struct Checked {
 pub fn check_set(
     arm: &ArmModel,
     core: &Params,
-    changes: &[(String, RosValue)],
+    changes: &[(String, ParamValue)],
 ) -> Result<Checked, String> {
     let mut core_changes = Vec::new();
     for (name, value) in changes {
@@ -243,7 +207,7 @@ impl NodeParams {
     }
 
     /// Checks and applies `changes`, all or none; `Ok(true)` if anything changed.
-    fn try_set(&self, changes: &[(String, RosValue)]) -> Result<bool, String> {
+    fn try_set(&self, changes: &[(String, ParamValue)]) -> Result<bool, String> {
         loop {
             let (core, generation) = self.snapshot();
             let checked = check_set(&self.arm, &core, changes)?;
@@ -267,7 +231,7 @@ impl NodeParams {
 }
 
 /// The names of `changes`, for log lines (short: a name can be long).
-fn names_of(changes: &[(String, RosValue)]) -> String {
+fn names_of(changes: &[(String, ParamValue)]) -> String {
     let names: Vec<&str> = changes.iter().map(|(n, _)| n.as_str()).collect();
     cap_reason(&names.join(", "))
 }
@@ -277,16 +241,16 @@ impl ParamBackend for NodeParams {
         Params::specs().iter().map(|s| s.name.to_string()).collect()
     }
 
-    fn get(&self, name: &str) -> Option<RosValue> {
+    fn get(&self, name: &str) -> Option<ParamValue> {
         let s = self.shared.lock().expect("shared state");
-        s.params.get(name).map(to_ros)
+        s.params.get(name).cloned()
     }
 
     fn describe(&self, name: &str) -> Option<Descriptor> {
         spec(name).map(descriptor)
     }
 
-    fn set_atomically(&self, changes: &[(String, RosValue)]) -> Result<(), String> {
+    fn set_atomically(&self, changes: &[(String, ParamValue)]) -> Result<(), String> {
         // Logged after the lock is released, with the reason capped.
         match self.try_set(changes) {
             Ok(true) => {

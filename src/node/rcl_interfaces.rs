@@ -9,7 +9,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::msgs::Time;
-use super::param_value::RosValue;
+use crate::rcl::ParamValue;
 
 /// rcl_interfaces/msg/ParameterType constants.
 pub mod parameter_type {
@@ -52,22 +52,22 @@ pub struct ParameterValue {
 
 impl ParameterValue {
     /// The message for `v`.
-    pub fn from_value(v: &RosValue) -> Self {
+    pub fn from_value(v: &ParamValue) -> Self {
         use parameter_type as t;
         let mut m = Self::default();
         match v {
-            RosValue::Bool(b) => (m.r#type, m.bool_value) = (t::BOOL, *b),
-            RosValue::Integer(i) => (m.r#type, m.integer_value) = (t::INTEGER, *i),
-            RosValue::Double(d) => (m.r#type, m.double_value) = (t::DOUBLE, *d),
-            RosValue::String(s) => (m.r#type, m.string_value) = (t::STRING, s.clone()),
-            RosValue::BoolArray(a) => (m.r#type, m.bool_array_value) = (t::BOOL_ARRAY, a.clone()),
-            RosValue::IntegerArray(a) => {
+            ParamValue::Bool(b) => (m.r#type, m.bool_value) = (t::BOOL, *b),
+            ParamValue::Integer(i) => (m.r#type, m.integer_value) = (t::INTEGER, *i),
+            ParamValue::Double(d) => (m.r#type, m.double_value) = (t::DOUBLE, *d),
+            ParamValue::String(s) => (m.r#type, m.string_value) = (t::STRING, s.clone()),
+            ParamValue::BoolArray(a) => (m.r#type, m.bool_array_value) = (t::BOOL_ARRAY, a.clone()),
+            ParamValue::IntegerArray(a) => {
                 (m.r#type, m.integer_array_value) = (t::INTEGER_ARRAY, a.clone())
             }
-            RosValue::DoubleArray(a) => {
+            ParamValue::DoubleArray(a) => {
                 (m.r#type, m.double_array_value) = (t::DOUBLE_ARRAY, a.clone())
             }
-            RosValue::StringArray(a) => {
+            ParamValue::StringArray(a) => {
                 (m.r#type, m.string_array_value) = (t::STRING_ARRAY, a.clone())
             }
         }
@@ -76,17 +76,17 @@ impl ParameterValue {
 
     /// The value this message carries, or why it carries none arm8r can use
     /// (`NOT_SET`, a byte array, an unknown type code).
-    pub fn to_value(&self) -> Result<RosValue, String> {
+    pub fn to_value(&self) -> Result<ParamValue, String> {
         use parameter_type as t;
         Ok(match self.r#type {
-            t::BOOL => RosValue::Bool(self.bool_value),
-            t::INTEGER => RosValue::Integer(self.integer_value),
-            t::DOUBLE => RosValue::Double(self.double_value),
-            t::STRING => RosValue::String(self.string_value.clone()),
-            t::BOOL_ARRAY => RosValue::BoolArray(self.bool_array_value.clone()),
-            t::INTEGER_ARRAY => RosValue::IntegerArray(self.integer_array_value.clone()),
-            t::DOUBLE_ARRAY => RosValue::DoubleArray(self.double_array_value.clone()),
-            t::STRING_ARRAY => RosValue::StringArray(self.string_array_value.clone()),
+            t::BOOL => ParamValue::Bool(self.bool_value),
+            t::INTEGER => ParamValue::Integer(self.integer_value),
+            t::DOUBLE => ParamValue::Double(self.double_value),
+            t::STRING => ParamValue::String(self.string_value.clone()),
+            t::BOOL_ARRAY => ParamValue::BoolArray(self.bool_array_value.clone()),
+            t::INTEGER_ARRAY => ParamValue::IntegerArray(self.integer_array_value.clone()),
+            t::DOUBLE_ARRAY => ParamValue::DoubleArray(self.double_array_value.clone()),
+            t::STRING_ARRAY => ParamValue::StringArray(self.string_array_value.clone()),
             t::NOT_SET => return Err("no value given (type NOT_SET)".into()),
             t::BYTE_ARRAY => return Err("byte arrays are not used by arm8r".into()),
             other => return Err(format!("unknown parameter type {other}")),
@@ -95,7 +95,7 @@ impl ParameterValue {
 }
 
 /// The ParameterType code of `v`.
-pub fn type_code(v: &RosValue) -> u8 {
+pub fn type_code(v: &ParamValue) -> u8 {
     ParameterValue::from_value(v).r#type
 }
 
@@ -301,14 +301,14 @@ mod tests {
     #[test]
     fn values_round_trip_and_odd_types_are_refused() {
         for v in [
-            RosValue::Bool(true),
-            RosValue::Integer(7),
-            RosValue::Double(-0.5),
-            RosValue::String("tprr".into()),
-            RosValue::BoolArray(vec![false]),
-            RosValue::IntegerArray(vec![1]),
-            RosValue::DoubleArray(vec![1.0, 2.0]),
-            RosValue::StringArray(vec!["a".into()]),
+            ParamValue::Bool(true),
+            ParamValue::Integer(7),
+            ParamValue::Double(-0.5),
+            ParamValue::String("tprr".into()),
+            ParamValue::BoolArray(vec![false]),
+            ParamValue::IntegerArray(vec![1]),
+            ParamValue::DoubleArray(vec![1.0, 2.0]),
+            ParamValue::StringArray(vec!["a".into()]),
         ] {
             let m = ParameterValue::from_value(&v);
             assert_eq!(m.r#type, type_code(&v));
@@ -326,7 +326,7 @@ mod tests {
     /// set must put the double after type (u8), bool and int64, CDR-aligned.
     #[test]
     fn cdr_layout_of_a_parameter_value() {
-        let m = ParameterValue::from_value(&RosValue::Double(1.5));
+        let m = ParameterValue::from_value(&ParamValue::Double(1.5));
         let bytes = cdr_le(&m);
         // u8 type, bool, pad to 8, i64, f64: type at 0, double at 16.
         assert_eq!(bytes[0], parameter_type::DOUBLE);

@@ -24,7 +24,6 @@ use super::live;
 use super::liveness::{self, Heartbeat};
 use super::log_limit::{self, RustddsLimit};
 use super::msgs::*;
-use super::names::{split_name, NodeNames};
 use super::param_server::{ParamServer, ServerHost};
 use super::param_services::ParamServices;
 use super::params::NodeParams;
@@ -34,6 +33,7 @@ use super::rosout;
 use super::runner::{self, Abnormal};
 use super::shared::{Shared, WarnLimiter};
 use super::startup::{Logging, StartupParams};
+use crate::rcl::names::{split_name, NodeNames};
 use crate::{resolve_urdf, Error, Settings, POINT_NS};
 
 /// Where DDS may talk, from the standard ROS 2 environment variables.

@@ -69,7 +69,7 @@ pub fn rcl_level(level: &Level) -> u8 {
 }
 
 impl RosoutLayer {
-    /// A layer for the logger `logger` (see [`super::names::NodeNames::logger_name`]),
+    /// A layer for the logger `logger` (see [`crate::rcl::names::NodeNames::logger_name`]),
     /// forwarding events of targets under `arm8r` at info and above, with a channel of
     /// `capacity` records. Returns the layer and the channel's receiver.
     ///

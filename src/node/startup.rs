@@ -3,7 +3,7 @@
 //!
 //! Parameters: the node's own defaults (`config/default.yaml`, built in) first, then the
 //! command line's `--params-file`s and `-p` overrides for this node, as rcl layers them
-//! ([`super::params_layering`]): every source in command-line order goes into one list
+//! ([`crate::rcl::params_layering`]): every source in command-line order goes into one list
 //! of node entries (`/**`, `arm8r`, `/**/arm8r`, ...), a value replacing an earlier one of
 //! the same entry, and the entries matching the node's fully-qualified name apply in the
 //! order they were first created. So a later file wins over an earlier one within an
@@ -16,11 +16,11 @@ use std::sync::Arc;
 
 use tracing::level_filters::LevelFilter;
 
-use super::names::NodeNames;
 use super::params;
-use super::params_layering::{self, Assignment, RclParams};
-use super::ros_args::{LogLevel, LogLevels, ParamSource, RosArgs};
 use super::rosout::{self, RosoutLayer, RosoutReceiver};
+use crate::rcl::names::NodeNames;
+use crate::rcl::params_layering::{self, Assignment, RclParams};
+use crate::rcl::ros_args::{LogLevel, LogLevels, ParamSource, RosArgs};
 use crate::{Error, Params, NODE_DEFAULT_YAML};
 
 /// The node's tables at start-up.
@@ -44,7 +44,7 @@ pub fn parameters(sources: &[ParamSource], fqn: &str) -> Result<StartupParams, E
 ///
 /// # Examples
 /// ```
-/// use arm8r::node::params_layering::RclParams;
+/// use arm8r::rcl::params_layering::RclParams;
 /// use arm8r::node::startup::layered;
 /// use arm8r::{ParamValue, NODE_DEFAULT_YAML};
 /// let mut cmd = RclParams::new();
@@ -104,7 +104,7 @@ pub fn layered(
 ///
 /// # Examples
 /// ```
-/// use arm8r::node::ros_args::{LogLevel, LogLevels};
+/// use arm8r::rcl::ros_args::{LogLevel, LogLevels};
 /// use arm8r::node::startup::filter_directives;
 /// let l = LogLevels { default: Some(LogLevel::Warn), loggers: vec![("left.arm8r".into(), LogLevel::Debug)] };
 /// let f = filter_directives(&l, "left.arm8r", None);
@@ -198,7 +198,7 @@ pub fn init_logging(ros: &RosArgs, names: &NodeNames) -> Logging {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::node::ros_args::parse;
+    use crate::rcl::ros_args::parse;
     use crate::ParamValue;
 
     fn command_line(args: &[&str], files: &[(&str, &str)]) -> RclParams {

@@ -8,9 +8,10 @@ use nalgebra::Vector2;
 
 use super::ControlLoop;
 use crate::node::param_services::ParamBackend;
-use crate::node::param_value::RosValue;
+// The parameter value type under its former name (keeps this file's diff to one line).
 use crate::node::params::NodeParams;
 use crate::node::shared::Shared;
+use crate::ParamValue as RosValue;
 use crate::{
     simulate, ArmModel, Obstacle, ParamValue, Params, Pipeline, Scenario, SimOptions, StatusCode,
 };

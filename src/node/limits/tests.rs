@@ -1,6 +1,5 @@
 //! The node's refusals through the paths that reach them: a parameter set, a start.
 
-use crate::node::param_value::RosValue;
 use crate::node::params;
 use crate::node::ControlLoop;
 use crate::{ArmModel, ParamValue, Params};
@@ -10,7 +9,7 @@ fn arm() -> ArmModel {
 }
 
 /// The node's check of one set, as its parameter services make it.
-fn check_set(arm: &ArmModel, p: &Params, name: &str, value: &RosValue) -> Result<(), String> {
+fn check_set(arm: &ArmModel, p: &Params, name: &str, value: &ParamValue) -> Result<(), String> {
     let changes = [(name.to_string(), value.clone())];
     params::check_set(arm, p, &changes).map(|_| ())
 }
@@ -19,7 +18,7 @@ fn check_set(arm: &ArmModel, p: &Params, name: &str, value: &RosValue) -> Result
 fn the_limit_stages_cannot_be_switched_off_in_the_node() {
     let p = Params::node_default();
     for key in ["velocity_limits", "position_limits"] {
-        let e = check_set(&arm(), &p, key, &RosValue::Bool(false));
+        let e = check_set(&arm(), &p, key, &ParamValue::Bool(false));
         assert!(e.is_err(), "{key} = false accepted by the node");
         assert!(e.unwrap_err().contains(key));
         // The offline simulator may, for the study's presets.
@@ -43,7 +42,7 @@ fn velocity_limit_may_only_tighten_the_urdf_s() {
         (urdf + 0.01, false),
         (100.0, false),
     ] {
-        let got = check_set(&arm(), &p, "velocity_limit", &RosValue::Double(v));
+        let got = check_set(&arm(), &p, "velocity_limit", &ParamValue::Double(v));
         assert_eq!(got.is_ok(), ok, "velocity_limit {v}: {:?}", got.err());
         if let Err(e) = got {
             assert!(e.contains("velocity_limit") && e.contains("URDF"), "{e}");
@@ -57,9 +56,9 @@ fn the_sampled_search_is_bounded_by_the_arm_s_length() {
     p.set("closest_point", ParamValue::String("sampled".into()))
         .unwrap();
     // 8 m of links at 0.1 mm: 80,000 samples per obstacle.
-    let e = check_set(&arm(), &p, "closest_point_dx", &RosValue::Double(1e-4));
+    let e = check_set(&arm(), &p, "closest_point_dx", &ParamValue::Double(1e-4));
     assert!(e.is_err_and(|e| e.contains("closest_point_dx") && e.contains("4096")));
-    assert!(check_set(&arm(), &p, "closest_point_dx", &RosValue::Double(0.002)).is_ok());
+    assert!(check_set(&arm(), &p, "closest_point_dx", &ParamValue::Double(0.002)).is_ok());
 }
 
 #[test]

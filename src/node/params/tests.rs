@@ -15,15 +15,15 @@ fn backend() -> (NodeParams, Arc<Mutex<Shared>>) {
     (NodeParams::new(arm, shared.clone()), shared)
 }
 
-fn d(v: f64) -> RosValue {
-    RosValue::Double(v)
+fn d(v: f64) -> ParamValue {
+    ParamValue::Double(v)
 }
 
-fn change(name: &str, v: RosValue) -> (String, RosValue) {
+fn change(name: &str, v: ParamValue) -> (String, ParamValue) {
     (name.to_string(), v)
 }
 
-fn value(p: &NodeParams, name: &str) -> RosValue {
+fn value(p: &NodeParams, name: &str) -> ParamValue {
     p.get(name).unwrap()
 }
 
@@ -59,7 +59,7 @@ fn an_atomic_set_is_checked_with_all_its_new_values() {
 fn set_parameters_applies_each_parameter_on_its_own() {
     let (p, _) = backend();
     let services = ParamServices::new(p, "/arm8r");
-    let param = |name: &str, v: RosValue| Parameter {
+    let param = |name: &str, v: ParamValue| Parameter {
         name: name.into(),
         value: Wire::from_value(&v),
     };
@@ -80,21 +80,21 @@ fn set_parameters_applies_each_parameter_on_its_own() {
 fn read_only_types_and_unknown_names() {
     let (p, _) = backend();
     // A read-only parameter takes its own value, refuses another.
-    p.set_atomically(&[change("mode", RosValue::String("sim".into()))])
+    p.set_atomically(&[change("mode", ParamValue::String("sim".into()))])
         .unwrap();
     let e = p
-        .set_atomically(&[change("mode", RosValue::String("external".into()))])
+        .set_atomically(&[change("mode", ParamValue::String("external".into()))])
         .unwrap_err();
     assert!(e.contains("read-only") && e.contains("mode"), "{e}");
     // An integer for a double is taken as that double.
-    p.set_atomically(&[change("rate_hz", RosValue::Integer(50))])
+    p.set_atomically(&[change("rate_hz", ParamValue::Integer(50))])
         .unwrap();
     assert_eq!(value(&p, "rate_hz"), d(50.0));
-    p.set_atomically(&[change("goal", RosValue::IntegerArray(vec![2, 1]))])
+    p.set_atomically(&[change("goal", ParamValue::IntegerArray(vec![2, 1]))])
         .unwrap();
-    assert_eq!(value(&p, "goal"), RosValue::DoubleArray(vec![2.0, 1.0]));
+    assert_eq!(value(&p, "goal"), ParamValue::DoubleArray(vec![2.0, 1.0]));
     let e = p
-        .set_atomically(&[change("rate_hz", RosValue::String("fast".into()))])
+        .set_atomically(&[change("rate_hz", ParamValue::String("fast".into()))])
         .unwrap_err();
     assert!(e.contains("rate_hz") && e.contains("type"), "{e}");
     let e = p
@@ -109,14 +109,14 @@ fn read_only_types_and_unknown_names() {
 fn use_sim_time_is_served_and_fixed_after_start_up() {
     let (p, shared) = backend();
     assert!(p.names().iter().any(|n| n == "use_sim_time"));
-    assert_eq!(value(&p, "use_sim_time"), RosValue::Bool(false));
+    assert_eq!(value(&p, "use_sim_time"), ParamValue::Bool(false));
     assert!(p.describe("use_sim_time").unwrap().read_only);
-    p.set_atomically(&[change("use_sim_time", RosValue::Bool(false))])
+    p.set_atomically(&[change("use_sim_time", ParamValue::Bool(false))])
         .unwrap();
     let e = p
         .set_atomically(&[
             change("eps", d(0.5)),
-            change("use_sim_time", RosValue::Bool(true)),
+            change("use_sim_time", ParamValue::Bool(true)),
         ])
         .unwrap_err();
     assert!(e.contains("use_sim_time") && e.contains("read-only"), "{e}");
@@ -132,7 +132,7 @@ fn reasons_are_short() {
     let req = SetParametersRequest {
         parameters: vec![Parameter {
             name: "controller".into(),
-            value: Wire::from_value(&RosValue::String(huge)),
+            value: Wire::from_value(&ParamValue::String(huge)),
         }],
     };
     let (resp, _) = services.set(&req, Time::ZERO);

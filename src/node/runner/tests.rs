@@ -8,8 +8,9 @@ use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
 use crate::node::param_services::ParamBackend;
-use crate::node::param_value::RosValue;
+// The parameter value type under its former name (keeps this file's diff to one line).
 use crate::node::params::NodeParams;
+use crate::ParamValue as RosValue;
 
 use super::*;
 use crate::node::clock::InstantMap;

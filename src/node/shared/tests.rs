@@ -3,7 +3,6 @@
 use std::sync::{Arc, Mutex};
 
 use crate::node::param_services::ParamBackend;
-use crate::node::param_value::RosValue;
 use nalgebra::Vector2;
 
 use super::*;
@@ -41,8 +40,8 @@ fn an_influence_change_does_not_bring_back_deleted_configured_obstacles() {
     let arm = Arc::new(ArmModel::default_arm());
     shared.lock().unwrap().obstacles.clear_ns(crate::CONFIG_NS);
     let backend = NodeParams::new(arm, shared.clone());
-    let set = |name: &str, v: RosValue| backend.set_atomically(&[(name.to_string(), v)]);
-    set("influence_radius", RosValue::Double(0.45)).unwrap();
+    let set = |name: &str, v: ParamValue| backend.set_atomically(&[(name.to_string(), v)]);
+    set("influence_radius", ParamValue::Double(0.45)).unwrap();
     let s = shared.lock().unwrap();
     assert!(s.obstacles.is_empty(), "{:?}", s.obstacles);
     assert_eq!(s.params.settings().influence_radius, 0.45);
@@ -59,9 +58,9 @@ fn a_config_set_that_needs_room_taken_by_the_topics_is_refused() {
         let mut s = shared.lock().unwrap();
         s.obstacles.upsert("user", id, at, 0.1, None).unwrap();
     }
-    let ten = RosValue::DoubleArray((0..10).flat_map(|i| [i as f64, -3.0, 0.1]).collect());
+    let ten = ParamValue::DoubleArray((0..10).flat_map(|i| [i as f64, -3.0, 0.1]).collect());
     let backend = NodeParams::new(arm.clone(), shared.clone());
-    let set = |name: &str, v: RosValue| backend.set_atomically(&[(name.to_string(), v)]);
+    let set = |name: &str, v: ParamValue| backend.set_atomically(&[(name.to_string(), v)]);
     let e = set("obstacles", ten);
     assert!(e.as_ref().is_err_and(|e| e.contains("64")), "{e:?}");
     let s = shared.lock().unwrap();
@@ -72,7 +71,7 @@ fn a_config_set_that_needs_room_taken_by_the_topics_is_refused() {
     );
     assert!(s.pending.is_none());
     drop(s);
-    let four = RosValue::DoubleArray((0..4).flat_map(|i| [i as f64, -3.0, 0.1]).collect());
+    let four = ParamValue::DoubleArray((0..4).flat_map(|i| [i as f64, -3.0, 0.1]).collect());
     set("obstacles", four).unwrap();
     assert_eq!(shared.lock().unwrap().obstacles.len(), MAX_OBSTACLES);
 }

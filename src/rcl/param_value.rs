@@ -19,9 +19,20 @@ use yaml_serde::Value as Y;
 
 use crate::error::quote;
 
-/// A parameter value with the types a ROS 2 parameter can have (byte arrays aside).
+/// A parameter value with the types a ROS 2 parameter can have (byte arrays aside): the
+/// one value type of arm8r, from a file or `-p` to the core's table (`arm8r::Params`)
+/// and back out on the parameter services.
+///
+/// # Examples
+/// ```
+/// use arm8r::ParamValue;
+/// let v = ParamValue::DoubleArray(vec![3.0, 1.0]);
+/// assert_eq!(v.type_name(), "double_array");
+/// assert_eq!(v.to_string(), "[3.0, 1.0]");
+/// assert_eq!(ParamValue::String("tprr".into()).to_string(), "\"tprr\"");
+/// ```
 #[derive(Debug, Clone, PartialEq)]
-pub enum RosValue {
+pub enum ParamValue {
     /// `bool`
     Bool(bool),
     /// `integer`
@@ -40,13 +51,62 @@ pub enum RosValue {
     StringArray(Vec<String>),
 }
 
-impl RosValue {
+impl ParamValue {
+    /// The ROS 2 type name of this value.
+    pub fn type_name(&self) -> &'static str {
+        match self {
+            Self::Bool(_) => "bool",
+            Self::Integer(_) => "integer",
+            Self::Double(_) => "double",
+            Self::String(_) => "string",
+            Self::BoolArray(_) => "bool_array",
+            Self::IntegerArray(_) => "integer_array",
+            Self::DoubleArray(_) => "double_array",
+            Self::StringArray(_) => "string_array",
+        }
+    }
+
+    /// Converts `self` to the type of `like`, where ROS users would expect it to work
+    /// (an integer for a double, an integer array for a double array); `None` for any
+    /// other change of type.
+    ///
+    /// # Examples
+    /// ```
+    /// use arm8r::rcl::ParamValue::*;
+    /// assert_eq!(Integer(2).coerce_to(&Double(0.0)), Some(Double(2.0)));
+    /// assert_eq!(IntegerArray(vec![2, 1]).coerce_to(&DoubleArray(vec![])), Some(DoubleArray(vec![2.0, 1.0])));
+    /// assert_eq!(Double(2.0).coerce_to(&Integer(0)), None);
+    /// ```
+    pub fn coerce_to(self, like: &ParamValue) -> Option<ParamValue> {
+        match (like, self) {
+            (Self::Double(_), Self::Integer(i)) => Some(Self::Double(i as f64)),
+            (Self::DoubleArray(_), Self::IntegerArray(a)) => {
+                Some(Self::DoubleArray(a.into_iter().map(|i| i as f64).collect()))
+            }
+            (like, v) if std::mem::discriminant(like) == std::mem::discriminant(&v) => Some(v),
+            _ => None,
+        }
+    }
+
+    /// The value as an error message shows it: strings cut to a short prefix
+    /// ([`quote`]), arrays by their size, so a refusal never echoes a huge value.
+    pub fn brief(&self) -> String {
+        match self {
+            Self::String(s) => format!("{:?}", quote(s)),
+            Self::DoubleArray(a) if a.len() > 8 => format!("{} numbers", a.len()),
+            Self::IntegerArray(a) if a.len() > 8 => format!("{} numbers", a.len()),
+            Self::BoolArray(a) if a.len() > 8 => format!("{} values", a.len()),
+            Self::StringArray(a) if a.len() > 8 => format!("{} strings", a.len()),
+            other => other.to_string(),
+        }
+    }
+
     /// The value as a `yaml_serde::Value` (for a YAML-based parameter table).
     ///
     /// # Examples
     /// ```
-    /// use arm8r::node::param_value::RosValue;
-    /// let y = RosValue::DoubleArray(vec![3.0, 1.5]).to_yaml();
+    /// use arm8r::rcl::ParamValue;
+    /// let y = ParamValue::DoubleArray(vec![3.0, 1.5]).to_yaml();
     /// assert_eq!(y, yaml_serde::from_str::<yaml_serde::Value>("[3.0, 1.5]").unwrap());
     /// ```
     pub fn to_yaml(&self) -> Y {
@@ -62,6 +122,21 @@ impl RosValue {
             Self::IntegerArray(v) => seq(v),
             Self::DoubleArray(v) => seq(v),
             Self::StringArray(v) => seq(v),
+        }
+    }
+}
+
+impl std::fmt::Display for ParamValue {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::Bool(b) => write!(f, "{b}"),
+            Self::Integer(i) => write!(f, "{i}"),
+            Self::Double(d) => write!(f, "{d}"),
+            Self::String(s) => write!(f, "{s:?}"),
+            Self::BoolArray(a) => write!(f, "{a:?}"),
+            Self::IntegerArray(a) => write!(f, "{a:?}"),
+            Self::DoubleArray(a) => write!(f, "{a:?}"),
+            Self::StringArray(a) => write!(f, "{a:?}"),
         }
     }
 }
@@ -83,25 +158,25 @@ fn elem_type(e: &Elem) -> &'static str {
     }
 }
 
-fn scalar(e: Elem) -> RosValue {
+fn scalar(e: Elem) -> ParamValue {
     match e {
-        Elem::Bool(b) => RosValue::Bool(b),
-        Elem::Int(i) => RosValue::Integer(i),
-        Elem::Double(d) => RosValue::Double(d),
-        Elem::Str(s) => RosValue::String(s),
+        Elem::Bool(b) => ParamValue::Bool(b),
+        Elem::Int(i) => ParamValue::Integer(i),
+        Elem::Double(d) => ParamValue::Double(d),
+        Elem::Str(s) => ParamValue::String(s),
     }
 }
 
 /// Types a sequence as rcl does (one element type), integers among doubles as doubles.
-fn sequence(items: Vec<Elem>) -> Result<RosValue, String> {
+fn sequence(items: Vec<Elem>) -> Result<ParamValue, String> {
     let Some(first) = items.first() else {
-        return Ok(RosValue::DoubleArray(Vec::new()));
+        return Ok(ParamValue::DoubleArray(Vec::new()));
     };
     let numeric = items
         .iter()
         .all(|e| matches!(e, Elem::Int(_) | Elem::Double(_)));
     if numeric && items.iter().any(|e| matches!(e, Elem::Double(_))) {
-        return Ok(RosValue::DoubleArray(
+        return Ok(ParamValue::DoubleArray(
             items
                 .iter()
                 .map(|e| match e {
@@ -120,17 +195,17 @@ fn sequence(items: Vec<Elem>) -> Result<RosValue, String> {
         ));
     }
     let mut out = match first {
-        Elem::Bool(_) => RosValue::BoolArray(Vec::new()),
-        Elem::Int(_) => RosValue::IntegerArray(Vec::new()),
-        Elem::Double(_) => RosValue::DoubleArray(Vec::new()),
-        Elem::Str(_) => RosValue::StringArray(Vec::new()),
+        Elem::Bool(_) => ParamValue::BoolArray(Vec::new()),
+        Elem::Int(_) => ParamValue::IntegerArray(Vec::new()),
+        Elem::Double(_) => ParamValue::DoubleArray(Vec::new()),
+        Elem::Str(_) => ParamValue::StringArray(Vec::new()),
     };
     for e in items {
         match (&mut out, e) {
-            (RosValue::BoolArray(v), Elem::Bool(b)) => v.push(b),
-            (RosValue::IntegerArray(v), Elem::Int(i)) => v.push(i),
-            (RosValue::DoubleArray(v), Elem::Double(d)) => v.push(d),
-            (RosValue::StringArray(v), Elem::Str(s)) => v.push(s),
+            (ParamValue::BoolArray(v), Elem::Bool(b)) => v.push(b),
+            (ParamValue::IntegerArray(v), Elem::Int(i)) => v.push(i),
+            (ParamValue::DoubleArray(v), Elem::Double(d)) => v.push(d),
+            (ParamValue::StringArray(v), Elem::Str(s)) => v.push(s),
             _ => unreachable!("checked one type"),
         }
     }
@@ -282,14 +357,14 @@ fn split_flow(inner: &str) -> Result<Vec<&str>, String> {
 ///
 /// # Examples
 /// ```
-/// use arm8r::node::param_value::{parse_param_value, RosValue};
-/// assert_eq!(parse_param_value("on").unwrap(), RosValue::Bool(true));
-/// assert_eq!(parse_param_value("0x10").unwrap(), RosValue::Integer(16));
-/// assert_eq!(parse_param_value("'5'").unwrap(), RosValue::String("5".into()));
-/// assert_eq!(parse_param_value("[3, 1.5]").unwrap(), RosValue::DoubleArray(vec![3.0, 1.5]));
+/// use arm8r::rcl::param_value::{parse_param_value, ParamValue};
+/// assert_eq!(parse_param_value("on").unwrap(), ParamValue::Bool(true));
+/// assert_eq!(parse_param_value("0x10").unwrap(), ParamValue::Integer(16));
+/// assert_eq!(parse_param_value("'5'").unwrap(), ParamValue::String("5".into()));
+/// assert_eq!(parse_param_value("[3, 1.5]").unwrap(), ParamValue::DoubleArray(vec![3.0, 1.5]));
 /// assert!(parse_param_value("[1, true]").is_err());
 /// ```
-pub fn parse_param_value(text: &str) -> Result<RosValue, String> {
+pub fn parse_param_value(text: &str) -> Result<ParamValue, String> {
     // launch_ros writes `-p name:={yaml.dump(value)}`, which ends in a document-end
     // marker ("true\n...\n"); libyaml reads past it, so do we.
     let t = text.trim();
@@ -331,11 +406,11 @@ fn yaml_elem(v: &Y, name: &str) -> Result<Elem, String> {
 ///
 /// # Examples
 /// ```
-/// use arm8r::node::param_value::{from_yaml, RosValue};
+/// use arm8r::rcl::param_value::{from_yaml, ParamValue};
 /// let v: yaml_serde::Value = yaml_serde::from_str("[a, b]").unwrap();
-/// assert_eq!(from_yaml(&v, "names").unwrap(), RosValue::StringArray(vec!["a".into(), "b".into()]));
+/// assert_eq!(from_yaml(&v, "names").unwrap(), ParamValue::StringArray(vec!["a".into(), "b".into()]));
 /// ```
-pub fn from_yaml(v: &Y, name: &str) -> Result<RosValue, String> {
+pub fn from_yaml(v: &Y, name: &str) -> Result<ParamValue, String> {
     match v {
         Y::Sequence(items) => {
             let elems = items
@@ -352,9 +427,9 @@ pub fn from_yaml(v: &Y, name: &str) -> Result<RosValue, String> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use RosValue::*;
+    use ParamValue::*;
 
-    fn v(s: &str) -> RosValue {
+    fn v(s: &str) -> ParamValue {
         parse_param_value(s).unwrap_or_else(|e| panic!("{s}: {e}"))
     }
 

@@ -22,7 +22,7 @@
 
 use std::path::PathBuf;
 
-use super::param_value::{parse_param_value, RosValue};
+use super::param_value::{parse_param_value, ParamValue};
 use crate::error::quote;
 use crate::Error;
 
@@ -75,7 +75,7 @@ pub enum ParamSource {
         /// The parameter's dotted name.
         name: String,
         /// The value, typed as rcl types it.
-        value: RosValue,
+        value: ParamValue,
         /// The rule as given, for messages.
         rule: String,
     },
@@ -105,7 +105,7 @@ impl LogLevel {
     ///
     /// # Examples
     /// ```
-    /// use arm8r::node::ros_args::LogLevel;
+    /// use arm8r::rcl::ros_args::LogLevel;
     /// assert_eq!(LogLevel::parse("WARN"), Some(LogLevel::Warn));
     /// assert_eq!(LogLevel::parse("warning"), None);
     /// ```
@@ -122,7 +122,8 @@ impl LogLevel {
     }
 
     /// The `tracing` level filter this severity maps to (`fatal` shows errors only;
-    /// `unset` is `None`: inherit).
+    /// `unset` is `None`: inherit). With the `node` feature (the `tracing` crate).
+    #[cfg(feature = "node")]
     pub fn tracing_filter(self) -> Option<tracing::level_filters::LevelFilter> {
         use tracing::level_filters::LevelFilter as F;
         match self {
@@ -152,7 +153,7 @@ impl LogLevels {
     ///
     /// # Examples
     /// ```
-    /// use arm8r::node::ros_args::{LogLevel, LogLevels};
+    /// use arm8r::rcl::ros_args::{LogLevel, LogLevels};
     /// let l = LogLevels { default: Some(LogLevel::Warn), loggers: vec![("ns".into(), LogLevel::Debug)] };
     /// assert_eq!(l.effective("ns.arm8r"), Some(LogLevel::Debug));
     /// assert_eq!(l.effective("arm8r"), Some(LogLevel::Warn));
@@ -219,7 +220,7 @@ pub struct Parsed {
 ///
 /// # Examples
 /// ```
-/// use arm8r::node::ros_args::{parse, RemapKind};
+/// use arm8r::rcl::ros_args::{parse, RemapKind};
 /// let argv = ["arm8r", "node", "--ros-args", "-r", "__ns:=/left", "-p", "rate_hz:=50", "--", "-v"];
 /// let p = parse(argv.iter().map(|s| s.to_string())).unwrap();
 /// assert_eq!(p.rest, ["arm8r", "node", "-v"]);
@@ -406,7 +407,7 @@ fn check_name_side(side: &str, what: &str) -> Result<(), String> {
 ///
 /// # Examples
 /// ```
-/// use arm8r::node::ros_args::{parse_remap_rule, RemapKind, RemapScope};
+/// use arm8r::rcl::ros_args::{parse_remap_rule, RemapKind, RemapScope};
 /// let r = parse_remap_rule("arm8r:goal:=/left/goal").unwrap();
 /// assert_eq!(r.node.as_deref(), Some("arm8r"));
 /// assert_eq!(r.kind, RemapKind::Name { scope: RemapScope::Any, from: "goal".into(), to: "/left/goal".into() });
@@ -642,9 +643,9 @@ mod tests {
                 ..
             }] => {
                 assert_eq!((n1.as_str(), a.as_str()), ("/**", "tprr.vmax"));
-                assert_eq!(v1, &RosValue::Double(0.4));
+                assert_eq!(v1, &ParamValue::Double(0.4));
                 assert_eq!((n2.as_str(), b.as_str()), ("arm8r", "controller"));
-                assert_eq!(v2, &RosValue::String("apf".into()));
+                assert_eq!(v2, &ParamValue::String("apf".into()));
             }
             other => panic!("{other:?}"),
         }

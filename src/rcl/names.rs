@@ -29,7 +29,7 @@ pub const NODE_NAME_MAX_LEN: usize = 255;
 ///
 /// # Examples
 /// ```
-/// use arm8r::node::names::validate_node_name;
+/// use arm8r::rcl::names::validate_node_name;
 /// assert!(validate_node_name("arm8r").is_ok());
 /// assert!(validate_node_name("8arm").is_err());
 /// ```
@@ -65,7 +65,7 @@ pub fn validate_node_name(name: &str) -> Result<(), String> {
 ///
 /// # Examples
 /// ```
-/// use arm8r::node::names::validate_full_name;
+/// use arm8r::rcl::names::validate_full_name;
 /// assert!(validate_full_name("/left/goal").is_ok());
 /// assert!(validate_full_name("goal").is_err());
 /// assert!(validate_full_name("/a//b").is_err());
@@ -166,7 +166,7 @@ pub fn validate_topic_name(name: &str) -> Result<(), String> {
 ///
 /// # Examples
 /// ```
-/// use arm8r::node::names::split_name;
+/// use arm8r::rcl::names::split_name;
 /// assert_eq!(split_name("/left/goal"), ("/left", "goal"));
 /// assert_eq!(split_name("/goal"), ("/", "goal"));
 /// ```
@@ -193,8 +193,8 @@ impl NodeNames {
     ///
     /// # Examples
     /// ```
-    /// use arm8r::node::names::NodeNames;
-    /// use arm8r::node::ros_args::parse_remap_rule;
+    /// use arm8r::rcl::names::NodeNames;
+    /// use arm8r::rcl::ros_args::parse_remap_rule;
     /// let rules = ["__ns:=/left", "goal:=target"].map(|r| parse_remap_rule(r).unwrap());
     /// let n = NodeNames::new("arm8r", "/", &rules).unwrap();
     /// assert_eq!(n.fully_qualified_name(), "/left/arm8r");
@@ -338,7 +338,7 @@ impl NodeNames {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::node::ros_args::parse_remap_rule;
+    use crate::rcl::ros_args::parse_remap_rule;
 
     fn node(rules: &[&str]) -> NodeNames {
         let rules: Vec<RemapRule> = rules.iter().map(|r| parse_remap_rule(r).unwrap()).collect();
@@ -438,7 +438,7 @@ mod tests {
         let e = parse_remap_rule(&format!("goal:={long}")).unwrap_err();
         assert!(e.len() < 600 && e.contains("bytes)"), "{} bytes", e.len());
         let argv = ["arm8r", "--ros-args", "-r", &format!("goal:={long}")].map(String::from);
-        let Err(e) = crate::node::ros_args::parse(argv) else {
+        let Err(e) = crate::rcl::ros_args::parse(argv) else {
             panic!("a 120 kB remap accepted");
         };
         let e = e.to_string();

@@ -26,7 +26,7 @@ use std::path::Path;
 use serde::de::{self, Deserialize, Deserializer, MapAccess, SeqAccess, Visitor};
 use yaml_serde::Value as Y;
 
-use super::param_value::{from_yaml, RosValue};
+use super::param_value::{from_yaml, ParamValue};
 use super::ros_args::ParamSource;
 use crate::Error;
 
@@ -36,7 +36,7 @@ pub struct Assignment {
     /// Dotted parameter name.
     pub name: String,
     /// Its value, typed as rcl types it.
-    pub value: RosValue,
+    pub value: ParamValue,
     /// Where it was set: a file path, `-p rule`, or the defaults' source.
     pub source: String,
 }
@@ -170,7 +170,7 @@ fn validate_key(key: &str) -> Result<(), String> {
 ///
 /// # Examples
 /// ```
-/// use arm8r::node::params_layering::node_key_matches;
+/// use arm8r::rcl::params_layering::node_key_matches;
 /// assert!(node_key_matches("/**", "/left/arm8r"));
 /// assert!(node_key_matches("/**/arm8r", "/left/arm8r"));
 /// assert!(node_key_matches("arm8r", "/arm8r"));
@@ -235,7 +235,7 @@ impl RclParams {
     }
 
     /// Adds a `-p` override for node key `node` (`/**` without a prefix).
-    pub fn add_override(&mut self, node: &str, name: &str, value: RosValue, source: &str) {
+    pub fn add_override(&mut self, node: &str, name: &str, value: ParamValue, source: &str) {
         self.set(
             node,
             Assignment {
@@ -251,17 +251,17 @@ impl RclParams {
     ///
     /// # Examples
     /// ```
-    /// use arm8r::node::params_layering::RclParams;
-    /// use arm8r::node::param_value::RosValue;
+    /// use arm8r::rcl::params_layering::RclParams;
+    /// use arm8r::rcl::ParamValue;
     /// let mut p = RclParams::new();
     /// p.add_file("/**:\n  ros__parameters:\n    tprr: {vmax: 0.4}\n", "f.yaml").unwrap();
     /// let got = p.for_node("/left/arm8r");
-    /// assert_eq!((got[0].name.as_str(), &got[0].value), ("tprr.vmax", &RosValue::Double(0.4)));
+    /// assert_eq!((got[0].name.as_str(), &got[0].value), ("tprr.vmax", &ParamValue::Double(0.4)));
     /// assert!(p.add_file("arm8r:\n  rate_hz: 5\n", "g.yaml").unwrap_err().to_string().contains("g.yaml"));
     /// ```
     pub fn add_file(&mut self, text: &str, source: &str) -> Result<(), Error> {
         // Size, nesting and aliases, before the parser (as for every parameter file).
-        crate::param_file::check_text(text).map_err(|e| Error::file(source, e))?;
+        super::param_file::check_text(text).map_err(|e| Error::file(source, e))?;
         for doc in yaml_serde::Deserializer::from_str(text) {
             let tree = Tree::deserialize(doc).map_err(|e| Error::file(source, e))?;
             match tree {
@@ -385,7 +385,7 @@ fn merge(out: &mut Vec<Assignment>, a: Assignment) {
 fn flatten(
     prefix: &str,
     map: &[(Y, Tree)],
-    out: &mut Vec<(String, RosValue)>,
+    out: &mut Vec<(String, ParamValue)>,
 ) -> Result<(), String> {
     for (k, v) in map {
         let key = key_text(k)?;
@@ -403,10 +403,10 @@ fn flatten(
 }
 
 /// Reads a params file from disk, bounded as every parameter file is
-/// ([`crate::param_file::read`]: a regular file of at most 1 MiB; errors name
+/// ([`super::param_file::read`]: a regular file of at most 1 MiB; errors name
 /// the path).
 pub fn read_file(path: &Path) -> Result<String, Error> {
-    crate::param_file::read(path)
+    super::param_file::read(path)
 }
 
 /// The node's own defaults from a params file of ours (`config/default.yaml`): the
@@ -431,14 +431,14 @@ pub fn defaults_from_yaml(text: &str, source: &str) -> Result<Vec<Assignment>, E
 ///
 /// # Examples
 /// ```
-/// use arm8r::node::params_layering::{defaults_from_yaml, layer, RclParams};
-/// use arm8r::node::param_value::RosValue;
+/// use arm8r::rcl::params_layering::{defaults_from_yaml, layer, RclParams};
+/// use arm8r::rcl::ParamValue;
 /// let defaults = defaults_from_yaml("arm8r:\n  ros__parameters:\n    rate_hz: 100.0\n    mode: sim\n", "default.yaml").unwrap();
 /// let mut cmd = RclParams::new();
 /// cmd.add_file("/**:\n  ros__parameters:\n    mode: external\n", "f.yaml").unwrap();
 /// let got = layer(defaults, &cmd, "/left/arm8r");
-/// assert_eq!(got[0].value, RosValue::Double(100.0));
-/// assert_eq!((&got[1].value, got[1].source.as_str()), (&RosValue::String("external".into()), "f.yaml"));
+/// assert_eq!(got[0].value, ParamValue::Double(100.0));
+/// assert_eq!((&got[1].value, got[1].source.as_str()), (&ParamValue::String("external".into()), "f.yaml"));
 /// ```
 pub fn layer(defaults: Vec<Assignment>, command_line: &RclParams, fqn: &str) -> Vec<Assignment> {
     let mut out = defaults;
@@ -451,11 +451,11 @@ pub fn layer(defaults: Vec<Assignment>, command_line: &RclParams, fqn: &str) -> 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::node::ros_args::parse;
+    use crate::rcl::ros_args::parse;
     use std::string::String as S;
-    use RosValue::*;
+    use ParamValue::*;
 
-    fn values(a: &[Assignment]) -> Vec<(S, RosValue)> {
+    fn values(a: &[Assignment]) -> Vec<(S, ParamValue)> {
         a.iter()
             .map(|a| (a.name.clone(), a.value.clone()))
             .collect()

@@ -1,0 +1,29 @@
+//! The client-library layer: what rcl and rclcpp give a C++ node and ros2-client 0.12
+//! does not, for any node, knowing nothing about arms.
+//!
+//! Without the `node` feature (no ROS crate needed):
+//! - [`ros_args`]: rcl's command line (`--ros-args`, `-r`, `-p`, `--params-file`,
+//!   `--log-level`, ...), parsed and checked as rcl does ([`parse`]);
+//! - [`names`]: node, topic and service names resolved and remapped as rcl does
+//!   ([`NodeNames`]);
+//! - [`param_value`]: the parameter value ([`ParamValue`]) and its typing from YAML and
+//!   from `-p` as rcl types them;
+//! - [`param_file`]: the one bounded reader of parameter files and the check of their text;
+//! - [`params_layering`]: parameter files and `-p` overrides as rcl gathers them into node
+//!   entries ([`RclParams`]) and which of them apply to a node, in which order
+//!   ([`RclParams::for_node`], [`node_key_matches`]).
+//!
+//! The crate's own parameter table (`arm8r::Params`) reads its files through
+//! [`RclParams`] too, so a file means the same to `arm8r simulate --config` as to the
+//! node's `--params-file`.
+
+pub mod names;
+pub mod param_file;
+pub mod param_value;
+pub mod params_layering;
+pub mod ros_args;
+
+pub use names::NodeNames;
+pub use param_value::ParamValue;
+pub use params_layering::{node_key_matches, Assignment, NodeEntry, RclParams};
+pub use ros_args::{parse, ParamSource, RosArgs};
