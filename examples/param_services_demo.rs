@@ -1,4 +1,4 @@
-//! A small ROS 2 node serving the parameter services of `arm8r::node::param_services`
+//! A small ROS 2 node serving the parameter services of `arm8r::rcl::param_services`
 //! over a demo table, so the wire format can be checked against real rclpy
 //! (`tests/interop/test_param_services.py`). It also takes rcl's command line:
 //!
@@ -16,11 +16,12 @@ use std::net::Ipv4Addr;
 use std::sync::{Arc, Mutex};
 
 use arm8r::node::discovery_settings;
+use arm8r::node::interface::{input_policies, EVENTS_QOS, SERVICE_QOS};
 use arm8r::node::msgs::Time;
-use arm8r::node::param_server::{ParamServer, ServerHost};
-use arm8r::node::param_services::{Descriptor, NumericRange, ParamBackend, ParamServices};
-use arm8r::node::rosout::{self, RosoutLayer};
 use arm8r::rcl::names::NodeNames;
+use arm8r::rcl::param_server::{ParamServer, ServerHost, ServiceQos};
+use arm8r::rcl::param_services::{Descriptor, NumericRange, ParamBackend, ParamServices};
+use arm8r::rcl::rosout::{self, RosoutLayer};
 use arm8r::rcl::ParamValue;
 use arm8r::rcl::{params_layering, ros_args};
 use arm8r::Error;
@@ -220,10 +221,16 @@ fn main() -> Result<(), Error> {
         let mut node = context
             .new_node(node_name.clone(), options)
             .map_err(rt("node"))?;
+        let qos = ServiceQos {
+            service: SERVICE_QOS,
+            request_topic: input_policies(&SERVICE_QOS),
+            events: EVENTS_QOS,
+        };
         let host = ServerHost {
             node: &mut node,
             participant: &participant,
             node_name: &node_name,
+            qos: &qos,
         };
         let server = ParamServer::new(host, &names)?;
         let rosout_pub = rosout::publisher(&mut node)?;

@@ -18,8 +18,8 @@ use arm8r::node::diagnostics::{self, LoopStats, Snapshot};
 use arm8r::node::inputs;
 use arm8r::node::markers::MarkerBuilder;
 use arm8r::node::msgs::{stamp, Header, JointState, Marker, MarkerArray, Point, PointStamped};
-use arm8r::node::param_services::ParamBackend;
 use arm8r::node::{params, shared::Shared, ControlLoop};
+use arm8r::rcl::param_services::ParamBackend;
 use arm8r::{
     ArmModel, ParamValue, Params, StatusCode, VelocityLimits, CONFIG_NS, MAX_OBSTACLES, POINT_NS,
 };

@@ -13,7 +13,7 @@ use std::time::Duration;
 use ros2_client::qos::{Durability, History, QosProfile, Reliability, WhenFull};
 use ros2_client::ros2::{policy, QosPolicies, QosPolicyBuilder};
 
-use super::rosout::ROSOUT_QOS;
+use crate::rcl::rosout::ROSOUT_QOS;
 use crate::Mode;
 
 /// Service QoS: reliable, volatile, depth 10 (rcl's `rmw_qos_profile_services_default`),
@@ -296,15 +296,7 @@ pub const TOPICS: [Topic; 11] = [
     DIAGNOSTICS,
 ];
 
-/// The parameter services, relative to the node's name (`~/` is `/<ns>/<name>/`).
-pub const PARAMETER_SERVICES: [&str; 6] = [
-    "describe_parameters",
-    "get_parameters",
-    "get_parameter_types",
-    "list_parameters",
-    "set_parameters",
-    "set_parameters_atomically",
-];
+pub use crate::rcl::param_server::PARAMETER_SERVICES;
 
 /// A QoS profile in words ("reliable, transient local, depth 1").
 ///

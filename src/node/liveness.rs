@@ -29,7 +29,7 @@ use std::sync::atomic::{AtomicI64, Ordering};
 use std::sync::Mutex;
 use std::time::Duration;
 
-use super::clock::monotonic_ns;
+use crate::rcl::clock::monotonic_ns;
 
 /// How often the watcher task checks RustDDS's threads and stamps the heartbeat.
 pub const BEAT_PERIOD: Duration = Duration::from_millis(100);

@@ -22,7 +22,6 @@
 //! burst of catch-up ticks; a late tick integrates the real elapsed time, bounded. Why, and
 //! the figures behind it: docs/node-timing.md.
 
-pub mod clock;
 pub mod diagnostics;
 pub mod inputs;
 pub mod interface;
@@ -32,14 +31,9 @@ pub mod liveness;
 pub mod log_limit;
 pub mod markers;
 pub mod msgs;
-pub mod param_server;
-pub mod param_services;
 pub mod params;
-pub mod peers;
 pub mod publish;
-pub mod rcl_interfaces;
 pub mod realtime;
-pub mod rosout;
 pub mod runner;
 pub mod shared;
 pub mod startup;

@@ -12,11 +12,7 @@ use serde::{Deserialize, Serialize};
 /// saturates (instead of wrapping) the wire's `int32` seconds after 2038.
 pub use ros2_client::builtin_interfaces::Time;
 
-/// The stamp of wall-clock time `at` (ROS time without a simulated clock); the epoch for a
-/// time out of range (more than ~292 years from 1970).
-pub fn stamp(at: SystemTime) -> Time {
-    Time::try_from(at).unwrap_or(Time::ZERO)
-}
+pub use crate::rcl::clock::stamp;
 
 /// The stamp of now.
 pub fn stamp_now() -> Time {

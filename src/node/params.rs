@@ -1,6 +1,6 @@
 //! The node's parameters as ROS 2 parameters: the core's [`Params`] table (one
 //! declaration per parameter, `src/config/specs.rs`, the node's own included), served
-//! through [`super::param_services`] by [`NodeParams`], the [`ParamBackend`] over the
+//! through [`crate::rcl::param_services`] by [`NodeParams`], the [`ParamBackend`] over the
 //! shared state.
 //!
 //! - Descriptors come from the declarations ([`descriptor`]): description with its unit,
@@ -21,8 +21,8 @@
 use std::sync::{Arc, Mutex};
 
 use super::limits::build_pipeline;
-use super::param_services::{cap_reason, Descriptor, NumericRange, ParamBackend};
 use super::shared::{Shared, WarnLimiter};
+use crate::rcl::param_services::{cap_reason, Descriptor, NumericRange, ParamBackend};
 use crate::{ArmModel, Check, ParamSpec, ParamValue, Params, Pipeline};
 
 /// The declaration of `name` (the core's table is the node's: every parameter the node
@@ -115,7 +115,7 @@ fn range(spec: &ParamSpec) -> Option<NumericRange> {
 /// # Examples
 /// ```
 /// use arm8r::node::params::{descriptor, spec};
-/// use arm8r::node::param_services::NumericRange;
+/// use arm8r::rcl::param_services::NumericRange;
 /// let d = descriptor(spec("rate_hz").unwrap());
 /// assert_eq!(d.description, "control rate of the node [Hz]");
 /// assert!(matches!(d.range, Some(NumericRange::Floating { to, .. }) if to == 1000.0));

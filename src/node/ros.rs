@@ -15,25 +15,25 @@ use serde::{de::DeserializeOwned, Serialize};
 use tokio::signal::unix::{signal, SignalKind};
 use tokio::task::JoinHandle;
 
-use super::clock::{self, SimClock, TimeSource};
 use super::control::ControlLoop;
 use super::diagnostics;
 use super::inputs;
-use super::interface::{self as decl, Topic, TopicName};
+use super::interface::{self as decl, input_policies, Topic, TopicName, EVENTS_QOS, SERVICE_QOS};
 use super::live;
 use super::liveness::{self, Heartbeat};
 use super::log_limit::{self, RustddsLimit};
 use super::msgs::*;
-use super::param_server::{ParamServer, ServerHost};
-use super::param_services::ParamServices;
 use super::params::NodeParams;
-use super::peers::{self, DuplicateWatch};
 use super::publish::{PublishQueue, Publishers};
-use super::rosout;
 use super::runner::{self, Abnormal};
 use super::shared::{Shared, WarnLimiter};
 use super::startup::{Logging, StartupParams};
+use crate::rcl::clock::{self, SimClock, TimeSource};
 use crate::rcl::names::{split_name, NodeNames};
+use crate::rcl::param_server::{ParamServer, ServerHost, ServiceQos};
+use crate::rcl::param_services::ParamServices;
+use crate::rcl::peers::{self, DuplicateWatch};
+use crate::rcl::rosout;
 use crate::{resolve_urdf, Error, Settings, POINT_NS};
 
 /// Where DDS may talk, from the standard ROS 2 environment variables.
@@ -518,10 +518,16 @@ pub async fn serve(names: NodeNames, start: StartupParams, logging: Logging) -> 
         }
         None => None,
     };
+    let qos = ServiceQos {
+        service: SERVICE_QOS,
+        request_topic: input_policies(&SERVICE_QOS),
+        events: EVENTS_QOS,
+    };
     let host = ServerHost {
         node: &mut node.node,
         participant: &node.participant,
         node_name: &node.name,
+        qos: &qos,
     };
     let param_server = ParamServer::new(host, &names)?;
     let services = Arc::new(ParamServices::new(

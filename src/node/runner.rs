@@ -23,7 +23,6 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
-use super::clock::{monotonic_ns, sleep_until, InstantMap, TimeSource};
 use super::control::{period_ns, ControlLoop};
 use super::diagnostics::{self, LiveCounts, LoopStats, Snapshot};
 use super::live::{LiveFrame, LiveSender, LIVE_PERIOD};
@@ -34,6 +33,7 @@ use super::publish::{Outgoing, PublishQueue};
 use super::realtime;
 use super::shared::{Shared, WarnLimiter};
 use super::status_dwell::StatusDwell;
+use crate::rcl::clock::{monotonic_ns, sleep_until, InstantMap, TimeSource};
 use crate::{Mode, StatusCode};
 
 /// Period of the checks between ticks [ns]: the stale stop's worst delay, whatever

@@ -17,10 +17,10 @@ use std::sync::Arc;
 use tracing::level_filters::LevelFilter;
 
 use super::params;
-use super::rosout::{self, RosoutLayer, RosoutReceiver};
 use crate::rcl::names::NodeNames;
 use crate::rcl::params_layering::{self, Assignment, RclParams};
 use crate::rcl::ros_args::{LogLevel, LogLevels, ParamSource, RosArgs};
+use crate::rcl::rosout::{self, RosoutLayer, RosoutReceiver};
 use crate::{Error, Params, NODE_DEFAULT_YAML};
 
 /// The node's tables at start-up.

@@ -13,6 +13,18 @@
 //!   entries ([`RclParams`]) and which of them apply to a node, in which order
 //!   ([`RclParams::for_node`], [`node_key_matches`]).
 //!
+//!
+//! With the `node` feature (ros2-client, tokio, tracing):
+//! - [`param_services`]: the six parameter services' answers over any
+//!   [`ParamBackend`] (a node's parameter table), with descriptors (description,
+//!   read-only, ranges, constraints in words) and sets checked as a whole;
+//!   [`param_server`] serves them on DDS with `/parameter_events`;
+//! - [`rcl_interfaces`]: the services' and `/rosout`'s wire types;
+//! - [`rosout`]: a `tracing` layer that forwards log records to `/rosout` without ever
+//!   blocking the logging thread;
+//! - [`clock`]: the monotonic clock, absolute-deadline sleeps and `/clock` (`use_sim_time`);
+//! - [`peers`]: a warning when another node of the same name joins the graph.
+//!
 //! The crate's own parameter table (`arm8r::Params`) reads its files through
 //! [`RclParams`] too, so a file means the same to `arm8r simulate --config` as to the
 //! node's `--params-file`.
@@ -23,7 +35,22 @@ pub mod param_value;
 pub mod params_layering;
 pub mod ros_args;
 
+#[cfg(feature = "node")]
+pub mod clock;
+#[cfg(feature = "node")]
+pub mod param_server;
+#[cfg(feature = "node")]
+pub mod param_services;
+#[cfg(feature = "node")]
+pub mod peers;
+#[cfg(feature = "node")]
+pub mod rcl_interfaces;
+#[cfg(feature = "node")]
+pub mod rosout;
+
 pub use names::NodeNames;
+#[cfg(feature = "node")]
+pub use param_services::{Descriptor, NumericRange, ParamBackend, ParamServices};
 pub use param_value::ParamValue;
 pub use params_layering::{node_key_matches, Assignment, NodeEntry, RclParams};
 pub use ros_args::{parse, ParamSource, RosArgs};

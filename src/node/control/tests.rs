@@ -7,7 +7,7 @@ use std::time::{Duration, Instant};
 use nalgebra::Vector2;
 
 use super::ControlLoop;
-use crate::node::param_services::ParamBackend;
+use crate::rcl::param_services::ParamBackend;
 // The parameter value type under its former name (keeps this file's diff to one line).
 use crate::node::params::NodeParams;
 use crate::node::shared::Shared;

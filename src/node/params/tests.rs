@@ -4,8 +4,8 @@ use std::sync::{Arc, Mutex};
 
 use super::*;
 use crate::node::msgs::Time;
-use crate::node::param_services::{ParamServices, REASON_MAX};
-use crate::node::rcl_interfaces::{
+use crate::rcl::param_services::{ParamServices, REASON_MAX};
+use crate::rcl::rcl_interfaces::{
     DescribeParametersRequest, Parameter, ParameterValue as Wire, SetParametersRequest,
 };
 

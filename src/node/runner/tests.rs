@@ -7,13 +7,13 @@ use std::sync::atomic::{AtomicI64, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
-use crate::node::param_services::ParamBackend;
+use crate::rcl::param_services::ParamBackend;
 // The parameter value type under its former name (keeps this file's diff to one line).
 use crate::node::params::NodeParams;
 use crate::ParamValue as RosValue;
 
 use super::*;
-use crate::node::clock::InstantMap;
+use crate::rcl::clock::InstantMap;
 use crate::{ArmModel, ParamValue, Params};
 
 const MS: i64 = 1_000_000;

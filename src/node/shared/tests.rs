@@ -2,7 +2,7 @@
 
 use std::sync::{Arc, Mutex};
 
-use crate::node::param_services::ParamBackend;
+use crate::rcl::param_services::ParamBackend;
 use nalgebra::Vector2;
 
 use super::*;

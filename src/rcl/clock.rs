@@ -18,8 +18,8 @@ use ros2_client::{MessageTypeName, Name, Node};
 use serde::Deserialize;
 use tokio::task::JoinHandle;
 
-use super::msgs::{stamp, Time};
 use crate::Error;
+use ros2_client::builtin_interfaces::Time;
 
 /// Now on `CLOCK_MONOTONIC` [ns].
 pub fn monotonic_ns() -> i64 {
@@ -151,6 +151,12 @@ impl Default for SimClock {
     fn default() -> Self {
         Self::new()
     }
+}
+
+/// The stamp of wall-clock time `at` (ROS time without a simulated clock); the epoch for a
+/// time out of range (more than ~292 years from 1970).
+pub fn stamp(at: SystemTime) -> Time {
+    Time::try_from(at).unwrap_or(Time::ZERO)
 }
 
 /// What the loop ticks on and stamps with.

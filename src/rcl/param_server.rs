@@ -13,18 +13,40 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use futures::stream::{self, BoxStream, StreamExt};
+use ros2_client::qos::QosProfile;
 use ros2_client::{
     MessageTypeName, Name, Node, NodeName, Publisher, RmwRequestId, Server, ServiceMapping,
     ServiceTypeName,
 };
-use rustdds::{DomainParticipant, TopicKind};
+use rustdds::{DomainParticipant, QosPolicies, TopicKind};
 
-use super::interface::{input_policies, EVENTS_QOS, PARAMETER_SERVICES, SERVICE_QOS};
-use super::msgs::Time;
+use super::names::{split_name, NodeNames};
 use super::param_services::{ParamBackend, ParamServices};
 use super::rcl_interfaces::*;
-use crate::rcl::names::{split_name, NodeNames};
 use crate::Error;
+use ros2_client::builtin_interfaces::Time;
+
+/// The parameter services, relative to the node's name (`~/` is `/<ns>/<name>/`).
+pub const PARAMETER_SERVICES: [&str; 6] = [
+    "describe_parameters",
+    "get_parameters",
+    "get_parameter_types",
+    "list_parameters",
+    "set_parameters",
+    "set_parameters_atomically",
+];
+
+/// The QoS a node gives its parameter services (its choice of DDS limits).
+#[derive(Debug, Clone)]
+pub struct ServiceQos {
+    /// The services' request and reply QoS (its depth bounds the request topics).
+    pub service: QosProfile,
+    /// The DDS policies of each request topic, made before ros2-client's reader
+    /// ([`request_topic`]): the service QoS with ResourceLimits of its depth.
+    pub request_topic: QosPolicies,
+    /// `/parameter_events`.
+    pub events: QosProfile,
+}
 
 /// The six service names for `node`, in the order describe, get, get_types, list,
 /// set, set_atomically (remap rules for services apply).
@@ -56,10 +78,13 @@ pub struct ServerHost<'a> {
     pub participant: &'a DomainParticipant,
     /// The node's name, which the request topics' DDS names include.
     pub node_name: &'a NodeName,
+    /// The services' QoS.
+    pub qos: &'a ServiceQos,
 }
 
 /// Makes the request topic of service `name` (type `rcl_interfaces/srv/<ty>`) on the
-/// participant before ros2-client does, with ResourceLimits of [`SERVICE_QOS`]'s depth:
+/// participant before ros2-client does, with [`ServiceQos::request_topic`]'s policies
+/// (ResourceLimits of the service QoS's depth):
 /// RustDDS keeps a topic's samples up to its most generous creator's limit, 64 for one
 /// without limits (ros2-client's QosProfile has none), so a request flood pinned 64
 /// requests (≤ 1 MiB each) per service. With vendored patch 5 (docs/dds-limits.md) the
@@ -69,7 +94,7 @@ fn request_topic(host: &ServerHost, name: &Name, ty: &str) -> Result<rustdds::To
         .create_topic(
             name.to_dds_name("rq", host.node_name, "Request"),
             format!("rcl_interfaces::srv::dds_::{ty}_Request_"),
-            &input_policies(&SERVICE_QOS),
+            &host.qos.request_topic,
             TopicKind::NoKey,
         )
         .map_err(|e| Error::runtime(format!("cannot create the request topic of {name}: {e:?}")))
@@ -94,8 +119,8 @@ where
             ServiceMapping::Enhanced,
             &name,
             &ServiceTypeName::new("rcl_interfaces", ty),
-            SERVICE_QOS,
-            SERVICE_QOS,
+            host.qos.service.clone(),
+            host.qos.service.clone(),
         )
         .map_err(|e| Error::runtime(format!("cannot create service {full}: {e:?}")))
 }
@@ -149,7 +174,7 @@ impl Quiet {
 
 impl ParamServer {
     /// Creates the six servers under the node's name (request topics bounded to
-    /// [`SERVICE_QOS`]'s depth, [`request_topic`]) and the `/parameter_events` publisher.
+    /// the service QoS's depth, [`request_topic`]) and the `/parameter_events` publisher.
     pub fn new(mut host: ServerHost, names: &NodeNames) -> Result<Self, Error> {
         let [d, g, t, l, s, sa] = service_names(names)?;
         let topic = host
@@ -157,12 +182,12 @@ impl ParamServer {
             .create_topic(
                 &Name::new("/", "parameter_events").expect("valid name"),
                 MessageTypeName::new("rcl_interfaces", "ParameterEvent"),
-                &EVENTS_QOS,
+                &host.qos.events,
             )
             .map_err(|e| Error::runtime(format!("/parameter_events: {e:?}")))?;
         let events = host
             .node
-            .create_publisher(&topic, Some(EVENTS_QOS))
+            .create_publisher(&topic, Some(host.qos.events.clone()))
             .map_err(|e| Error::runtime(format!("/parameter_events: {e:?}")))?;
         let (h, mut topics) = (&mut host, Vec::with_capacity(6));
         Ok(Self {

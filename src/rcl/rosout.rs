@@ -27,9 +27,9 @@ use tracing::field::{Field, Visit};
 use tracing::{Event, Level, Subscriber};
 use tracing_subscriber::layer::{Context, Layer};
 
-use super::msgs::Time;
 use super::rcl_interfaces::Log;
 use crate::Error;
+use ros2_client::builtin_interfaces::Time;
 
 /// rcl's rosout QoS, with RustDDS's depth; a full window drops the record.
 pub const ROSOUT_QOS: QosProfile = QosProfile::publisher_default()
@@ -69,13 +69,13 @@ pub fn rcl_level(level: &Level) -> u8 {
 }
 
 impl RosoutLayer {
-    /// A layer for the logger `logger` (see [`crate::rcl::names::NodeNames::logger_name`]),
+    /// A layer for the logger `logger` (see [`super::names::NodeNames::logger_name`]),
     /// forwarding events of targets under `arm8r` at info and above, with a channel of
     /// `capacity` records. Returns the layer and the channel's receiver.
     ///
     /// # Examples
     /// ```
-    /// use arm8r::node::rosout::RosoutLayer;
+    /// use arm8r::rcl::rosout::RosoutLayer;
     /// use tracing_subscriber::layer::SubscriberExt;
     /// let (layer, mut rx) = RosoutLayer::new("left.arm8r", 8);
     /// let layer = layer.targets(["rust_out"]); // doctests' crate name
@@ -282,7 +282,7 @@ mod tests {
         assert_eq!(log.name, "left.arm8r");
         assert_eq!(log.msg, "goal refused: frame 'map' topic=\"/goal\" count=3");
         assert!(log.file.ends_with("rosout.rs"), "{}", log.file);
-        assert_eq!(log.function, "arm8r::node::rosout::tests");
+        assert_eq!(log.function, "arm8r::rcl::rosout::tests");
         assert_eq!(log.line, line);
         assert!(rx.try_recv().is_err());
     }

@@ -22,9 +22,9 @@
 //!   with that reason. `describe_parameters` with 30,000 names took 22.8 s and 100,000
 //!   never answered; the node has about 60 parameters.
 
-use super::msgs::Time;
 use super::rcl_interfaces::*;
 use crate::rcl::ParamValue;
+use ros2_client::builtin_interfaces::Time;
 
 /// Longest reason sent back in a `SetParametersResult`, in bytes.
 pub const REASON_MAX: usize = 256;
@@ -37,7 +37,7 @@ pub const MAX_NAMES: usize = 256;
 ///
 /// # Examples
 /// ```
-/// use arm8r::node::param_services::{too_many, MAX_NAMES};
+/// use arm8r::rcl::param_services::{too_many, MAX_NAMES};
 /// assert_eq!(too_many(MAX_NAMES), None);
 /// assert!(too_many(30_000).unwrap().contains("30000 names"));
 /// ```
@@ -103,7 +103,7 @@ pub trait ParamBackend: Send + Sync {
 ///
 /// # Examples
 /// ```
-/// use arm8r::node::param_services::{cap_reason, REASON_MAX};
+/// use arm8r::rcl::param_services::{cap_reason, REASON_MAX};
 /// assert_eq!(cap_reason("short"), "short");
 /// let long = cap_reason(&"é".repeat(1000));
 /// assert!(long.len() <= REASON_MAX && long.ends_with('…'));

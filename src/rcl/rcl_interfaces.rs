@@ -8,8 +8,8 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::msgs::Time;
 use crate::rcl::ParamValue;
+use ros2_client::builtin_interfaces::Time;
 
 /// rcl_interfaces/msg/ParameterType constants.
 pub mod parameter_type {
