@@ -142,8 +142,8 @@ impl Request {
             Request::Get(_, q) => ("get_parameters", q.names.len()),
             Request::Types(_, q) => ("get_parameter_types", q.names.len()),
             Request::List(_, q) => ("list_parameters", q.prefixes.len()),
-            Request::Set(_, q) => ("set_parameters", q.parameters.len()),
-            Request::SetAtomic(_, q) => ("set_parameters_atomically", q.parameters.len()),
+            Request::Set(_, q) => ("set_parameters", q.parameter.len()),
+            Request::SetAtomic(_, q) => ("set_parameters_atomically", q.parameter.len()),
         };
         super::param_services::too_many(n).map(|why| format!("{service}: {why}"))
     }

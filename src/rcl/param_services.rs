@@ -166,11 +166,13 @@ impl<B: ParamBackend> ParamServices<B> {
     /// distinct dotted namespaces of the names listed.
     pub fn list(&self, req: &ListParametersRequest) -> ListParametersResponse {
         if too_many(req.prefixes.len()).is_some() {
-            return ListParametersResponse::default();
+            return ListParametersResponse {
+                result: empty_list(),
+            };
         }
         let depth = req.depth;
         let within = |s: &str| depth == 0 || (s.matches('.').count() as u64) < depth;
-        let mut result = ListParametersResult::default();
+        let mut result = empty_list();
         for name in self.sorted_names() {
             let listed = if req.prefixes.is_empty() {
                 within(&name)
@@ -199,7 +201,7 @@ impl<B: ParamBackend> ParamServices<B> {
     /// `~/get_parameters`: values in request order, or none if a name is unknown.
     pub fn get(&self, req: &GetParametersRequest) -> GetParametersResponse {
         if too_many(req.names.len()).is_some() {
-            return GetParametersResponse::default();
+            return GetParametersResponse { values: Vec::new() };
         }
         let values: Option<Vec<ParameterValue>> = req
             .names
@@ -214,7 +216,7 @@ impl<B: ParamBackend> ParamServices<B> {
     /// `~/get_parameter_types`: type codes in request order, or none if a name is unknown.
     pub fn get_types(&self, req: &GetParameterTypesRequest) -> GetParameterTypesResponse {
         if too_many(req.names.len()).is_some() {
-            return GetParameterTypesResponse::default();
+            return GetParameterTypesResponse { values: Vec::new() };
         }
         let types: Option<Vec<u8>> = req
             .names
@@ -222,7 +224,7 @@ impl<B: ParamBackend> ParamServices<B> {
             .map(|n| self.backend.get(n).map(|v| type_code(&v)))
             .collect();
         GetParameterTypesResponse {
-            types: types.unwrap_or_default(),
+            values: types.unwrap_or_default(),
         }
     }
 
@@ -230,12 +232,12 @@ impl<B: ParamBackend> ParamServices<B> {
     /// unknown.
     pub fn describe(&self, req: &DescribeParametersRequest) -> DescribeParametersResponse {
         if too_many(req.names.len()).is_some() {
-            return DescribeParametersResponse::default();
+            return DescribeParametersResponse { values: Vec::new() };
         }
         let descriptors: Option<Vec<ParameterDescriptor>> =
             req.names.iter().map(|n| self.descriptor(n)).collect();
         DescribeParametersResponse {
-            descriptors: descriptors.unwrap_or_default(),
+            values: descriptors.unwrap_or_default(),
         }
     }
 
@@ -254,7 +256,9 @@ impl<B: ParamBackend> ParamServices<B> {
             Some(NumericRange::Integer { from, to, step }) => integer_range.push(IntegerRange {
                 from_value: from,
                 to_value: to,
-                step,
+                // rcl_interfaces' `uint64 step` is an i64 in ros2-client: the cast keeps
+                // the 8 bytes on the wire.
+                step: step as i64,
             }),
             None => {}
         }
@@ -305,10 +309,8 @@ impl<B: ParamBackend> ParamServices<B> {
             }
         }
         ParameterEvent {
-            stamp,
-            node: self.node.clone(),
             changed_parameters: changed,
-            ..Default::default()
+            ..parameter_event(stamp, &self.node)
         }
     }
 
@@ -318,16 +320,16 @@ impl<B: ParamBackend> ParamServices<B> {
         req: &SetParametersRequest,
         stamp: Time,
     ) -> (SetParametersResponse, Vec<ParameterEvent>) {
-        if let Some(why) = too_many(req.parameters.len()) {
+        if let Some(why) = too_many(req.parameter.len()) {
             // One result per parameter, as ROS demands; the reason once (the reply stays
             // small).
-            let mut results = vec![refused(""); req.parameters.len()];
+            let mut results = vec![refused(""); req.parameter.len()];
             results[0] = refused(&why);
             return (SetParametersResponse { results }, Vec::new());
         }
-        let mut results = Vec::with_capacity(req.parameters.len());
+        let mut results = Vec::with_capacity(req.parameter.len());
         let mut events = Vec::new();
-        for p in &req.parameters {
+        for p in &req.parameter {
             let outcome = self
                 .changes(std::slice::from_ref(p))
                 .and_then(|c| self.backend.set_atomically(&c));
@@ -351,15 +353,15 @@ impl<B: ParamBackend> ParamServices<B> {
         req: &SetParametersRequest,
         stamp: Time,
     ) -> (SetParametersAtomicallyResponse, Option<ParameterEvent>) {
-        let outcome = match too_many(req.parameters.len()) {
+        let outcome = match too_many(req.parameter.len()) {
             Some(why) => Err(why),
             None => self
-                .changes(&req.parameters)
+                .changes(&req.parameter)
                 .and_then(|c| self.backend.set_atomically(&c)),
         };
         match outcome {
             Ok(()) => {
-                let names: Vec<&str> = req.parameters.iter().map(|p| p.name.as_str()).collect();
+                let names: Vec<&str> = req.parameter.iter().map(|p| p.name.as_str()).collect();
                 let result = SetParametersResult {
                     successful: true,
                     reason: String::new(),
@@ -390,11 +392,17 @@ impl<B: ParamBackend> ParamServices<B> {
             })
             .collect();
         ParameterEvent {
-            stamp,
-            node: self.node.clone(),
             new_parameters,
-            ..Default::default()
+            ..parameter_event(stamp, &self.node)
         }
+    }
+}
+
+/// An empty ListParametersResult (ros2-client gives it no `Default`).
+fn empty_list() -> ListParametersResult {
+    ListParametersResult {
+        names: Vec::new(),
+        prefixes: Vec::new(),
     }
 }
 
@@ -535,7 +543,7 @@ pub(crate) mod tests {
         let t = s.get_types(&GetParameterTypesRequest {
             names: names(&["mode", "rate"]),
         });
-        assert_eq!(t.types, [parameter_type::STRING, parameter_type::INTEGER]);
+        assert_eq!(t.values, [parameter_type::STRING, parameter_type::INTEGER]);
         assert!(s
             .get(&GetParametersRequest {
                 names: names(&["rate", "nope"])
@@ -546,7 +554,7 @@ pub(crate) mod tests {
             .get_types(&GetParameterTypesRequest {
                 names: names(&["nope"])
             })
-            .types
+            .values
             .is_empty());
     }
 
@@ -556,35 +564,32 @@ pub(crate) mod tests {
         let d = s.describe(&DescribeParametersRequest {
             names: names(&["gain", "mode", "rate"]),
         });
-        let [gain, mode, rate] = &d.descriptors[..] else {
+        let [gain, mode, rate] = &d.values[..] else {
             panic!("{d:?}")
         };
         assert_eq!(gain.name, "gain");
         assert_eq!(gain.description, "gain [unit]");
         assert_eq!(gain.r#type, parameter_type::DOUBLE);
         assert!(!gain.read_only);
-        assert_eq!(
-            gain.floating_point_range,
-            [FloatingPointRange {
-                from_value: 0.0,
-                to_value: 10.0,
-                step: 0.0
-            }]
-        );
+        // ros2-client's range types have no PartialEq: compare their fields.
+        let f: Vec<_> = gain
+            .floating_point_range
+            .iter()
+            .map(|r| (r.from_value, r.to_value, r.step))
+            .collect();
+        assert_eq!(f, [(0.0, 10.0, 0.0)]);
         assert!(gain.integer_range.is_empty());
         assert!(mode.read_only && mode.floating_point_range.is_empty());
-        assert_eq!(
-            rate.integer_range,
-            [IntegerRange {
-                from_value: 1,
-                to_value: 1000,
-                step: 1
-            }]
-        );
+        let i: Vec<_> = rate
+            .integer_range
+            .iter()
+            .map(|r| (r.from_value, r.to_value, r.step))
+            .collect();
+        assert_eq!(i, [(1, 1000, 1)]);
         let d = s.describe(&DescribeParametersRequest {
             names: names(&["gain", "nope"]),
         });
-        assert!(d.descriptors.is_empty());
+        assert!(d.values.is_empty());
     }
 
     #[test]
@@ -592,14 +597,14 @@ pub(crate) mod tests {
         let s = svc();
         let t = Time::new(5, 6);
         let req = SetParametersRequest {
-            parameters: vec![
+            parameter: vec![
                 param("gain", ParamValue::Double(2.0)),
                 param("gain", ParamValue::Double(20.0)),
                 param("mode", ParamValue::String("external".into())),
                 param("nope", ParamValue::Bool(true)),
                 Parameter {
                     name: "rate".into(),
-                    value: ParameterValue::default(),
+                    value: not_set(),
                 },
             ],
         };
@@ -618,10 +623,10 @@ pub(crate) mod tests {
         assert_eq!(events.len(), 1);
         assert_eq!(events[0].node, "/ns/arm8r");
         assert_eq!(events[0].stamp, t);
-        assert_eq!(
-            events[0].changed_parameters,
-            [param("gain", ParamValue::Double(2.0))]
-        );
+        let changed = &events[0].changed_parameters;
+        assert_eq!(changed.len(), 1);
+        assert_eq!(changed[0].name, "gain");
+        assert_eq!(changed[0].value.to_value(), Ok(ParamValue::Double(2.0)));
     }
 
     #[test]
@@ -630,7 +635,7 @@ pub(crate) mod tests {
         let t = Time::ZERO;
         // Valid together, invalid one at a time (lo 0.8 > hi 0.5 before hi moves).
         let together = SetParametersRequest {
-            parameters: vec![
+            parameter: vec![
                 param("lo", ParamValue::Double(0.8)),
                 param("hi", ParamValue::Double(1.0)),
             ],
@@ -644,7 +649,7 @@ pub(crate) mod tests {
         assert_eq!(s.backend().get("lo"), Some(ParamValue::Double(0.8)));
         // Invalid together: nothing changes, not even the valid half.
         let bad = SetParametersRequest {
-            parameters: vec![
+            parameter: vec![
                 param("gain", ParamValue::Double(3.0)),
                 param("lo", ParamValue::Double(5.0)),
             ],
@@ -655,7 +660,7 @@ pub(crate) mod tests {
         assert_eq!(s.backend().get("gain"), Some(ParamValue::Double(1.0)));
         // An unknown name refuses the lot.
         let unknown = SetParametersRequest {
-            parameters: vec![
+            parameter: vec![
                 param("gain", ParamValue::Double(3.0)),
                 param("x", ParamValue::Double(1.0)),
             ],
@@ -670,7 +675,7 @@ pub(crate) mod tests {
         let huge = "x".repeat(70_000);
         let (r, _) = s.set(
             &SetParametersRequest {
-                parameters: vec![param("gain", ParamValue::String(huge.clone()))],
+                parameter: vec![param("gain", ParamValue::String(huge.clone()))],
             },
             Time::ZERO,
         );
@@ -682,7 +687,7 @@ pub(crate) mod tests {
         );
         let (r, _) = s.set(
             &SetParametersRequest {
-                parameters: vec![param(&huge, ParamValue::Bool(true))],
+                parameter: vec![param(&huge, ParamValue::Bool(true))],
             },
             Time::ZERO,
         );
@@ -706,11 +711,11 @@ pub(crate) mod tests {
         let ok = s.describe(&DescribeParametersRequest {
             names: many(MAX_NAMES),
         });
-        assert_eq!(ok.descriptors.len(), MAX_NAMES);
+        assert_eq!(ok.values.len(), MAX_NAMES);
         let big = DescribeParametersRequest {
             names: many(30_000),
         };
-        assert!(s.describe(&big).descriptors.is_empty());
+        assert!(s.describe(&big).values.is_empty());
         assert!(s
             .get(&GetParametersRequest {
                 names: many(30_000)
@@ -720,14 +725,14 @@ pub(crate) mod tests {
         let types = s.get_types(&GetParameterTypesRequest {
             names: many(30_000),
         });
-        assert!(types.types.is_empty());
+        assert!(types.values.is_empty());
         let list = ListParametersRequest {
             prefixes: many(30_000),
             depth: 0,
         };
         assert!(s.list(&list).result.names.is_empty());
         let sets = SetParametersRequest {
-            parameters: vec![param("gain", ParamValue::Double(1.0)); MAX_NAMES + 1],
+            parameter: vec![param("gain", ParamValue::Double(1.0)); MAX_NAMES + 1],
         };
         let (resp, events) = s.set(&sets, Time::ZERO);
         assert_eq!(resp.results.len(), MAX_NAMES + 1);

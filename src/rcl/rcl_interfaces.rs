@@ -1,94 +1,110 @@
-//! rcl_interfaces (Jazzy) messages and service types the node serves or publishes, as
-//! serde structs: the six parameter services, `/parameter_events` and `/rosout`.
-//!
-//! CDR is positional: every struct lists the fields of its `.msg`/`.srv` in order and
-//! with the same types (checked against rcl_interfaces 2.0 on the `jazzy` branch, which
-//! `rolling` has not changed). Bounded sequences (`FloatingPointRange[<=1]`) go on the
-//! wire as plain sequences. Do not reorder.
+//! rcl_interfaces (Jazzy) messages and service types the node serves or publishes: the
+//! six parameter services, `/parameter_events` and `/rosout`. They are ros2-client's own
+//! (`ros2_client::rcl_interfaces`, `ros2_client::parameters::raw`, `ros2_client::log::Log`),
+//! whose field lists match the `.msg`/`.srv` files in order and type (CDR is positional);
+//! this module adds only the conversions to and from the one value type,
+//! [`ParamValue`] ([`WireValue`]), and the empty messages ros2-client gives no `Default`
+//! for. Where ros2-client differs from the `.msg` (`IntegerRange.step` is `int64`
+//! there, `uint64` in rcl_interfaces: the same 8 bytes for every step this crate sends,
+//! 0) and what it lacks: docs/rcl-layer.md.
 
-use serde::{Deserialize, Serialize};
-
-use crate::rcl::ParamValue;
 use ros2_client::builtin_interfaces::Time;
 
-/// rcl_interfaces/msg/ParameterType constants.
+use super::ParamValue;
+
+pub use ros2_client::log::Log;
+pub use ros2_client::parameters::raw::{
+    FloatingPointRange, IntegerRange, Parameter, ParameterDescriptor, ParameterEvent,
+    ParameterType, ParameterValue, SetParametersResult,
+};
+pub use ros2_client::rcl_interfaces::{
+    DescribeParametersRequest, DescribeParametersResponse, GetParameterTypesRequest,
+    GetParameterTypesResponse, GetParametersRequest, GetParametersResponse, ListParametersRequest,
+    ListParametersResponse, ListParametersResult, SetParametersAtomicallyResponse,
+    SetParametersRequest, SetParametersResponse,
+};
+
+/// rcl_interfaces/msg/ParameterType constants (ros2-client's [`ParameterType`]).
 pub mod parameter_type {
+    pub use super::ParameterType as Codes;
     /// `PARAMETER_NOT_SET`
-    pub const NOT_SET: u8 = 0;
+    pub const NOT_SET: u8 = Codes::NOT_SET;
     /// `PARAMETER_BOOL`
-    pub const BOOL: u8 = 1;
+    pub const BOOL: u8 = Codes::BOOL;
     /// `PARAMETER_INTEGER`
-    pub const INTEGER: u8 = 2;
+    pub const INTEGER: u8 = Codes::INTEGER;
     /// `PARAMETER_DOUBLE`
-    pub const DOUBLE: u8 = 3;
+    pub const DOUBLE: u8 = Codes::DOUBLE;
     /// `PARAMETER_STRING`
-    pub const STRING: u8 = 4;
+    pub const STRING: u8 = Codes::STRING;
     /// `PARAMETER_BYTE_ARRAY`
-    pub const BYTE_ARRAY: u8 = 5;
+    pub const BYTE_ARRAY: u8 = Codes::BYTE_ARRAY;
     /// `PARAMETER_BOOL_ARRAY`
-    pub const BOOL_ARRAY: u8 = 6;
+    pub const BOOL_ARRAY: u8 = Codes::BOOL_ARRAY;
     /// `PARAMETER_INTEGER_ARRAY`
-    pub const INTEGER_ARRAY: u8 = 7;
+    pub const INTEGER_ARRAY: u8 = Codes::INTEGER_ARRAY;
     /// `PARAMETER_DOUBLE_ARRAY`
-    pub const DOUBLE_ARRAY: u8 = 8;
+    pub const DOUBLE_ARRAY: u8 = Codes::DOUBLE_ARRAY;
     /// `PARAMETER_STRING_ARRAY`
-    pub const STRING_ARRAY: u8 = 9;
+    pub const STRING_ARRAY: u8 = Codes::STRING_ARRAY;
 }
 
-/// rcl_interfaces/msg/ParameterValue.
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-pub struct ParameterValue {
-    pub r#type: u8,
-    pub bool_value: bool,
-    pub integer_value: i64,
-    pub double_value: f64,
-    pub string_value: String,
-    pub byte_array_value: Vec<u8>,
-    pub bool_array_value: Vec<bool>,
-    pub integer_array_value: Vec<i64>,
-    pub double_array_value: Vec<f64>,
-    pub string_array_value: Vec<String>,
+/// A rcl_interfaces/msg/ParameterValue with no value (`NOT_SET`): what `get_parameters`
+/// answers for an undeclared name.
+pub fn not_set() -> ParameterValue {
+    ParameterValue {
+        ptype: parameter_type::NOT_SET,
+        boolean_value: false,
+        int_value: 0,
+        double_value: 0.0,
+        string_value: String::new(),
+        byte_array: Vec::new(),
+        bool_array: Vec::new(),
+        int_array: Vec::new(),
+        double_array: Vec::new(),
+        string_array: Vec::new(),
+    }
 }
 
-impl ParameterValue {
+/// [`ParamValue`] to and from ros2-client's rcl_interfaces/msg/ParameterValue.
+pub trait WireValue: Sized {
     /// The message for `v`.
-    pub fn from_value(v: &ParamValue) -> Self {
+    fn from_value(v: &ParamValue) -> Self;
+    /// The value this message carries, or why it carries none this crate can use
+    /// (`NOT_SET`, a byte array, an unknown type code).
+    fn to_value(&self) -> Result<ParamValue, String>;
+}
+
+impl WireValue for ParameterValue {
+    fn from_value(v: &ParamValue) -> Self {
         use parameter_type as t;
-        let mut m = Self::default();
+        let mut m = not_set();
         match v {
-            ParamValue::Bool(b) => (m.r#type, m.bool_value) = (t::BOOL, *b),
-            ParamValue::Integer(i) => (m.r#type, m.integer_value) = (t::INTEGER, *i),
-            ParamValue::Double(d) => (m.r#type, m.double_value) = (t::DOUBLE, *d),
-            ParamValue::String(s) => (m.r#type, m.string_value) = (t::STRING, s.clone()),
-            ParamValue::BoolArray(a) => (m.r#type, m.bool_array_value) = (t::BOOL_ARRAY, a.clone()),
-            ParamValue::IntegerArray(a) => {
-                (m.r#type, m.integer_array_value) = (t::INTEGER_ARRAY, a.clone())
-            }
-            ParamValue::DoubleArray(a) => {
-                (m.r#type, m.double_array_value) = (t::DOUBLE_ARRAY, a.clone())
-            }
-            ParamValue::StringArray(a) => {
-                (m.r#type, m.string_array_value) = (t::STRING_ARRAY, a.clone())
-            }
+            ParamValue::Bool(b) => (m.ptype, m.boolean_value) = (t::BOOL, *b),
+            ParamValue::Integer(i) => (m.ptype, m.int_value) = (t::INTEGER, *i),
+            ParamValue::Double(d) => (m.ptype, m.double_value) = (t::DOUBLE, *d),
+            ParamValue::String(s) => (m.ptype, m.string_value) = (t::STRING, s.clone()),
+            ParamValue::BoolArray(a) => (m.ptype, m.bool_array) = (t::BOOL_ARRAY, a.clone()),
+            ParamValue::IntegerArray(a) => (m.ptype, m.int_array) = (t::INTEGER_ARRAY, a.clone()),
+            ParamValue::DoubleArray(a) => (m.ptype, m.double_array) = (t::DOUBLE_ARRAY, a.clone()),
+            ParamValue::StringArray(a) => (m.ptype, m.string_array) = (t::STRING_ARRAY, a.clone()),
         }
         m
     }
 
-    /// The value this message carries, or why it carries none arm8r can use
-    /// (`NOT_SET`, a byte array, an unknown type code).
-    pub fn to_value(&self) -> Result<ParamValue, String> {
+    fn to_value(&self) -> Result<ParamValue, String> {
         use parameter_type as t;
-        Ok(match self.r#type {
-            t::BOOL => ParamValue::Bool(self.bool_value),
-            t::INTEGER => ParamValue::Integer(self.integer_value),
+        Ok(match self.ptype {
+            t::BOOL => ParamValue::Bool(self.boolean_value),
+            t::INTEGER => ParamValue::Integer(self.int_value),
             t::DOUBLE => ParamValue::Double(self.double_value),
             t::STRING => ParamValue::String(self.string_value.clone()),
-            t::BOOL_ARRAY => ParamValue::BoolArray(self.bool_array_value.clone()),
-            t::INTEGER_ARRAY => ParamValue::IntegerArray(self.integer_array_value.clone()),
-            t::DOUBLE_ARRAY => ParamValue::DoubleArray(self.double_array_value.clone()),
-            t::STRING_ARRAY => ParamValue::StringArray(self.string_array_value.clone()),
+            t::BOOL_ARRAY => ParamValue::BoolArray(self.bool_array.clone()),
+            t::INTEGER_ARRAY => ParamValue::IntegerArray(self.int_array.clone()),
+            t::DOUBLE_ARRAY => ParamValue::DoubleArray(self.double_array.clone()),
+            t::STRING_ARRAY => ParamValue::StringArray(self.string_array.clone()),
             t::NOT_SET => return Err("no value given (type NOT_SET)".into()),
-            t::BYTE_ARRAY => return Err("byte arrays are not used by arm8r".into()),
+            t::BYTE_ARRAY => return Err("byte arrays are not parameter values here".into()),
             other => return Err(format!("unknown parameter type {other}")),
         })
     }
@@ -96,201 +112,31 @@ impl ParameterValue {
 
 /// The ParameterType code of `v`.
 pub fn type_code(v: &ParamValue) -> u8 {
-    ParameterValue::from_value(v).r#type
+    ParameterValue::from_value(v).ptype
 }
 
-/// rcl_interfaces/msg/Parameter.
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-pub struct Parameter {
-    pub name: String,
-    pub value: ParameterValue,
-}
-
-/// rcl_interfaces/msg/FloatingPointRange.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
-pub struct FloatingPointRange {
-    pub from_value: f64,
-    pub to_value: f64,
-    pub step: f64,
-}
-
-/// rcl_interfaces/msg/IntegerRange.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
-pub struct IntegerRange {
-    pub from_value: i64,
-    pub to_value: i64,
-    pub step: u64,
-}
-
-/// rcl_interfaces/msg/ParameterDescriptor.
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-pub struct ParameterDescriptor {
-    pub name: String,
-    pub r#type: u8,
-    pub description: String,
-    pub additional_constraints: String,
-    pub read_only: bool,
-    pub dynamic_typing: bool,
-    /// At most one.
-    pub floating_point_range: Vec<FloatingPointRange>,
-    /// At most one.
-    pub integer_range: Vec<IntegerRange>,
-}
-
-/// rcl_interfaces/msg/ParameterEvent.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct ParameterEvent {
-    pub stamp: Time,
-    /// The node's fully-qualified name.
-    pub node: String,
-    pub new_parameters: Vec<Parameter>,
-    pub changed_parameters: Vec<Parameter>,
-    pub deleted_parameters: Vec<Parameter>,
-}
-
-/// rcl_interfaces/msg/SetParametersResult.
-#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize, Deserialize)]
-pub struct SetParametersResult {
-    pub successful: bool,
-    pub reason: String,
-}
-
-/// rcl_interfaces/msg/ListParametersResult.
-#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize, Deserialize)]
-pub struct ListParametersResult {
-    pub names: Vec<String>,
-    pub prefixes: Vec<String>,
-}
-
-/// rcl_interfaces/msg/Log (`/rosout`).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Log {
-    pub stamp: Time,
-    /// 10 debug, 20 info, 30 warn, 40 error, 50 fatal.
-    pub level: u8,
-    /// The logger name (`arm8r`, `left.arm8r`).
-    pub name: String,
-    pub msg: String,
-    pub file: String,
-    pub function: String,
-    pub line: u32,
-}
-
-/// rcl_interfaces/srv/ListParameters request (`depth` 0 is `DEPTH_RECURSIVE`).
-#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize, Deserialize)]
-pub struct ListParametersRequest {
-    pub prefixes: Vec<String>,
-    pub depth: u64,
-}
-
-/// rcl_interfaces/srv/ListParameters response.
-#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize, Deserialize)]
-pub struct ListParametersResponse {
-    pub result: ListParametersResult,
-}
-
-/// rcl_interfaces/srv/GetParameters request.
-#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize, Deserialize)]
-pub struct GetParametersRequest {
-    pub names: Vec<String>,
-}
-
-/// rcl_interfaces/srv/GetParameters response.
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-pub struct GetParametersResponse {
-    pub values: Vec<ParameterValue>,
-}
-
-/// rcl_interfaces/srv/GetParameterTypes request.
-#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize, Deserialize)]
-pub struct GetParameterTypesRequest {
-    pub names: Vec<String>,
-}
-
-/// rcl_interfaces/srv/GetParameterTypes response.
-#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize, Deserialize)]
-pub struct GetParameterTypesResponse {
-    pub types: Vec<u8>,
-}
-
-/// rcl_interfaces/srv/SetParameters request (also SetParametersAtomically's).
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-pub struct SetParametersRequest {
-    pub parameters: Vec<Parameter>,
-}
-
-/// rcl_interfaces/srv/SetParameters response: one result per parameter.
-#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize, Deserialize)]
-pub struct SetParametersResponse {
-    pub results: Vec<SetParametersResult>,
-}
-
-/// rcl_interfaces/srv/SetParametersAtomically response: one result for all.
-#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize, Deserialize)]
-pub struct SetParametersAtomicallyResponse {
-    pub result: SetParametersResult,
-}
-
-/// rcl_interfaces/srv/DescribeParameters request.
-#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize, Deserialize)]
-pub struct DescribeParametersRequest {
-    pub names: Vec<String>,
-}
-
-/// rcl_interfaces/srv/DescribeParameters response.
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-pub struct DescribeParametersResponse {
-    pub descriptors: Vec<ParameterDescriptor>,
-}
-
-macro_rules! messages {
-    ($($t:ty),* $(,)?) => { $(impl ros2_client::Message for $t {})* };
-}
-
-messages!(
-    ParameterValue,
-    Parameter,
-    ParameterDescriptor,
-    ParameterEvent,
-    SetParametersResult,
-    ListParametersResult,
-    Log,
-    ListParametersRequest,
-    ListParametersResponse,
-    GetParametersRequest,
-    GetParametersResponse,
-    GetParameterTypesRequest,
-    GetParameterTypesResponse,
-    SetParametersRequest,
-    SetParametersResponse,
-    SetParametersAtomicallyResponse,
-    DescribeParametersRequest,
-    DescribeParametersResponse,
-);
-
-impl Default for ParameterEvent {
-    fn default() -> Self {
-        Self {
-            stamp: Time::ZERO,
-            node: String::new(),
-            new_parameters: Vec::new(),
-            changed_parameters: Vec::new(),
-            deleted_parameters: Vec::new(),
-        }
+/// An empty rcl_interfaces/msg/ParameterEvent for node `node` at `stamp`.
+pub fn parameter_event(stamp: Time, node: &str) -> ParameterEvent {
+    ParameterEvent {
+        stamp,
+        node: node.to_string(),
+        new_parameters: Vec::new(),
+        changed_parameters: Vec::new(),
+        deleted_parameters: Vec::new(),
     }
 }
 
-impl Default for Log {
-    fn default() -> Self {
-        Self {
-            stamp: Time::ZERO,
-            level: 0,
-            name: String::new(),
-            msg: String::new(),
-            file: String::new(),
-            function: String::new(),
-            line: 0,
-        }
+/// An empty rcl_interfaces/msg/ParameterDescriptor for `name`.
+pub fn descriptor(name: &str) -> ParameterDescriptor {
+    ParameterDescriptor {
+        name: name.to_string(),
+        r#type: parameter_type::NOT_SET,
+        description: String::new(),
+        additional_constraints: String::new(),
+        read_only: false,
+        dynamic_typing: false,
+        floating_point_range: Vec::new(),
+        integer_range: Vec::new(),
     }
 }
 
@@ -311,14 +157,14 @@ mod tests {
             ParamValue::StringArray(vec!["a".into()]),
         ] {
             let m = ParameterValue::from_value(&v);
-            assert_eq!(m.r#type, type_code(&v));
+            assert_eq!(m.ptype, type_code(&v));
             assert_eq!(m.to_value().unwrap(), v);
         }
-        let mut m = ParameterValue::default();
+        let mut m = not_set();
         assert!(m.to_value().unwrap_err().contains("NOT_SET"));
-        m.r#type = parameter_type::BYTE_ARRAY;
+        m.ptype = parameter_type::BYTE_ARRAY;
         assert!(m.to_value().is_err());
-        m.r#type = 42;
+        m.ptype = 42;
         assert!(m.to_value().unwrap_err().contains("42"));
     }
 
@@ -335,7 +181,7 @@ mod tests {
         assert_eq!(&bytes[24..28], &1u32.to_le_bytes());
     }
 
-    pub(crate) fn cdr_le<T: Serialize>(v: &T) -> Vec<u8> {
+    pub(crate) fn cdr_le<T: serde::Serialize>(v: &T) -> Vec<u8> {
         let mut out = Vec::new();
         rustdds::serialization::to_writer_with_rep_id(
             &mut out,

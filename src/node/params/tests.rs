@@ -6,7 +6,7 @@ use super::*;
 use crate::node::msgs::Time;
 use crate::rcl::param_services::{ParamServices, REASON_MAX};
 use crate::rcl::rcl_interfaces::{
-    DescribeParametersRequest, Parameter, ParameterValue as Wire, SetParametersRequest,
+    DescribeParametersRequest, Parameter, ParameterValue as Wire, SetParametersRequest, WireValue,
 };
 
 fn backend() -> (NodeParams, Arc<Mutex<Shared>>) {
@@ -64,7 +64,7 @@ fn set_parameters_applies_each_parameter_on_its_own() {
         value: Wire::from_value(&v),
     };
     let req = SetParametersRequest {
-        parameters: vec![param("tprr.vmin", d(0.8)), param("tprr.vmax", d(1.0))],
+        parameter: vec![param("tprr.vmin", d(0.8)), param("tprr.vmax", d(1.0))],
     };
     let (resp, events) = services.set(&req, Time::ZERO);
     let ok: Vec<bool> = resp.results.iter().map(|r| r.successful).collect();
@@ -130,7 +130,7 @@ fn reasons_are_short() {
     let services = ParamServices::new(p, "/arm8r");
     let huge = "x".repeat(70_000);
     let req = SetParametersRequest {
-        parameters: vec![Parameter {
+        parameter: vec![Parameter {
             name: "controller".into(),
             value: Wire::from_value(&ParamValue::String(huge)),
         }],
@@ -149,8 +149,8 @@ fn descriptors_come_from_the_declarations() {
     let all = services.describe(&DescribeParametersRequest {
         names: names.clone(),
     });
-    assert_eq!(all.descriptors.len(), names.len());
-    for (d, name) in all.descriptors.iter().zip(&names) {
+    assert_eq!(all.values.len(), names.len());
+    for (d, name) in all.values.iter().zip(&names) {
         assert_eq!(&d.name, name);
         let spec = spec(name).unwrap();
         assert!(d.description.starts_with(spec.description), "{name}");
@@ -165,7 +165,7 @@ fn descriptors_come_from_the_declarations() {
         assert!(!d.description.contains("missing"), "{name}");
     }
     let ro: Vec<&str> = all
-        .descriptors
+        .values
         .iter()
         .filter(|d| d.read_only)
         .map(|d| d.name.as_str())
