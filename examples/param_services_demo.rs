@@ -186,7 +186,7 @@ fn main() -> Result<(), Error> {
 
     let defaults = params_layering::defaults_from_yaml(DEFAULTS, "defaults")?;
     let cmd =
-        params_layering::RclParams::from_sources(&parsed.ros.params, params_layering::read_file)?;
+        params_layering::RclParams::from_sources(&parsed.ros.params, arm8r::param_file::read)?;
     let start: Vec<(String, ParamValue)> = params_layering::layer(defaults, &cmd, &fqn)
         .into_iter()
         .map(|a| (a.name, a.value))

@@ -1,17 +1,18 @@
 //! The ROS 2 node: a thin shell around the core's [`Pipeline`](crate::Pipeline) and
 //! [`ObstacleSet`](crate::ObstacleSet): messages in and out, DDS, timing.
 //!
-//! A ROS 2 citizen: rcl's command line ([`ros_args`]), names resolved and remapped as rcl
-//! does ([`names`]: topics relative to the node's namespace, services under its name),
-//! parameters layered as rcl layers them ([`startup`]) and served with real descriptors
-//! by our own parameter services ([`params`] over [`param_services`]), log records on
-//! `/rosout` besides stderr ([`rosout`]); what it declares on the graph is listed in
-//! [`interface`].
+//! A ROS 2 citizen through the client-library layer, [`crate::rcl`]: rcl's command line
+//! ([`crate::rcl::ros_args`]), names resolved and remapped as rcl does
+//! ([`crate::rcl::names`]), parameters layered as rcl layers them ([`startup`], over
+//! [`crate::rcl::params_layering`]) and served with real descriptors by the parameter
+//! services ([`params`], the arm8r backend of [`crate::rcl::param_services`]), log
+//! records on `/rosout` besides stderr ([`crate::rcl::logging`]); what it declares on the
+//! graph is listed in [`interface`].
 //!
 //! One tokio runtime for DDS: the ros2-client spinner (graph), the parameter services and
 //! one task per subscription. The control loop runs on a thread of its own ([`runner`]),
 //! sleeping to absolute deadlines on the monotonic clock (or ticking on `/clock` with
-//! `use_sim_time`, [`clock`]). Inputs land in a small [`shared::Shared`] struct behind a
+//! `use_sim_time`, [`crate::rcl::clock`]). Inputs land in a small [`shared::Shared`] struct behind a
 //! mutex; the loop copies what it needs at the start of a tick and never waits on DDS: it
 //! hands its messages to a publishing thread over a bounded channel ([`publish`]); every
 //! publisher is reliable with `WhenFull::Fail`, so a full send window or a full channel
@@ -28,7 +29,6 @@ pub mod interface;
 pub mod limits;
 pub mod live;
 pub mod liveness;
-pub mod log_limit;
 pub mod markers;
 pub mod msgs;
 pub mod params;
@@ -52,6 +52,10 @@ pub use ros::{discovery_settings, DiscoverySettings};
 /// Name of the node in the ROS graph (unless remapped with `__node:=`).
 pub const NODE_NAME: &str = "arm8r";
 
+/// The `tracing` target of the node's own records (this crate's), which `--log-level`
+/// for the node's logger sets.
+pub const NODE_LOG_TARGET: &str = "arm8r";
+
 /// Runs the node until SIGINT or SIGTERM, configured by rcl's command-line arguments
 /// `ros` ([`ros_args::parse`]): its name and namespace (`__node`, `__ns`) and topic remaps,
 /// its parameters (the built-in `config/default.yaml`, then `--params-file`s and `-p`
@@ -59,7 +63,7 @@ pub const NODE_NAME: &str = "arm8r";
 /// stderr and `/rosout`).
 pub fn run(ros: ros_args::RosArgs) -> Result<(), Error> {
     let names = names::NodeNames::new(NODE_NAME, "/", &ros.remaps)?;
-    let logging = startup::init_logging(&ros, &names);
+    let logging = crate::rcl::logging::init_logging(&ros, &names, NODE_LOG_TARGET);
     for w in &ros.warnings {
         tracing::warn!("{w}");
     }

@@ -23,7 +23,9 @@
 //! - [`rosout`]: a `tracing` layer that forwards log records to `/rosout` without ever
 //!   blocking the logging thread;
 //! - [`clock`]: the monotonic clock, absolute-deadline sleeps and `/clock` (`use_sim_time`);
-//! - [`peers`]: a warning when another node of the same name joins the graph.
+//! - [`peers`]: a warning when another node of the same name joins the graph;
+//! - [`logging`]: stderr and `/rosout` at `--log-level`'s levels ([`logging::init_logging`]),
+//!   RustDDS's own lines rate-limited ([`log_limit`]).
 //!
 //! The crate's own parameter table (`arm8r::Params`) reads its files through
 //! [`RclParams`] too, so a file means the same to `arm8r simulate --config` as to the
@@ -37,6 +39,10 @@ pub mod ros_args;
 
 #[cfg(feature = "node")]
 pub mod clock;
+#[cfg(feature = "node")]
+pub mod log_limit;
+#[cfg(feature = "node")]
+pub mod logging;
 #[cfg(feature = "node")]
 pub mod param_server;
 #[cfg(feature = "node")]

@@ -42,7 +42,7 @@ pub struct ServiceQos {
     /// The services' request and reply QoS (its depth bounds the request topics).
     pub service: QosProfile,
     /// The DDS policies of each request topic, made before ros2-client's reader
-    /// ([`request_topic`]): the service QoS with ResourceLimits of its depth.
+    /// (`request_topic` below): the service QoS with ResourceLimits of its depth.
     pub request_topic: QosPolicies,
     /// `/parameter_events`.
     pub events: QosProfile,

@@ -89,7 +89,7 @@ impl ParamValue {
     }
 
     /// The value as an error message shows it: strings cut to a short prefix
-    /// ([`quote`]), arrays by their size, so a refusal never echoes a huge value.
+    /// (`crate::error::quote`), arrays by their size, so a refusal never echoes a huge value.
     pub fn brief(&self) -> String {
         match self {
             Self::String(s) => format!("{:?}", quote(s)),

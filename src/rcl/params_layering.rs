@@ -402,13 +402,6 @@ fn flatten(
     Ok(())
 }
 
-/// Reads a params file from disk, bounded as every parameter file is
-/// ([`super::param_file::read`]: a regular file of at most 1 MiB; errors name
-/// the path).
-pub fn read_file(path: &Path) -> Result<String, Error> {
-    super::param_file::read(path)
-}
-
 /// The node's own defaults from a params file of ours (`config/default.yaml`): the
 /// parameters of every entry, whatever its node key, so they hold in any namespace and
 /// under any `__node` name.
