@@ -175,8 +175,10 @@ impl Params {
         Ok(())
     }
 
-    /// Reads a ROS 2 parameter file (`arm8r:` or `/**:` → `ros__parameters:`) on top of the
-    /// defaults. Errors name the file and the key.
+    /// Reads a ROS 2 parameter file on top of the defaults, as the node reads its
+    /// `--params-file` ([`crate::rcl::RclParams`]): every entry that applies to the node
+    /// `/arm8r` (`/**`, `/*`, `arm8r`, `/**/arm8r`, ...) in rcl's order, a later value
+    /// replacing an earlier one. Errors name the file and the key.
     ///
     /// # Examples
     /// ```

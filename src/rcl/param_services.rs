@@ -543,7 +543,7 @@ pub(crate) mod tests {
         let t = s.get_types(&GetParameterTypesRequest {
             names: names(&["mode", "rate"]),
         });
-        assert_eq!(t.values, [parameter_type::STRING, parameter_type::INTEGER]);
+        assert_eq!(t.values, [ParameterType::STRING, ParameterType::INTEGER]);
         assert!(s
             .get(&GetParametersRequest {
                 names: names(&["rate", "nope"])
@@ -569,7 +569,7 @@ pub(crate) mod tests {
         };
         assert_eq!(gain.name, "gain");
         assert_eq!(gain.description, "gain [unit]");
-        assert_eq!(gain.r#type, parameter_type::DOUBLE);
+        assert_eq!(gain.r#type, ParameterType::DOUBLE);
         assert!(!gain.read_only);
         // ros2-client's range types have no PartialEq: compare their fields.
         let f: Vec<_> = gain

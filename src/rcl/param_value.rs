@@ -7,8 +7,9 @@
 //! `strtod` reads all of it without overflow (`1e3`, `.5`, `inf`, `nan`, `.inf`), else a
 //! string. Quoted scalars and `!!str x` are strings. A sequence takes the type of its
 //! elements; rcl refuses mixed sequences, and so does this module, with one exception:
-//! integers among doubles are taken as doubles (arm8r has no integer arrays, and
-//! `[3, 1.5]` should not need to be written `[3.0, 1.5]`).
+//! integers among doubles are taken as doubles (`[3, 1.5]` should not need to be
+//! written `[3.0, 1.5]`; an all-integer `[3, 1]` stays an integer array, which
+//! [`ParamValue::coerce_to`] turns into doubles for a double-array parameter).
 //!
 //! Parameter files are read with yaml_serde, whose plain scalars follow YAML 1.2's core
 //! schema; [`from_yaml`] applies the same sequence rules. Two differences from rcl remain

@@ -24,36 +24,11 @@ pub use ros2_client::rcl_interfaces::{
     SetParametersRequest, SetParametersResponse,
 };
 
-/// rcl_interfaces/msg/ParameterType constants (ros2-client's [`ParameterType`]).
-pub mod parameter_type {
-    pub use super::ParameterType as Codes;
-    /// `PARAMETER_NOT_SET`
-    pub const NOT_SET: u8 = Codes::NOT_SET;
-    /// `PARAMETER_BOOL`
-    pub const BOOL: u8 = Codes::BOOL;
-    /// `PARAMETER_INTEGER`
-    pub const INTEGER: u8 = Codes::INTEGER;
-    /// `PARAMETER_DOUBLE`
-    pub const DOUBLE: u8 = Codes::DOUBLE;
-    /// `PARAMETER_STRING`
-    pub const STRING: u8 = Codes::STRING;
-    /// `PARAMETER_BYTE_ARRAY`
-    pub const BYTE_ARRAY: u8 = Codes::BYTE_ARRAY;
-    /// `PARAMETER_BOOL_ARRAY`
-    pub const BOOL_ARRAY: u8 = Codes::BOOL_ARRAY;
-    /// `PARAMETER_INTEGER_ARRAY`
-    pub const INTEGER_ARRAY: u8 = Codes::INTEGER_ARRAY;
-    /// `PARAMETER_DOUBLE_ARRAY`
-    pub const DOUBLE_ARRAY: u8 = Codes::DOUBLE_ARRAY;
-    /// `PARAMETER_STRING_ARRAY`
-    pub const STRING_ARRAY: u8 = Codes::STRING_ARRAY;
-}
-
 /// A rcl_interfaces/msg/ParameterValue with no value (`NOT_SET`): what `get_parameters`
 /// answers for an undeclared name.
 pub fn not_set() -> ParameterValue {
     ParameterValue {
-        ptype: parameter_type::NOT_SET,
+        ptype: ParameterType::NOT_SET,
         boolean_value: false,
         int_value: 0,
         double_value: 0.0,
@@ -77,7 +52,7 @@ pub trait WireValue: Sized {
 
 impl WireValue for ParameterValue {
     fn from_value(v: &ParamValue) -> Self {
-        use parameter_type as t;
+        use ParameterType as t;
         let mut m = not_set();
         match v {
             ParamValue::Bool(b) => (m.ptype, m.boolean_value) = (t::BOOL, *b),
@@ -93,7 +68,7 @@ impl WireValue for ParameterValue {
     }
 
     fn to_value(&self) -> Result<ParamValue, String> {
-        use parameter_type as t;
+        use ParameterType as t;
         Ok(match self.ptype {
             t::BOOL => ParamValue::Bool(self.boolean_value),
             t::INTEGER => ParamValue::Integer(self.int_value),
@@ -130,7 +105,7 @@ pub fn parameter_event(stamp: Time, node: &str) -> ParameterEvent {
 pub fn descriptor(name: &str) -> ParameterDescriptor {
     ParameterDescriptor {
         name: name.to_string(),
-        r#type: parameter_type::NOT_SET,
+        r#type: ParameterType::NOT_SET,
         description: String::new(),
         additional_constraints: String::new(),
         read_only: false,
@@ -162,7 +137,7 @@ mod tests {
         }
         let mut m = not_set();
         assert!(m.to_value().unwrap_err().contains("NOT_SET"));
-        m.ptype = parameter_type::BYTE_ARRAY;
+        m.ptype = ParameterType::BYTE_ARRAY;
         assert!(m.to_value().is_err());
         m.ptype = 42;
         assert!(m.to_value().unwrap_err().contains("42"));
@@ -175,7 +150,7 @@ mod tests {
         let m = ParameterValue::from_value(&ParamValue::Double(1.5));
         let bytes = cdr_le(&m);
         // u8 type, bool, pad to 8, i64, f64: type at 0, double at 16.
-        assert_eq!(bytes[0], parameter_type::DOUBLE);
+        assert_eq!(bytes[0], ParameterType::DOUBLE);
         assert_eq!(&bytes[16..24], &1.5f64.to_le_bytes());
         // Five empty sequences follow the string (length 1: just the NUL).
         assert_eq!(&bytes[24..28], &1u32.to_le_bytes());
