@@ -6,7 +6,6 @@
 //! takes the new value or leaves everything as it was and says why.
 
 mod markdown;
-pub mod param_file;
 mod settings;
 mod specs;
 mod value;
@@ -176,8 +175,10 @@ impl Params {
         Ok(())
     }
 
-    /// Reads a ROS 2 parameter file (`arm8r:` or `/**:` → `ros__parameters:`) on top of the
-    /// defaults. Errors name the file and the key.
+    /// Reads a ROS 2 parameter file on top of the defaults, as the node reads its
+    /// `--params-file` ([`crate::rcl::RclParams`]): every entry that applies to the node
+    /// `/arm8r` (`/**`, `/*`, `arm8r`, `/**/arm8r`, ...) in rcl's order, a later value
+    /// replacing an earlier one. Errors name the file and the key.
     ///
     /// # Examples
     /// ```
@@ -203,7 +204,7 @@ impl Params {
     /// ```
     pub fn from_yaml_file(path: &Path) -> Result<Self, Error> {
         let shown = path.display().to_string();
-        let text = param_file::read(path)?;
+        let text = crate::rcl::param_file::read(path)?;
         Self::from_yaml_str(&text, &shown)
     }
 
