@@ -225,6 +225,15 @@ impl RowSvd {
         self.tol = pinv_tolerance(2, n, s[0]);
     }
 
+    /// Makes this the decomposition `other` holds (same N), allocating nothing: what
+    /// [`RowSvd::factor`] of the same matrix would compute, without computing it.
+    pub fn copy_from(&mut self, other: &RowSvd) {
+        self.u = other.u;
+        self.s = other.s;
+        self.w.copy_from(&other.w);
+        self.tol = other.tol;
+    }
+
     /// The singular values, largest first.
     ///
     /// # Examples

@@ -12,7 +12,11 @@ use nalgebra::{Matrix2xX, Vector2};
 
 use super::{ControlInput, Controller, ControllerReport, Sensed};
 use crate::geometry::{Obstacle, MAX_OBSTACLES};
-use crate::linalg::{Damping, RowSvd};
+use crate::linalg::Damping;
+
+mod task_stack;
+
+use task_stack::TaskStack;
 
 /// The resolved-rate speed profile of the study's RRA_TaskPrio.m.
 ///
@@ -185,107 +189,6 @@ impl SrConfig {
             threshold: self.sigma_threshold,
             lambda_max: self.lambda_max,
         }
-    }
-}
-
-/// A stack of prioritised 2-D tasks: each is solved in the null space of all the tasks
-/// pushed before it (the recursive form of Maciejewski & Klein's scheme).
-#[derive(Debug, Clone)]
-struct TaskStack {
-    /// Orthonormal basis of the row spaces of the tasks so far (row-major, `rank` rows of
-    /// N): projecting against it is the product of the null-space projectors above, with
-    /// no N×N matrix formed.
-    basis: Vec<f64>,
-    rank: usize,
-    projected: Matrix2xX<f64>,
-    svd: RowSvd,
-    delta: Vec<f64>,
-}
-
-impl TaskStack {
-    fn new(n: usize) -> Self {
-        Self {
-            basis: vec![0.0; n * n],
-            rank: 0,
-            projected: Matrix2xX::zeros(n),
-            svd: RowSvd::new(n),
-            delta: vec![0.0; n],
-        }
-    }
-
-    /// Empties the stack, then puts each saturated joint's unit vector at its top: every
-    /// task pushed after is solved in their null space, so it leaves those joints' q̇ as
-    /// they are (at their bound) and counts their motion in its residual ẋ − J·q̇.
-    fn reset(&mut self, saturated: &[bool]) {
-        let n = saturated.len();
-        self.rank = 0;
-        for (i, _) in saturated.iter().enumerate().filter(|(_, s)| **s) {
-            let row = &mut self.basis[self.rank * n..(self.rank + 1) * n];
-            row.iter_mut().for_each(|x| *x = 0.0);
-            row[i] = 1.0;
-            self.rank += 1;
-        }
-    }
-
-    /// `q̇ += gain · [J·P]^# (ẋ − J·q̇)`, P the null-space projector of the tasks above;
-    /// then J's projected row space joins the stack. Returns σ_min of J·P, or +∞ when the
-    /// tasks above leave no freedom (nothing is inverted, so nothing can be near singular).
-    fn push(
-        &mut self,
-        j: &Matrix2xX<f64>,
-        xdot: &Vector2<f64>,
-        gain: f64,
-        damping: Damping,
-        qdot: &mut [f64],
-    ) -> f64 {
-        let n = qdot.len();
-        if self.rank >= n {
-            return f64::INFINITY;
-        }
-        self.projected.copy_from(j);
-        for b in self.basis[..self.rank * n].chunks_exact(n) {
-            for r in 0..2 {
-                let d: f64 = (0..n).map(|c| self.projected[(r, c)] * b[c]).sum();
-                for (c, bc) in b.iter().enumerate() {
-                    self.projected[(r, c)] -= d * bc;
-                }
-            }
-        }
-        self.svd.factor(&self.projected);
-        let sigma = self.svd.sigma_min();
-        let jq = Vector2::new(
-            (0..n).map(|c| j[(0, c)] * qdot[c]).sum(),
-            (0..n).map(|c| j[(1, c)] * qdot[c]).sum(),
-        );
-        self.svd
-            .solve(&(xdot - jq), damping.lambda(sigma), &mut self.delta);
-        // In exact arithmetic the increment is already in the null space above; projecting
-        // it once more keeps it there when a nearly singular J·P amplifies rounding.
-        for b in self.basis[..self.rank * n].chunks_exact(n) {
-            let d: f64 = self.delta.iter().zip(b).map(|(x, y)| x * y).sum();
-            self.delta.iter_mut().zip(b).for_each(|(x, y)| *x -= d * y);
-        }
-        qdot.iter_mut()
-            .zip(&self.delta)
-            .for_each(|(q, d)| *q += gain * d);
-        for k in 0..self.svd.rank() {
-            if self.rank >= n {
-                break;
-            }
-            let (done, rest) = self.basis.split_at_mut(self.rank * n);
-            let row = &mut rest[..n];
-            self.svd.right_singular_vector(k, row);
-            for b in done.chunks_exact(n) {
-                let d: f64 = row.iter().zip(b).map(|(x, y)| x * y).sum();
-                row.iter_mut().zip(b).for_each(|(x, y)| *x -= d * y);
-            }
-            let norm = row.iter().map(|x| x * x).sum::<f64>().sqrt();
-            if norm > 1e-9 {
-                row.iter_mut().for_each(|x| *x /= norm);
-                self.rank += 1;
-            }
-        }
-        sigma
     }
 }
 
@@ -512,12 +415,16 @@ impl Tprr {
         self.anchored = false;
         self.saturated.iter_mut().for_each(|s| *s = false);
         self.qdot_saturated.iter_mut().for_each(|v| *v = 0.0);
-        let (sigma, _) = self.solve_tasks(sensed, x1dot, 1.0, qdot);
+        let unsaturated = self.factor_tasks(sensed);
+        self.solve_tasks(sensed, x1dot, 1.0, qdot);
         let Some((lo, hi)) = sensed.bounds() else {
-            return (sigma, 0, 1.0);
+            return (unsaturated.0, 0, 1.0);
         };
         self.qdot_unsaturated.copy_from_slice(qdot);
-        if let Some(found) = self.saturation_pass(sensed, x1dot, (lo, hi), qdot) {
+        // The first set the search tries is this one (no joint saturated, not anchored):
+        // its factorisation and its full solution are in hand.
+        if let Some(found) = self.saturation_pass(sensed, x1dot, (lo, hi), Some(unsaturated), qdot)
+        {
             return found;
         }
         // No set keeps any share of the tasks in the bounds from q̇ = 0: the acceleration
@@ -529,30 +436,41 @@ impl Tprr {
         self.anchored = true;
         self.saturated.iter_mut().for_each(|s| *s = false);
         self.qdot_saturated.iter_mut().for_each(|v| *v = 0.0);
-        if let Some(found) = self.saturation_pass(sensed, x1dot, (lo, hi), qdot) {
+        if let Some(found) = self.saturation_pass(sensed, x1dot, (lo, hi), None, qdot) {
             return found;
         }
         // Nothing in the bounds at all (the braking room is gone): the unsaturated
         // solution, which the later stages clamp.
         qdot.copy_from_slice(&self.qdot_unsaturated);
-        (sigma, 0, 1.0)
+        (unsaturated.0, 0, 1.0)
     }
 
     /// One search of [`Tprr::saturate_in_null_space`] from no saturated joint: the
     /// tasks kept whole (scale 1) or the best scale found, with σ_min and the number of
-    /// saturated joints; `None` if no set has any feasible scale.
+    /// saturated joints; `None` if no set has any feasible scale. `first` is (σ_min, goal
+    /// rank) of the first set when the stacks hold its factorisation and `qdot` its full
+    /// solution already.
     fn saturation_pass(
         &mut self,
         sensed: &Sensed,
         x1dot: Vector2<f64>,
         (lo, hi): (&[f64], &[f64]),
+        mut first: Option<(f64, usize)>,
         qdot: &mut [f64],
     ) -> Option<(f64, usize, f64)> {
         let n = qdot.len();
         // The best scaled solution so far: (scale, saturated joints, σ_min).
         let mut best: Option<(f64, usize, f64)> = None;
         for _ in 0..=n {
-            let (sigma, rank) = self.solve_tasks(sensed, x1dot, 1.0, qdot);
+            // One factorisation per set of saturated joints, for both solves below.
+            let (sigma, rank) = match first.take() {
+                Some(known) => known,
+                None => {
+                    let factored = self.factor_tasks(sensed);
+                    self.solve_tasks(sensed, x1dot, 1.0, qdot);
+                    factored
+                }
+            };
             let count = self.saturated.iter().filter(|s| **s).count();
             // The goal task is whole only while the free joints still span it.
             let whole = rank == 2 || x1dot == Vector2::zeros();
@@ -580,18 +498,43 @@ impl Tprr {
         Some((sigma, count, scale))
     }
 
-    /// The task hierarchy with every target scaled by `scale` and the saturated joints
-    /// held at their q̇: the goal first, then each obstacle in the null space of all above
-    /// (Eq. 3 for one), blended with avoidance first inside the critical clearance.
-    /// Returns σ_min over the inverted tasks and the rank the goal task kept.
-    fn solve_tasks(
-        &mut self,
-        sensed: &Sensed,
-        x1dot: Vector2<f64>,
-        scale: f64,
-        qdot: &mut [f64],
-    ) -> (f64, usize) {
-        let closest = &sensed.closest;
+    /// Whether the robust variant's avoidance-first hierarchy is blended in, and by how
+    /// much: inside twice the critical clearance of the nearest active obstacle.
+    fn avoid_first_share(&self, sensed: &Sensed) -> Option<f64> {
+        let &nearest = self.order.first()?;
+        let c = self.critical_clearance;
+        let rho = sensed.closest[nearest].clearance;
+        (c > 0.0 && rho < 2.0 * c).then(|| ((2.0 * c - rho) / c).clamp(0.0, 1.0))
+    }
+
+    /// Factors the task hierarchy with the saturated joints held: the goal first, then
+    /// each obstacle in the null space of all above (Eq. 3 for one), and the
+    /// avoidance-first order where it is blended in. Returns σ_min over the inverted tasks
+    /// and the rank the goal task kept.
+    fn factor_tasks(&mut self, sensed: &Sensed) -> (f64, usize) {
+        let stack = &mut self.goal_first;
+        stack.reset(&self.saturated);
+        let (mut sigma_min, goal_rank) =
+            stack.factor(&sensed.j1, Some(&sensed.j1_svd), self.damping);
+        for j2 in &self.j2[..self.order.len()] {
+            let (s, _) = stack.factor(j2, None, self.damping);
+            sigma_min = sigma_min.min(s);
+        }
+        if self.avoid_first_share(sensed).is_some() {
+            let stack = &mut self.avoid_first;
+            stack.reset(&self.saturated);
+            for j2 in &self.j2[..self.order.len()] {
+                stack.factor(j2, None, self.damping);
+            }
+            stack.factor(&sensed.j1, Some(&sensed.j1_svd), self.damping);
+        }
+        (sigma_min, goal_rank)
+    }
+
+    /// The factored task hierarchy ([`Tprr::factor_tasks`]) solved with every target
+    /// scaled by `scale` and the saturated joints held at their q̇, blended with avoidance
+    /// first inside the critical clearance.
+    fn solve_tasks(&mut self, sensed: &Sensed, x1dot: Vector2<f64>, scale: f64, qdot: &mut [f64]) {
         // Where the family starts: 0, or the last command (anchored); the saturated
         // joints at their bounds either way. Each task's target moves from what the start
         // gives it (J·start; 0 when not anchored) to its own by `scale`.
@@ -620,61 +563,35 @@ impl Tprr {
             let t = target(self.x2dot[i], &self.j2[i]);
             self.x2_targets.push(t);
         }
+        let tasks = self.order.len();
         let stack = &mut self.goal_first;
-        stack.reset(&self.saturated);
         qdot.copy_from_slice(&self.anchor);
-        let mut sigma_min = stack.push(&sensed.j1, &x1, 1.0, self.damping, qdot);
-        let goal_rank = stack.svd.rank();
-        for i in 0..self.order.len() {
-            let s = stack.push(
-                &self.j2[i],
-                &self.x2_targets[i],
-                self.gains[i],
-                self.damping,
-                qdot,
-            );
-            sigma_min = sigma_min.min(s);
+        stack.solve(0, &sensed.j1, &x1, 1.0, qdot);
+        for i in 0..tasks {
+            stack.solve(1 + i, &self.j2[i], &self.x2_targets[i], self.gains[i], qdot);
         }
 
         // Inside the critical clearance the robust variant puts avoidance first and the
         // goal in what freedom is left, blended in so q̇ stays continuous.
-        if let Some(&nearest) = self.order.first() {
-            let c = self.critical_clearance;
-            let rho = closest[nearest].clearance;
-            if c > 0.0 && rho < 2.0 * c {
-                let h = ((2.0 * c - rho) / c).clamp(0.0, 1.0);
-                let stack = &mut self.avoid_first;
-                stack.reset(&self.saturated);
-                self.qdot_avoid_first.copy_from_slice(&self.anchor);
-                for i in 0..self.order.len() {
-                    stack.push(
-                        &self.j2[i],
-                        &self.x2_targets[i],
-                        1.0,
-                        self.damping,
-                        &mut self.qdot_avoid_first,
-                    );
-                }
-                stack.push(
-                    &sensed.j1,
-                    &x1,
-                    1.0,
-                    self.damping,
-                    &mut self.qdot_avoid_first,
-                );
-                for (q, b) in qdot.iter_mut().zip(&self.qdot_avoid_first) {
-                    *q = (1.0 - h) * *q + h * b;
-                }
+        if let Some(h) = self.avoid_first_share(sensed) {
+            let stack = &mut self.avoid_first;
+            let q = &mut self.qdot_avoid_first;
+            q.copy_from_slice(&self.anchor);
+            for i in 0..tasks {
+                stack.solve(i, &self.j2[i], &self.x2_targets[i], 1.0, q);
+            }
+            stack.solve(tasks, &sensed.j1, &x1, 1.0, q);
+            for (q, b) in qdot.iter_mut().zip(q.iter()) {
+                *q = (1.0 - h) * *q + h * b;
             }
         }
         if self.anchored {
             // The start's motion in the null space of every task (and of the saturated
             // joints), taken out by `scale`: no task sees it, so only the momentum goes.
             let n = qdot.len();
-            let stack = &self.goal_first;
             let null = &mut self.anchor_null;
             null.copy_from_slice(&self.anchor);
-            for b in stack.basis[..stack.rank * n].chunks_exact(n) {
+            for b in self.goal_first.basis_rows(n) {
                 let d: f64 = null.iter().zip(b).map(|(x, y)| x * y).sum();
                 null.iter_mut().zip(b).for_each(|(x, y)| *x -= d * y);
             }
@@ -682,7 +599,6 @@ impl Tprr {
                 .zip(null.iter())
                 .for_each(|(q, z)| *q -= scale * z);
         }
-        (sigma_min, goal_rank)
     }
 }
 
@@ -942,7 +858,8 @@ mod tests {
             // tolerance (a few % of the poses) neither decision is more right than the other.
             let (want, margin) = pinv_rank(&stack.projected);
             prop_assume!(margin > 1.0);
-            prop_assert_eq!(stack.svd.rank(), want, "{:?}", stack.svd.singular_values());
+            let svd = stack.svd(1);
+            prop_assert_eq!(svd.rank(), want, "{:?}", svd.singular_values());
         }
     }
 
