@@ -49,6 +49,23 @@ impl ArmPose {
         }
     }
 
+    /// Makes this pose a copy of `other` (same number of joints), allocating nothing.
+    ///
+    /// # Examples
+    /// ```
+    /// use arm8r::{forward_kinematics, ArmModel, ArmPose};
+    /// let arm = ArmModel::uniform(2, 1.0, 1.0).unwrap();
+    /// let (mut a, mut b) = (ArmPose::new(2), ArmPose::new(2));
+    /// forward_kinematics(&arm, &[0.3, -0.2], &mut a);
+    /// b.copy_from(&a);
+    /// assert_eq!(a, b);
+    /// ```
+    pub fn copy_from(&mut self, other: &ArmPose) {
+        self.points.copy_from_slice(&other.points);
+        self.angles.copy_from_slice(&other.angles);
+        self.dirs.copy_from_slice(&other.dirs);
+    }
+
     /// Number of joints this pose describes.
     ///
     /// # Examples

@@ -295,12 +295,25 @@ pub fn simulate(
             largest_rise = largest_rise.max(report.goal_error - best_error);
             lost_ground = lost_ground.max(report.goal_error - start_error);
         }
-        forward_kinematics(arm, &q, &mut pose);
-        min_clear = min_clear.min(surface_clearance(&pose, &obstacles, lr));
+        // The pose of q: the meter's end pose of the last step (q is its q_next), or,
+        // at the first step, computed here.
+        let now = match meter.end_pose() {
+            Some(p) => p,
+            None => {
+                forward_kinematics(arm, &q, &mut pose);
+                &pose
+            }
+        };
+        min_clear = min_clear.min(surface_clearance(now, &obstacles, lr));
+        let ee = now.tool();
         q_next.copy_from_slice(&q);
         integrate(&mut q_next, &qdot, opts.dt, limits);
         let halted = report.status.level() == 2 && qdot.iter().all(|v| *v == 0.0);
         meter.step(arm, &q, &q_next, &obstacles, report.goal_error, halted);
+        // The next step's sensing starts from the meter's pose of q_next.
+        if let Some(p) = meter.end_pose() {
+            pipeline.seed_pose(arm, &q_next, p);
+        }
         if let Some((swept, taken)) = &mut recorder {
             for ((v, a), b) in taken.iter_mut().zip(&q).zip(&q_next) {
                 *v = (b - a) / opts.dt;
@@ -318,7 +331,7 @@ pub fn simulate(
                 step: steps,
                 t: steps as f64 * opts.dt,
                 q: q.clone(),
-                ee: pose.tool(),
+                ee,
                 cp,
                 clearance,
                 error: report.goal_error,
@@ -345,7 +358,11 @@ pub fn simulate(
             break;
         }
     }
-    forward_kinematics(arm, &q, &mut pose);
+    if let Some(p) = meter.end_pose() {
+        pose.copy_from(p);
+    } else {
+        forward_kinematics(arm, &q, &mut pose);
+    }
     let final_clearance = surface_clearance(&pose, &obstacles, lr);
     min_clear = min_clear.min(final_clearance);
     let final_error = (scenario.goal - pose.tool()).norm();

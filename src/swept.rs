@@ -187,6 +187,12 @@ pub struct SweptClearance {
     samples: Vec<Sample>,
     heap: BinaryHeap<Interval>,
     pairs: Vec<PairClearance>,
+    /// The configuration and link lengths slot 0's pose belongs to, while `start_known`:
+    /// a check from the same start (the filter's candidates, a pose handed over by
+    /// [`seed_start`](Self::seed_start)) needs no forward kinematics for it.
+    start_q: Vec<f64>,
+    start_lengths: Vec<f64>,
+    start_known: bool,
 }
 
 impl SweptClearance {
@@ -222,7 +228,53 @@ impl SweptClearance {
             samples: Vec::with_capacity(max + 2),
             heap: BinaryHeap::with_capacity(max + 4),
             pairs: Vec::with_capacity(dof * obstacles),
+            start_q: vec![0.0; dof],
+            start_lengths: vec![0.0; dof],
+            start_known: false,
         }
+    }
+
+    /// Hands over the pose of the step's start: `pose` is `forward_kinematics(arm, q)`,
+    /// computed by the caller, and the next checks from `q` on `arm` use it instead of
+    /// computing it again. The result is the same to the bit (the swept check's own pose
+    /// at time 0 is forward kinematics of q + q̇·0 = q).
+    ///
+    /// # Examples
+    /// ```
+    /// use arm8r::{forward_kinematics, ArmModel, ArmPose, Obstacle, SweptClearance, SweptOptions};
+    /// let arm = ArmModel::uniform(2, 1.0, 1.5).unwrap();
+    /// let q = [0.0, -0.4];
+    /// let mut pose = ArmPose::new(2);
+    /// forward_kinematics(&arm, &q, &mut pose);
+    /// let obstacles = [Obstacle::point(1.5, 0.0, 0.3)];
+    /// let opts = SweptOptions::default();
+    /// let mut plain = SweptClearance::new(2);
+    /// let want = plain.check(&arm, &q, &[0.0, 8.0], 0.1, &obstacles, &opts).unwrap();
+    /// let mut seeded = SweptClearance::new(2);
+    /// seeded.seed_start(&arm, &q, &pose);
+    /// let got = seeded.check(&arm, &q, &[0.0, 8.0], 0.1, &obstacles, &opts).unwrap();
+    /// assert_eq!(got, want);
+    /// ```
+    pub fn seed_start(&mut self, arm: &ArmModel, q: &[f64], pose: &ArmPose) {
+        if q.len() != self.dof || arm.dof() != self.dof || pose.dof() != self.dof {
+            self.start_known = false;
+            return;
+        }
+        self.slots[0].pose.copy_from(pose);
+        self.remember_start(arm, q);
+    }
+
+    /// Records that slot 0 holds the pose of `q` on `arm`.
+    fn remember_start(&mut self, arm: &ArmModel, q: &[f64]) {
+        self.start_q.copy_from_slice(q);
+        self.start_lengths.copy_from_slice(&arm.link_lengths);
+        self.start_known = true;
+    }
+
+    /// Whether slot 0 holds the pose of `q` on `arm` (the same bits).
+    fn start_is(&self, arm: &ArmModel, q: &[f64]) -> bool {
+        let same = |a: &[f64], b: &[f64]| a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits());
+        self.start_known && same(&self.start_q, q) && same(&self.start_lengths, &arm.link_lengths)
     }
 
     /// Every (obstacle, link) pair of the last [`check`](Self::check), obstacle-major:
@@ -266,10 +318,17 @@ impl SweptClearance {
         self.validate(arm, q, qdot, dt, obstacles, opts)?;
         self.prepare(arm, qdot, opts);
         let step = Step { arm, q, qdot, dt };
-        for slot in &mut self.slots {
+        for slot in &mut self.slots[1..] {
             slot.tick = None;
         }
-        self.fill_slot(0, 0, &step);
+        if self.start_is(arm, q) {
+            // The velocities are the new q̇'s.
+            self.slots[0].tick = Some(0);
+            self.slots[0].vel_ready = false;
+        } else {
+            self.fill_slot(0, 0, &step);
+            self.remember_start(arm, q);
+        }
         self.pairs.clear();
         let mut report = SweptReport::empty();
         let reach = arm.reach();

@@ -177,6 +177,16 @@ impl Sensed {
         method: ClosestPointMethod,
     ) {
         forward_kinematics(arm, q, &mut self.pose);
+        self.update_at_pose(goal, obstacles, method);
+    }
+
+    /// [`Sensed::update`] with `self.pose` already holding the configuration's pose.
+    pub(crate) fn update_at_pose(
+        &mut self,
+        goal: Vector2<f64>,
+        obstacles: &[Obstacle],
+        method: ClosestPointMethod,
+    ) {
         tool_jacobian(&self.pose, &mut self.j1);
         self.j1_svd.factor(&self.j1);
         self.goal_offset = goal - self.pose.tool();

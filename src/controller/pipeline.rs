@@ -14,6 +14,7 @@ use super::{
 use crate::arm::{ArmModel, ReachAnnulus};
 use crate::error::Error;
 use crate::geometry::{ClosestPoint, ClosestPointMethod, Obstacle, MAX_OBSTACLES};
+use crate::kinematics::ArmPose;
 
 pub use super::stages::limit_velocity;
 
@@ -63,6 +64,11 @@ pub struct Pipeline {
     /// Joint-limit hysteresis on (see `stages::solve`), and the joints locked last step.
     hysteresis: bool,
     held: Vec<bool>,
+    /// A pose handed over by [`Pipeline::seed_pose`] for the next step, and the
+    /// configuration it belongs to.
+    seed: ArmPose,
+    seed_q: Vec<f64>,
+    seeded: bool,
 }
 
 impl std::fmt::Debug for Pipeline {
@@ -145,7 +151,46 @@ impl Pipeline {
             stuck: config.stuck_window.map(StuckWatch::new),
             hysteresis: config.joint_limit_hysteresis,
             held: vec![false; n],
+            seed: ArmPose::new(n),
+            seed_q: vec![0.0; n],
+            seeded: false,
         })
+    }
+
+    /// Hands over the pose of the next step's configuration: `pose` is
+    /// `forward_kinematics(arm, q)` as the caller computed it (the simulator's, for the
+    /// state it integrated to). If the next [`step`](Self::step) is at `q` (the same
+    /// bits) on an arm of the same link lengths, it senses from this pose instead of
+    /// computing it: the same numbers, one forward kinematics fewer.
+    ///
+    /// # Examples
+    /// ```
+    /// use arm8r::{forward_kinematics, ArmModel, ArmPose, ControlInput, Params, Pipeline};
+    /// let arm = ArmModel::uniform(2, 1.0, 1.5).unwrap();
+    /// let config = Params::new().settings().pipeline.clone();
+    /// let (mut plain, mut seeded) = (Pipeline::new(&arm, &config).unwrap(), Pipeline::new(&arm, &config).unwrap());
+    /// let q = [0.4, 0.3];
+    /// let mut pose = ArmPose::new(2);
+    /// forward_kinematics(&arm, &q, &mut pose);
+    /// seeded.seed_pose(&arm, &q, &pose);
+    /// let input = ControlInput { q: &q, goal: [0.5, 1.2].into(), obstacles: &[], dt: 0.1 };
+    /// let (mut a, mut b) = ([0.0; 2], [0.0; 2]);
+    /// assert_eq!(plain.step(&input, &mut a), seeded.step(&input, &mut b));
+    /// assert_eq!(a, b);
+    /// ```
+    pub fn seed_pose(&mut self, arm: &ArmModel, q: &[f64], pose: &ArmPose) {
+        let n = self.arm.dof();
+        let same_arm = arm.link_lengths.len() == n
+            && arm
+                .link_lengths
+                .iter()
+                .zip(&self.arm.link_lengths)
+                .all(|(a, b)| a.to_bits() == b.to_bits());
+        self.seeded = same_arm && q.len() == n && pose.dof() == n;
+        if self.seeded {
+            self.seed.copy_from(pose);
+            self.seed_q.copy_from_slice(q);
+        }
     }
 
     /// Takes `qdot` as the arm's current velocity, which the next step's acceleration
@@ -277,6 +322,7 @@ impl Pipeline {
             self.prev.iter_mut().for_each(|v| *v = 0.0);
             self.safety.reset_prediction();
             self.held.iter_mut().for_each(|h| *h = false);
+            self.seeded = false;
             return halt(qdot, report, status);
         }
         grow_obstacles(input.obstacles, self.link_radius, &mut self.grown);
@@ -284,7 +330,14 @@ impl Pipeline {
             obstacles: &self.grown,
             ..*input
         };
-        let sight = sense(&mut self.sensed, &self.arm, input, self.method);
+        let known = std::mem::take(&mut self.seeded)
+            && input
+                .q
+                .iter()
+                .zip(&self.seed_q)
+                .all(|(a, b)| a.to_bits() == b.to_bits());
+        let known = known.then_some(&self.seed);
+        let sight = sense(&mut self.sensed, &self.arm, input, self.method, known);
         report.goal_error = sight.goal_error;
         report.min_clearance = sight.min_clearance;
         report.nearest_obstacle = sight.nearest;

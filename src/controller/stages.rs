@@ -169,14 +169,22 @@ pub(super) struct Sight {
     pub any_active: bool,
 }
 
-/// Senses the arm at `input.q` into `sensed` (see [`Sensed::update`]).
+/// Senses the arm at `input.q` into `sensed` (see [`Sensed::update`]); `known` is the
+/// pose of `input.q` on `arm` if the caller has it (no forward kinematics then).
 pub(super) fn sense(
     sensed: &mut Sensed,
     arm: &ArmModel,
     input: &ControlInput<'_>,
     method: ClosestPointMethod,
+    known: Option<&ArmPose>,
 ) -> Sight {
-    sensed.update(arm, input.q, input.goal, input.obstacles, method);
+    match known {
+        Some(pose) => {
+            sensed.pose.copy_from(pose);
+            sensed.update_at_pose(input.goal, input.obstacles, method);
+        }
+        None => sensed.update(arm, input.q, input.goal, input.obstacles, method),
+    }
     let mut sight = Sight {
         goal_error: sensed.goal_error(),
         min_clearance: f64::INFINITY,

@@ -151,7 +151,10 @@ pub struct RunMeter {
     qdot: Vec<f64>,
     prev_qdot: Vec<f64>,
     prev_accel: Vec<f64>,
+    /// The pose of the last step's end (`pose_q`), the next step's start: the meter's
+    /// own forward kinematics, handed to its swept check and to the caller.
     pose: ArmPose,
+    pose_q: Vec<f64>,
     tool: Option<Vector2<f64>>,
     errors: Vec<f64>,
     last_halted: bool,
@@ -178,6 +181,7 @@ impl RunMeter {
             prev_qdot: vec![0.0; n],
             prev_accel: vec![0.0; n],
             pose: ArmPose::new(n),
+            pose_q: vec![0.0; n],
             tool: None,
             errors: Vec::new(),
             last_halted: false,
@@ -229,13 +233,21 @@ impl RunMeter {
             self.prev_accel[i] = a;
         }
         let tool = match self.tool {
-            Some(t) => t,
+            Some(t) => {
+                if same_bits(q, &self.pose_q) {
+                    // This step starts where the last one ended: the meter's own pose.
+                    self.swept.seed_start(arm, q, &self.pose);
+                }
+                t
+            }
             None => {
                 forward_kinematics(arm, q, &mut self.pose);
+                self.swept.seed_start(arm, q, &self.pose);
                 self.pose.tool()
             }
         };
         forward_kinematics(arm, q_next, &mut self.pose);
+        self.pose_q.copy_from_slice(q_next);
         let next = self.pose.tool();
         let chord = (next - tool).norm();
         f.path_length += chord;
@@ -288,6 +300,12 @@ impl RunMeter {
         report
     }
 
+    /// The pose of the last step's end (the configuration `q_next` of the last
+    /// [`step`](Self::step)), as the meter computed it; `None` before the first step.
+    pub fn end_pose(&self) -> Option<&ArmPose> {
+        self.tool.map(|_| &self.pose)
+    }
+
     /// The figures of the run so far, ending with the tool `final_error` from the goal;
     /// `reached` when the run stopped because the goal error fell within ε.
     pub fn finish(&self, final_error: f64, reached: bool) -> RunFigures {
@@ -324,6 +342,11 @@ impl RunMeter {
         let (before, within) = (best(&errors[..split]), best(&errors[split..]));
         within >= before - self.eps
     }
+}
+
+/// Whether `a` and `b` hold the same numbers, bit for bit.
+pub(crate) fn same_bits(a: &[f64], b: &[f64]) -> bool {
+    a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
 }
 
 /// The clearance of `pose` to `obstacles` measured to the links' surface.

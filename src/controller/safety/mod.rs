@@ -376,6 +376,8 @@ impl SafetyStage {
         step: Option<(&[f64], &[f64])>,
         qdot: &mut [f64],
     ) -> Outcome {
+        // Every check of this step starts at the sensed pose.
+        self.swept.seed_start(arm, input.q, pose);
         if input.obstacles.is_empty() {
             if self.config.is_none() {
                 return Outcome::passed(&NOTHING_NEAR);
