@@ -12,7 +12,11 @@ use nalgebra::{Matrix2xX, Vector2};
 
 use super::{ControlInput, Controller, ControllerReport, Sensed};
 use crate::geometry::{Obstacle, MAX_OBSTACLES};
-use crate::linalg::{Damping, RowSvd};
+use crate::linalg::Damping;
+
+mod task_stack;
+
+use task_stack::TaskStack;
 
 /// The resolved-rate speed profile of the study's RRA_TaskPrio.m.
 ///
@@ -185,107 +189,6 @@ impl SrConfig {
             threshold: self.sigma_threshold,
             lambda_max: self.lambda_max,
         }
-    }
-}
-
-/// A stack of prioritised 2-D tasks: each is solved in the null space of all the tasks
-/// pushed before it (the recursive form of Maciejewski & Klein's scheme).
-#[derive(Debug, Clone)]
-struct TaskStack {
-    /// Orthonormal basis of the row spaces of the tasks so far (row-major, `rank` rows of
-    /// N): projecting against it is the product of the null-space projectors above, with
-    /// no N×N matrix formed.
-    basis: Vec<f64>,
-    rank: usize,
-    projected: Matrix2xX<f64>,
-    svd: RowSvd,
-    delta: Vec<f64>,
-}
-
-impl TaskStack {
-    fn new(n: usize) -> Self {
-        Self {
-            basis: vec![0.0; n * n],
-            rank: 0,
-            projected: Matrix2xX::zeros(n),
-            svd: RowSvd::new(n),
-            delta: vec![0.0; n],
-        }
-    }
-
-    /// Empties the stack, then puts each saturated joint's unit vector at its top: every
-    /// task pushed after is solved in their null space, so it leaves those joints' q̇ as
-    /// they are (at their bound) and counts their motion in its residual ẋ − J·q̇.
-    fn reset(&mut self, saturated: &[bool]) {
-        let n = saturated.len();
-        self.rank = 0;
-        for (i, _) in saturated.iter().enumerate().filter(|(_, s)| **s) {
-            let row = &mut self.basis[self.rank * n..(self.rank + 1) * n];
-            row.iter_mut().for_each(|x| *x = 0.0);
-            row[i] = 1.0;
-            self.rank += 1;
-        }
-    }
-
-    /// `q̇ += gain · [J·P]^# (ẋ − J·q̇)`, P the null-space projector of the tasks above;
-    /// then J's projected row space joins the stack. Returns σ_min of J·P, or +∞ when the
-    /// tasks above leave no freedom (nothing is inverted, so nothing can be near singular).
-    fn push(
-        &mut self,
-        j: &Matrix2xX<f64>,
-        xdot: &Vector2<f64>,
-        gain: f64,
-        damping: Damping,
-        qdot: &mut [f64],
-    ) -> f64 {
-        let n = qdot.len();
-        if self.rank >= n {
-            return f64::INFINITY;
-        }
-        self.projected.copy_from(j);
-        for b in self.basis[..self.rank * n].chunks_exact(n) {
-            for r in 0..2 {
-                let d: f64 = (0..n).map(|c| self.projected[(r, c)] * b[c]).sum();
-                for (c, bc) in b.iter().enumerate() {
-                    self.projected[(r, c)] -= d * bc;
-                }
-            }
-        }
-        self.svd.factor(&self.projected);
-        let sigma = self.svd.sigma_min();
-        let jq = Vector2::new(
-            (0..n).map(|c| j[(0, c)] * qdot[c]).sum(),
-            (0..n).map(|c| j[(1, c)] * qdot[c]).sum(),
-        );
-        self.svd
-            .solve(&(xdot - jq), damping.lambda(sigma), &mut self.delta);
-        // In exact arithmetic the increment is already in the null space above; projecting
-        // it once more keeps it there when a nearly singular J·P amplifies rounding.
-        for b in self.basis[..self.rank * n].chunks_exact(n) {
-            let d: f64 = self.delta.iter().zip(b).map(|(x, y)| x * y).sum();
-            self.delta.iter_mut().zip(b).for_each(|(x, y)| *x -= d * y);
-        }
-        qdot.iter_mut()
-            .zip(&self.delta)
-            .for_each(|(q, d)| *q += gain * d);
-        for k in 0..self.svd.rank() {
-            if self.rank >= n {
-                break;
-            }
-            let (done, rest) = self.basis.split_at_mut(self.rank * n);
-            let row = &mut rest[..n];
-            self.svd.right_singular_vector(k, row);
-            for b in done.chunks_exact(n) {
-                let d: f64 = row.iter().zip(b).map(|(x, y)| x * y).sum();
-                row.iter_mut().zip(b).for_each(|(x, y)| *x -= d * y);
-            }
-            let norm = row.iter().map(|x| x * x).sum::<f64>().sqrt();
-            if norm > 1e-9 {
-                row.iter_mut().for_each(|x| *x /= norm);
-                self.rank += 1;
-            }
-        }
-        sigma
     }
 }
 
@@ -520,12 +423,16 @@ impl Tprr {
         self.anchored = false;
         self.saturated.iter_mut().for_each(|s| *s = false);
         self.qdot_saturated.iter_mut().for_each(|v| *v = 0.0);
-        let (sigma, _) = self.solve_tasks(sensed, x1dot, 1.0, qdot);
+        let unsaturated = self.factor_tasks(sensed);
+        self.solve_tasks(sensed, x1dot, 1.0, qdot);
         let Some((lo, hi)) = sensed.bounds() else {
-            return (sigma, 0, 1.0);
+            return (unsaturated.0, 0, 1.0);
         };
         self.qdot_unsaturated.copy_from_slice(qdot);
-        if let Some(found) = self.saturation_pass(sensed, x1dot, (lo, hi), qdot) {
+        // The first set the search tries is this one (no joint saturated, not anchored):
+        // its factorisation and its full solution are in hand.
+        if let Some(found) = self.saturation_pass(sensed, x1dot, (lo, hi), Some(unsaturated), qdot)
+        {
             return found;
         }
         // No set keeps any share of the tasks in the bounds from q̇ = 0: the acceleration
@@ -537,30 +444,41 @@ impl Tprr {
         self.anchored = true;
         self.saturated.iter_mut().for_each(|s| *s = false);
         self.qdot_saturated.iter_mut().for_each(|v| *v = 0.0);
-        if let Some(found) = self.saturation_pass(sensed, x1dot, (lo, hi), qdot) {
+        if let Some(found) = self.saturation_pass(sensed, x1dot, (lo, hi), None, qdot) {
             return found;
         }
         // Nothing in the bounds at all (the braking room is gone): the unsaturated
         // solution, which the later stages clamp.
         qdot.copy_from_slice(&self.qdot_unsaturated);
-        (sigma, 0, 1.0)
+        (unsaturated.0, 0, 1.0)
     }
 
     /// One search of [`Tprr::saturate_in_null_space`] from no saturated joint: the
     /// tasks kept whole (scale 1) or the best scale found, with σ_min and the number of
-    /// saturated joints; `None` if no set has any feasible scale.
+    /// saturated joints; `None` if no set has any feasible scale. `first` is (σ_min, goal
+    /// rank) of the first set when the stacks hold its factorisation and `qdot` its full
+    /// solution already.
     fn saturation_pass(
         &mut self,
         sensed: &Sensed,
         x1dot: Vector2<f64>,
         (lo, hi): (&[f64], &[f64]),
+        mut first: Option<(f64, usize)>,
         qdot: &mut [f64],
     ) -> Option<(f64, usize, f64)> {
         let n = qdot.len();
         // The best scaled solution so far: (scale, saturated joints, σ_min).
         let mut best: Option<(f64, usize, f64)> = None;
         for _ in 0..=n {
-            let (sigma, rank) = self.solve_tasks(sensed, x1dot, 1.0, qdot);
+            // One factorisation per set of saturated joints, for both solves below.
+            let (sigma, rank) = match first.take() {
+                Some(known) => known,
+                None => {
+                    let factored = self.factor_tasks(sensed);
+                    self.solve_tasks(sensed, x1dot, 1.0, qdot);
+                    factored
+                }
+            };
             let count = self.saturated.iter().filter(|s| **s).count();
             // The goal task is whole only while the free joints still span it.
             let whole = rank == 2 || x1dot == Vector2::zeros();
@@ -588,18 +506,43 @@ impl Tprr {
         Some((sigma, count, scale))
     }
 
-    /// The task hierarchy with every target scaled by `scale` and the saturated joints
-    /// held at their q̇: the goal first, then each obstacle in the null space of all above
-    /// (Eq. 3 for one), blended with avoidance first inside the critical clearance.
-    /// Returns σ_min over the inverted tasks and the rank the goal task kept.
-    fn solve_tasks(
-        &mut self,
-        sensed: &Sensed,
-        x1dot: Vector2<f64>,
-        scale: f64,
-        qdot: &mut [f64],
-    ) -> (f64, usize) {
-        let closest = &sensed.closest;
+    /// Whether the robust variant's avoidance-first hierarchy is blended in, and by how
+    /// much: inside twice the critical clearance of the nearest active obstacle.
+    fn avoid_first_share(&self, sensed: &Sensed) -> Option<f64> {
+        let &nearest = self.order.first()?;
+        let c = self.critical_clearance;
+        let rho = sensed.closest[nearest].clearance;
+        (c > 0.0 && rho < 2.0 * c).then(|| ((2.0 * c - rho) / c).clamp(0.0, 1.0))
+    }
+
+    /// Factors the task hierarchy with the saturated joints held: the goal first, then
+    /// each obstacle in the null space of all above (Eq. 3 for one), and the
+    /// avoidance-first order where it is blended in. Returns σ_min over the inverted tasks
+    /// and the rank the goal task kept.
+    fn factor_tasks(&mut self, sensed: &Sensed) -> (f64, usize) {
+        let stack = &mut self.goal_first;
+        stack.reset(&self.saturated);
+        let (mut sigma_min, goal_rank) =
+            stack.factor(&sensed.j1, Some(&sensed.j1_svd), self.damping);
+        for j2 in &self.j2[..self.order.len()] {
+            let (s, _) = stack.factor(j2, None, self.damping);
+            sigma_min = sigma_min.min(s);
+        }
+        if self.avoid_first_share(sensed).is_some() {
+            let stack = &mut self.avoid_first;
+            stack.reset(&self.saturated);
+            for j2 in &self.j2[..self.order.len()] {
+                stack.factor(j2, None, self.damping);
+            }
+            stack.factor(&sensed.j1, Some(&sensed.j1_svd), self.damping);
+        }
+        (sigma_min, goal_rank)
+    }
+
+    /// The factored task hierarchy ([`Tprr::factor_tasks`]) solved with every target
+    /// scaled by `scale` and the saturated joints held at their q̇, blended with avoidance
+    /// first inside the critical clearance.
+    fn solve_tasks(&mut self, sensed: &Sensed, x1dot: Vector2<f64>, scale: f64, qdot: &mut [f64]) {
         self.goal_yielded = false;
         // Where the family starts: 0, or the last command (anchored); the saturated
         // joints at their bounds either way. Each task's target moves from what the start
@@ -629,62 +572,36 @@ impl Tprr {
             let t = target(self.x2dot[i], &self.j2[i]);
             self.x2_targets.push(t);
         }
+        let tasks = self.order.len();
         let stack = &mut self.goal_first;
-        stack.reset(&self.saturated);
         qdot.copy_from_slice(&self.anchor);
-        let mut sigma_min = stack.push(&sensed.j1, &x1, 1.0, self.damping, qdot);
-        let goal_rank = stack.svd.rank();
-        for i in 0..self.order.len() {
-            let s = stack.push(
-                &self.j2[i],
-                &self.x2_targets[i],
-                self.gains[i],
-                self.damping,
-                qdot,
-            );
-            sigma_min = sigma_min.min(s);
+        stack.solve(0, &sensed.j1, &x1, 1.0, qdot);
+        for i in 0..tasks {
+            stack.solve(1 + i, &self.j2[i], &self.x2_targets[i], self.gains[i], qdot);
         }
 
         // Inside the critical clearance the robust variant puts avoidance first and the
         // goal in what freedom is left, blended in so q̇ stays continuous.
-        if let Some(&nearest) = self.order.first() {
-            let c = self.critical_clearance;
-            let rho = closest[nearest].clearance;
-            if c > 0.0 && rho < 2.0 * c {
-                let h = ((2.0 * c - rho) / c).clamp(0.0, 1.0);
-                self.goal_yielded = h > 0.0;
-                let stack = &mut self.avoid_first;
-                stack.reset(&self.saturated);
-                self.qdot_avoid_first.copy_from_slice(&self.anchor);
-                for i in 0..self.order.len() {
-                    stack.push(
-                        &self.j2[i],
-                        &self.x2_targets[i],
-                        1.0,
-                        self.damping,
-                        &mut self.qdot_avoid_first,
-                    );
-                }
-                stack.push(
-                    &sensed.j1,
-                    &x1,
-                    1.0,
-                    self.damping,
-                    &mut self.qdot_avoid_first,
-                );
-                for (q, b) in qdot.iter_mut().zip(&self.qdot_avoid_first) {
-                    *q = (1.0 - h) * *q + h * b;
-                }
+        if let Some(h) = self.avoid_first_share(sensed) {
+            self.goal_yielded = h > 0.0;
+            let stack = &mut self.avoid_first;
+            let q = &mut self.qdot_avoid_first;
+            q.copy_from_slice(&self.anchor);
+            for i in 0..tasks {
+                stack.solve(i, &self.j2[i], &self.x2_targets[i], 1.0, q);
+            }
+            stack.solve(tasks, &sensed.j1, &x1, 1.0, q);
+            for (q, b) in qdot.iter_mut().zip(q.iter()) {
+                *q = (1.0 - h) * *q + h * b;
             }
         }
         if self.anchored {
             // The start's motion in the null space of every task (and of the saturated
             // joints), taken out by `scale`: no task sees it, so only the momentum goes.
             let n = qdot.len();
-            let stack = &self.goal_first;
             let null = &mut self.anchor_null;
             null.copy_from_slice(&self.anchor);
-            for b in stack.basis[..stack.rank * n].chunks_exact(n) {
+            for b in self.goal_first.basis_rows(n) {
                 let d: f64 = null.iter().zip(b).map(|(x, y)| x * y).sum();
                 null.iter_mut().zip(b).for_each(|(x, y)| *x -= d * y);
             }
@@ -692,7 +609,6 @@ impl Tprr {
                 .zip(null.iter())
                 .for_each(|(q, z)| *q -= scale * z);
         }
-        (sigma_min, goal_rank)
     }
 }
 
@@ -753,331 +669,4 @@ fn scale_interval(
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::arm::ArmModel;
-    use crate::controller::Sensed;
-    use crate::geometry::ClosestPointMethod;
-    use crate::kinematics::{forward_kinematics, point_jacobian};
-    use proptest::prelude::*;
-
-    fn sense(arm: &ArmModel, q: &[f64], goal: Vector2<f64>, obstacles: &[Obstacle]) -> Sensed {
-        let mut s = Sensed::new(arm.dof());
-        s.update(arm, q, goal, obstacles, ClosestPointMethod::Exact);
-        s
-    }
-
-    /// The study's TPRR, or the robust one without the avoidance-first margin.
-    fn variant(robust: bool) -> Tprr {
-        if robust {
-            let sr = SrConfig {
-                sigma_threshold: 0.05,
-                lambda_max: 0.05,
-                critical_clearance: 0.0,
-            };
-            Tprr::singularity_robust(8, TprrConfig::default(), sr)
-        } else {
-            Tprr::new(8, TprrConfig::default())
-        }
-    }
-
-    proptest! {
-        #[test]
-        fn avoidance_tasks_never_disturb_the_end_effector_task(
-            q in prop::collection::vec(-2.5f64..2.5, 8),
-            picks in prop::collection::vec((0usize..8, 0.0f64..1.0, -0.2f64..0.2), 1..4),
-            gx in -4.0f64..4.0, gy in -4.0f64..4.0,
-            robust in proptest::bool::ANY,
-        ) {
-            // Obstacles placed right next to random links, so 1–3 avoidance tasks are active.
-            let arm = ArmModel::uniform(8, 1.0, 1.5).unwrap();
-            let mut pose = crate::kinematics::ArmPose::new(8);
-            forward_kinematics(&arm, &q, &mut pose);
-            let obstacles: Vec<Obstacle> = picks
-                .iter()
-                .map(|&(link, s, off)| {
-                    let p = pose.point_on_link(link, s) + Vector2::new(off, -off);
-                    Obstacle::point(p.x, p.y, 0.3)
-                })
-                .collect();
-            let goal = Vector2::new(gx, gy);
-            let sensed = sense(&arm, &q, goal, &obstacles);
-            prop_assume!(sensed.j1_svd.sigma_min() > 0.2);
-            let mut tprr = variant(robust);
-            let mut qdot = vec![0.0; 8];
-            let input = ControlInput { q: &q, goal, obstacles: &obstacles, dt: 1.0 };
-            let report = tprr.compute(&input, &sensed, &mut qdot);
-            prop_assert!(report.avoidance_active);
-            prop_assert!(qdot.iter().all(|v| v.is_finite()));
-            // The undamped inverse of a projected Jacobian that is only rounding noise
-            // (an algorithmic singularity) gives the study's 1e13-rad steps, and at that
-            // size rounding leaks into the end-effector task: that is what tprr_sr fixes.
-            prop_assume!(robust || qdot.iter().all(|v| v.abs() < 1e3));
-            // J1·q̇ = ẋ1 exactly: the secondary tasks live in the primary's null space.
-            let e = sensed.goal_error();
-            let x1dot = sensed.goal_offset * (tprr.config.speed.speed(e) / e);
-            let j1q = &sensed.j1 * nalgebra::DVector::from_column_slice(&qdot);
-            let scale = 1.0 + qdot.iter().map(|v| v.abs()).fold(0.0, f64::max);
-            prop_assert!((j1q[0] - x1dot.x).abs() < 1e-9 * scale, "{} vs {} (scale {scale})", j1q[0], x1dot.x);
-            prop_assert!((j1q[1] - x1dot.y).abs() < 1e-9 * scale);
-        }
-    }
-
-    /// J1·q̇ at `qdot`.
-    fn tool_velocity(sensed: &Sensed, qdot: &[f64]) -> Vector2<f64> {
-        let v = &sensed.j1 * nalgebra::DVector::from_column_slice(qdot);
-        Vector2::new(v[0], v[1])
-    }
-
-    proptest! {
-        #[test]
-        fn saturation_keeps_the_bounds_and_scales_the_task_only_when_it_must(
-            q in prop::collection::vec(-2.5f64..2.5, 8),
-            widths in prop::collection::vec((0.0f64..0.3, 0.0f64..0.3), 8),
-            gx in -4.0f64..4.0, gy in -4.0f64..4.0,
-        ) {
-            // Random bounds around 0 (a joint at a limit has one side 0), no obstacle: the
-            // plain TPRR's step is J1⁺·ẋ1; saturated, it must stay in the bounds and still
-            // move the tool along ẋ1, scaled by exactly the reported factor.
-            let arm = ArmModel::uniform(8, 1.0, 1.5).unwrap();
-            let goal = Vector2::new(gx, gy);
-            let mut sensed = sense(&arm, &q, goal, &[]);
-            prop_assume!(sensed.j1_svd.sigma_min() > 0.05 && sensed.goal_error() > 0.1);
-            for (i, (l, h)) in widths.iter().enumerate() {
-                sensed.qdot_lo[i] = -l;
-                sensed.qdot_hi[i] = *h;
-            }
-            sensed.bounded = true;
-            let mut tprr = variant(false);
-            let mut qdot = vec![0.0; 8];
-            let input = ControlInput { q: &q, goal, obstacles: &[], dt: 0.01 };
-            let report = tprr.compute(&input, &sensed, &mut qdot);
-            for (i, v) in qdot.iter().enumerate() {
-                prop_assert!(*v >= sensed.qdot_lo[i] && *v <= sensed.qdot_hi[i], "joint {i}: {qdot:?}");
-            }
-            let e = sensed.goal_error();
-            let x1dot = sensed.goal_offset * (tprr.config.speed.speed(e) / e);
-            let tool = tool_velocity(&sensed, &qdot);
-            let s = report.task_scale;
-            prop_assert!((0.0..=1.0).contains(&s));
-            prop_assert!((tool - x1dot * s).norm() <= 1e-9 * (1.0 + x1dot.norm()), "{tool:?} vs {s}·{x1dot:?}");
-            // Where the unconstrained step fits, nothing is saturated.
-            let mut free = vec![0.0; 8];
-            let mut unbounded = sensed.clone();
-            unbounded.bounded = false;
-            tprr.compute(&input, &unbounded, &mut free);
-            let fits = free.iter().enumerate().all(|(i, v)| *v >= sensed.qdot_lo[i] && *v <= sensed.qdot_hi[i]);
-            prop_assert_eq!(fits, report.saturated == 0 && s == 1.0);
-        }
-    }
-
-    #[test]
-    fn a_joint_past_its_bound_is_saturated_and_the_task_kept_by_the_others() {
-        let arm = ArmModel::uniform(8, 1.0, 1.5).unwrap();
-        let q = [0.3, 0.5, -0.4, 0.6, -0.2, 0.7, -0.5, 0.4];
-        let goal = Vector2::new(3.0, 1.0);
-        let mut sensed = sense(&arm, &q, goal, &[]);
-        let mut tprr = variant(false);
-        let input = ControlInput {
-            q: &q,
-            goal,
-            obstacles: &[],
-            dt: 0.01,
-        };
-        let mut free = vec![0.0; 8];
-        tprr.compute(&input, &sensed, &mut free);
-        // The joint that moves most may move only a third as far, the others freely.
-        let (j, v) = free
-            .iter()
-            .enumerate()
-            .max_by(|a, b| a.1.abs().total_cmp(&b.1.abs()))
-            .map(|(j, v)| (j, *v))
-            .unwrap();
-        sensed.qdot_lo.iter_mut().for_each(|l| *l = -10.0);
-        sensed.qdot_hi.iter_mut().for_each(|h| *h = 10.0);
-        let bound = v.abs() / 3.0;
-        (sensed.qdot_lo[j], sensed.qdot_hi[j]) = (-bound, bound);
-        sensed.bounded = true;
-        let mut qdot = vec![0.0; 8];
-        let report = tprr.compute(&input, &sensed, &mut qdot);
-        assert_eq!(
-            (report.saturated, report.task_scale),
-            (1, 1.0),
-            "{report:?}"
-        );
-        assert!((qdot[j].abs() - bound).abs() < 1e-12, "{qdot:?}");
-        let tool = tool_velocity(&sensed, &qdot);
-        let want = tool_velocity(&sensed, &free);
-        assert!((tool - want).norm() < 1e-12, "{tool:?} vs {want:?}");
-        // The old way, the clamp after the solve, would have bent the tool's motion.
-        let mut clamped = free.clone();
-        clamped[j] = clamped[j].clamp(-bound, bound);
-        let bent = tool_velocity(&sensed, &clamped);
-        assert!((bent - want).norm() > 1e-3, "{bent:?}");
-    }
-
-    /// The rank of `m` as MATLAB's `pinv` decides it, from nalgebra's dense SVD, and how
-    /// far its σ₂ is from the tolerance in units of that SVD's own rounding (ε·σ₁).
-    fn pinv_rank(m: &Matrix2xX<f64>) -> (usize, f64) {
-        let d = nalgebra::DMatrix::from_fn(2, m.ncols(), |r, c| m[(r, c)]);
-        let s = d.singular_values();
-        let tol = crate::linalg::pinv_tolerance(2, m.ncols(), s.max());
-        let margin = (s.min() - tol).abs() / (f64::EPSILON * s.max());
-        (s.iter().filter(|&&v| v > tol).count(), margin)
-    }
-
-    proptest! {
-        #![proptest_config(ProptestConfig::with_cases(512))]
-        #[test]
-        fn plain_tprr_decides_rank_as_pinv_does(
-            q in prop::collection::vec(-3.1f64..3.1, 8),
-            last in proptest::bool::ANY, s in 0.0f64..1.0,
-        ) {
-            // J2 of a point on link 1 has one non-zero column, and J2 of a point on the last
-            // link differs from J1 by a multiple of one row vector (J1 − J2 = (l − s)·ẑ×u·1ᵀ):
-            // either way J2(I − J1⁺J1) has rank 1 and its second singular value is rounding,
-            // which an undamped inverse must leave alone exactly when pinv would.
-            let arm = ArmModel::uniform(8, 1.0, 1.5).unwrap();
-            let sensed = sense(&arm, &q, Vector2::new(3.0, 1.0), &[]);
-            let link = if last { 7 } else { 0 };
-            let mut j2 = Matrix2xX::zeros(8);
-            point_jacobian(&sensed.pose, link, s, &mut j2);
-            let mut stack = TaskStack::new(8);
-            let mut qdot = vec![0.0; 8];
-            stack.push(&sensed.j1, &Vector2::new(0.1, 0.2), 1.0, Damping::None, &mut qdot);
-            stack.push(&j2, &Vector2::new(0.3, -0.1), 1.0, Damping::None, &mut qdot);
-            // `projected` is the matrix that push factored: J2 less its part in J1's rows.
-            // Its noise σ₂ is often above the tolerance (pinv inverts it too, in about a
-            // quarter of the poses); within the reference SVD's own rounding of the
-            // tolerance (a few % of the poses) neither decision is more right than the other.
-            let (want, margin) = pinv_rank(&stack.projected);
-            prop_assume!(margin > 1.0);
-            prop_assert_eq!(stack.svd.rank(), want, "{:?}", stack.svd.singular_values());
-        }
-    }
-
-    /// σ_min of J2·(I − J1⁺J1) by a dense SVD.
-    fn projected_sigma_min(j1: &Matrix2xX<f64>, j2: &Matrix2xX<f64>) -> f64 {
-        let n = j1.ncols();
-        let d1 = nalgebra::DMatrix::from_fn(2, n, |r, c| j1[(r, c)]);
-        let d2 = nalgebra::DMatrix::from_fn(2, n, |r, c| j2[(r, c)]);
-        let p = nalgebra::DMatrix::identity(n, n) - d1.clone().pseudo_inverse(1e-12).unwrap() * d1;
-        (d2 * p).singular_values().min()
-    }
-
-    proptest! {
-        #[test]
-        fn both_variants_report_the_projected_avoidance_sigma(
-            q in prop::collection::vec(-2.5f64..2.5, 8),
-            link in 1usize..8, s in 0.2f64..0.8, off in -0.2f64..0.2,
-            robust in proptest::bool::ANY,
-        ) {
-            // One obstacle next to a link: J1's σ and the projected J2's are both inverted,
-            // so the smaller is what "near a singularity" must be judged by.
-            let arm = ArmModel::uniform(8, 1.0, 1.5).unwrap();
-            let mut pose = crate::kinematics::ArmPose::new(8);
-            forward_kinematics(&arm, &q, &mut pose);
-            let p = pose.point_on_link(link, s) + Vector2::new(off, -off);
-            let obstacles = [Obstacle::point(p.x, p.y, 0.3)];
-            let goal = Vector2::new(3.0, 1.0);
-            let sensed = sense(&arm, &q, goal, &obstacles);
-            let cp = sensed.closest[0];
-            prop_assume!(cp.clearance <= 0.3);
-            let mut tprr = variant(robust);
-            let mut qdot = vec![0.0; 8];
-            let input = ControlInput { q: &q, goal, obstacles: &obstacles, dt: 1.0 };
-            let report = tprr.compute(&input, &sensed, &mut qdot);
-            let mut j2 = Matrix2xX::zeros(8);
-            point_jacobian(&sensed.pose, cp.link, cp.s, &mut j2);
-            let want = sensed.j1_svd.sigma_min().min(projected_sigma_min(&sensed.j1, &j2));
-            prop_assert!((report.sigma_min - want).abs() <= 1e-9, "{} vs {want}", report.sigma_min);
-        }
-    }
-
-    #[test]
-    fn a_task_beyond_a_full_stack_changes_neither_the_step_nor_sigma() {
-        // Goal and three obstacles take all 8 degrees of freedom; a fourth, farther
-        // obstacle has no freedom left to act in, which is no singularity.
-        let arm = ArmModel::uniform(8, 1.0, 1.5).unwrap();
-        let q = [0.3, 0.5, -0.4, 0.6, -0.2, 0.7, -0.5, 0.4];
-        let mut pose = crate::kinematics::ArmPose::new(8);
-        forward_kinematics(&arm, &q, &mut pose);
-        let near = |link: usize, off: f64| {
-            let p = pose.point_on_link(link, 0.5) + Vector2::new(off, -off);
-            Obstacle::point(p.x, p.y, 0.3)
-        };
-        let three = [near(1, 0.05), near(3, 0.08), near(5, 0.11)];
-        let mut four = three.to_vec();
-        four.push(near(7, 0.2));
-        let goal = Vector2::new(3.0, 1.0);
-        let sr = SrConfig {
-            sigma_threshold: 0.05,
-            lambda_max: 0.05,
-            critical_clearance: 0.0,
-        };
-        let run = |obstacles: &[Obstacle]| {
-            let sensed = sense(&arm, &q, goal, obstacles);
-            assert_eq!(sensed.active(obstacles).count(), obstacles.len());
-            let mut tprr = Tprr::singularity_robust(8, TprrConfig::default(), sr);
-            let mut qdot = vec![0.0; 8];
-            let input = ControlInput {
-                q: &q,
-                goal,
-                obstacles,
-                dt: 1.0,
-            };
-            let report = tprr.compute(&input, &sensed, &mut qdot);
-            (report, qdot, tprr.goal_first.rank)
-        };
-        let (r3, q3, rank3) = run(&three);
-        let (r4, q4, _) = run(&four);
-        assert_eq!(rank3, 8, "three obstacles fill the stack");
-        assert!(r3.sigma_min > sr.sigma_threshold, "{r3:?}");
-        assert_eq!(q4, q3);
-        assert_eq!(r4.sigma_min, r3.sigma_min);
-    }
-
-    #[test]
-    fn the_nearest_obstacle_has_priority() {
-        // Two obstacles near the start pose; the nearest one's task is solved first, so
-        // its escape velocity is met exactly (J2 rank 2 after projection) while the
-        // other's is met only as far as the remaining freedom allows.
-        let arm = ArmModel::uniform(8, 1.0, 1.5).unwrap();
-        let q = crate::arm::study_start_pose();
-        let mut pose = crate::kinematics::ArmPose::new(8);
-        forward_kinematics(&arm, &q, &mut pose);
-        let near_p = pose.point_on_link(3, 0.5) + Vector2::new(0.0, -0.1);
-        let far_p = pose.point_on_link(5, 0.5) + Vector2::new(0.0, 0.25);
-        let obstacles = [
-            Obstacle::point(far_p.x, far_p.y, 0.3),
-            Obstacle::point(near_p.x, near_p.y, 0.3),
-        ];
-        let goal = Vector2::new(3.0, 1.0);
-        let sensed = sense(&arm, &q, goal, &obstacles);
-        let mut tprr = Tprr::new(
-            8,
-            TprrConfig {
-                alpha1: Alpha1::Constant(1.0),
-                ..TprrConfig::default()
-            },
-        );
-        let mut qdot = vec![0.0; 8];
-        let input = ControlInput {
-            q: &q,
-            goal,
-            obstacles: &obstacles,
-            dt: 1.0,
-        };
-        tprr.compute(&input, &sensed, &mut qdot);
-        let cp = sensed.closest[1];
-        let mut j2 = Matrix2xX::zeros(8);
-        point_jacobian(&sensed.pose, cp.link, cp.s, &mut j2);
-        let v = tprr.config.speed.speed(sensed.goal_error());
-        let x2 = &j2 * nalgebra::DVector::from_column_slice(&qdot);
-        let want = cp.direction * v;
-        assert!(
-            (x2[0] - want.x).abs() < 1e-9 && (x2[1] - want.y).abs() < 1e-9,
-            "{x2:?} vs {want:?}"
-        );
-    }
-}
+mod tests;
