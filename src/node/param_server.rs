@@ -19,7 +19,9 @@ use ros2_client::{
 };
 use rustdds::{DomainParticipant, TopicKind};
 
-use super::interface::{input_policies, EVENTS_QOS, PARAMETER_SERVICES, SERVICE_QOS};
+use super::interface::{
+    input_policies, EVENTS_QOS, MAX_REQUEST_BYTES, PARAMETER_SERVICES, SERVICE_QOS,
+};
 use super::msgs::Time;
 use super::names::{split_name, NodeNames};
 use super::param_services::{ParamBackend, ParamServices};
@@ -64,15 +66,22 @@ pub struct ServerHost<'a> {
 /// without limits (ros2-client's QosProfile has none), so a request flood pinned 64
 /// requests (≤ 1 MiB each) per service. With vendored patch 5 (docs/dds-limits.md) the
 /// limit given first holds when ros2-client's reader joins.
+/// Its requests are also limited to [`MAX_REQUEST_BYTES`] (vendored patch 6).
 fn request_topic(host: &ServerHost, name: &Name, ty: &str) -> Result<rustdds::Topic, Error> {
-    host.participant
+    let fail = |e| Error::runtime(format!("cannot create the request topic of {name}: {e:?}"));
+    let topic = host
+        .participant
         .create_topic(
             name.to_dds_name("rq", host.node_name, "Request"),
             format!("rcl_interfaces::srv::dds_::{ty}_Request_"),
             &input_policies(&SERVICE_QOS),
             TopicKind::NoKey,
         )
-        .map_err(|e| Error::runtime(format!("cannot create the request topic of {name}: {e:?}")))
+        .map_err(fail)?;
+    host.participant
+        .limit_received_sample_size(&topic, MAX_REQUEST_BYTES)
+        .map_err(fail)?;
+    Ok(topic)
 }
 
 fn server<Req, Resp>(

@@ -135,7 +135,11 @@ def test_oversized_goals_are_refused_and_memory_stays_flat(node):
     node.ros.wait_until(lambda: goal_in_force(node) == (2.0, 4.0), 5, "the valid goal")
     t = time.monotonic()
     node.ros.spin(1.0)
-    assert len(node.joint_states.since(t)) > 50, "the loop stopped ticking"
+    kv = node.diag(node.diagnostics)[2]
+    ticking = {k: kv[k] for k in ("rate_achieved_hz", "missed_ticks", "tick_time_us_max",
+                                  "publish_us_max", "publish_dropped")}
+    print(f"then in 1 s: {len(node.joint_states.since(t))} joint states; {ticking}")
+    assert len(node.joint_states.since(t)) > 50, f"the loop stopped ticking: {ticking}"
     err = node.node.stderr()
     assert "Refused a 10000" in err and "rt/goal" in err, err[-2000:]
 
@@ -163,15 +167,19 @@ def test_an_input_topic_holds_at_most_its_depth(node):
 
 
 SERVICE_DEPTH = 10  # interface::SERVICE_QOS: a request topic keeps at most this (+1)
+MAX_REQUEST = 64 << 10  # interface::MAX_REQUEST_BYTES: larger requests are refused
+OVER_IDLE = 50 * MIB  # the issue's bound: service memory within 50 MB of the idle RSS
 
 
 @pytest.mark.parametrize("flooded", [1, 6])
 def test_parameter_service_request_floods_are_bounded(node, flooded):
     """Issue 16 item 5: 80 requests of ~0.95 MB (237 names of 4000 bytes, under the
     256-name cap) to each of `flooded` parameter services, sent without waiting for the
-    replies. Each request topic keeps SERVICE_DEPTH (+1) of them (the node makes the
-    topics with that limit first, vendored patch 5 keeps it), not RustDDS's default 64
-    (the issue: ~390 MB for six). The services answer normally afterwards."""
+    replies. The request topics refuse samples over MAX_REQUEST before RustDDS caches or
+    reassembles them (vendored patch 6), and keep SERVICE_DEPTH (+1) requests (patch 5),
+    not RustDDS's default 64 (the issue: ~390 MB for six; +79 MiB over idle with only
+    the depth bound). The services answer normally afterwards, a request just under the
+    limit included."""
     from rcl_interfaces.msg import Parameter
     from rcl_interfaces.srv import (DescribeParameters, GetParameters, GetParameterTypes,
                                     ListParameters, SetParameters, SetParametersAtomically)
@@ -208,17 +216,26 @@ def test_parameter_service_request_floods_are_bounded(node, flooded):
         node.ros.spin(0.05)
         peak = max(peak, rss(pid))
     answered = sum(f.done() for f in futures)
-    # Per flooded topic: its cache, one sample being reassembled, one being decoded, one
-    # crossing the withheld limit; one topic's withheld allowance; the allocator's slack.
-    bound = flooded * (SERVICE_DEPTH + 1 + 3) * size + WITHHELD + SLACK
+    # Per flooded topic: its cache, one sample being decoded, one crossing the withheld
+    # limit, one more in flight, each at most MAX_REQUEST; the allocator's slack.
+    bound = flooded * (SERVICE_DEPTH + 1 + 3) * MAX_REQUEST + SLACK
     print(f"\n{len(futures)} requests of {size / 1e6:.2f} MB in {end - 5 - t0:.1f} s "
           f"({answered} answered): RSS {before / MIB:.0f} -> peak {peak / MIB:.0f} MiB "
-          f"(+{(peak - before) / MIB:.0f}; bound {bound / MIB:.0f}), "
+          f"(+{(peak - before) / MIB:.1f}; bound {bound / MIB:.0f}), "
           f"after {rss(pid) / MIB:.0f} MiB")
-    assert peak - before < bound, f"RSS grew {(peak - before) / MIB:.0f} MiB"
+    assert peak - before < min(bound, OVER_IDLE), f"RSS grew {(peak - before) / MIB:.0f} MiB"
+    assert answered == 0, "requests over MAX_REQUEST are refused, never answered"
+    err = node.node.stderr()
+    for _, name, _ in services:
+        assert f"-byte sample on topic \"rq/arm8r/{name}Request\"" in err, err[-2000:]
     reply = node.ros.call(DescribeParameters, "/arm8r/describe_parameters",
                           DescribeParameters.Request(names=["rate_hz"]))
     assert [d.name for d in reply.descriptors] == ["rate_hz"]
+    # Just under the limit: answered (one refusal per unknown name).
+    near = SetParameters.Request(parameters=[Parameter(name="m" * 4250)] * 15)
+    assert MAX_REQUEST - 2000 < len(serialize_message(near)) < MAX_REQUEST
+    reply = node.ros.call(SetParameters, "/arm8r/set_parameters", near)
+    assert [r.successful for r in reply.results] == [False] * 15
     for cli, _ in clients:
         node.ros.node.destroy_client(cli)
 

@@ -294,19 +294,26 @@ def test_a_frozen_dds_event_loop_ends_the_node_with_the_arm_stopped(harness):
 
 @pytest.mark.parametrize("harness", [dict(FAST)], indirect=True)
 def test_describe_with_30k_names_is_refused_at_once_and_the_service_goes_on(harness):
-    """Cost amplification: 30,000 names in one describe_parameters (22.8 s before) are
-    answered empty (as for an unknown name) and warned about; a normal request follows."""
+    """Cost amplification: 30,000 names in one describe_parameters (22.8 s before). At
+    480 kB the request is over the request topics' 64 KiB (interface::MAX_REQUEST_BYTES,
+    docs/dds-limits.md §7): refused before it is reassembled, never answered. Under that
+    size the name cap (256) answers empty (as for an unknown name) and warns: 3,000 names
+    (48 kB). A normal request follows each."""
     from rcl_interfaces.srv import DescribeParameters
 
     h = harness
     t0 = time.monotonic()
     reply = h.ros.call(DescribeParameters, "/arm8r/describe_parameters",
-                       DescribeParameters.Request(names=["rate_hz"] * 30_000), timeout=10)
+                       DescribeParameters.Request(names=["rate_hz"] * 3_000), timeout=10)
     took = time.monotonic() - t0
-    print(f"\ndescribe_parameters with 30,000 names: answered empty in {took * 1e3:.0f} ms "
+    print(f"\ndescribe_parameters with 3,000 names: answered empty in {took * 1e3:.0f} ms "
           f"(incl. matching the client)")
     assert len(reply.descriptors) == 0
-    assert "30000 names in one request" in h.node.wait_log("30000 names")
+    assert "3000 names in one request" in h.node.wait_log("3000 names")
+    cli = h.ros._clients["/arm8r/describe_parameters"]
+    refused = cli.call_async(DescribeParameters.Request(names=["rate_hz"] * 30_000))
+    h.ros.spin(2.0)
+    assert not refused.done(), "a 480 kB request is refused for its size, never answered"
     reply = h.ros.call(DescribeParameters, "/arm8r/describe_parameters",
                        DescribeParameters.Request(names=["rate_hz", "goal"]))
     assert [d.name for d in reply.descriptors] == ["rate_hz", "goal"]
