@@ -21,6 +21,10 @@ from visualization_msgs.msg import MarkerArray
 NODE_PARAMS = dict(FAST, goal=[3.0, 1.0])
 FLOOD_SECONDS = 12.0
 PEER = Path(__file__).parent / "peers" / "flooder.py"
+# Flooding processes (each one /goal and one /obstacles writer): one Python process
+# publishes ~8k goals/s here; the issue's rates (16-20k + 8-10k/s) need two or more
+# (ARM8R_FLOODERS=2; docs/hostile-input.md has both).
+FLOODERS = int(os.environ.get("ARM8R_FLOODERS", "1"))
 
 
 @pytest.fixture(scope="module")
@@ -29,6 +33,21 @@ def arm8r_bin(arm8r_bin):
     measured in CI too; else the suite's binary."""
     release = os.environ.get("ARM8R_RELEASE_BIN")
     return Path(release) if release and Path(release).is_file() else arm8r_bin
+
+
+def udp_drops(pid):
+    """Datagrams the kernel dropped on process `pid`'s UDP sockets (receive buffer full),
+    from /proc/net/udp's last column."""
+    inodes = set()
+    for fd in Path(f"/proc/{pid}/fd").iterdir():
+        try:
+            target = os.readlink(fd)
+        except OSError:
+            continue
+        if target.startswith("socket:["):
+            inodes.add(target[8:-1])
+    return sum(int(f[-1]) for line in Path("/proc/net/udp").read_text().splitlines()[1:]
+               if (f := line.split())[9] in inodes)
 
 
 def goal_in(markers):
@@ -47,14 +66,17 @@ def test_a_valid_goal_gets_through_a_flood_of_invalid_goals_and_obstacles(arm8r,
     ros = h.ros
     marks = ros.subscribe(MarkerArray, "/closest_point")
     pub = ros.publisher(PointStamped, "/goal")
-    peer = subprocess.Popen([sys.executable, str(PEER), str(h.lease.id), str(FLOOD_SECONDS)],
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    peers = [subprocess.Popen([sys.executable, str(PEER), str(h.lease.id), str(FLOOD_SECONDS)],
+                              stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+             for _ in range(FLOODERS)]
     try:
         start = time.monotonic()
-        while (line := peer.stdout.readline()) and line.strip() != "flooding":
-            assert time.monotonic() - start < 15, "flooder did not start"
-        assert line, "flooder ended before flooding"
+        for peer in peers:
+            while (line := peer.stdout.readline()) and line.strip() != "flooding":
+                assert time.monotonic() - start < 15, "flooder did not start"
+            assert line, "flooder ended before flooding"
         err_before = len(h.node.stderr())
+        drops_before = udp_drops(h.node.proc.pid)
         ros.spin(1.0)  # the flood in full swing
         delays = []
         for k in range(8):
@@ -72,15 +94,22 @@ def test_a_valid_goal_gets_through_a_flood_of_invalid_goals_and_obstacles(arm8r,
                     break
             delays.append(applied)
             ros.spin(0.5)
-        out, _ = peer.communicate(timeout=FLOOD_SECONDS + 10)
+        outs = [peer.communicate(timeout=FLOOD_SECONDS + 10)[0] for peer in peers]
     finally:
-        if peer.poll() is None:
-            peer.kill()
+        for peer in peers:
+            if peer.poll() is None:
+                peer.kill()
     log = h.node.stderr()[err_before:]
-    print(f"\n{out.strip()}; valid goals applied after (ms): "
+    drops = udp_drops(h.node.proc.pid) - drops_before
+    sent = [[int(w) for w in o.split() if w.isdigit()][:2] for o in outs]
+    goals, obstacles = (sum(x[i] for x in sent) for i in (0, 1))
+    print(f"\n{FLOODERS} flooders sent {goals} goals + {obstacles} obstacles in "
+          f"{FLOOD_SECONDS:.0f} s ({goals / FLOOD_SECONDS / 1e3:.1f}k + "
+          f"{obstacles / FLOOD_SECONDS / 1e3:.1f}k/s); valid goals applied after (ms): "
           f"{[None if d is None else round(d * 1e3) for d in delays]}; "
           f"node log during the flood: {len(log.splitlines())} lines, {len(log)} bytes, "
-          f"{sum('rustdds' in l for l in log.splitlines())} from rustdds")
+          f"{sum('rustdds' in l for l in log.splitlines())} from rustdds; "
+          f"{drops} datagrams dropped by the kernel (receive buffers full)")
     assert h.node.alive()
     assert all(d is not None for d in delays), delays
     # The bound the issue asks for; the measured figures are printed above.
