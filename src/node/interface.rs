@@ -54,11 +54,12 @@ pub const MAX_SAMPLE_BYTES: usize = 1 << 20;
 /// The largest parameter-service request the node accepts (serialized): the request
 /// topics refuse a larger one before RustDDS caches or reassembles it (vendored patch 6,
 /// docs/dds-limits.md §7), so a request flood pins at most [`SERVICE_QOS`]'s depth (+1)
-/// × 64 KiB per service. A real request is far smaller: describing all ~60 parameters is
-/// ~2 kB, and 256 names (the request cap, `param_services::MAX_NAMES`) of 250 bytes each still
-/// fit. A refused request gets no reply (the client times out) and a `rustdds::oversized`
+/// × 128 KiB per service. A real request is far smaller: describing all ~60 parameters is
+/// ~2 kB, and 256 names (the request cap, `param_services::MAX_NAMES`) of 500 bytes
+/// each still fit, as does a 70 kB string value, which then gets its refusal's reason. A
+/// larger request gets no reply (the client times out) and a `rustdds::oversized`
 /// warning (1st, 2nd, 4th, … per service).
-pub const MAX_REQUEST_BYTES: usize = 64 << 10;
+pub const MAX_REQUEST_BYTES: usize = 128 << 10;
 
 /// The RustDDS QoS of the topic behind a subscription: `q` with resource limits equal
 /// to its history depth. Without them RustDDS keeps up to 64 samples of a topic in its

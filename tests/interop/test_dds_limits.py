@@ -167,7 +167,7 @@ def test_an_input_topic_holds_at_most_its_depth(node):
 
 
 SERVICE_DEPTH = 10  # interface::SERVICE_QOS: a request topic keeps at most this (+1)
-MAX_REQUEST = 64 << 10  # interface::MAX_REQUEST_BYTES: larger requests are refused
+MAX_REQUEST = 128 << 10  # interface::MAX_REQUEST_BYTES: larger requests are refused
 OVER_IDLE = 50 * MIB  # the bound: service memory within 50 MB of the idle RSS
 
 
@@ -232,10 +232,10 @@ def test_parameter_service_request_floods_are_bounded(node, flooded):
                           DescribeParameters.Request(names=["rate_hz"]))
     assert [d.name for d in reply.descriptors] == ["rate_hz"]
     # Just under the limit: answered (one refusal per unknown name).
-    near = SetParameters.Request(parameters=[Parameter(name="m" * 4250)] * 15)
+    near = SetParameters.Request(parameters=[Parameter(name="m" * 4250)] * 30)
     assert MAX_REQUEST - 2000 < len(serialize_message(near)) < MAX_REQUEST
     reply = node.ros.call(SetParameters, "/arm8r/set_parameters", near)
-    assert [r.successful for r in reply.results] == [False] * 15
+    assert [r.successful for r in reply.results] == [False] * 30
     for cli, _ in clients:
         node.ros.node.destroy_client(cli)
 

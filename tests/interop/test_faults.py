@@ -295,7 +295,7 @@ def test_a_frozen_dds_event_loop_ends_the_node_with_the_arm_stopped(harness):
 @pytest.mark.parametrize("harness", [dict(FAST)], indirect=True)
 def test_describe_with_30k_names_is_refused_at_once_and_the_service_goes_on(harness):
     """Cost amplification: 30,000 names in one describe_parameters (22.8 s before). At
-    480 kB the request is over the request topics' 64 KiB (interface::MAX_REQUEST_BYTES,
+    480 kB the request is over the request topics' 128 KiB (interface::MAX_REQUEST_BYTES,
     docs/dds-limits.md §7): refused before it is reassembled, never answered. Under that
     size the name cap (256) answers empty (as for an unknown name) and warns: 3,000 names
     (48 kB). A normal request follows each."""
