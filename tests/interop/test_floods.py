@@ -22,9 +22,9 @@ NODE_PARAMS = dict(FAST, goal=[3.0, 1.0])
 FLOOD_SECONDS = 12.0
 PEER = Path(__file__).parent / "peers" / "flooder.py"
 # Flooding processes (each one /goal and one /obstacles writer): one Python process
-# publishes ~8k goals/s here; the rates (16-20k + 8-10k/s) need two or more
-# (ARM8R_FLOODERS=2; docs/hostile-input.md has both).
-FLOODERS = int(os.environ.get("ARM8R_FLOODERS", "1"))
+# publishes ~8k goals + 4k obstacles/s here, two reach the rates (16-20k +
+# 8-10k/s); ARM8R_FLOODERS overrides (docs/hostile-input.md has both).
+FLOODERS = int(os.environ.get("ARM8R_FLOODERS", "2"))
 
 
 @pytest.fixture(scope="module")
