@@ -16,7 +16,7 @@ use std::net::Ipv4Addr;
 use std::sync::{Arc, Mutex};
 
 use arm8r::node::discovery_settings;
-use arm8r::node::interface::{input_policies, EVENTS_QOS, SERVICE_QOS};
+use arm8r::node::interface::{input_policies, EVENTS_QOS, MAX_REQUEST_BYTES, SERVICE_QOS};
 use arm8r::node::msgs::Time;
 use arm8r::rcl::names::NodeNames;
 use arm8r::rcl::param_server::{ParamServer, ServerHost, ServiceQos};
@@ -224,6 +224,7 @@ fn main() -> Result<(), Error> {
         let qos = ServiceQos {
             service: SERVICE_QOS,
             request_topic: input_policies(&SERVICE_QOS),
+            max_request_bytes: MAX_REQUEST_BYTES,
             events: EVENTS_QOS,
         };
         let host = ServerHost {

@@ -18,7 +18,9 @@ use tokio::task::JoinHandle;
 use super::control::ControlLoop;
 use super::diagnostics;
 use super::inputs;
-use super::interface::{self as decl, input_policies, Topic, TopicName, EVENTS_QOS, SERVICE_QOS};
+use super::interface::{
+    self as decl, input_policies, Topic, TopicName, EVENTS_QOS, MAX_REQUEST_BYTES, SERVICE_QOS,
+};
 use super::live;
 use super::liveness::{self, Heartbeat};
 use super::msgs::*;
@@ -522,6 +524,7 @@ pub async fn serve(names: NodeNames, start: StartupParams, logging: Logging) -> 
     let qos = ServiceQos {
         service: SERVICE_QOS,
         request_topic: input_policies(&SERVICE_QOS),
+        max_request_bytes: MAX_REQUEST_BYTES,
         events: EVENTS_QOS,
     };
     let host = ServerHost {

@@ -44,6 +44,9 @@ pub struct ServiceQos {
     /// The DDS policies of each request topic, made before ros2-client's reader
     /// (`request_topic` below): the service QoS with ResourceLimits of its depth.
     pub request_topic: QosPolicies,
+    /// The largest request a request topic takes [bytes]: larger ones are refused before
+    /// they are cached (vendored RustDDS patch 6), so a flood of them pins no memory.
+    pub max_request_bytes: usize,
     /// `/parameter_events`.
     pub events: QosProfile,
 }
@@ -89,15 +92,22 @@ pub struct ServerHost<'a> {
 /// without limits (ros2-client's QosProfile has none), so a request flood pinned 64
 /// requests (≤ 1 MiB each) per service. With vendored patch 5 (docs/dds-limits.md) the
 /// limit given first holds when ros2-client's reader joins.
+/// Its requests are also limited to [`ServiceQos::max_request_bytes`] (vendored patch 6).
 fn request_topic(host: &ServerHost, name: &Name, ty: &str) -> Result<rustdds::Topic, Error> {
-    host.participant
+    let fail = |e| Error::runtime(format!("cannot create the request topic of {name}: {e:?}"));
+    let topic = host
+        .participant
         .create_topic(
             name.to_dds_name("rq", host.node_name, "Request"),
             format!("rcl_interfaces::srv::dds_::{ty}_Request_"),
             &host.qos.request_topic,
             TopicKind::NoKey,
         )
-        .map_err(|e| Error::runtime(format!("cannot create the request topic of {name}: {e:?}")))
+        .map_err(fail)?;
+    host.participant
+        .limit_received_sample_size(&topic, host.qos.max_request_bytes)
+        .map_err(fail)?;
+    Ok(topic)
 }
 
 fn server<Req, Resp>(
