@@ -5,13 +5,15 @@ hold: the node says so before the first contact (a WARN or ERROR status transiti
 (no /diagnostics status at level OK stamped inside a contact).
 
 Contact is judged on our side: the arm from /joint_states by our own forward kinematics,
-the links' thickness (0.025 m each side) and the disc's radius, against the disc where we
-put it at each joint state's stamp (both sides on this host's clock). The disc's path is a
+the links' thickness (0.025 m each side) and the disc's radius, against the disc where our
+last publication before each joint state's stamp put it (both sides on this host's
+clock). The disc's path is a
 straight line through the middle of link 4, along its normal, at 4 m/s from 2 m away: the
 arm's acceleration limits (0.31–2.5 rad/s²) cannot take a 0.3 m link out of a 0.6 m
 disc's way in the half second it has. No timing asserts beyond that order of events.
 """
 
+import bisect
 import math
 import time
 
@@ -80,16 +82,26 @@ def test_a_disc_faster_than_the_arm_is_reported_before_contact_and_never_ok_whil
         t0 = time.time()
         travel = 2 * START / SPEED  # through the arm and out beyond it
 
-        def centre(t):
+        def path(t):
             s = SPEED * min(max(t - t0, 0.0), travel)
             return start[0] + s * dx, start[1] + s * dy
 
+        # The world's disc is the one we published: where the last publication before t
+        # put it (so a stall of this process is no head start the node could not see).
+        sent = []
         while time.time() - t0 < travel + 0.5:
-            x, y = centre(time.time())
+            now = time.time()
+            x, y = path(now)
             msg = MarkerArray(markers=[a8.obstacle_marker("fast", 1, x, y, RADIUS, kind=3)])
             pub.publish(msg)
+            sent.append((now, (x, y)))
             ros.spin(1.0 / RATE)
         ros.spin(2.0)
+
+        def centre(t):
+            i = bisect.bisect_right([s[0] for s in sent], t) - 1
+            return sent[i][1] if i >= 0 else start
+
         touching = []
         for m in js.msgs:
             t = stamp(m)
