@@ -243,6 +243,24 @@ fn filter_words(rows: &[ControllerStats]) -> &'static str {
 }
 
 impl CompareReport {
+    /// A footer line naming, per controller, the runs `count` gives, if any has one.
+    fn runs_footer(
+        &self,
+        out: &mut String,
+        label: &str,
+        count: impl Fn(&ControllerStats) -> usize,
+    ) {
+        if self.controllers.iter().all(|c| count(c) == 0) {
+            return;
+        }
+        let runs: Vec<String> = self
+            .controllers
+            .iter()
+            .map(|c| format!("{} {}", c.controller, count(c)))
+            .collect();
+        let _ = writeln!(out, "{label}: {}", runs.join(", "));
+    }
+
     /// The figures as two plain-text tables: how the runs ended, then how they moved.
     pub fn table(&self) -> String {
         let w = self
@@ -350,30 +368,16 @@ impl CompareReport {
             super::LOST_GROUND,
             lost.join(", ")
         );
-        if self.controllers.iter().any(|c| c.halted_step_runs > 0) {
-            let runs: Vec<String> = self
-                .controllers
-                .iter()
-                .map(|c| format!("{} {}", c.controller, c.halted_step_runs))
-                .collect();
-            let _ = writeln!(
-                out,
-                "runs with steps halted at once, past the acceleration limits (status 14): {}",
-                runs.join(", ")
-            );
-        }
-        if self.controllers.iter().any(|c| c.unprotected_runs > 0) {
-            let runs: Vec<String> = self
-                .controllers
-                .iter()
-                .map(|c| format!("{} {}", c.controller, c.unprotected_runs))
-                .collect();
-            let _ = writeln!(
-                out,
-                "runs with steps sent without a certified backup (status 20): {}",
-                runs.join(", ")
-            );
-        }
+        self.runs_footer(
+            &mut out,
+            "runs with steps halted at once, past the acceleration limits (status 14)",
+            |c| c.halted_step_runs,
+        );
+        self.runs_footer(
+            &mut out,
+            "runs with steps sent without a certified backup (status 20)",
+            |c| c.unprotected_runs,
+        );
         let o = &self.options;
         let sc = &self.scenes;
         let _ = writeln!(

@@ -5,7 +5,8 @@ use super::ground::{keep_ground, Ground};
 use super::safety::SafetyStage;
 use super::stages::{
     check_input, classify, conditions, grow_obstacles, guard_non_finite, limit_accelerations,
-    limit_link_speed, limit_positions, limit_velocities, sense, solve, Action, Facts, Limits,
+    limit_link_speed, limit_positions, limit_velocities, relimit_link_speed, sense, solve, Action,
+    Facts, Limits,
 };
 use super::stuck::StuckWatch;
 use super::{
@@ -396,16 +397,14 @@ impl Pipeline {
             joint_limit |= accel.status.is_some();
             // The last command, part of the blend, was limited at the last pose: scale
             // again at this one, inside the step bounds (the acceleration limit kept).
-            let again = limit_link_speed(qdot, &self.sensed.pose, self.limits.link_speed);
-            if again.status.is_some() {
-                for (v, (l, h)) in qdot.iter_mut().zip(lo.iter().zip(hi)) {
-                    *v = v.clamp(*l, *h);
-                }
-                link.scale *= again.scale;
-                link.status = again.status;
-            }
+            relimit_link_speed(
+                qdot,
+                &self.sensed.pose,
+                &self.limits,
+                step_bounds,
+                &mut link,
+            );
         }
-        report.link_speed_scale = link.scale;
         let ground = if failure.is_none() && !hold && ctrl_keeps_ground && !out.goal_yielded {
             keep_ground(
                 qdot,
@@ -419,17 +418,15 @@ impl Pipeline {
         };
         if ground != Ground::Kept {
             // The projection moves joints the link-speed stage had not seen at that speed.
-            let again = limit_link_speed(qdot, &self.sensed.pose, self.limits.link_speed);
-            if again.status.is_some() {
-                if let Some((lo, hi)) = step_bounds {
-                    for (v, (l, h)) in qdot.iter_mut().zip(lo.iter().zip(hi)) {
-                        *v = v.clamp(*l, *h);
-                    }
-                }
-                report.link_speed_scale *= again.scale;
-                link.status = again.status;
-            }
+            relimit_link_speed(
+                qdot,
+                &self.sensed.pose,
+                &self.limits,
+                step_bounds,
+                &mut link,
+            );
         }
+        report.link_speed_scale = link.scale;
         let safety = self.safety.run(
             &self.arm,
             &self.sensed.pose,

@@ -409,6 +409,28 @@ pub(super) fn limit_link_speed(qdot: &mut [f64], pose: &ArmPose, limit: Option<f
     }
 }
 
+/// The link-speed stage again after a later stage moved `qdot` (at this step's `pose`),
+/// then `qdot` kept inside the step bounds; its scale and status folded into `link`.
+pub(super) fn relimit_link_speed(
+    qdot: &mut [f64],
+    pose: &ArmPose,
+    limits: &Limits,
+    bounds: Option<(&[f64], &[f64])>,
+    link: &mut Effect,
+) {
+    let again = limit_link_speed(qdot, pose, limits.link_speed);
+    if again.status.is_none() {
+        return;
+    }
+    if let Some((lo, hi)) = bounds {
+        for (v, (l, h)) in qdot.iter_mut().zip(lo.iter().zip(hi)) {
+            *v = v.clamp(*l, *h);
+        }
+    }
+    link.scale *= again.scale;
+    link.status = again.status;
+}
+
 /// Bounds every joint's change from the last command `prev` by a·dt, scaling the change
 /// uniformly (so its direction is kept), then keeps the step bounds `[lo, hi]`
 /// ([`Limits::step_bounds`]): a joint the scaled change would carry too fast toward its
