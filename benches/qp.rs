@@ -2,7 +2,7 @@
 //! unconstrained optimum is feasible, no solver call), near an obstacle (dampers in range,
 //! the unconstrained optimum feasible, the pipeline's swept check) and against saturated
 //! velocity limits (the structured active-set solver with all 8 bounds active); then the
-//! controller alone with a solver forced, two dampers active: the structured solver, clarabel.
+//! controller alone with a solver forced, two dampers active: the structured solver, the dense one (the fallback).
 //!
 //! Figures: docs/qp.md.
 
@@ -63,7 +63,7 @@ fn bench(c: &mut Criterion) {
         });
     }
     // The controller alone with a solver forced on every step, two dampers active: the
-    // structured active-set solver, then clarabel (the fallback).
+    // structured active-set solver, then the dense Goldfarb–Idnani solver (the fallback).
     let obstacles = [
         Obstacle::point(-0.5, 1.2, 0.3),
         Obstacle::disc(-1.3, 2.5, 0.1, 0.3),
@@ -91,15 +91,15 @@ fn bench(c: &mut Criterion) {
         obstacles: &obstacles,
         dt: 0.05,
     };
-    for (name, clarabel) in [
+    for (name, dense) in [
         ("qp_structured_solve_2_obstacles", false),
-        ("qp_clarabel_solve_2_obstacles", true),
+        ("qp_dense_solve_2_obstacles", true),
     ] {
         let mut qp = Qp::new(8, QpConfig::default(), Some(vel.clone()), Some(pos.clone()));
         qp.set_always_solve(true);
-        qp.set_clarabel_only(clarabel);
+        qp.set_dense_only(dense);
         assert!(qp.compute(&input, &sensed, &mut qdot).avoidance_active);
-        assert_eq!(qp.clarabel_calls(), u64::from(clarabel));
+        assert_eq!(qp.dense_calls(), u64::from(dense));
         c.bench_function(name, |b| {
             b.iter(|| black_box(qp.compute(black_box(&input), &sensed, &mut qdot)))
         });

@@ -162,3 +162,41 @@ fn swept_check_does_not_allocate() {
     assert_eq!(after - before, 0, "the swept check allocated");
     assert!(touching > 0, "the crossing proof was exercised");
 }
+
+/// The QP policy's fallback (the dense solver, here forced on every solve) allocates
+/// nothing either: the `qp` controller with dampers in range, up to `MAX_OBSTACLES`.
+#[test]
+fn qp_dense_fallback_does_not_allocate() {
+    use arm8r::{ClosestPointMethod, Controller, Qp, QpConfig, Sensed};
+    let arm = default_arm();
+    let q = Params::new().settings().initial_positions.clone();
+    let goal = Vector2::new(3.0, 1.0);
+    let vel: Vec<f64> = arm.velocity_limits().collect();
+    let pos = arm
+        .limits
+        .iter()
+        .map(|l| (l.lower + 0.05, l.upper - 0.05))
+        .collect();
+    let mut qp = Qp::new(arm.dof(), QpConfig::default(), Some(vel), Some(pos));
+    qp.set_always_solve(true);
+    qp.set_dense_only(true);
+    let mut sensed = Sensed::new(arm.dof());
+    let mut qdot = vec![0.0; arm.dof()];
+    for obstacles in obstacle_sets() {
+        sensed.update(&arm, &q, goal, &obstacles, ClosestPointMethod::Exact);
+        let input = ControlInput {
+            q: &q,
+            goal,
+            obstacles: &obstacles,
+            dt: 0.01,
+        };
+        qp.compute(&input, &sensed, &mut qdot); // warm-up
+        let before = allocations();
+        for _ in 0..20 {
+            let report = qp.compute(&input, &sensed, &mut qdot);
+            assert!(report.avoidance_active && !report.failed, "{report:?}");
+        }
+        assert_eq!(allocations() - before, 0, "{} obstacles", obstacles.len());
+    }
+    assert!(qp.dense_calls() >= 40, "the dense solver answered");
+}

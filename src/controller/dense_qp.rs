@@ -3,12 +3,15 @@
 //! ```text
 //! minimise   ½·xᵀHx + gᵀx
 //! subject to lo ≤ x ≤ hi          (box; infinite entries are no bound)
+//!            e_kᵀx = c_k          (equality rows, [`DenseQp::solve_eq`])
 //!            a_kᵀx ≤ b_k          (general rows)
 //! ```
 //!
 //! H must be symmetric positive definite. The method starts from the unconstrained
-//! optimum −H⁻¹g (dual feasible) and adds the most violated constraint at a time, dropping
-//! active ones whose multiplier would turn negative, until the primal iterate is feasible:
+//! optimum −H⁻¹g (dual feasible), makes the equality rows active first (a full step each,
+//! either sign; they are never dropped, as in Goldfarb & Idnani's own treatment), then
+//! adds the most violated constraint at a time, dropping active inequalities whose
+//! multiplier would turn negative, until the primal iterate is feasible:
 //! every iterate is the optimum over its active set, so the answer is the QP's optimum up
 //! to rounding. It keeps J with JJᵀ = H⁻¹ and an upper-triangular R with JᵀN = [R; 0]
 //! (N: the active normals), updated by Givens rotations on every change of the active set.
@@ -93,7 +96,9 @@ impl DenseQp {
 
     /// Solves the QP; `h` is n×n row-major (only its lower triangle is read), `rows` holds
     /// the general rows a_k one after another (k rows of n), `b` their right-hand sides.
-    /// The optimum goes into `x`.
+    /// The optimum goes into `x`. (The project solves through `solve_eq`; this is the
+    /// tests' inequality-only form.)
+    #[cfg(test)]
     #[allow(clippy::too_many_arguments)]
     pub fn solve(
         &mut self,
@@ -105,10 +110,30 @@ impl DenseQp {
         b: &[f64],
         x: &mut [f64],
     ) -> Result<(), DenseQpError> {
+        self.solve_eq(h, g, lo, hi, &[], &[], rows, b, x)
+    }
+
+    /// [`Self::solve`] with equality rows too: `eq` holds e_k one after another, `eq_rhs`
+    /// their right-hand sides. Equality rows that depend on each other (numerically) are
+    /// [`DenseQpError::Degenerate`], not a verdict.
+    #[allow(clippy::too_many_arguments)]
+    pub fn solve_eq(
+        &mut self,
+        h: &[f64],
+        g: &[f64],
+        lo: &[f64],
+        hi: &[f64],
+        eq: &[f64],
+        eq_rhs: &[f64],
+        rows: &[f64],
+        b: &[f64],
+        x: &mut [f64],
+    ) -> Result<(), DenseQpError> {
         let n = self.n;
         let nr = b.len();
         debug_assert!(h.len() == n * n && g.len() == n && x.len() == n);
         debug_assert!(lo.len() == n && hi.len() == n && rows.len() == nr * n);
+        debug_assert!(eq.len() == eq_rhs.len() * n);
         let m = 2 * n + nr;
         self.is_active.clear();
         self.is_active.resize(m, false);
@@ -125,6 +150,39 @@ impl DenseQp {
         let budget = 4 * (m + n) + 20;
         let mut iq = 0usize;
         let mut r_norm = 1.0f64;
+        // The equality rows, each in the rows' form (n⁺ = −e, slack c − eᵀx): a full step
+        // onto it whatever its sign. Nothing else is active yet, so no step is partial.
+        for (k, c) in eq_rhs.iter().enumerate() {
+            if iq >= n {
+                return Err(DenseQpError::Degenerate);
+            }
+            let row = &eq[k * n..(k + 1) * n];
+            for (v, a) in self.np.iter_mut().zip(row) {
+                *v = -a;
+            }
+            let s = c - row.iter().zip(x.iter()).map(|(a, v)| a * v).sum::<f64>();
+            self.directions(iq);
+            let zz: f64 = self.z.iter().map(|v| v * v).sum();
+            let zn: f64 = self.z.iter().zip(&self.np).map(|(a, b)| a * b).sum();
+            if !(zz > f64::EPSILON * f64::EPSILON && zn > 0.0) {
+                // In the span of the equalities before it (or a zero row).
+                return Err(DenseQpError::Degenerate);
+            }
+            let t = -s / zn;
+            for (xk, zk) in x.iter_mut().zip(&self.z) {
+                *xk += t * zk;
+            }
+            for k in 0..iq {
+                self.u[k] -= t * self.rv[k];
+            }
+            self.u[iq] = t;
+            if !self.add(&mut iq, &mut r_norm) {
+                return Err(DenseQpError::Degenerate);
+            }
+            self.active.push(m + k);
+        }
+        // The equalities hold the first `meq` places of the active set for good.
+        let meq = iq;
         loop {
             // Step 1: the most violated inactive constraint (scaled by its size).
             let mut p = usize::MAX;
@@ -157,21 +215,12 @@ impl DenseQp {
                 if self.iterations > budget {
                     return Err(DenseQpError::MaxIterations);
                 }
-                // Step 2a: primal direction z = J₂J₂ᵀn⁺, dual direction r = R⁻¹J₁ᵀn⁺.
-                for c in 0..n {
-                    self.d[c] = (0..n).map(|k| self.j[k * n + c] * self.np[k]).sum();
-                }
-                for k in 0..n {
-                    self.z[k] = (iq..n).map(|c| self.j[k * n + c] * self.d[c]).sum();
-                }
-                for i in (0..iq).rev() {
-                    let s: f64 = (i + 1..iq).map(|c| self.r[i * n + c] * self.rv[c]).sum();
-                    self.rv[i] = (self.d[i] - s) / self.r[i * n + i];
-                }
-                // Step 2b: partial (dual) step t1, full (primal) step t2.
+                self.directions(iq);
+                // Step 2b: partial (dual) step t1 (an equality is never dropped), full
+                // (primal) step t2.
                 let mut t1 = f64::INFINITY;
                 let mut drop = usize::MAX;
-                for k in 0..iq {
+                for k in meq..iq {
                     if self.rv[k] > 0.0 {
                         let t = self.u[k] / self.rv[k];
                         if t < t1 {
@@ -225,6 +274,22 @@ impl DenseQp {
                 self.delete(drop, &mut iq);
                 sp = slack(p, n, lo, hi, rows, b, x).0;
             }
+        }
+    }
+
+    /// Step 2a for the normal in `np` with `iq` constraints active: the primal direction
+    /// z = J₂J₂ᵀn⁺, the dual direction r = R⁻¹J₁ᵀn⁺ (into `rv`), d = Jᵀn⁺.
+    fn directions(&mut self, iq: usize) {
+        let n = self.n;
+        for c in 0..n {
+            self.d[c] = (0..n).map(|k| self.j[k * n + c] * self.np[k]).sum();
+        }
+        for k in 0..n {
+            self.z[k] = (iq..n).map(|c| self.j[k * n + c] * self.d[c]).sum();
+        }
+        for i in (0..iq).rev() {
+            let s: f64 = (i + 1..iq).map(|c| self.r[i * n + c] * self.rv[c]).sum();
+            self.rv[i] = (self.d[i] - s) / self.r[i * n + i];
         }
     }
 

@@ -11,14 +11,15 @@
 //! obstacle, and every commanded step's swept clearance is certified.
 
 mod apf;
-// The dense Goldfarb–Idnani solver: the safety filter's fallback where the structured
-// solver gives no verdict, and the reference both are tested against.
+// The dense Goldfarb–Idnani solver: the fallback where the structured solver gives no
+// verdict (qp_solver.rs has the one policy), and the reference both are tested against.
 mod dense_qp;
 mod diag_qp;
 mod ground;
 mod motion;
 mod pipeline;
 mod qp;
+mod qp_solver;
 mod safety;
 mod setup;
 mod stages;

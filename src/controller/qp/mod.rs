@@ -16,18 +16,18 @@
 //!
 //! Solved by the exact unconstrained optimum where that is feasible, else by the
 //! structured dual active-set solver for diagonal Hessians ([`super::diag_qp`], on x =
-//! (q̇, δ) as stated, so nothing N×N is formed), with clarabel as the fallback. The dampers are
+//! (q̇, δ) as stated, so nothing N×N is formed), with the dense Goldfarb–Idnani solver
+//! where that gives no verdict: the same policy as the safety filter's
+//! ([`super::qp_solver`]). The dampers are
 //! the controller's own formulation of avoidance; that the step they give keeps every link
 //! clear over the whole step is the pipeline's shared safety stage's business (the
 //! certified swept check, and the safety filter if it is on). A failed solve is zero
 //! velocity with `failed: true`, never NaN. Derivations, the measured trade-offs and the
 //! costs are in `docs/qp.md`.
 
-use clarabel::algebra::CscMatrix;
-use clarabel::solver::{DefaultSettings, DefaultSettingsBuilder};
 use nalgebra::{Matrix2xX, Vector2};
 
-use super::diag_qp::DiagQp;
+use super::qp_solver::FallbackQp;
 use super::{ControlInput, Controller, ControllerReport, Sensed};
 use crate::geometry::MAX_OBSTACLES;
 
@@ -104,7 +104,6 @@ pub struct Qp {
     position: Option<Vec<(f64, f64)>>,
     /// Always call the solver, even when the unconstrained optimum is feasible (tests).
     always_solve: bool,
-    settings: DefaultSettings<f64>,
     j2: Matrix2xX<f64>,
     lo: Vec<f64>,
     hi: Vec<f64>,
@@ -112,16 +111,9 @@ pub struct Qp {
     /// per link in range of an obstacle.
     damper_a: Vec<f64>,
     damper_b: Vec<f64>,
-    // Problem data, reused between steps.
-    p: CscMatrix<f64>,
-    q: Vec<f64>,
-    colptr: Vec<usize>,
-    rowval: Vec<usize>,
-    nzval: Vec<f64>,
-    b: Vec<f64>,
-    /// The structured solver and its problem in x = (q̇, δ): D's diagonal, g = 0, the
-    /// task rows [J1 I] and ẋ1*, the box (δ free) and the answer.
-    diag: DiagQp,
+    /// The solver (the shared policy) and its problem in x = (q̇, δ): D's diagonal, g = 0,
+    /// the task rows [J1 I] and ẋ1*, the box (δ free) and the answer.
+    solver: FallbackQp,
     d: Vec<f64>,
     g: Vec<f64>,
     eq: Vec<f64>,
@@ -129,11 +121,7 @@ pub struct Qp {
     x_lo: Vec<f64>,
     x_hi: Vec<f64>,
     x: Vec<f64>,
-    /// Use clarabel only (no structured solver; tests and benches).
-    clarabel_only: bool,
     solver_calls: u64,
-    diag_calls: u64,
-    clarabel_calls: u64,
 }
 
 impl std::fmt::Debug for Qp {
@@ -174,30 +162,17 @@ impl Qp {
         }
         // At most one damper per obstacle and link.
         let rows = MAX_OBSTACLES * n;
-        let settings = DefaultSettingsBuilder::default()
-            .verbose(false)
-            .max_iter(100)
-            .presolve_enable(false)
-            .build()
-            .expect("valid clarabel settings");
         let mut qp = Self {
             config,
             velocity,
             position,
             always_solve: false,
-            settings,
             j2: Matrix2xX::zeros(n),
             lo: vec![0.0; n],
             hi: vec![0.0; n],
             damper_a: Vec::with_capacity(rows * (n + 2)),
             damper_b: Vec::with_capacity(rows),
-            p: CscMatrix::identity(n + 2),
-            q: vec![0.0; n + 2],
-            colptr: Vec::with_capacity(n + 3),
-            rowval: Vec::with_capacity((n + 2) * 24),
-            nzval: Vec::with_capacity((n + 2) * 24),
-            b: Vec::with_capacity(2 + 16 + 2 * n),
-            diag: DiagQp::new(n + 2, rows + 2),
+            solver: FallbackQp::new(n + 2, rows + 2),
             d: vec![0.0; n + 2],
             g: vec![0.0; n + 2],
             eq: vec![0.0; 2 * (n + 2)],
@@ -205,10 +180,7 @@ impl Qp {
             x_lo: vec![f64::NEG_INFINITY; n + 2],
             x_hi: vec![f64::INFINITY; n + 2],
             x: vec![0.0; n + 2],
-            clarabel_only: false,
             solver_calls: 0,
-            diag_calls: 0,
-            clarabel_calls: 0,
         };
         qp.set_weights();
         qp
@@ -224,8 +196,8 @@ impl Qp {
     /// qp.set_weights();
     /// ```
     pub fn set_weights(&mut self) {
-        let n = self.q.len() - 2;
-        for (i, v) in self.p.nzval.iter_mut().enumerate() {
+        let n = self.d.len() - 2;
+        for (i, v) in self.d.iter_mut().enumerate() {
             *v = REGULARISATION
                 + if i < n {
                     JOINT_WEIGHT
@@ -233,10 +205,9 @@ impl Qp {
                     self.config.slack_weight
                 };
         }
-        self.d.copy_from_slice(&self.p.nzval);
     }
 
-    /// Call clarabel on every step, even where the unconstrained optimum is feasible.
+    /// Call the solver on every step, even where the unconstrained optimum is feasible.
     ///
     /// # Examples
     /// ```
@@ -258,7 +229,8 @@ impl Qp {
         self.always_solve = on;
     }
 
-    /// Solve every constrained step with clarabel instead of the structured solver.
+    /// Solve every constrained step with the dense solver (the fallback) instead of the
+    /// structured one: to compare or time the two.
     ///
     /// # Examples
     /// ```
@@ -273,15 +245,15 @@ impl Qp {
     /// let mut qdot = [0.0; 8];
     /// let mut qp = Qp::new(8, QpConfig::default(), Some(vec![1.5; 8]), None);
     /// qp.set_always_solve(true);
-    /// qp.set_clarabel_only(true);
+    /// qp.set_dense_only(true);
     /// qp.compute(&input, &sensed, &mut qdot);
-    /// assert!(qp.clarabel_calls() >= 1);
+    /// assert!(qp.dense_calls() >= 1);
     /// ```
-    pub fn set_clarabel_only(&mut self, on: bool) {
-        self.clarabel_only = on;
+    pub fn set_dense_only(&mut self, on: bool) {
+        self.solver.set_dense_only(on);
     }
 
-    /// How many steps needed a QP solver (the structured one or clarabel) so far.
+    /// How many steps needed a QP solver (either of the policy's) so far.
     ///
     /// # Examples
     /// ```
@@ -305,8 +277,8 @@ impl Qp {
         self.solver_calls
     }
 
-    /// How many steps were solved by clarabel (the structured solver failed, or clarabel
-    /// only).
+    /// How many solves the dense solver answered (the structured one gave no verdict, or
+    /// dense only).
     ///
     /// # Examples
     /// ```
@@ -322,10 +294,10 @@ impl Qp {
     /// let mut qp = Qp::new(8, QpConfig::default(), Some(vec![1.5; 8]), None);
     /// qp.set_always_solve(true);
     /// qp.compute(&input, &sensed, &mut qdot);
-    /// assert_eq!(qp.clarabel_calls(), 0); // the structured solver sufficed
+    /// assert_eq!(qp.dense_calls(), 0); // the structured solver sufficed
     /// ```
-    pub fn clarabel_calls(&self) -> u64 {
-        self.clarabel_calls
+    pub fn dense_calls(&self) -> u64 {
+        self.solver.dense_calls()
     }
 
     /// The bounds of q̇ used at the last step.

@@ -127,6 +127,69 @@ fn eliminated(ctrl: &Qp, j1: &Matrix2xX<f64>, xdot: Vector2<f64>) -> (Vec<f64>, 
     (h, g)
 }
 
+/// The oracle: the controller's QP as stated, x = (q̇, δ), by clarabel (interior point, a
+/// dev-dependency): A = [J1 I; dampers; the box's finite sides], the task rows a zero cone.
+fn clarabel_qp(ctrl: &Qp, j1: &Matrix2xX<f64>, xdot: Vector2<f64>) -> Option<Vec<f64>> {
+    use clarabel::algebra::CscMatrix;
+    use clarabel::solver::{
+        DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus,
+        SupportedConeT::{NonnegativeConeT, ZeroConeT},
+    };
+    let n = ctrl.lo.len();
+    let nd = ctrl.damper_b.len();
+    let (mut colptr, mut rowval, mut nzval) = (Vec::new(), Vec::new(), Vec::new());
+    let mut b = vec![xdot.x, xdot.y];
+    b.extend_from_slice(&ctrl.damper_b);
+    // Bound rows after the dampers: per joint, its finite upper then lower bound.
+    let mut row = 2 + nd;
+    for j in 0..n {
+        colptr.push(nzval.len());
+        rowval.extend([0, 1]);
+        nzval.extend([j1[(0, j)], j1[(1, j)]]);
+        for k in 0..nd {
+            rowval.push(2 + k);
+            nzval.push(ctrl.damper_a[k * (n + 2) + j]);
+        }
+        for (bound, sign) in [(ctrl.hi[j], 1.0), (-ctrl.lo[j], -1.0)] {
+            if bound.is_finite() {
+                rowval.push(row);
+                nzval.push(sign);
+                b.push(bound);
+                row += 1;
+            }
+        }
+    }
+    for k in 0..2 {
+        colptr.push(nzval.len());
+        rowval.push(k);
+        nzval.push(1.0);
+    }
+    colptr.push(nzval.len());
+    let a = CscMatrix::new(row, n + 2, colptr, rowval, nzval);
+    let p = CscMatrix::new(
+        n + 2,
+        n + 2,
+        (0..=n + 2).collect(),
+        (0..n + 2).collect(),
+        ctrl.d.clone(),
+    );
+    let cones = [ZeroConeT(2), NonnegativeConeT(row - 2)];
+    let settings = DefaultSettingsBuilder::default()
+        .verbose(false)
+        .max_iter(100)
+        .presolve_enable(false)
+        .build()
+        .unwrap();
+    let mut solver = DefaultSolver::new(&p, &vec![0.0; n + 2], &a, &b, &cones, settings).ok()?;
+    solver.solve();
+    let x = &solver.solution.x;
+    let solved = matches!(
+        solver.solution.status,
+        SolverStatus::Solved | SolverStatus::AlmostSolved
+    );
+    (solved && x.iter().all(|v| v.is_finite())).then(|| x[..n].to_vec())
+}
+
 /// ½q̇ᵀHq̇ + gᵀq̇.
 fn objective(h: &[f64], g: &[f64], x: &[f64]) -> f64 {
     let n = x.len();
@@ -137,12 +200,13 @@ fn objective(h: &[f64], g: &[f64], x: &[f64]) -> f64 {
 
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(500))]
-    /// The structured solver on x = (q̇, δ) returns the optimum clarabel and the dense
-    /// active-set solver (on the problem with δ eliminated) find, on random problems of the
+    /// The controller's solve on x = (q̇, δ) (the structured route, and the dense-only
+    /// route of the same policy) returns the optimum clarabel and the dense active-set
+    /// solver on the problem with δ eliminated find, on random problems of the
     /// controller's shape (random J1 and task, box containing 0, up to 6 damper rows),
     /// feasible or not.
     #[test]
-    fn structured_solver_matches_clarabel_and_the_dense_solver(
+    fn both_routes_match_clarabel_and_the_eliminated_problem(
         j1 in prop::collection::vec(-2.0f64..2.0, 2 * N),
         xdot in (-3.0f64..3.0, -3.0f64..3.0),
         lo in prop::collection::vec(prop_oneof![Just(f64::NEG_INFINITY), -1.0f64..0.0], N),
@@ -168,15 +232,23 @@ proptest! {
         let (h, g) = eliminated(&ctrl, &j1, xdot);
         let b: Vec<f64> = rows.iter().map(|r| r.1).collect();
         let mut xs = vec![0.0; N];
-        let mut xc = vec![0.0; N];
         let mut xd = vec![0.0; N];
-        let structured = ctrl.solve_diag(&j1, xdot, &mut xs);
-        let clarabel_ok = ctrl.solve(&j1, xdot, &mut xc);
+        let mut xf = vec![0.0; N];
+        let structured = ctrl.solve_qp(&j1, xdot, &mut xs);
+        let fell_back = ctrl.solver.dense_calls();
+        let (clarabel_ok, xc) = match clarabel_qp(&ctrl, &j1, xdot) {
+            Some(x) => (true, x),
+            None => (false, vec![0.0; N]),
+        };
         let mut dense = crate::controller::dense_qp::DenseQp::new(N, rows.len());
         let dense_ok = dense.solve(&h, &g, &lo, &hi, &flat, &b, &mut xd).is_ok();
+        ctrl.set_dense_only(true);
+        let fallback_ok = ctrl.solve_qp(&j1, xdot, &mut xf).is_ok();
         if feasible_by_construction {
-            prop_assert!(structured.is_ok(), "structured solver failed on a feasible problem: {structured:?}");
-            prop_assert!(clarabel_ok && dense_ok);
+            prop_assert!(structured.is_ok(), "no answer on a feasible problem: {structured:?}");
+            // The structured solver settles the controller's feasible problems itself.
+            prop_assert_eq!(fell_back, 0);
+            prop_assert!(clarabel_ok && dense_ok && fallback_ok);
         }
         if structured.is_ok() {
             prop_assert!(xs.iter().all(|v| v.is_finite()));
@@ -188,7 +260,12 @@ proptest! {
                 prop_assert!(ax <= rhs + 1e-9, "row {ax} > {rhs}");
             }
         }
-        for (ok, other, name) in [(clarabel_ok, &xc, "clarabel"), (dense_ok, &xd, "dense")] {
+        let others = [
+            (clarabel_ok, &xc, "clarabel"),
+            (dense_ok, &xd, "dense, eliminated"),
+            (fallback_ok, &xf, "dense, as stated"),
+        ];
+        for (ok, other, name) in others {
             if structured.is_ok() && ok {
                 let (fs, fo) = (objective(&h, &g, &xs), objective(&h, &g, other));
                 prop_assert!(fs <= fo + 1e-6 * (1.0 + fo.abs()), "structured {fs} > {name} {fo}");
@@ -309,7 +386,7 @@ fn moving_scene(
 }
 
 #[test]
-fn clarabel_only_never_calls_the_structured_solver() {
+fn dense_only_never_calls_the_structured_solver() {
     use rand::{Rng, SeedableRng};
     let arm = ArmModel::uniform(N, 1.0, 1.5).unwrap();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
@@ -324,15 +401,18 @@ fn clarabel_only_never_calls_the_structured_solver() {
             dt: 0.2,
         };
         let mut qdot = vec![0.0; N];
-        let mut dense = qp(&arm, QpConfig::default());
-        dense.set_always_solve(true);
-        dense.compute(&input, &sensed, &mut qdot);
-        assert_eq!(dense.diag_calls, dense.solver_calls());
+        let mut structured = qp(&arm, QpConfig::default());
+        structured.set_always_solve(true);
+        structured.compute(&input, &sensed, &mut qdot);
+        assert_eq!(
+            structured.solver.structured_calls(),
+            structured.solver_calls()
+        );
         let mut only = qp(&arm, QpConfig::default());
         only.set_always_solve(true);
-        only.set_clarabel_only(true);
+        only.set_dense_only(true);
         only.compute(&input, &sensed, &mut qdot);
-        assert_eq!(only.diag_calls, 0);
-        assert!(only.clarabel_calls() >= 1);
+        assert_eq!(only.solver.structured_calls(), 0);
+        assert!(only.dense_calls() >= 1);
     }
 }

@@ -3,8 +3,8 @@
 
 use nalgebra::Vector2;
 
-use super::solver::BarrierProblem;
 use super::{Pair, SafetyConfig, SafetyStage, TOLERANCE};
+use crate::controller::diag_qp::{DiagQpProblem, DiagQpStart};
 use crate::controller::motion::stopping_speed;
 use crate::controller::stages::Limits;
 use crate::controller::ControlInput;
@@ -161,15 +161,14 @@ impl SafetyStage {
 
     /// One QP solve into `self.x`; false on failure or a non-finite answer.
     fn solve(&mut self, warm: bool) -> bool {
-        let problem = BarrierProblem {
-            d: &self.d,
-            g: &self.g,
-            lo: &self.lo,
-            hi: &self.hi,
-            rows: &self.rows,
-            rhs: &self.rhs,
+        let problem = DiagQpProblem::new(&self.d, &self.g, &self.lo, &self.hi)
+            .with_ineq(&self.rows, &self.rhs);
+        let start = if warm {
+            DiagQpStart::Warm
+        } else {
+            DiagQpStart::Cold
         };
-        let ok = self.solver.solve(&problem, warm, &mut self.x).is_ok();
+        let ok = self.solver.solve(&problem, start, &mut self.x).is_ok();
         self.solved_once |= ok;
         if !ok || !self.x.iter().all(|v| v.is_finite()) {
             return false;

@@ -37,7 +37,6 @@ mod backup;
 mod barrier;
 mod certify;
 mod planner;
-mod solver;
 #[cfg(test)]
 mod tests;
 
@@ -46,11 +45,11 @@ use nalgebra::Vector2;
 use super::stages::{Action, Limits};
 use super::ControlInput;
 use crate::arm::ArmModel;
+use crate::controller::qp_solver::{FallbackQp, QpSolver};
 use crate::geometry::{Obstacle, MAX_OBSTACLES};
 use crate::kinematics::ArmPose;
 use crate::swept::{Contact, SweptClearance, SweptOptions, SweptReport};
 use backup::{Gate, Gatekeeper, Prediction};
-use solver::{BarrierSolver, DiagBarrier};
 
 pub use planner::{plan_motion, Forecast, PlanLimits, PlannedMotion, Rest, PLAN_STREAM};
 
@@ -213,7 +212,7 @@ pub(super) struct SafetyStage {
     /// Prefix sums over the joints of q̇_j and q̇_j·p_j (the row values in O(1)).
     prefix_w: Vec<f64>,
     prefix_p: Vec<Vector2<f64>>,
-    solver: Box<dyn BarrierSolver>,
+    solver: Box<dyn QpSolver>,
     /// A solve of this step succeeded: the next may start from its multipliers.
     solved_once: bool,
     /// The predictive gatekeeper, if on.
@@ -262,7 +261,7 @@ impl SafetyStage {
             rhs: Vec::with_capacity(rows),
             prefix_w: vec![0.0; n],
             prefix_p: vec![Vector2::zeros(); n],
-            solver: Box::new(DiagBarrier::new(m, pairs.max(1))),
+            solver: Box::new(FallbackQp::new(m, pairs.max(1))),
             solved_once: false,
             gate: None,
         }
@@ -360,7 +359,7 @@ impl SafetyStage {
 
     /// The same stage with another QP solver (the tests compare solvers through it).
     #[cfg(test)]
-    fn with_solver(mut self, solver: Box<dyn BarrierSolver>) -> Self {
+    fn with_solver(mut self, solver: Box<dyn QpSolver>) -> Self {
         self.solver = solver;
         self
     }

@@ -180,7 +180,7 @@ proptest::proptest! {
         let config = Some(SafetyConfig::default());
         let mut diag = SafetyStage::new(N, config);
         let mut dense = SafetyStage::new(N, config)
-            .with_solver(Box::new(solver::DenseBarrier::new(N + 1, ROW_RESERVE)));
+            .with_solver(Box::new(crate::controller::qp_solver::DenseDiagQp::new(N + 1, ROW_RESERVE)));
         let (mut a, mut b) = (nominal.clone(), nominal.clone());
         let oa = diag.run(&arm, &pose, &input, &limits(), None, &mut a);
         let ob = dense.run(&arm, &pose, &input, &limits(), None, &mut b);

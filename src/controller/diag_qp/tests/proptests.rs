@@ -262,13 +262,11 @@ proptest! {
         agree_with_clarabel(&random_problem(seed, Shape::General, degenerate))?;
     }
 
-    /// Without equality rows the dense solver takes the same problem (H = diag(d)); where
-    /// both answer, the optimum (unique: D ≻ 0) is the same.
+    /// The dense solver takes the same problem (H = diag(d), equality rows included);
+    /// where both answer, the optimum (unique: D ≻ 0) is the same.
     #[test]
     fn matches_the_dense_solver(seed in any::<u64>(), degenerate in any::<bool>()) {
-        let mut p = random_problem(seed, Shape::General, degenerate);
-        p.eq.clear();
-        p.eq_rhs.clear();
+        let p = random_problem(seed, Shape::General, degenerate);
         let n = p.n();
         let m = p.ineq_rhs.len();
         let mut h = vec![0.0; n * n];
@@ -277,8 +275,10 @@ proptest! {
         }
         let mut dense = DenseQp::new(n, m);
         let mut xd = vec![0.0; n];
-        let rd = dense.solve(&h, &p.g, &p.lo, &p.hi, &p.ineq, &p.ineq_rhs, &mut xd);
-        let mut qp = DiagQp::new(n, m);
+        let rd = dense.solve_eq(
+            &h, &p.g, &p.lo, &p.hi, &p.eq, &p.eq_rhs, &p.ineq, &p.ineq_rhs, &mut xd,
+        );
+        let mut qp = DiagQp::new(n, p.rows());
         let ours = solve_checked(&mut qp, &p, DiagQpStart::Cold);
         match (ours, rd) {
             (Ok((x, _)), Ok(())) => {
