@@ -23,6 +23,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
+use nalgebra::Vector2;
+
 use super::control::{period_ns, ControlLoop};
 use super::diagnostics::{self, LiveCounts, LoopStats, Snapshot};
 use super::live::{LiveFrame, LiveSender, LIVE_PERIOD};
@@ -270,6 +272,9 @@ pub struct Runner<T: Timebase, O: Outbox> {
     stats: LoopStats,
     markers: MarkerBuilder,
     next_markers: i64,
+    /// The goal the last markers showed: a new one is shown at the next tick, not a
+    /// marker period later (a user who sets a goal sees at once that it was taken).
+    marked_goal: Option<Vector2<f64>>,
     next_diag: i64,
     /// The status reported in `/diagnostics` and the log, held over a dwell.
     status: StatusDwell,
@@ -320,6 +325,7 @@ impl<T: Timebase, O: Outbox> Runner<T, O> {
             stats: LoopStats::new(),
             markers: MarkerBuilder::default(),
             next_markers: wall,
+            marked_goal: None,
             next_diag: wall + DIAG_PERIOD,
             status: StatusDwell::new(),
             stop_unsent: false,
@@ -498,8 +504,9 @@ impl<T: Timebase, O: Outbox> Runner<T, O> {
         {
             self.stop_unsent = false; // a newer command is on its way
         }
-        if wall >= self.next_markers {
+        if wall >= self.next_markers || self.marked_goal != Some(c.goal) {
             self.next_markers = wall + MARKER_PERIOD;
+            self.marked_goal = Some(c.goal);
             let msg = self.markers.build(
                 stamp,
                 &self.base,

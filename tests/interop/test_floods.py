@@ -3,8 +3,9 @@ of invalid obstacles on /obstacles, both from another process as fast as it can 
 must be applied within a bounded time; and the node's (and RustDDS's) log stays bounded.
 
 The goal's arrival is read from the node's own goal marker on /closest_point (published
-every 40 ms), so a latency is "published → marker at the new goal", ±40 ms. Figures go
-to docs/hostile-input.md ("Floods"); `pytest tests/interop/test_floods.py -q -s`."""
+every 40 ms, and at the first tick after the goal changes), so a latency is "published →
+marker at the new goal", within a control period. Figures go to docs/hostile-input.md
+("Floods"); `pytest tests/interop/test_floods.py -q -s`."""
 
 import math
 import os
@@ -113,4 +114,4 @@ def test_a_valid_goal_gets_through_a_flood_of_invalid_goals_and_obstacles(arm8r,
     assert h.node.alive()
     assert all(d is not None for d in delays), delays
     # The bound the issue asks for; the measured figures are printed above.
-    assert max(delays) <= 0.2 + 0.05, delays
+    assert max(delays) <= 0.2, delays

@@ -341,6 +341,48 @@ fn a_slow_rate_moves_the_arm_one_bounded_step_per_tick() {
     }
 }
 
+/// The goal shown by the markers handed over so far: (wall time, goal).
+fn marked_goals(rig: &Rig) -> Vec<(i64, (f64, f64))> {
+    let msgs = rig.runner.outbox().msgs.borrow();
+    msgs.iter()
+        .filter_map(|(t, m)| match m {
+            Outgoing::Markers(a) => a
+                .markers
+                .iter()
+                .find(|m| m.ns == "goal")
+                .map(|g| (*t, (g.pose.position.x, g.pose.position.y))),
+            _ => None,
+        })
+        .collect()
+}
+
+#[test]
+fn a_new_goal_is_marked_at_the_next_tick_and_otherwise_every_marker_period() {
+    let mut rig = Rig::new(
+        params(&[("rate_hz", ParamValue::Double(100.0))]),
+        FakeTime::wall_ticks,
+    );
+    rig.run_until(205 * MS);
+    let steady = marked_goals(&rig);
+    for w in steady.windows(2) {
+        assert_eq!(w[1].0 - w[0].0, MARKER_PERIOD, "{steady:?}");
+    }
+    // Set between two marker periods: shown at the next 10 ms tick, not up to 40 ms later.
+    rig.set("goal", RosValue::DoubleArray(vec![1.5, 2.5]));
+    let set_at = rig.wall();
+    rig.run_until(400 * MS);
+    let after: Vec<_> = marked_goals(&rig)
+        .into_iter()
+        .filter(|(t, _)| *t >= set_at)
+        .collect();
+    assert_eq!(after[0].1, (1.5, 2.5), "{after:?}");
+    assert!(after[0].0 - set_at <= 10 * MS, "{after:?} set at {set_at}");
+    // Then the period again, from the goal's marker on.
+    for w in after.windows(2) {
+        assert_eq!(w[1].0 - w[0].0, MARKER_PERIOD, "{after:?}");
+    }
+}
+
 #[test]
 fn a_rate_change_takes_effect_at_the_next_tick() {
     let mut rig = Rig::new(saturating(1.0), FakeTime::wall_ticks);
