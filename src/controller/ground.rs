@@ -10,6 +10,15 @@
 //! goal error grows and the controller swings back, a limit cycle. Taking out, each tick,
 //! the part of the step that moves the tool away from the goal brakes exactly that motion,
 //! as early as it starts, and only that motion.
+//!
+//! That is first order. Its second half looks ahead: a step that builds speed along a
+//! direction that pays little (joints left free after others saturated, near a
+//! singularity of what is left) keeps ground tick by tick until the path curves away and
+//! the speed is more than the acceleration limits can brake before the error rises. So a
+//! step is taken only if braking from it ([`braking_path_peak`]) would keep the error
+//! within [`MOMENTUM_ALLOWANCE`] of its value now; else the arm brakes ([`brake`]), along
+//! the path the last step was checked against: a gatekeeper on the goal error, as the
+//! predictive safety filter is one on clearance.
 
 use nalgebra::Vector2;
 
@@ -25,6 +34,8 @@ pub(super) enum Ground {
     /// Every step inside the bounds moves the tool away from the goal (the arm's speed
     /// cannot be braked in one tick within the acceleration limits): every free joint
     /// braked as hard as its bounds let it, or the step as it came where that loses less.
+    /// The pipeline's look-ahead says the same where even braking from the last command
+    /// lets the error rise more than [`MOMENTUM_ALLOWANCE`].
     Forced,
 }
 
@@ -170,6 +181,118 @@ pub(super) fn keep_ground(
     Ground::Projected
 }
 
+/// How far the goal error may rise along a step's braking path before the look-ahead
+/// brakes instead [m]. Zero would refuse every step whose straight braking line leaves a
+/// curved valley of the error, though the controller would follow the valley: measured on
+/// 10,000 static scenes (docs/controllers.md), 5 mm brakes where momentum would carry the
+/// tool away and costs no success; the bound on ground lost is 5 cm.
+pub(super) const MOMENTUM_ALLOWANCE: f64 = 0.005;
+
+/// Points of the braking path the look-ahead checks (and the start of the next step).
+const BRAKING_SAMPLES: usize = 8;
+
+/// The goal error at joint offsets λ·q̇ from `pose`, each joint stopped at its position
+/// limit (`room[i]`: how far it may move down and up from where it is): exact forward
+/// kinematics from the known links, every link turned by the sum of the offsets up to it,
+/// one `sin_cos` per link.
+fn error_along(
+    pose: &ArmPose,
+    goal: Vector2<f64>,
+    qdot: &[f64],
+    room: impl Fn(usize) -> (f64, f64),
+    lambda: f64,
+) -> f64 {
+    let mut tip = pose.points[0];
+    let mut turn = 0.0;
+    for (i, v) in qdot.iter().enumerate() {
+        let (down, up) = room(i);
+        turn += (lambda * v).clamp(down, up);
+        let link = pose.points[i + 1] - pose.points[i];
+        let (s, c) = turn.sin_cos();
+        tip += Vector2::new(c * link.x - s * link.y, s * link.x + c * link.y);
+    }
+    (tip - goal).norm()
+}
+
+/// The worst goal error along the braking path of `qdot` from `pose` (at `q`): the
+/// straight line q + λ·q̇ in joint space, every joint braked at the same fraction of its
+/// speed so the slowest to stop is at its acceleration limit `accel[i]` (it stops after
+/// T = max |q̇_i|/a_i, at λ = dt + T/2: one step at q̇, then the braking), each joint
+/// stopped at its position limit (`position`), sampled at [`BRAKING_SAMPLES`] points.
+/// Sampled, not certified: it is the look-ahead that bounds how far momentum carries the
+/// tool past the first-order stage, not a guarantee.
+#[allow(clippy::too_many_arguments)]
+pub(super) fn braking_path_peak(
+    qdot: &[f64],
+    pose: &ArmPose,
+    goal_offset: Vector2<f64>,
+    q: &[f64],
+    position: Option<&[(f64, f64)]>,
+    accel: &[f64],
+    dt: f64,
+) -> f64 {
+    let e0 = goal_offset.norm();
+    let stop = qdot
+        .iter()
+        .zip(accel)
+        .map(|(v, a)| v.abs() / a)
+        .fold(0.0, f64::max);
+    if !(stop > 0.0 && stop.is_finite() && dt > 0.0) {
+        return e0;
+    }
+    let goal = pose.tool() + goal_offset;
+    let room_of = |i: usize| {
+        position.map_or((f64::NEG_INFINITY, f64::INFINITY), |p| {
+            ((p[i].0 - q[i]).min(0.0), (p[i].1 - q[i]).max(0.0))
+        })
+    };
+    let end = dt + 0.5 * stop;
+    (1..=BRAKING_SAMPLES)
+        .map(|k| {
+            let lambda = end * k as f64 / BRAKING_SAMPLES as f64;
+            error_along(pose, goal, qdot, room_of, lambda)
+        })
+        .fold(e0, f64::max)
+}
+
+/// The goal error's rate g·q̇ of `qdot` at `pose` [m/s]: positive moves the tool away.
+pub(super) fn goal_rate(pose: &ArmPose, goal_offset: Vector2<f64>, qdot: &[f64]) -> f64 {
+    let distance = goal_offset.norm();
+    if distance.is_nan() || distance <= 0.0 {
+        return 0.0;
+    }
+    let away = -goal_offset / distance;
+    (qdot.iter().enumerate())
+        .map(|(i, v)| gradient(pose, away, i) * v)
+        .sum()
+}
+
+/// The braking step from the last command `prev`: every joint slowed by the same fraction
+/// dt/T of its speed, T the time the slowest to stop needs at its acceleration limit (so
+/// the arm follows the braking path [`braking_path_peak`] checked), put in `bounds`.
+pub(super) fn brake(
+    qdot: &mut [f64],
+    prev: &[f64],
+    accel: &[f64],
+    bounds: Option<(&[f64], &[f64])>,
+    dt: f64,
+) {
+    let stop = prev
+        .iter()
+        .zip(accel)
+        .map(|(v, a)| v.abs() / a)
+        .fold(0.0, f64::max);
+    let keep = if stop > dt && stop.is_finite() {
+        1.0 - dt / stop
+    } else {
+        0.0
+    };
+    for (i, (v, p)) in qdot.iter_mut().zip(prev).enumerate() {
+        let (lo, hi) = bounds.map_or((f64::NEG_INFINITY, f64::INFINITY), |(l, h)| (l[i], h[i]));
+        *v = (p * keep).clamp(lo, hi);
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -212,6 +335,54 @@ mod tests {
     }
 
     proptest! {
+        /// The braking path's error is the goal error of exact forward kinematics at
+        /// q + λ·q̇ (each joint stopped at its limit) at the sampled λ, and never below the
+        /// error now; braking slows every joint by the same fraction, at most its a·dt,
+        /// inside the bounds.
+        #[test]
+        fn the_braking_path_is_exact_kinematics_and_braking_slows_every_joint_alike(
+            (q, qdot, widths, goal) in case(),
+            accel in prop::collection::vec(0.3..2.5f64, 8),
+            dt in prop::sample::select(vec![0.001, 0.01, 0.05]),
+        ) {
+            let arm = ArmModel::default_arm();
+            let mut pose = ArmPose::new(8);
+            forward_kinematics(&arm, &q, &mut pose);
+            let goal = Vector2::new(goal.0, goal.1);
+            let offset = goal - pose.tool();
+            let position: Vec<(f64, f64)> = q.iter().map(|v| (v - 0.4, v + 0.3)).collect();
+            let peak = braking_path_peak(&qdot, &pose, offset, &q, Some(&position), &accel, dt);
+            let stop = qdot.iter().zip(&accel).map(|(v, a)| v.abs() / a).fold(0.0, f64::max);
+            let end = dt + 0.5 * stop;
+            let mut worst = offset.norm();
+            let mut at = ArmPose::new(8);
+            for k in 1..=BRAKING_SAMPLES {
+                let lambda = end * k as f64 / BRAKING_SAMPLES as f64;
+                let qk: Vec<f64> = (0..8)
+                    .map(|i| (q[i] + lambda * qdot[i]).clamp(position[i].0, position[i].1))
+                    .collect();
+                forward_kinematics(&arm, &qk, &mut at);
+                worst = worst.max((at.tool() - goal).norm());
+            }
+            prop_assert!((peak - worst).abs() <= 1e-9 * (1.0 + worst), "{peak} vs {worst}");
+            prop_assert!(peak >= offset.norm());
+            let (lo, hi) = boxed(&qdot, &widths);
+            let mut braked = vec![0.0; 8];
+            brake(&mut braked, &qdot, &accel, None, dt);
+            let fraction = braked.iter().zip(&qdot).find(|(_, p)| p.abs() > 1e-9).map(|(b, p)| b / p);
+            for i in 0..8 {
+                prop_assert!((braked[i] - qdot[i]).abs() <= accel[i] * dt * (1.0 + 1e-12) + 1e-15);
+                prop_assert!(braked[i].abs() <= qdot[i].abs());
+                if let Some(f) = fraction {
+                    prop_assert!((braked[i] - f * qdot[i]).abs() <= 1e-12, "{braked:?} vs {qdot:?}");
+                }
+            }
+            brake(&mut braked, &qdot, &accel, Some((&lo, &hi)), dt);
+            for i in 0..8 {
+                prop_assert!(braked[i] >= lo[i] && braked[i] <= hi[i]);
+            }
+        }
+
         /// The step stays in its bounds, and either keeps its ground (rate ≤ rounding) or
         /// was forced, and then no step of the box does better than it.
         #[test]

@@ -20,6 +20,7 @@ long enough on a loaded machine for the claims to be about the arm, not the cloc
 
 import math
 import random
+import time
 
 import pytest
 from conftest import Harness, a8
@@ -65,6 +66,10 @@ def start_poses(arm, count, seed=21):
     return poses
 
 
+def stamp(msg):
+    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+
+
 def goal_error(arm, q):
     x, y = arm.fk(q)[-1]
     return math.hypot(x - GOAL[0], y - GOAL[1])
@@ -92,15 +97,20 @@ def run_sequence(arm8r_bin, workdir, q0):
         ros.publisher(PointStamped, "/goal").publish(a8.point_stamped(*GOAL))
         set_controller(ros, "apf")
         ros.spin(APF_SECONDS)
-        set_controller(ros, "tprr")
-        at_switch = goal_error(h.arm, h.arm.positions(js.last()))
         js.clear()
+        set_controller(ros, "tprr")
+        # The switch takes effect at the node's first tick after the set was accepted: the
+        # error there is the baseline (apf's motion while the request was in flight is
+        # apf's, not tprr's). Stamps are this host's clock, as time.time().
+        switched = time.time()
         diag.clear()
         ros.spin(TPRR_SECONDS)
         phase = [a8.diag_values(m) for m in diag.msgs]
         diag.clear()
         ros.wait_until(lambda: diag.items, 5, "diagnostics")
-        qs = [h.arm.positions(m) for m in js.msgs]
+        after = [m for m in js.msgs if stamp(m) >= switched]
+        at_switch = goal_error(h.arm, h.arm.positions(after[0]))
+        qs = [h.arm.positions(m) for m in after]
         errors = [goal_error(h.arm, q) for q in qs]
         clearance = min(a8.arm_distance(h.arm.fk(q), OBSTACLE) for q in qs) - LINK_RADIUS
         said_losing = any(
