@@ -467,14 +467,14 @@ fn every_run_past_the_acceleration_limits_counts_its_halts() {
         for r in &report.records {
             // The meter's acceleration is a second difference of the joint positions:
             // rounding on top of the limit, a margin of 1 %.
-            if r.peak_joint_acceleration > 1.01 * largest {
+            if r.measured.peak_joint_acceleration > 1.01 * largest {
                 past += 1;
                 assert!(
                     r.halted_steps > 0,
                     "scene {} {}: {} rad/s² with no halted step",
                     r.scene,
                     r.controller,
-                    r.peak_joint_acceleration
+                    r.measured.peak_joint_acceleration
                 );
             }
             halted += usize::from(r.halted_steps > 0);

@@ -43,7 +43,7 @@ impl CompareReport {
                 box_plot_svg(
                     "Minimum swept clearance of a run (certified)",
                     "m",
-                    &series(&|r| Some(r.min_swept_clearance)),
+                    &series(&|r| Some(r.measured.min_swept_clearance)),
                     Some(0.0),
                 ),
             ),
@@ -52,7 +52,13 @@ impl CompareReport {
                 box_plot_svg(
                     "Time to goal (successful runs)",
                     "s",
-                    &series(&|r| r.outcome.is_success().then_some(r.time_to_goal).flatten()),
+                    &series(&|r| {
+                        r.measured
+                            .outcome
+                            .is_success()
+                            .then_some(r.time_to_goal)
+                            .flatten()
+                    }),
                     None,
                 ),
             ),
@@ -61,7 +67,7 @@ impl CompareReport {
                 box_plot_svg(
                     "Tool speed farther than 0.5 m from the goal (mean of a run)",
                     "m/s",
-                    &series(&|r| r.cruise_tool_speed),
+                    &series(&|r| r.measured.cruise_tool_speed),
                     Some(0.5),
                 ),
             ),
@@ -70,7 +76,7 @@ impl CompareReport {
                 box_plot_svg(
                     "Peak tool speed of a run",
                     "m/s",
-                    &series(&|r| Some(r.peak_tool_speed)),
+                    &series(&|r| Some(r.measured.peak_tool_speed)),
                     Some(0.5),
                 ),
             ),
@@ -79,7 +85,7 @@ impl CompareReport {
                 box_plot_svg(
                     "Peak joint acceleration of a run",
                     "rad/s²",
-                    &series(&|r| Some(r.peak_joint_acceleration)),
+                    &series(&|r| Some(r.measured.peak_joint_acceleration)),
                     None,
                 ),
             ),

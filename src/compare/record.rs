@@ -6,7 +6,7 @@ use std::fmt::Write as _;
 use serde::Serialize;
 
 use super::Avoidability;
-use crate::sim::{FirstCollision, Outcome, SimSummary};
+use crate::sim::{RunFigures, SimSummary};
 
 /// One run of one controller on one comparison scene: every figure is a function of the
 /// scene and the tuning alone (no timing), so a rerun reproduces it exactly.
@@ -24,32 +24,19 @@ pub struct RunRecord {
     /// (`unknown`) or an obstacle crosses the fixed base (`unavoidable`, proven); see
     /// [`avoidability`](super::avoidability).
     pub avoidable: Avoidability,
-    /// How the run ended.
-    pub outcome: Outcome,
     /// Loop iterations.
     pub steps: usize,
     /// When the tool first was within ε [s]; null if never.
     pub time_to_goal: Option<f64>,
     /// Tool distance from the goal at the end [m].
     pub final_error: f64,
-    /// Certified lower bound on the smallest link-surface clearance over the run [m].
-    pub min_swept_clearance: f64,
     /// Smallest clearance of the configurations visited (the end poses of the steps) [m].
     pub min_clearance: f64,
-    /// The first step that touched, if any.
-    pub first_collision: Option<FirstCollision>,
-    /// Tool path length [m].
-    pub path_length: f64,
-    /// Mean tool speed while farther than 0.5 m from the goal [m/s].
-    pub cruise_tool_speed: Option<f64>,
-    /// Largest tool speed of a step [m/s].
-    pub peak_tool_speed: f64,
-    /// Largest joint speed [rad/s].
-    pub peak_joint_speed: f64,
-    /// Largest joint acceleration between steps [rad/s²].
-    pub peak_joint_acceleration: f64,
-    /// Largest joint jerk [rad/s³].
-    pub peak_jerk: f64,
+    /// What every step taken did (outcome, swept clearance, first collision, path,
+    /// speeds): the meter's figures as the run's summary holds them, so the two cannot
+    /// drift apart.
+    #[serde(flatten)]
+    pub measured: RunFigures,
     /// Steps the predictive filter sent without a certified backup (status 20).
     pub unprotected_steps: usize,
     /// Steps the safety filter halted the arm at (status 14).
@@ -65,26 +52,17 @@ impl RunRecord {
         avoidable: Avoidability,
         run: &SimSummary,
     ) -> Self {
-        let m = &run.measured;
         Self {
             seed,
             scene,
             controller: run.controller.clone(),
             safety_filter,
             avoidable,
-            outcome: m.outcome,
             steps: run.steps,
             time_to_goal: run.time_to_goal,
             final_error: run.final_error,
-            min_swept_clearance: m.min_swept_clearance,
             min_clearance: run.min_clearance,
-            first_collision: m.first_collision,
-            path_length: m.path_length,
-            cruise_tool_speed: m.cruise_tool_speed,
-            peak_tool_speed: m.peak_tool_speed,
-            peak_joint_speed: m.peak_joint_speed,
-            peak_joint_acceleration: m.peak_joint_acceleration,
-            peak_jerk: m.peak_jerk,
+            measured: run.measured.clone(),
             unprotected_steps: run.unprotected_steps,
             halted_steps: run.halted_steps,
         }
@@ -125,6 +103,7 @@ pub fn records_csv(records: &[RunRecord]) -> String {
     out.push_str(RECORDS_CSV_HEADER);
     out.push('\n');
     for r in records {
+        let m = &r.measured;
         let _ = writeln!(
             out,
             "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
@@ -133,20 +112,20 @@ pub fn records_csv(records: &[RunRecord]) -> String {
             r.controller,
             r.safety_filter.map_or(String::new(), |f| f.to_string()),
             r.avoidable,
-            r.outcome,
+            m.outcome,
             r.steps,
             opt(r.time_to_goal, 2),
             num(r.final_error, 4),
-            num(r.min_swept_clearance, 4),
+            num(m.min_swept_clearance, 4),
             num(r.min_clearance, 4),
-            r.first_collision
+            m.first_collision
                 .map_or(String::new(), |c| c.step.to_string()),
-            num(r.path_length, 3),
-            opt(r.cruise_tool_speed, 3),
-            num(r.peak_tool_speed, 3),
-            num(r.peak_joint_speed, 3),
-            num(r.peak_joint_acceleration, 2),
-            num(r.peak_jerk, 0),
+            num(m.path_length, 3),
+            opt(m.cruise_tool_speed, 3),
+            num(m.peak_tool_speed, 3),
+            num(m.peak_joint_speed, 3),
+            num(m.peak_joint_acceleration, 2),
+            num(m.peak_jerk, 0),
             r.unprotected_steps,
             r.halted_steps,
         );

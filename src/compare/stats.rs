@@ -141,7 +141,7 @@ pub(super) fn stats<'a>(
 ) -> ControllerStats {
     let frac = |k: usize, n: usize| if n > 0 { k as f64 / n as f64 } else { f64::NAN };
     let n = records.clone().count();
-    let count = |o: Outcome| records.clone().filter(|r| r.outcome == o).count();
+    let count = |o: Outcome| records.clone().filter(|r| r.measured.outcome == o).count();
     let avoidable = records
         .clone()
         .filter(|r| r.avoidable.is_avoidable())
@@ -149,13 +149,13 @@ pub(super) fn stats<'a>(
     let collided_where = |a: bool| {
         records
             .clone()
-            .filter(|r| r.avoidable.is_avoidable() == a && r.outcome == Outcome::Collided)
+            .filter(|r| r.avoidable.is_avoidable() == a && r.measured.outcome == Outcome::Collided)
             .count()
     };
     let witnessed = records
         .clone()
         .filter(|r| r.avoidable == Avoidability::Witnessed);
-    let success = || records.clone().filter(|r| r.outcome.is_success());
+    let success = || records.clone().filter(|r| r.measured.outcome.is_success());
     let spread = |f: fn(&RunRecord) -> f64| Spread::of(records.clone().map(f));
     let (cost, steps, lost, rise) = runs.fold((0.0, 0, 0, 0), |(c, s, l, d), r| {
         let lost = usize::from(r.lost_ground > super::LOST_GROUND);
@@ -188,15 +188,17 @@ pub(super) fn stats<'a>(
         avoidable_collision_rate: frac(collided_where(true), avoidable),
         unavoidable_collision_rate: frac(collided_where(false), n - avoidable),
         witnessed_runs: witnessed.clone().count(),
-        witnessed_collisions: witnessed.filter(|r| r.outcome == Outcome::Collided).count(),
-        min_swept_clearance: spread(|r| r.min_swept_clearance),
+        witnessed_collisions: witnessed
+            .filter(|r| r.measured.outcome == Outcome::Collided)
+            .count(),
+        min_swept_clearance: spread(|r| r.measured.min_swept_clearance),
         time_to_goal: Spread::of(success().filter_map(|r| r.time_to_goal)),
-        path_length: Spread::of(success().map(|r| r.path_length)),
-        cruise_tool_speed: Spread::of(records.clone().filter_map(|r| r.cruise_tool_speed)),
-        peak_tool_speed: spread(|r| r.peak_tool_speed),
-        peak_joint_speed: spread(|r| r.peak_joint_speed),
-        peak_joint_acceleration: spread(|r| r.peak_joint_acceleration),
-        peak_jerk: spread(|r| r.peak_jerk),
+        path_length: Spread::of(success().map(|r| r.measured.path_length)),
+        cruise_tool_speed: Spread::of(records.clone().filter_map(|r| r.measured.cruise_tool_speed)),
+        peak_tool_speed: spread(|r| r.measured.peak_tool_speed),
+        peak_joint_speed: spread(|r| r.measured.peak_joint_speed),
+        peak_joint_acceleration: spread(|r| r.measured.peak_joint_acceleration),
+        peak_jerk: spread(|r| r.measured.peak_jerk),
         step_cost_mean_us: if steps > 0 {
             cost / steps as f64
         } else {

@@ -102,13 +102,16 @@ fn every_record_is_consistent_with_its_outcome() {
     for moving in [false, true] {
         let report = compare(&small(40, moving), &|| {}).unwrap();
         for r in &report.records {
-            let collided = r.first_collision.is_some();
-            assert_eq!(r.outcome == Outcome::Collided, collided, "{r:?}");
+            let collided = r.measured.first_collision.is_some();
+            assert_eq!(r.measured.outcome == Outcome::Collided, collided, "{r:?}");
             // Collision means swept clearance ≤ 0 (or a touch not excluded).
-            assert_eq!(collided, r.min_swept_clearance <= 0.0, "{r:?}");
+            assert_eq!(collided, r.measured.min_swept_clearance <= 0.0, "{r:?}");
             // The swept minimum never exceeds the sampled one.
-            assert!(r.min_swept_clearance <= r.min_clearance + 1e-12, "{r:?}");
-            if r.outcome == Outcome::Reached {
+            assert!(
+                r.measured.min_swept_clearance <= r.min_clearance + 1e-12,
+                "{r:?}"
+            );
+            if r.measured.outcome == Outcome::Reached {
                 assert!(r.time_to_goal.is_some() && r.final_error < 0.05, "{r:?}");
             }
             if r.time_to_goal.is_none() {
