@@ -11,7 +11,7 @@ use serde::Serialize;
 
 use crate::arm::ArmModel;
 use crate::config::Settings;
-use crate::controller::{ControlInput, Pipeline, StatusCode};
+use crate::controller::{ControlInput, Pipeline, StatusCode, StepReport};
 use crate::error::Error;
 use crate::geometry::Obstacle;
 use crate::kinematics::{forward_kinematics, ArmPose};
@@ -259,8 +259,11 @@ pub fn simulate(
     let mut q_next = q.clone();
     let mut qdot = vec![0.0; n];
     let mut pose = ArmPose::new(n);
-    let mut trajectory = Vec::new();
-    let mut records = Vec::new();
+    let mut recording = Recording {
+        dt: opts.dt,
+        trajectory: Vec::new(),
+        records: Vec::new(),
+    };
     let mut meter = RunMeter::new(arm, opts.dt, opts.eps, lr);
     // The CSV's per-step swept clearance refines every pair (no cutoff); it is a second,
     // separate check so that recording never changes the summary.
@@ -332,19 +335,7 @@ pub fn simulate(
             let swept_clearance = swept
                 .check(arm, &q, taken, opts.dt, &obstacles, &check)
                 .map_or(f64::NAN, |r| r.lower);
-            let (cp, clearance) = nearest(pipeline, report.nearest_obstacle);
-            trajectory.push(q.clone());
-            records.push(StepRecord {
-                step: steps,
-                t: steps as f64 * opts.dt,
-                q: q.clone(),
-                ee,
-                cp,
-                clearance,
-                error: report.goal_error,
-                swept_clearance,
-                status: Some(report.status),
-            });
+            recording.push(pipeline, &report, steps, &q, ee, Some(swept_clearance));
         }
         let mut norm2 = 0.0;
         for v in &qdot {
@@ -383,19 +374,7 @@ pub fn simulate(
             dt: opts.dt,
         };
         let report = pipeline.step(&input, &mut qdot);
-        let (cp, clearance) = nearest(pipeline, report.nearest_obstacle);
-        trajectory.push(q.clone());
-        records.push(StepRecord {
-            step: steps,
-            t: steps as f64 * opts.dt,
-            q: q.clone(),
-            ee: pose.tool(),
-            cp,
-            clearance,
-            error: report.goal_error,
-            swept_clearance: f64::NAN,
-            status: None,
-        });
+        recording.push(pipeline, &report, steps, &q, pose.tool(), None);
     }
     let goal_index = converged.then(|| steps - 1);
     SimRun {
@@ -426,8 +405,45 @@ pub fn simulate(
             lost_ground: lost_ground.max(final_error - start_error),
             largest_rise: largest_rise.max(final_error - best_error),
         },
-        trajectory,
-        records,
+        trajectory: recording.trajectory,
+        records: recording.records,
+    }
+}
+
+/// What a recorded run keeps: every configuration, and a row per configuration with what
+/// the pipeline sensed there.
+struct Recording {
+    dt: f64,
+    trajectory: Vec<Vec<f64>>,
+    records: Vec<StepRecord>,
+}
+
+impl Recording {
+    /// Keeps configuration `q` of step `step` (tool at `ee`) with the pipeline's `report`
+    /// of it. `swept` is the swept clearance of the step it starts; None for the final
+    /// configuration, which starts no step and so has neither that nor a status.
+    fn push(
+        &mut self,
+        pipeline: &Pipeline,
+        report: &StepReport,
+        step: usize,
+        q: &[f64],
+        ee: Vector2<f64>,
+        swept: Option<f64>,
+    ) {
+        let (cp, clearance) = nearest(pipeline, report.nearest_obstacle);
+        self.trajectory.push(q.to_vec());
+        self.records.push(StepRecord {
+            step,
+            t: step as f64 * self.dt,
+            q: q.to_vec(),
+            ee,
+            cp,
+            clearance,
+            error: report.goal_error,
+            swept_clearance: swept.unwrap_or(f64::NAN),
+            status: swept.map(|_| report.status),
+        });
     }
 }
 
