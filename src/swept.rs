@@ -477,8 +477,8 @@ impl SweptClearance {
 }
 
 impl SweptReport {
-    /// The report of no pairs.
-    fn empty() -> Self {
+    /// The report of no pairs (the safety stage's report of a step with no obstacle).
+    pub(crate) const fn empty() -> Self {
         Self {
             lower: f64::INFINITY,
             sampled: f64::INFINITY,

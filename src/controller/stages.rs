@@ -97,8 +97,9 @@ impl Limits {
     }
 
     /// Joint `i`'s velocity limits at `q` met with the braking rates before its position
-    /// limits (each side unbounded where its stage is off).
-    fn velocity_and_braking(&self, i: usize, q: f64, dt: f64) -> (f64, f64) {
+    /// limits (each side unbounded where its stage is off): also the safety filter's
+    /// bounds when the acceleration stage is off.
+    pub(super) fn velocity_and_braking(&self, i: usize, q: f64, dt: f64) -> (f64, f64) {
         let (mut l, mut h) = match &self.velocity {
             Some(v) => (-v[i], v[i]),
             None => (f64::NEG_INFINITY, f64::INFINITY),

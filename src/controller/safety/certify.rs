@@ -83,10 +83,7 @@ impl SafetyStage {
             self.candidate.copy_from_slice(&self.x[..n]);
             let (ok, report) = self.certify(arm, pose, input, opts);
             if ok {
-                let step = std::mem::take(&mut self.candidate);
-                let outcome = self.accept(&step, &report, qdot);
-                self.candidate = step;
-                return Some(outcome);
+                return Some(self.accept(&self.candidate, &report, qdot));
             }
             if round == REFINE_ROUNDS {
                 break;
@@ -108,10 +105,7 @@ impl SafetyStage {
             }
             let (ok, report) = self.certify(arm, pose, input, opts);
             if ok {
-                let step = std::mem::take(&mut self.candidate);
-                let outcome = self.accept(&step, &report, qdot);
-                self.candidate = step;
-                return Some(outcome);
+                return Some(self.accept(&self.candidate, &report, qdot));
             }
         }
         None
@@ -161,17 +155,13 @@ impl SafetyStage {
         }
         let (ok, report) = ok;
         if ok {
-            let step = std::mem::take(&mut self.candidate);
-            let mut outcome = self.accept(&step, &report, qdot);
-            self.candidate = step;
+            let mut outcome = self.accept(&self.candidate, &report, qdot);
             outcome.action = Action::Halted;
             return outcome;
         }
         // `certify` kept the best of everything tried, zero included.
         let best = self.best.expect("an uncertified candidate was kept");
-        let step = std::mem::take(&mut self.best_step);
-        let mut outcome = self.accept(&step, &best.report, qdot);
-        self.best_step = step;
+        let mut outcome = self.accept(&self.best_step, &best.report, qdot);
         outcome.action = Action::AtRisk;
         outcome
     }

@@ -123,15 +123,8 @@ const UNCHECKED: SweptReport = SweptReport {
     samples: 0,
 };
 
-/// The report of a step with no obstacle at all.
-const NOTHING_NEAR: SweptReport = SweptReport {
-    lower: f64::INFINITY,
-    sampled: f64::INFINITY,
-    worst: None,
-    contact: Contact::Clear,
-    converged: true,
-    samples: 0,
-};
+/// The report of a step with no obstacle at all: the swept check's of no pairs.
+const NOTHING_NEAR: SweptReport = SweptReport::empty();
 
 /// The safety stage's effect on one step.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -388,10 +381,7 @@ impl SafetyStage {
             for (i, v) in self.candidate.iter_mut().enumerate() {
                 *v = self.nominal[i].clamp(self.lo[i], self.hi[i]);
             }
-            let step = std::mem::take(&mut self.candidate);
-            let outcome = self.accept(&step, &NOTHING_NEAR, qdot);
-            self.candidate = step;
-            return outcome;
+            return self.accept(&self.candidate, &NOTHING_NEAR, qdot);
         }
         let opts = swept_options(input.obstacles, self.config);
         match self.config {
@@ -433,17 +423,7 @@ impl SafetyStage {
             self.hi[..n].copy_from_slice(hi);
         }
         for i in (0..n).filter(|_| step.is_none()) {
-            let (mut lo, mut hi) = match &limits.velocity {
-                Some(v) => (-v[i], v[i]),
-                None => (f64::NEG_INFINITY, f64::INFINITY),
-            };
-            if let Some(p) = &limits.position {
-                let (rlo, rhi) = limits.position_rates(i, input.q[i], p[i], input.dt);
-                lo = lo.max(rlo);
-                hi = hi.min(rhi);
-            }
-            self.lo[i] = lo;
-            self.hi[i] = hi;
+            (self.lo[i], self.hi[i]) = limits.velocity_and_braking(i, input.q[i], input.dt);
         }
         self.lo[n] = 0.0;
         self.hi[n] = 0.0;
@@ -487,7 +467,7 @@ impl SafetyStage {
     }
 
     /// Commands `step`, certified with `report`.
-    fn accept(&mut self, step: &[f64], report: &SweptReport, qdot: &mut [f64]) -> Outcome {
+    fn accept(&self, step: &[f64], report: &SweptReport, qdot: &mut [f64]) -> Outcome {
         qdot.copy_from_slice(step);
         let (mut diff2, mut nom2, mut dot) = (0.0, 0.0, 0.0);
         for (v, w) in qdot.iter().zip(&self.nominal) {
