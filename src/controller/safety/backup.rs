@@ -226,12 +226,9 @@ impl Gatekeeper {
                 self.first[i] = self.committed_rate(self.cursor, i);
             }
             qdot.copy_from_slice(&self.first);
-            let first = std::mem::take(&mut self.first);
             // Only braking or the committed retreat from here: the full search already
             // failed this step for the candidate.
-            let found = self.find_backup(arm, q, &first, obstacles, limits, dt, false);
-            self.first = first;
-            if found {
+            if self.find_backup_after_first(arm, q, obstacles, limits, dt, false) {
                 self.commit();
                 return Gate::Backup;
             }
@@ -274,10 +271,7 @@ impl Gatekeeper {
         // Else brake as hard as the bounds allow.
         braking_step(prev, limits, (lo, hi), dt, qdot);
         self.first.copy_from_slice(qdot);
-        let first = std::mem::take(&mut self.first);
-        let found = self.find_backup(arm, q, &first, obstacles, limits, dt, true);
-        self.first = first;
-        if found {
+        if self.find_backup_after_first(arm, q, obstacles, limits, dt, true) {
             self.commit();
             Gate::Backup
         } else {
@@ -512,6 +506,23 @@ impl Gatekeeper {
             }
         }
         false
+    }
+
+    /// [`find_backup`](Self::find_backup) after the step held in `self.first`, lent out
+    /// for the search (which needs `self` mutably) and put back.
+    fn find_backup_after_first(
+        &mut self,
+        arm: &ArmModel,
+        q: &[f64],
+        obstacles: &[Obstacle],
+        limits: &Limits,
+        dt: f64,
+        full: bool,
+    ) -> bool {
+        let first = std::mem::take(&mut self.first);
+        let found = self.find_backup(arm, q, &first, obstacles, limits, dt, full);
+        self.first = first;
+        found
     }
 
     /// The trial := every joint braking at its full rate from `first` until all rest;
