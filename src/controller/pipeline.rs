@@ -391,19 +391,18 @@ impl Pipeline {
         }
         // A failed controller's zero is braked toward like any command.
         let mut link = limit_link_speed(qdot, &self.sensed.pose, self.limits.link_speed);
+        // The stage again, at this pose with these limits and bounds, wherever a later
+        // stage moved the command.
+        let relimit = |qdot: &mut [f64], link: &mut _| {
+            relimit_link_speed(qdot, &self.sensed.pose, &self.limits, step_bounds, link)
+        };
         if let Some((lo, hi)) = step_bounds {
             let accel = limit_accelerations(qdot, &self.prev, &self.limits, (lo, hi), input.dt);
             report.acceleration_scale = accel.scale;
             joint_limit |= accel.status.is_some();
             // The last command, part of the blend, was limited at the last pose: scale
             // again at this one, inside the step bounds (the acceleration limit kept).
-            relimit_link_speed(
-                qdot,
-                &self.sensed.pose,
-                &self.limits,
-                step_bounds,
-                &mut link,
-            );
+            relimit(qdot, &mut link);
         }
         let ground = if failure.is_none() && !hold && ctrl_keeps_ground && !out.goal_yielded {
             keep_ground(
@@ -418,13 +417,7 @@ impl Pipeline {
         };
         if ground != Ground::Kept {
             // The projection moves joints the link-speed stage had not seen at that speed.
-            relimit_link_speed(
-                qdot,
-                &self.sensed.pose,
-                &self.limits,
-                step_bounds,
-                &mut link,
-            );
+            relimit(qdot, &mut link);
         }
         report.link_speed_scale = link.scale;
         let safety = self.safety.run(
