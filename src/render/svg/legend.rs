@@ -32,6 +32,14 @@ pub(super) fn legend(
             p.f(cy(i))
         )
     };
+    // A disc sample with these attributes (radius, colours) in row `i`.
+    let circle = |i: usize, attributes: String| {
+        format!(
+            r#"<circle cx="{}" cy="{}" {attributes}/>"#,
+            p.f(mid),
+            p.f(cy(i))
+        )
+    };
     let mut entries: Vec<(String, String)> = vec![
         (line(0, ARM, 6.5, ""), "arm, final pose".into()),
         (
@@ -52,32 +60,28 @@ pub(super) fn legend(
         (line(3, PATH, 2.2, ""), "end-effector path".into()),
     ];
     if sane(&pic.goal) {
-        let i = entries.len();
         entries.push((
-            format!(
-                r#"<circle cx="{}" cy="{}" r="7" fill="{GOAL}" stroke="{GOAL_EDGE}" stroke-width="1.5"/>"#,
-                p.f(mid),
-                p.f(cy(i))
+            circle(
+                entries.len(),
+                format!(r#"r="7" fill="{GOAL}" stroke="{GOAL_EDGE}" stroke-width="1.5""#),
             ),
             format!("goal ({:.2}, {:.2})", pic.goal.x, pic.goal.y),
         ));
     }
     if obstacles {
-        let i = entries.len();
         entries.push((
-            format!(
-                r#"<circle cx="{}" cy="{}" r="4.5" fill="{OBSTACLE}" stroke="{OBSTACLE_EDGE}" stroke-width="1"/>"#,
-                p.f(mid),
-                p.f(cy(i))
+            circle(
+                entries.len(),
+                format!(r#"r="4.5" fill="{OBSTACLE}" stroke="{OBSTACLE_EDGE}" stroke-width="1""#),
             ),
             "obstacle".into(),
         ));
-        let i = entries.len();
         entries.push((
-            format!(
-                r#"<circle cx="{}" cy="{}" r="9" fill="{OBSTACLE}" fill-opacity="0.07" stroke="{OBSTACLE}" stroke-width="1.4" stroke-dasharray="4 3"/>"#,
-                p.f(mid),
-                p.f(cy(i))
+            circle(
+                entries.len(),
+                format!(
+                    r#"r="9" fill="{OBSTACLE}" fill-opacity="0.07" stroke="{OBSTACLE}" stroke-width="1.4" stroke-dasharray="4 3""#
+                ),
             ),
             "influence region".into(),
         ));
