@@ -106,13 +106,23 @@ mod tests {
         }
     }
 
-    #[test]
-    fn rustdds_lines_are_limited_per_call_site_and_ours_are_not() {
+    /// A subscriber that passes every event through `limit` and then counts it in `seen`.
+    fn limited_and_counted() -> (
+        RustddsLimit,
+        Arc<AtomicUsize>,
+        impl Subscriber + Send + Sync,
+    ) {
         let limit = RustddsLimit::new();
         let seen = Arc::new(AtomicUsize::new(0));
         let subscriber = tracing_subscriber::registry()
             .with(limit.clone())
             .with(Count(seen.clone()));
+        (limit, seen, subscriber)
+    }
+
+    #[test]
+    fn rustdds_lines_are_limited_per_call_site_and_ours_are_not() {
+        let (limit, seen, subscriber) = limited_and_counted();
         tracing::subscriber::with_default(subscriber, || {
             for _ in 0..1000 {
                 tracing::error!(target: "rustdds::rtps::reader", "a flood line");
@@ -140,11 +150,7 @@ mod tests {
     fn lines_bridged_from_the_log_crate_are_limited_too() {
         // RustDDS logs with `log`; its records reach tracing through one call site per
         // level, told apart by their target (module).
-        let limit = RustddsLimit::new();
-        let seen = Arc::new(AtomicUsize::new(0));
-        let subscriber = tracing_subscriber::registry()
-            .with(limit.clone())
-            .with(Count(seen.clone()));
+        let (limit, seen, subscriber) = limited_and_counted();
         tracing::subscriber::with_default(subscriber, || {
             let logger = tracing_log::LogTracer::new();
             use log::Log;
