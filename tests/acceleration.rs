@@ -181,32 +181,39 @@ fn on_circle(a: f64) -> Vector2<f64> {
     Vector2::new(a.cos(), a.sin())
 }
 
-#[test]
-fn a_joint_at_full_speed_toward_its_limit_stops_short_of_it() {
+/// `kind` on the one-joint arm (a = 1 rad/s², dt = 0.02 s, the position limit 1.2 rad in
+/// from the URDF's), started `room` short of that limit at 1.5 rad/s toward it (v²/2a =
+/// 1.125 rad to brake in), toward a goal past it: the trace, the final q and the limit.
+fn toward_the_limit(kind: ControllerKind, room: f64) -> (Trace, [f64; 2], f64) {
     let arm = one_joint_arm();
     let (accel, dt, margin) = (1.0, 0.02, 1.2);
     let upper = arm.limits[0].upper - margin;
+    let p = with(
+        hurried(kind, accel, dt, false),
+        &[("position_limit_margin", ParamValue::Double(margin))],
+    );
+    let mut pipeline = Pipeline::new(&arm, &p.settings().pipeline).unwrap();
+    let mut q = [upper - room, 0.0];
+    let t = run(
+        &arm,
+        &mut pipeline,
+        &mut q,
+        &[1.5, 0.0],
+        on_circle(3.0),
+        &mut [],
+        dt,
+        200,
+        accel,
+        upper,
+    );
+    (t, q, upper)
+}
+
+#[test]
+fn a_joint_at_full_speed_toward_its_limit_stops_short_of_it() {
     for kind in ControllerKind::ALL {
-        let p = with(
-            hurried(kind, accel, dt, false),
-            &[("position_limit_margin", ParamValue::Double(margin))],
-        );
-        let mut pipeline = Pipeline::new(&arm, &p.settings().pipeline).unwrap();
-        // 1.5 rad/s toward the upper limit 1.2 rad away: v²/2a = 1.125 rad to brake in,
-        // toward a goal past the limit.
-        let mut q = [upper - 1.2, 0.0];
-        let t = run(
-            &arm,
-            &mut pipeline,
-            &mut q,
-            &[1.5, 0.0],
-            on_circle(3.0),
-            &mut [],
-            dt,
-            200,
-            accel,
-            upper,
-        );
+        // 1.2 rad to go: room enough to brake at a.
+        let (t, q, upper) = toward_the_limit(kind, 1.2);
         assert!(
             t.past_upper <= 1e-12,
             "{kind}: {} past the limit",
@@ -238,27 +245,7 @@ fn a_joint_at_full_speed_toward_its_limit_stops_short_of_it() {
 fn started_inside_its_braking_distance_the_joint_is_braked_harder_than_a() {
     // Where the braking room is already gone (0.9 rad left, 1.125 rad needed), the
     // position limit wins over the acceleration limit: the check above is not vacuous.
-    let arm = one_joint_arm();
-    let (accel, dt, margin) = (1.0, 0.02, 1.2);
-    let upper = arm.limits[0].upper - margin;
-    let p = with(
-        hurried(ControllerKind::Tprr, accel, dt, false),
-        &[("position_limit_margin", ParamValue::Double(margin))],
-    );
-    let mut pipeline = Pipeline::new(&arm, &p.settings().pipeline).unwrap();
-    let mut q = [upper - 0.9, 0.0];
-    let t = run(
-        &arm,
-        &mut pipeline,
-        &mut q,
-        &[1.5, 0.0],
-        on_circle(3.0),
-        &mut [],
-        dt,
-        200,
-        accel,
-        upper,
-    );
+    let (t, _, _) = toward_the_limit(ControllerKind::Tprr, 0.9);
     assert!(t.past_upper <= 1e-12 && t.accel_ratio > 1.0, "{t:?}");
 }
 
