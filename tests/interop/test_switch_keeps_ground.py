@@ -2,12 +2,12 @@
 (sim mode) a point obstacle at (0.5, 2.0) on `obstacle`, then goal (2.0, 2.5), then
 `controller:=apf`, and later `controller:=tprr`.
 
-What must hold in every run: after the switch the goal error grows by more than 5 cm over
-the error at the switch only where the node said, while it happened, that the acceleration
-limits forced it (status 21 "losing ground", as status or condition in /diagnostics): tprr's
-avoidance is its secondary task, in the primary's null space, and the pipeline takes out of
-every step the part that moves the tool away from the goal wherever a step within the
-limits does not. The run ends either at the goal or with a status that says why not (never
+What must hold in every run: after the switch the goal error never grows by more than
+5 cm over the error at the switch: tprr's avoidance is its secondary task, in the primary's
+null space; the pipeline takes out of every step the part that moves the tool away from the
+goal wherever a step within the limits does not, and brakes where the arm could not brake
+later without the error rising (the goal-progress stage's braking room). Whether the node
+said "losing ground" (status 21, as status or condition in /diagnostics) is printed. The run ends either at the goal or with a status that says why not (never
 "goal reached" or `converged: true` away from the goal). The arm never touches the
 obstacle, by our own forward kinematics from /joint_states with the links' thickness. The
 test prints every run's figures (error at the switch, worst after it, last) so the share of
@@ -133,8 +133,8 @@ def test_apf_then_tprr_never_loses_ground_from_ten_poses(arm8r_bin, arm, tmp_pat
         reached = errors[-1] < eps
         outcome = (k, round(at_switch, 4), round(worst, 4), round(errors[-1], 4), said_losing, message)
         outcomes.append(outcome)
-        if worst > at_switch + LOST_GROUND and not said_losing:
-            failures.append(("lost ground after the switch, and did not say so", outcome))
+        if worst > at_switch + LOST_GROUND:
+            failures.append(("lost more than 5 cm after the switch", outcome))
         if clearance <= 0.0:
             failures.append(("touched the obstacle", k, clearance))
         if not reached and (kv["converged"] != "false" or message == "goal reached"):
