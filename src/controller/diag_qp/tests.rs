@@ -50,16 +50,9 @@ impl Owned {
     pub fn rows(&self) -> usize {
         self.eq_rhs.len() + self.ineq_rhs.len()
     }
-    /// Row j of [E; A] and its right-hand side.
+    /// Row j of [E; A] and its right-hand side (the solver's own indexing).
     pub fn row(&self, j: usize) -> (&[f64], f64) {
-        let n = self.n();
-        let pe = self.eq_rhs.len();
-        if j < pe {
-            (&self.eq[j * n..(j + 1) * n], self.eq_rhs[j])
-        } else {
-            let k = j - pe;
-            (&self.ineq[k * n..(k + 1) * n], self.ineq_rhs[k])
-        }
+        self.view().row(j)
     }
     pub fn objective(&self, x: &[f64]) -> f64 {
         (0..self.n())
