@@ -18,7 +18,7 @@ use ros2_client::{MessageTypeName, Name, Node};
 use serde::Deserialize;
 use tokio::task::JoinHandle;
 
-use crate::Error;
+use crate::error::Error;
 use ros2_client::builtin_interfaces::Time;
 
 /// Now on `CLOCK_MONOTONIC` [ns].

@@ -16,7 +16,7 @@
 
 use super::ros_args::{RemapKind, RemapRule, RemapScope};
 use crate::error::quote;
-use crate::Error;
+use crate::error::Error;
 
 /// rmw's limit on a fully-qualified topic name (255 less 8 for DDS prefixes).
 pub const TOPIC_MAX_LEN: usize = 247;

@@ -1,5 +1,5 @@
 //! Parameter files, wherever they are read (the node's `--params-file`, `arm8r simulate`
-//! and `arm8r compare --config`, [`crate::Params::from_yaml_file`]): one bounded reader
+//! and `arm8r compare --config`, `Params::from_yaml_file`): one bounded reader
 //! ([`read`]) and one check of the text ([`check_text`]) before any YAML parser sees it.
 //! Every refusal names the file.
 

@@ -23,7 +23,7 @@ use rustdds::{DomainParticipant, QosPolicies, TopicKind};
 use super::names::{split_name, NodeNames};
 use super::param_services::{ParamBackend, ParamServices};
 use super::rcl_interfaces::*;
-use crate::Error;
+use crate::error::Error;
 use ros2_client::builtin_interfaces::Time;
 
 /// The parameter services, relative to the node's name (`~/` is `/<ns>/<name>/`).

@@ -28,7 +28,7 @@ use yaml_serde::Value as Y;
 
 use super::param_value::{from_yaml, ParamValue};
 use super::ros_args::ParamSource;
-use crate::Error;
+use crate::error::Error;
 
 /// One parameter value and where it came from.
 #[derive(Debug, Clone, PartialEq)]

@@ -24,7 +24,7 @@ use std::path::PathBuf;
 
 use super::param_value::{parse_param_value, ParamValue};
 use crate::error::quote;
-use crate::Error;
+use crate::error::Error;
 
 /// What a remap rule applies to.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

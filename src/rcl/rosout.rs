@@ -28,7 +28,7 @@ use tracing::{Event, Level, Subscriber};
 use tracing_subscriber::layer::{Context, Layer};
 
 use super::rcl_interfaces::Log;
-use crate::Error;
+use crate::error::Error;
 use ros2_client::builtin_interfaces::Time;
 
 /// rcl's rosout QoS, with RustDDS's depth; a full window drops the record.
