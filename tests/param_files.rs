@@ -65,8 +65,10 @@ fn refuse_args(args: &[&str]) -> (std::process::ExitStatus, String, Duration, f6
     )
 }
 
-fn dir() -> std::path::PathBuf {
-    let d = std::env::temp_dir().join(format!("arm8r-param-files-{}", std::process::id()));
+/// A scratch directory of this process for the test `test` alone (the tests run in
+/// parallel, and one removes its directory when it is done).
+fn dir(test: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("arm8r-param-files-{}-{test}", std::process::id()));
     std::fs::create_dir_all(&d).unwrap();
     d
 }
@@ -84,7 +86,7 @@ fn alias_fan_out() -> String {
 
 #[test]
 fn hostile_parameter_files_are_refused_quickly_naming_the_file() {
-    let d = dir();
+    let d = dir("hostile");
     let fifo = d.join("fifo.yaml");
     let c = std::ffi::CString::new(fifo.to_str().unwrap()).unwrap();
     // SAFETY: a valid path; a FIFO nobody writes to.
@@ -246,7 +248,7 @@ fn one_file_means_the_same_to_the_commands_and_the_node() {
     use arm8r::node::startup;
     use arm8r::rcl::{ParamSource, RclParams};
     use arm8r::{ParamValue, Params};
-    let d = dir();
+    let d = dir("same_file");
     for (name, text) in SAME_FILE_CASES {
         let path = d.join(name);
         std::fs::write(&path, text).unwrap();
@@ -302,7 +304,7 @@ fn one_file_means_the_same_to_the_commands_and_the_node() {
 /// and `arm8r: {eps: 0.5}` stops after 7 steps (it ran 136, the `/**` entry ignored).
 #[test]
 fn simulate_applies_every_matching_entry_of_its_config() {
-    let path = dir().join("issue17.yaml");
+    let path = dir("simulate_config").join("issue17.yaml");
     std::fs::write(&path, SAME_FILE_CASES[0].1).unwrap();
     let out = Command::new(env!("CARGO_BIN_EXE_arm8r"))
         .args(["simulate", "--config", path.to_str().unwrap()])
