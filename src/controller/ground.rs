@@ -186,7 +186,7 @@ pub(super) fn keep_ground(
 /// curved valley of the error, though the controller would follow the valley: measured on
 /// 10,000 static scenes (docs/controllers.md), 5 mm brakes where momentum would carry the
 /// tool away and costs no success; the bound on ground lost is 5 cm.
-pub(super) const MOMENTUM_ALLOWANCE: f64 = 0.005;
+const MOMENTUM_ALLOWANCE: f64 = 0.005;
 
 /// Points of the braking path the look-ahead checks (and the start of the next step).
 const BRAKING_SAMPLES: usize = 8;
@@ -232,11 +232,7 @@ pub(super) fn braking_path_peak(
     dt: f64,
 ) -> f64 {
     let e0 = goal_offset.norm();
-    let stop = qdot
-        .iter()
-        .zip(accel)
-        .map(|(v, a)| v.abs() / a)
-        .fold(0.0, f64::max);
+    let stop = stopping_time(qdot, accel);
     if !(stop > 0.0 && stop.is_finite() && dt > 0.0) {
         return e0;
     }
@@ -255,8 +251,48 @@ pub(super) fn braking_path_peak(
         .fold(e0, f64::max)
 }
 
+/// The time the slowest joint of `qdot` needs to stop at its acceleration limit
+/// (max |q̇_i|/a_i) [s]: every joint braked at the same fraction of its speed stops then.
+fn stopping_time(qdot: &[f64], accel: &[f64]) -> f64 {
+    qdot.iter()
+        .zip(accel)
+        .map(|(v, a)| v.abs() / a)
+        .fold(0.0, f64::max)
+}
+
+/// The look-ahead half of the stage, a gatekeeper on the goal error: `qdot` is taken only
+/// if the arm could still brake from it without the error rising more than
+/// [`MOMENTUM_ALLOWANCE`] above its value now ([`braking_path_peak`]); else the arm brakes
+/// from the last command `prev` ([`brake`]), along the path checked when the last step
+/// was taken. `None`: the step was taken as it was; else what the braking did
+/// ([`Ground::Forced`] where the braked step still moves the tool away: the momentum the
+/// arm came with, from another controller or a limit).
+#[allow(clippy::too_many_arguments)]
+pub(super) fn keep_braking_room(
+    qdot: &mut [f64],
+    prev: &[f64],
+    pose: &ArmPose,
+    goal_offset: Vector2<f64>,
+    q: &[f64],
+    position: Option<&[(f64, f64)]>,
+    accel: &[f64],
+    bounds: Option<(&[f64], &[f64])>,
+    dt: f64,
+) -> Option<Ground> {
+    let peak = braking_path_peak(qdot, pose, goal_offset, q, position, accel, dt);
+    if peak <= goal_offset.norm() + MOMENTUM_ALLOWANCE {
+        return None;
+    }
+    brake(qdot, prev, accel, bounds, dt);
+    Some(if goal_rate(pose, goal_offset, qdot) > 0.0 {
+        Ground::Forced
+    } else {
+        Ground::Projected
+    })
+}
+
 /// The goal error's rate g·q̇ of `qdot` at `pose` [m/s]: positive moves the tool away.
-pub(super) fn goal_rate(pose: &ArmPose, goal_offset: Vector2<f64>, qdot: &[f64]) -> f64 {
+fn goal_rate(pose: &ArmPose, goal_offset: Vector2<f64>, qdot: &[f64]) -> f64 {
     let distance = goal_offset.norm();
     if distance.is_nan() || distance <= 0.0 {
         return 0.0;
@@ -277,11 +313,7 @@ pub(super) fn brake(
     bounds: Option<(&[f64], &[f64])>,
     dt: f64,
 ) {
-    let stop = prev
-        .iter()
-        .zip(accel)
-        .map(|(v, a)| v.abs() / a)
-        .fold(0.0, f64::max);
+    let stop = stopping_time(prev, accel);
     let keep = if stop > dt && stop.is_finite() {
         1.0 - dt / stop
     } else {

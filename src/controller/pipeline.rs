@@ -1,7 +1,7 @@
 //! The pipeline around a controller: sense, solve, guard, as a sequence of named stages
 //! (see `stages.rs`).
 
-use super::ground::{brake, braking_path_peak, goal_rate, keep_ground, Ground, MOMENTUM_ALLOWANCE};
+use super::ground::{keep_braking_room, keep_ground, Ground};
 use super::safety::SafetyStage;
 use super::stages::{
     check_input, classify, conditions, grow_obstacles, guard_non_finite, limit_accelerations,
@@ -405,7 +405,7 @@ impl Pipeline {
             relimit(qdot, &mut link);
         }
         let guard_ground = failure.is_none() && !hold && ctrl_keeps_ground && !out.goal_yielded;
-        let ground = if guard_ground {
+        let mut ground = if guard_ground {
             keep_ground(
                 qdot,
                 &self.sensed.pose,
@@ -416,27 +416,19 @@ impl Pipeline {
         } else {
             Ground::Kept
         };
-        let mut ground = ground;
         if let (true, Some(accel)) = (guard_ground, self.limits.acceleration.as_deref()) {
-            // The look-ahead, a gatekeeper on the goal error: the step is taken only if the
-            // arm could still brake from it without the error rising more than
-            // MOMENTUM_ALLOWANCE above its value now; else the arm brakes along the path
-            // checked when the last step was taken.
-            let pose = &self.sensed.pose;
-            let offset = self.sensed.goal_offset;
-            let position = self.limits.position.as_deref();
-            let now = offset.norm();
-            let peak = braking_path_peak(qdot, pose, offset, input.q, position, accel, input.dt);
-            if peak > now + MOMENTUM_ALLOWANCE {
-                brake(qdot, &self.prev, accel, step_bounds, input.dt);
-                ground = if goal_rate(pose, offset, qdot) > 0.0 {
-                    // Braking as the limits allow still moves the tool away: the momentum
-                    // the arm came with (a switch from another controller, a limit).
-                    Ground::Forced
-                } else {
-                    Ground::Projected
-                };
-            }
+            let braked = keep_braking_room(
+                qdot,
+                &self.prev,
+                &self.sensed.pose,
+                self.sensed.goal_offset,
+                input.q,
+                self.limits.position.as_deref(),
+                accel,
+                step_bounds,
+                input.dt,
+            );
+            ground = braked.unwrap_or(ground);
         }
         if ground != Ground::Kept {
             // The projection moves joints the link-speed stage had not seen at that speed.
