@@ -68,6 +68,20 @@ def arm8r_bin():
     return path
 
 
+def socket_inodes(pid):
+    """The inodes of the sockets process `pid` holds (its /proc fd links), as the
+    /proc/net tables name them."""
+    inodes = set()
+    for fd in Path(f"/proc/{pid}/fd").iterdir():
+        try:
+            target = os.readlink(fd)
+        except OSError:
+            continue
+        if target.startswith("socket:["):
+            inodes.add(target[8:-1])
+    return inodes
+
+
 class DomainLease:
     """A ROS_DOMAIN_ID in 1..100 nobody else on this machine holds (flock on /tmp)."""
 

@@ -11,7 +11,7 @@ import time
 from pathlib import Path
 
 import pytest
-from conftest import FAST, REPO, DomainLease, Harness, NodeProcess, a8
+from conftest import FAST, REPO, DomainLease, Harness, NodeProcess, a8, socket_inodes
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PointStamped
 from rcl_interfaces.msg import Log
@@ -242,14 +242,7 @@ def test_parameter_service_request_floods_are_bounded(node, flooded):
 
 def udp_sockets(pid):
     """Local (address, port) of every UDP socket process `pid` holds (/proc/net/udp)."""
-    inodes = set()
-    for fd in Path(f"/proc/{pid}/fd").iterdir():
-        try:
-            target = os.readlink(fd)
-        except OSError:
-            continue
-        if target.startswith("socket:["):
-            inodes.add(target[8:-1])
+    inodes = socket_inodes(pid)
     found = []
     for line in Path("/proc/net/udp").read_text().splitlines()[1:]:
         f = line.split()

@@ -15,7 +15,7 @@ import time
 from pathlib import Path
 
 import pytest
-from conftest import FAST, a8
+from conftest import FAST, a8, socket_inodes
 from geometry_msgs.msg import PointStamped
 from visualization_msgs.msg import MarkerArray
 
@@ -39,14 +39,7 @@ def arm8r_bin(arm8r_bin):
 def udp_drops(pid):
     """Datagrams the kernel dropped on process `pid`'s UDP sockets (receive buffer full),
     from /proc/net/udp's last column."""
-    inodes = set()
-    for fd in Path(f"/proc/{pid}/fd").iterdir():
-        try:
-            target = os.readlink(fd)
-        except OSError:
-            continue
-        if target.startswith("socket:["):
-            inodes.add(target[8:-1])
+    inodes = socket_inodes(pid)
     return sum(int(f[-1]) for line in Path("/proc/net/udp").read_text().splitlines()[1:]
                if (f := line.split())[9] in inodes)
 
