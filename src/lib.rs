@@ -38,10 +38,11 @@ pub use config::{
     Check, Mode, NodeSettings, ParamSpec, ParamValue, Params, Settings, NODE_DEFAULT_YAML,
 };
 pub use controller::{
-    influence_weight, limit_velocity, max_point_speed, stopping_speed, AccelerationLimits, Alpha1,
-    Apf, ApfConfig, Conditions, ControlInput, Controller, ControllerConfig, ControllerKind,
-    ControllerReport, LinkRadius, Pipeline, PipelineConfig, Qp, QpConfig, SafetyConfig, Sensed,
-    SpeedProfile, SrConfig, StatusCode, StepReport, Tprr, TprrConfig, VelocityLimits,
+    influence_weight, limit_velocity, max_point_speed, point_speed_bound, stopping_speed,
+    AccelerationLimits, Alpha1, Apf, ApfConfig, Conditions, ControlInput, Controller,
+    ControllerConfig, ControllerKind, ControllerReport, LinkRadius, Pipeline, PipelineConfig, Qp,
+    QpConfig, SafetyConfig, Sensed, SpeedProfile, SrConfig, StatusCode, StepReport, Tprr,
+    TprrConfig, VelocityLimits,
 };
 pub use controller::{plan_motion, Forecast, PlanLimits, PlannedMotion, Rest, PLAN_STREAM};
 pub use controller::{DiagQp, DiagQpError, DiagQpInfo, DiagQpProblem, DiagQpStart};

@@ -29,7 +29,7 @@ mod tprr;
 
 pub use apf::{Apf, ApfConfig};
 pub use diag_qp::{DiagQp, DiagQpError, DiagQpInfo, DiagQpProblem, DiagQpStart};
-pub use motion::{max_point_speed, stopping_speed};
+pub use motion::{max_point_speed, point_speed_bound, stopping_speed};
 pub use pipeline::{limit_velocity, Pipeline};
 pub use qp::{Qp, QpConfig};
 pub use safety::{

@@ -125,6 +125,33 @@ pub fn max_point_speed(pose: &ArmPose, qdot: &[f64]) -> f64 {
     worst
 }
 
+/// A bound on [`max_point_speed`] at any pose of an arm with links `lengths` moving by
+/// `qdot`, without its pose: point k's velocity is Σ_{j<k} ω_j·L_j·u_j⊥ (link j's angular
+/// velocity ω_j = Σ_{i≤j} q̇_i, its length L_j, its direction u_j), so its speed is at most
+/// Σ_j |ω_j|·L_j. Scaled up by 10⁻¹² so that rounding never puts it below the computed
+/// speed. It lets a caller skip the forward kinematics where the bound already keeps a
+/// limit.
+///
+/// # Examples
+/// ```
+/// use arm8r::{point_speed_bound, max_point_speed, forward_kinematics, ArmModel, ArmPose};
+/// let arm = ArmModel::uniform(2, 1.0, 1.5).unwrap();
+/// // Folding the outer link back as the base turns: the outer link does not turn at all.
+/// assert!((point_speed_bound(&arm.link_lengths, &[1.0, -1.0]) - 1.0).abs() < 1e-9);
+/// let mut pose = ArmPose::new(2);
+/// forward_kinematics(&arm, &[0.3, 1.1], &mut pose);
+/// assert!(max_point_speed(&pose, &[1.0, 0.5]) <= point_speed_bound(&arm.link_lengths, &[1.0, 0.5]));
+/// ```
+pub fn point_speed_bound(lengths: &[f64], qdot: &[f64]) -> f64 {
+    let mut w = 0.0;
+    let mut sum = 0.0;
+    for (v, l) in qdot.iter().zip(lengths) {
+        w += v;
+        sum += w.abs() * l;
+    }
+    sum * (1.0 + 1e-12)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -160,6 +187,28 @@ mod tests {
             // It lies within dv of √(2ad) from below, at most d/dt.
             prop_assert!(v <= (2.0 * a * d).sqrt() + 1e-9 && v <= d / dt * (1.0 + 1e-12));
             prop_assert!(v >= (2.0 * a * d).sqrt() - dv - 1e-9);
+        }
+
+        #[test]
+        fn the_point_speed_bound_is_never_below_the_computed_speed(
+            n in 1usize..40,
+            seed in proptest::collection::vec((0.05f64..2.0, -4.0f64..4.0, -3.0f64..3.0), 40),
+        ) {
+            let lengths: Vec<f64> = seed[..n].iter().map(|s| s.0).collect();
+            let q: Vec<f64> = seed[..n].iter().map(|s| s.1).collect();
+            let qdot: Vec<f64> = seed[..n].iter().map(|s| s.2).collect();
+            let arm = crate::ArmModel::new(lengths.clone(), vec![crate::JointLimits::default(); n]).unwrap();
+            let mut pose = ArmPose::new(n);
+            crate::forward_kinematics(&arm, &q, &mut pose);
+            let bound = point_speed_bound(&lengths, &qdot);
+            prop_assert!(max_point_speed(&pose, &qdot) <= bound, "{} > {bound}", max_point_speed(&pose, &qdot));
+            // Tight where every link lies across its own angular velocity's direction:
+            // a straight arm turning at its base alone.
+            let mut base = vec![0.0; n];
+            base[0] = qdot[0];
+            crate::forward_kinematics(&arm, &vec![0.0; n], &mut pose);
+            let tight = point_speed_bound(&lengths, &base);
+            prop_assert!((max_point_speed(&pose, &base) - tight).abs() <= 1e-9 * (1.0 + tight));
         }
     }
 

@@ -19,7 +19,7 @@ use nalgebra::Vector2;
 use super::planner::{plan_motion, Forecast, PlanLimits, Rest, PLAN_STREAM};
 use super::TOLERANCE;
 use crate::arm::ArmModel;
-use crate::controller::motion::max_point_speed;
+use crate::controller::motion::{max_point_speed, point_speed_bound};
 use crate::controller::stages::Limits;
 use crate::geometry::{segment_closest_point, Obstacle};
 use crate::kinematics::{forward_kinematics, ArmPose};
@@ -39,6 +39,8 @@ const FOLD: f64 = 3.0;
 /// The retreat follows the gradient in steps of at most this [rad], each from the pose the
 /// last one reached.
 const PUSH_STEP: f64 = 0.25;
+/// Forward kinematics a move's link-speed bound may take, at most.
+const PATH_SAMPLES: usize = 48;
 
 /// The predictive gatekeeper's settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -116,8 +118,13 @@ pub(super) struct Gatekeeper {
     stop: Vec<f64>,
     /// Scratch joint positions.
     first_pose: Vec<f64>,
+    /// Each joint's largest deviation from a group's chord [rad].
+    worst: Vec<f64>,
     /// Steps of the current trial that brake (the rest is a move checked when written).
     braking: usize,
+    /// Whether the steps after `braking` are a rest-to-rest move of `append_move`, within
+    /// the velocity, acceleration and position limits by construction.
+    profiled: bool,
     /// Backups certified and steps certified over the stage's life (figures).
     pub certified: usize,
     /// Steps since the last planning search (it may run again after the interval).
@@ -156,7 +163,9 @@ impl Gatekeeper {
             target: vec![0.0; n],
             stop: vec![0.0; n],
             first_pose: vec![0.0; n],
+            worst: vec![0.0; n],
             braking: 0,
+            profiled: false,
             certified: 0,
             since_plan: usize::MAX,
             plans: 0,
@@ -243,6 +252,7 @@ impl Gatekeeper {
             self.trial.end.copy_from_slice(&self.committed.end);
             self.trial.expires_at = self.committed.expires_at;
             self.braking = rest;
+            self.profiled = false;
             let first = std::mem::take(&mut self.first);
             let ok = self.certify(arm, q, &first, obstacles, limits, dt);
             self.first = first;
@@ -329,6 +339,7 @@ impl Gatekeeper {
                 self.trial.rates.copy_within(n..self.trial.len * n, 0);
                 self.trial.len -= 1;
                 self.braking = 0;
+                self.profiled = false;
                 (0..n).all(|i| first[i] >= lo[i] - ROOM && first[i] <= hi[i] + ROOM)
             }
         } else {
@@ -429,8 +440,9 @@ impl Gatekeeper {
         }
         self.trial.len = braking + used;
         // The search measured its moves' link speed at the same poses: only the braking
-        // steps are left for `within_limits`.
+        // steps are left for `within_limits`'s link speed.
         self.braking = braking;
+        self.profiled = false;
         true
     }
 
@@ -499,7 +511,7 @@ impl Gatekeeper {
                 k => self.push_target(arm, obstacles, PUSHES[k - 4]),
             };
             if aimed
-                && self.append_move(arm, limits, dt, braking, cap)
+                && self.append_move(arm, obstacles, limits, dt, braking, cap)
                 && self.certify(arm, q, first, obstacles, limits, dt)
             {
                 return true;
@@ -550,6 +562,7 @@ impl Gatekeeper {
         }
         self.trial.len = k;
         self.braking = k;
+        self.profiled = false;
         true
     }
 
@@ -686,10 +699,13 @@ impl Gatekeeper {
     /// Appends to the trial's `braking` steps a rest-to-rest move from where they stop to
     /// `self.target` (clamped into the position limits), on the profile of
     /// `rest_to_rest`: φ_j = (2/K)·sin²(π(j + ½)/K), in the fewest steps that keep the
-    /// velocity and acceleration limits; false if it does not fit in `cap`.
+    /// velocity, acceleration and link-speed limits; false if it does not fit in `cap`,
+    /// or if the target cannot rest clear when the move ends (the cheapest test first:
+    /// most retreats fail it, and then the move is not written).
     fn append_move(
         &mut self,
         arm: &ArmModel,
+        obstacles: &[Obstacle],
         limits: &Limits,
         dt: f64,
         braking: usize,
@@ -710,42 +726,23 @@ impl Gatekeeper {
                 k = k.max((2.0 * std::f64::consts::PI * d / (a * dt * dt) * (1.0 + 1e-6)).sqrt());
             }
         }
-        let mut k = k.ceil() as usize;
-        // Every K follows the same path (the profile's shape is fixed), so the point speeds
-        // scale as 1/K: one stretch by the measured excess keeps `max_link_speed`.
-        for _ in 0..3 {
-            if braking + k > cap {
-                return false;
-            }
-            let peak = self.write_move(arm, limits, dt, braking, k);
-            match limits.link_speed {
-                Some(limit) if peak > limit => {
-                    k = ((k as f64) * peak / limit * 1.02).ceil() as usize;
-                }
-                _ => {
-                    self.trial.len = braking + k;
-                    return true;
-                }
-            }
+        // Step j moves the joints by d·φ_j from stop + d·Φ_j (Φ_j = Σ_{l<j} φ_l), so its
+        // fastest point moves at φ_j/dt · S(Φ_j), S the point speed per unit of profile
+        // rate along the path, and φ_j ≤ 2/K: K ≥ 2·max S/(dt·limit) keeps the limit.
+        if let Some(limit) = limits.link_speed {
+            let most = self.path_speed_bound(arm);
+            k = k.max(2.0 * most / (limit * dt) * (1.0 + 1e-6));
         }
-        false
-    }
-
-    /// Writes the move of `k` steps after `braking` and returns the fastest point speed
-    /// along it (at each step's start pose, as the pipeline judges it; 0 without a
-    /// link-speed limit).
-    fn write_move(
-        &mut self,
-        arm: &ArmModel,
-        limits: &Limits,
-        dt: f64,
-        braking: usize,
-        k: usize,
-    ) -> f64 {
-        let n = self.n;
-        let mut peak: f64 = 0.0;
-        // The start pose of each step, integrated as the certification will.
-        self.first_pose.copy_from_slice(&self.stop);
+        let k = k.ceil() as usize;
+        if braking + k > cap {
+            return false;
+        }
+        // `certify` judges the pose the integrated steps end in, within 10⁻¹⁰ m of the
+        // target here: a target 10⁻⁶ m inside the rest test's tolerance fails it too.
+        let t = (braking + k + 1) as f64 * dt;
+        if !self.rests_clear(arm, true, obstacles, t, self.until(dt), TOLERANCE - 1e-6) {
+            return false;
+        }
         for j in 0..k {
             let s = (std::f64::consts::PI * (j as f64 + 0.5) / k as f64).sin();
             let phi = 2.0 / k as f64 * s * s;
@@ -754,16 +751,65 @@ impl Gatekeeper {
                 let d = self.target[i] - self.stop[i];
                 self.trial.rates[row + i] = d * phi / dt;
             }
-            if limits.link_speed.is_some() {
-                forward_kinematics(arm, &self.first_pose, &mut self.pose);
-                let rate = &self.trial.rates[row..row + n];
-                peak = peak.max(max_point_speed(&self.pose, rate));
-            }
-            for i in 0..n {
-                self.first_pose[i] += self.trial.rates[row + i] * dt;
-            }
         }
-        peak
+        self.trial.len = braking + k;
+        self.profiled = true;
+        true
+    }
+
+    /// An upper bound on S(Φ) = `max_point_speed`(pose(stop + d·Φ), d) over Φ ∈ [0, 1],
+    /// d = target − stop: the fastest point's speed per unit of profile rate anywhere on
+    /// the straight joint-space path of the move. S is Lipschitz in Φ with constant
+    /// C = Σ_k c_k²·L_k (link k turns at c_k = Σ_{i≤k} d_i per unit of Φ, and its term in a
+    /// point's velocity, c_k·L_k·u_k⊥, changes at c_k²·L_k), so between samples a and b it is
+    /// at most (S_a + S_b)/2 + C·(b − a)/2. The interval with the largest such bound is
+    /// halved until its bound is within 1 % of the largest sample (at most
+    /// [`PATH_SAMPLES`] forward kinematics instead of one per step of the move).
+    fn path_speed_bound(&mut self, arm: &ArmModel) -> f64 {
+        let n = self.n;
+        let mut c = 0.0;
+        let mut lipschitz = 0.0;
+        for i in 0..n {
+            self.rate[i] = self.target[i] - self.stop[i];
+            c += self.rate[i];
+            lipschitz += c * c * arm.link_lengths[i];
+        }
+        // (Φ, S) sorted by Φ.
+        let mut samples = [(0.0f64, 0.0f64); PATH_SAMPLES];
+        let mut len = 0;
+        for m in 0..=4 {
+            let phi = m as f64 / 4.0;
+            samples[len] = (phi, self.unit_speed_at(arm, phi));
+            len += 1;
+        }
+        loop {
+            let top = samples[..len].iter().fold(0.0f64, |a, s| a.max(s.1));
+            let (mut worst, mut at) = (top, usize::MAX);
+            for w in 0..len - 1 {
+                let ((a, sa), (b, sb)) = (samples[w], samples[w + 1]);
+                let bound = 0.5 * (sa + sb) + 0.5 * lipschitz * (b - a);
+                if bound > worst {
+                    (worst, at) = (bound, w);
+                }
+            }
+            if at == usize::MAX || worst <= top * 1.01 || len == PATH_SAMPLES {
+                // Rounding of the samples' arithmetic (relative 1e-15) is within the 1e-9.
+                return worst * (1.0 + 1e-9);
+            }
+            let mid = 0.5 * (samples[at].0 + samples[at + 1].0);
+            samples.copy_within(at + 1..len, at + 2);
+            samples[at + 1] = (mid, self.unit_speed_at(arm, mid));
+            len += 1;
+        }
+    }
+
+    /// S(Φ) of [`path_speed_bound`](Self::path_speed_bound), with d in `self.rate`.
+    fn unit_speed_at(&mut self, arm: &ArmModel, phi: f64) -> f64 {
+        for i in 0..self.n {
+            self.first_pose[i] = self.stop[i] + self.rate[i] * phi;
+        }
+        forward_kinematics(arm, &self.first_pose, &mut self.pose);
+        max_point_speed(&self.pose, &self.rate)
     }
 
     /// Whether the step `first` from `q` followed by the trial is certified: within the
@@ -796,12 +842,15 @@ impl Gatekeeper {
         let end = (len + 1) * n;
         self.trial.end.copy_from_slice(&self.states[end..end + n]);
         // The cheapest test first: where it rests.
-        let until = self
-            .trial
-            .expires_at
-            .map(|e| e.saturating_sub(self.tick) as f64 * dt);
-        if !self.rests_clear(arm, obstacles, (len + 1) as f64 * dt, until)
-            || !self.within_limits(arm, first, limits, dt)
+        let until = self.until(dt);
+        if !self.rests_clear(
+            arm,
+            false,
+            obstacles,
+            (len + 1) as f64 * dt,
+            until,
+            TOLERANCE,
+        ) || !self.within_limits(arm, first, limits, dt)
         {
             return false;
         }
@@ -844,6 +893,13 @@ impl Gatekeeper {
         let len = self.trial.len;
         let out_of = |x: f64, (lo, hi): (f64, f64)| (lo - x).max(x - hi).max(0.0);
         for k in 0..=len {
+            // Inside a profiled move (not its first step, from the braking's rest, nor its
+            // end to rest): its K keeps the velocity and acceleration limits (φ ≤ 2/K,
+            // |Δφ| ≤ 2π/K²), its path runs straight toward a target inside the position
+            // limits, and its link speed was bounded over the whole path.
+            if self.profiled && k > self.braking && k < len {
+                continue;
+            }
             for i in 0..n {
                 let now = if k < len {
                     self.trial.rates[k * n + i]
@@ -875,12 +931,16 @@ impl Gatekeeper {
                     }
                 }
             }
-            // The move after braking was measured when it was written (`write_move`, the
-            // same states to the bit): only the braking steps are left to check.
+            // The move after braking keeps the link speed by construction (`append_move`'s
+            // K, from a bound over its whole path): only the braking steps are left.
             if let (Some(limit), true) = (limits.link_speed, k < len.min(self.braking)) {
-                forward_kinematics(arm, &self.states[(k + 1) * n..(k + 2) * n], &mut self.pose);
                 let rate = &self.trial.rates[k * n..(k + 1) * n];
-                if max_point_speed(&self.pose, rate) > limit * (1.0 + ROOM) {
+                let most = limit * (1.0 + ROOM);
+                if point_speed_bound(&arm.link_lengths, rate) <= most {
+                    continue;
+                }
+                forward_kinematics(arm, &self.states[(k + 1) * n..(k + 2) * n], &mut self.pose);
+                if max_point_speed(&self.pose, rate) > most {
                     return false;
                 }
             }
@@ -903,17 +963,22 @@ impl Gatekeeper {
     ) -> bool {
         let n = self.n;
         let span = (b - a) as f64 * dt;
-        let mut deviation = 0.0;
         for i in 0..n {
             let (qa, qb) = (self.states[a * n + i], self.states[b * n + i]);
             self.rate[i] = (qb - qa) / span;
-            let mut worst: f64 = 0.0;
-            for s in a + 1..b {
-                let chord = qa + self.rate[i] * (s - a) as f64 * dt;
-                worst = worst.max((self.states[s * n + i] - chord).abs());
-            }
-            deviation += worst * self.levers[i];
+            self.worst[i] = 0.0;
         }
+        // Each joint's largest deviation from the chord, the states walked in memory order.
+        let start = &self.states[a * n..(a + 1) * n];
+        for s in a + 1..b {
+            let steps = (s - a) as f64;
+            let state = &self.states[s * n..(s + 1) * n];
+            for i in 0..n {
+                let chord = start[i] + self.rate[i] * steps * dt;
+                self.worst[i] = self.worst[i].max((state[i] - chord).abs());
+            }
+        }
+        let deviation: f64 = (0..n).map(|i| self.worst[i] * self.levers[i]).sum();
         let (ta, tb) = (a as f64 * dt, b as f64 * dt);
         self.predicted.clear();
         for o in obstacles {
@@ -940,21 +1005,36 @@ impl Gatekeeper {
         self.config.growth * (t + self.age) + self.config.margin
     }
 
-    /// Whether the trial's resting pose, taken at `t`, is clear of every obstacle's
-    /// remaining predicted path (exact with exact predictions: a straight ray; the radius
-    /// is the prediction's at `t`), or, with `until`, of its path from `t` to `until`
-    /// (the radius the prediction's at `until`; nothing to check if `until` ≤ `t`).
+    /// How long the trial need stay clear, if its guarantee expires [s from now].
+    fn until(&self, dt: f64) -> Option<f64> {
+        self.trial
+            .expires_at
+            .map(|e| e.saturating_sub(self.tick) as f64 * dt)
+    }
+
+    /// Whether the trial's resting pose (or the target, with `at_target`), taken at `t`,
+    /// is clear by more than `tolerance` of every obstacle's remaining predicted path
+    /// (exact with exact predictions: a straight ray; the radius is the prediction's at
+    /// `t`), or, with `until`, of its path from `t` to `until` (the radius the prediction's
+    /// at `until`; nothing to check if `until` ≤ `t`).
     fn rests_clear(
         &mut self,
         arm: &ArmModel,
+        at_target: bool,
         obstacles: &[Obstacle],
         t: f64,
         until: Option<f64>,
+        tolerance: f64,
     ) -> bool {
         if until.is_some_and(|u| u <= t) {
             return true;
         }
-        forward_kinematics(arm, &self.trial.end, &mut self.pose);
+        let rest = if at_target {
+            &self.target
+        } else {
+            &self.trial.end
+        };
+        forward_kinematics(arm, rest, &mut self.pose);
         let reach = arm.reach();
         let grown = self.grown(until.unwrap_or(t));
         obstacles.iter().all(|o| {
@@ -963,7 +1043,7 @@ impl Gatekeeper {
             (0..self.n).all(|link| {
                 let (a, b) = self.pose.link(link);
                 let (p, c) = closest_between(a, b, from, to);
-                (p - c).norm() - o.radius - grown > TOLERANCE
+                (p - c).norm() - o.radius - grown > tolerance
             })
         })
     }
@@ -1013,4 +1093,70 @@ fn closest_between(
         }
     }
     best
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        /// What `within_limits` no longer checks inside a move holds at every step, judged
+        /// the slow way: each step's rate against the velocity limit, each change against
+        /// the acceleration limit, each state inside the position limits, and the fastest
+        /// point's speed by forward kinematics at the step's start pose.
+        #[test]
+        fn a_rest_to_rest_move_keeps_every_limit_at_every_step(
+            n in 2usize..10,
+            seed in proptest::collection::vec(
+                (0.2f64..1.5, -3.0f64..3.0, -6.0f64..6.0, 0.3f64..3.0), 10),
+            link_speed in 0.2f64..3.0,
+            dt in prop::sample::select(vec![0.002, 0.01, 0.05]),
+        ) {
+            let seed = &seed[..n];
+            let arm = ArmModel::new(
+                seed.iter().map(|s| s.0).collect(),
+                vec![crate::arm::JointLimits::default(); n],
+            )
+            .unwrap();
+            let limits = Limits {
+                velocity: Some(vec![1.5; n]),
+                position: Some(vec![(-3.0, 3.0); n]),
+                acceleration: Some(seed.iter().map(|s| s.3).collect()),
+                link_speed: Some(link_speed),
+            };
+            let config = Prediction { horizon: 60.0, growth: 0.0, margin: 0.0, plan_interval: 0.0 };
+            let mut g = Gatekeeper::new(&arm, config, 0);
+            g.stop.copy_from_slice(&seed.iter().map(|s| s.1).collect::<Vec<_>>());
+            g.target.copy_from_slice(&seed.iter().map(|s| s.2).collect::<Vec<_>>());
+            let cap = g.longest_backup(dt);
+            prop_assume!(g.append_move(&arm, &[], &limits, dt, 0, cap));
+            prop_assert!(g.profiled);
+            let (len, v) = (g.trial.len, limits.velocity.as_ref().unwrap());
+            let (p, a) = (limits.position.as_ref().unwrap(), limits.acceleration.as_ref().unwrap());
+            let mut q = g.stop.clone();
+            let mut pose = ArmPose::new(n);
+            for k in 0..=len {
+                let rate: Vec<f64> = (0..n)
+                    .map(|i| if k < len { g.trial.rates[k * n + i] } else { 0.0 })
+                    .collect();
+                for i in 0..n {
+                    let before = if k == 0 { 0.0 } else { g.trial.rates[(k - 1) * n + i] };
+                    prop_assert!((rate[i] - before).abs() <= a[i] * dt * (1.0 + 1e-9));
+                    prop_assert!(rate[i].abs() <= v[i] * (1.0 + 1e-9));
+                }
+                forward_kinematics(&arm, &q, &mut pose);
+                let speed = max_point_speed(&pose, &rate);
+                prop_assert!(speed <= link_speed * (1.0 + 1e-9), "step {k}: {speed} > {link_speed}");
+                for i in 0..n {
+                    q[i] += rate[i] * dt;
+                    prop_assert!(q[i] >= p[i].0 - 1e-9 && q[i] <= p[i].1 + 1e-9, "joint {i} at {}", q[i]);
+                }
+            }
+            // It arrives where it was sent (the target, within the position limits).
+            for (x, t) in q.iter().zip(&g.target) {
+                prop_assert!((x - t).abs() < 1e-9, "ends at {x}, not {t}");
+            }
+        }
+    }
 }
