@@ -54,6 +54,8 @@ class MujocoArm(base.ToolNode):
         from . import mujoco_record
 
         self.args, self.sim = args, sim
+        if args.speed == 1.0:  # simulated time runs with the wall clock: contact spans on it too
+            sim.judge.clock = time.time
         self.names = [j.name for j in sim.joints]
         self.rec = mujoco_record.Recording(sim, video_fps=args.video_fps if args.video else 0)
         self.js_pub = self.create_publisher(JointState, a8.JOINT_STATES, 10)

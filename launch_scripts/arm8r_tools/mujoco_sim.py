@@ -87,7 +87,11 @@ class ContactJudge:
     is the start of a spell of contact of one obstacle; steps count physics steps in
     contact; depth is the deepest penetration seen [m]. Clearance is MuJoCo's own distance
     (mj_geomDistance) between the obstacle's geom and the nearest arm geom, smallest over
-    the run, up to CLEARANCE_CAP (farther counts as that)."""
+    the run, up to CLEARANCE_CAP (farther counts as that). Each event's span is kept (the
+    first MAX_SPANS per obstacle) in simulated time, and on the wall clock when `clock`
+    (e.g. time.time) is set, so a peer's stamped messages can be set against it."""
+
+    MAX_SPANS = 200
 
     def __init__(self, sim):
         self.sim = sim
@@ -98,6 +102,7 @@ class ContactJudge:
         self._touching = set()
         self.min_clearance = {}  # key -> m
         self.arm_geoms = sorted(sim.arm_geom_link)
+        self.clock = None  # () -> s on the wall clock, or None
 
     def observe_clearance(self):
         m, d, sim = self.sim.model, self.sim.data, self.sim
@@ -133,12 +138,22 @@ class ContactJudge:
             now[key] = (max(depth, -c.dist), links)
         if now:
             self.steps_in_contact += 1
+        wall = self.clock() if (now and self.clock is not None) else None
         for key, (depth, links) in now.items():
             rec = self.per.setdefault(key, {"events": 0, "steps": 0, "deepest_m": 0.0,
-                                            "first_s": t, "last_s": t, "links": set()})
+                                            "first_s": t, "last_s": t, "links": set(),
+                                            "spans_s": [], "spans_wall": []})
             if key not in self._touching:
                 rec["events"] += 1
                 self.events += 1
+                if len(rec["spans_s"]) < self.MAX_SPANS:
+                    rec["spans_s"].append([t, t])
+                    if wall is not None:
+                        rec["spans_wall"].append([wall, wall])
+            if rec["events"] <= self.MAX_SPANS:
+                rec["spans_s"][-1][1] = t
+                if wall is not None:
+                    rec["spans_wall"][-1][1] = wall
             rec["steps"] += 1
             rec["deepest_m"] = max(rec["deepest_m"], depth)
             rec["last_s"] = t

@@ -32,6 +32,24 @@ def test_contact_judge_sees_an_obstacle_on_link2_and_nothing_else():
     assert np.max(np.abs(sim.positions() - Q0)) > 0.01
 
 
+def test_contact_spans_are_kept_per_event_in_sim_time_and_on_the_given_clock():
+    sim = Sim.load(URDF, SimConfig(), Q0)
+    ticks = iter(range(100, 100000))
+    sim.judge.clock = lambda: float(next(ticks))  # one "second" per physics step in contact
+    sim.set_obstacle(("t", 1), -0.5, 1.05, 0.1, cylinder=True)  # overlaps link 2
+    sim.step(500)  # pushed away: one spell of contact
+    first = sim.judge.summary()["per_obstacle"]["t/1"]
+    sim.set_obstacle(("t", 1), 0.03, 0.3, 0.1, cylinder=True)  # now on link 1, by 95 mm
+    sim.step(500)
+    rec = sim.judge.summary()["per_obstacle"]["t/1"]
+    assert rec["events"] == 2 and len(rec["spans_s"]) == len(rec["spans_wall"]) == 2, rec
+    (a1, b1), (a2, b2) = rec["spans_s"]
+    assert a1 == rec["first_s"] and b1 == first["last_s"] and b1 < 0.5 <= a2 <= b2 == rec["last_s"]
+    # The clock is read once per physics step in contact: the wall spans cover them all.
+    (w1, v1), (w2, v2) = rec["spans_wall"]
+    assert w1 == 100.0 and (v1 - w1 + 1) + (v2 - w2 + 1) == rec["steps"] and w2 == v1 + 1
+
+
 def test_judge_measures_the_clearance_to_the_nearest_link():
     sim = Sim.load(URDF, SimConfig(), Q0)
     sim.set_obstacle(("t", 1), -0.5, 1.3, 0.1, cylinder=True)  # above link 2 (y = 1)

@@ -64,6 +64,22 @@ def test_schema_text_encodes_and_decodes_a_jazzy_marker():
     assert (got.pose.position.x, got.scale.x, got.mesh_file.filename) == (1.5, 0.5, "x.stl")
 
 
+def test_moving_obstacle_line_goes_from_a_to_b_at_constant_speed_and_stays_at_b():
+    import math
+
+    a, b, v = (-2.0, 1.0), (1.0, 5.0), 0.25  # 5 m: 20 s
+    line, duration = moving_obstacle.line_position, moving_obstacle.line_duration
+    assert duration(a, b, v) == 20.0 and duration(a, b, 0.0) == math.inf
+    assert line(0.0, a, b, v) == a and line(-1.0, a, b, v) == a
+    assert line(20.0, a, b, v) == b and line(35.0, a, b, v) == b
+    x, y = line(8.0, a, b, v)  # 2 m along
+    assert math.isclose(x, -2.0 + 1.2) and math.isclose(y, 1.0 + 1.6)
+    samples = [line(0.1 * k, a, b, v) for k in range(201)]
+    steps = [math.dist(p, q) for p, q in zip(samples, samples[1:])]
+    assert all(math.isclose(d, 0.1 * v, abs_tol=1e-12) for d in steps)  # constant velocity
+    assert line(3.0, a, a, v) == a  # no length: already there
+
+
 def test_moving_obstacle_sweeps_its_amplitude_along_the_direction_and_crosses_the_demo_path():
     import math
 
