@@ -44,6 +44,13 @@ def run(make_node, ros_argv, timeout=None):
             executor.spin_until_future_complete(node.done, timeout_sec=timeout)
         except (KeyboardInterrupt, ExternalShutdownException):
             node.interrupted = True
+        except Exception:
+            # rclpy's Ctrl-C handler shuts the context down at once, also in the middle
+            # of a callback: a publish there fails ("publisher's context is invalid")
+            # before KeyboardInterrupt is raised. That is an interruption, not a fault.
+            if rclpy.ok():
+                raise
+            node.interrupted = True
         finally:
             executor.shutdown(timeout_sec=0.5)
         if hasattr(node, "finish"):

@@ -1,5 +1,5 @@
 """The tools' pieces that need no running node: the plot view, MCAP schema texts, the moving
-obstacle's path."""
+obstacle's path, how a tool's run ends when Ctrl-C lands inside a callback."""
 
 import matplotlib
 
@@ -7,7 +7,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 from conftest import REPO, a8  # noqa: E402
 
-from arm8r_tools import moving_obstacle, plot, record_mcap  # noqa: E402
+from arm8r_tools import base, cli, moving_obstacle, plot, record_mcap  # noqa: E402
 
 ARM = a8.Arm.from_urdf((REPO / "urdf" / "arm8r.urdf").read_text())
 
@@ -97,3 +97,45 @@ def test_moving_obstacle_sweeps_its_amplitude_along_the_direction_and_crosses_th
     (sx, sy), (gx, gy), (cx, cy) = (-3.0, 5.0), (3.0, 1.0), moving_obstacle.CENTRE
     off_line = abs((gx - sx) * (cy - sy) - (gy - sy) * (cx - sx)) / math.hypot(gx - sx, gy - sy)
     assert off_line < moving_obstacle.RADIUS
+
+
+class PublishAfterShutdown(base.ToolNode):
+    """A tool whose timer callback publishes after the context was shut down in the middle
+    of it, as rclpy's Ctrl-C handler does (`shut_down`), or publishes garbage (a fault)."""
+
+    def __init__(self, shut_down):
+        from std_msgs.msg import String
+
+        super().__init__("arm8r_test_tool")
+        self.shut_down, self.msg = shut_down, String(data="x")
+        self.pub = self.create_publisher(String, "arm8r_test_tool", 10)
+        self.create_timer(0.01, self.tick)
+        self.finished = None
+
+    def tick(self):
+        import rclpy
+
+        if self.shut_down:
+            rclpy.shutdown()
+            self.pub.publish(self.msg)  # fails: the context is invalid
+        else:
+            self.pub.publish("not a message")  # fails: a bug, context fine
+
+    def finish(self):
+        self.finished = self.interrupted
+
+
+def test_a_callback_cut_off_by_the_ctrl_c_shutdown_is_an_interruption_and_a_fault_is_not(monkeypatch):
+    import pytest
+    from conftest import DomainLease
+
+    lease = DomainLease()
+    try:
+        monkeypatch.setenv("ROS_DOMAIN_ID", str(lease.id))
+        made = []
+        rc = cli.run(lambda: made.append(PublishAfterShutdown(True)) or made[-1], ["t"], timeout=10)
+        assert rc == 0 and made[-1].finished is True  # finish() ran, told it was interrupted
+        with pytest.raises(TypeError):
+            cli.run(lambda: made.append(PublishAfterShutdown(False)) or made[-1], ["t"], timeout=10)
+    finally:
+        lease.release()
