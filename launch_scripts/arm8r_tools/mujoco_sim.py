@@ -401,6 +401,12 @@ class Sim:
         m.geom_rbound[gc] = math.hypot(r, CYL_HALF_HEIGHT)
         m.geom_aabb[gs] = [0, 0, 0, r, r, r]
         m.geom_aabb[gc] = [0, 0, 0, r, r, CYL_HALF_HEIGHT]
+        # So does the mid-phase, from the body's bounding-volume tree (it has two geoms),
+        # compiled for the template's 0.1 m: left so, a link inside a larger disc was
+        # seen in contact only within 0.1 m of its centre. Every node gets the box of both.
+        b = m.geom_bodyid[gs]
+        a = m.body_bvhadr[b]
+        m.bvh_aabb[a:a + m.body_bvhnum[b]] = [0, 0, 0, r, r, max(r, CYL_HALF_HEIGHT)]
         m.geom_conaffinity[on], m.geom_conaffinity[off] = ARM, 0
         m.geom_rgba[on, 3], m.geom_rgba[off, 3] = 0.6, 0.0
         self.data.mocap_pos[mocap] = [x, y, 0.0]

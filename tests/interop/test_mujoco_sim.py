@@ -50,6 +50,21 @@ def test_contact_spans_are_kept_per_event_in_sim_time_and_on_the_given_clock():
     assert w1 == 100.0 and (v1 - w1 + 1) + (v2 - w2 + 1) == rec["steps"] and w2 == v1 + 1
 
 
+@pytest.mark.parametrize("cylinder", [True, False], ids=["cylinder", "sphere"])
+@pytest.mark.parametrize("depth", [0.02, 0.1, 0.19])
+def test_judge_sees_a_large_obstacle_overlapping_a_link_far_from_its_centre(cylinder, depth):
+    # r 0.3 m above link 2 (y = 1), its centre 0.325 - depth from the axis: beyond the
+    # obstacle template's 0.1 m, which the mid-phase once kept.
+    sim = Sim.load(URDF, SimConfig(), Q0)
+    r = 0.3
+    sim.set_obstacle(("t", 1), -0.5, 1.0 + r + 0.025 - depth, r, cylinder=cylinder)
+    sim.step(1)
+    s = sim.judge.summary()
+    assert s["min_clearance_m"]["t/1"] == pytest.approx(-depth, abs=2e-3)
+    assert s["events"] == 1 and s["steps_in_contact"] == 1, s
+    assert s["deepest_penetration_m"] == pytest.approx(depth, abs=5e-3)
+
+
 def test_judge_measures_the_clearance_to_the_nearest_link():
     sim = Sim.load(URDF, SimConfig(), Q0)
     sim.set_obstacle(("t", 1), -0.5, 1.3, 0.1, cylinder=True)  # above link 2 (y = 1)
