@@ -6,7 +6,9 @@ to try settings without editing the test).
 
 What must hold, per run:
 - MuJoCo reports no contact between any link and any disc (its own contact list, every
-  1 ms physics step);
+  1 ms physics step), and its own distance from each disc to the nearest link stays above
+  zero (mj_geomDistance, every step: a second view of the same, which once caught the
+  contact list missing overlaps deeper than 0.1 m from a disc's centre);
 - the tool reaches the goal (config/default.yaml's (3, 1), within 10 mm, from the arm's
   own joint_states) within GOAL_WAIT after the last crossing, or if it does not, the
   node's last /diagnostics status is WARN or ERROR: an arm that stays away says so;
@@ -205,7 +207,10 @@ def test_discs_crossing_the_mujoco_arm_touch_nothing_and_the_goal_is_reached_or_
             "mirrored": key in s["obstacles_seen"],
             "node_saw_it": any(int(v[2].get("obstacles", "0")) > 0 for v in seen),
             "contact_events": per["events"],
-            "contact_time_s": per["steps"] * dt,
+            "contact_time_s": per["steps"] * dt,  # physics steps with a contact listed
+            # first to last contact (MuJoCo lists a deep overlap intermittently: the steps
+            # above can be far fewer than the time a link spends inside a disc)
+            "contact_first_last_s": [per["first_s"], per["last_s"]] if per["events"] else None,
             "deepest_mm": 1000 * per["deepest_m"],
             "mujoco_min_clearance_m": contacts["min_clearance_m"].get(key),
             "node_min_clearance_m": smallest(seen, "min_clearance"),
@@ -240,6 +245,9 @@ def test_discs_crossing_the_mujoco_arm_touch_nothing_and_the_goal_is_reached_or_
     if contacts["events"]:
         problems.append(f"MuJoCo contacts: {report['contacts']}, per crossing "
                         + str([(r["crossing"], r["contact_events"], r["deepest_mm"]) for r in runs]))
+    overlaps = [(r["crossing"], r["mujoco_min_clearance_m"]) for r in runs if not r["mujoco_min_clearance_m"] > 0.0]
+    if overlaps:
+        problems.append(f"MuJoCo's distance from a disc to the nearest link reached zero: {overlaps}")
     if dishonest:
         problems.append(f"status at OK level while MuJoCo had a link touching a disc: {dishonest}")
     if reached_at is None and (final is None or final[0] < WARN):
