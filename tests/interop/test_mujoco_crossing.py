@@ -253,4 +253,8 @@ def test_discs_crossing_the_mujoco_arm_touch_nothing_and_the_goal_is_reached_or_
     if reached_at is None and (final is None or final[0] < WARN):
         problems.append(f"goal not reached within {GOAL_WAIT} s of the last crossing (error "
                         f"{final_error:.3f} m) and the status says {final}")
+    if problems and s["lost_sim_time_s"] > 0.5:
+        # The simulation gave time up to a stalled host: the arm stood still in MuJoCo
+        # while the discs (wall-clock driven) moved on. Still a failure, but say so.
+        problems.append(f"note: MuJoCo lost {s['lost_sim_time_s']:.2f} s to stalls of this host")
     assert not problems, "; ".join(problems)
