@@ -17,15 +17,6 @@ arm8r:
     link_radius: -1.0
     safety_filter: true
     safety_distance: 0.05
-    # The predictive part of the filter (docs/safety-filter.md): a command is sent only if a
-    # certified backup within the motion limits follows it (braking, or a retreat to rest
-    # clear of every obstacle's predicted path, up to 30 s), else the arm follows the backup
-    # it committed to. Obstacles are predicted at their tracked velocity; 1 cm is added for
-    # a physical arm lagging its command. The planning search stays off at 100 Hz (it can
-    # take longer than a tick): the short list of retreats only.
-    safety_horizon: 30.0
-    safety_tracking_margin: 0.01
-    safety_plan_interval: 0.0
     # Commands a real arm can follow: each joint's q̇ changes by at most its acceleration
     # limit · dt per tick, every joint and link leaves room to brake at that rate before a
     # limit or an obstacle, and no point of the arm moves faster than 1 m/s (twice the task

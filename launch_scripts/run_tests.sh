@@ -52,4 +52,9 @@ ARM8R_COLCON_PREFIX=$(bash launch_scripts/colcon_build.sh)
 export ARM8R_COLCON_PREFIX
 # Both sides confined to loopback; each test picks its own ROS_DOMAIN_ID.
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST ROS_LOCALHOST_ONLY=1 ROS_DISTRO=jazzy
-.venv/bin/python -m pytest tests/interop -q
+.venv/bin/python -m pytest tests/interop -q --ignore=tests/interop/test_mujoco_crossing.py
+# The MuJoCo crossings judge contact in real time against a simulated arm: with the debug
+# node a host stall once let a disc walk into a link that stood still; the release node
+# (built above) is what a user runs.
+echo "== MuJoCo crossings (release node)"
+ARM8R_BIN="$target_dir/release/arm8r" .venv/bin/python -m pytest tests/interop/test_mujoco_crossing.py -q

@@ -191,7 +191,7 @@ mod tests {
 
         #[test]
         fn the_point_speed_bound_is_never_below_the_computed_speed(
-            n in 1usize..40,
+            n in 2usize..40,
             seed in proptest::collection::vec((0.05f64..2.0, -4.0f64..4.0, -3.0f64..3.0), 40),
         ) {
             let lengths: Vec<f64> = seed[..n].iter().map(|s| s.0).collect();

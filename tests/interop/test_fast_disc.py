@@ -1,6 +1,6 @@
 """Issue 15's last check: a disc published coming at the resting arm faster than the arm can
-escape (sim mode, the node's defaults, whose predictive filter looks 30 s ahead; once more
-with a 5 s horizon). What must
+escape (sim mode, the node's defaults; once more with the predictive filter on, a 5 s
+horizon). What must
 hold: the node says so before the first contact (a WARN or ERROR status transition on
 /rosout, stamped before the contact), and never reports OK while a link touches the disc
 (no /diagnostics status at level OK stamped inside a contact).
@@ -31,7 +31,7 @@ SPEED = 4.0  # m/s
 START = 2.0  # m from the link's middle
 RATE = 100.0  # Hz, the disc's publication rate
 WARN = 30  # rcl_interfaces/Log levels
-SHORT_HORIZON = {"safety_horizon": 5.0, "safety_plan_interval": 0.0}
+PREDICTIVE = {"safety_horizon": 5.0, "safety_plan_interval": 0.0}
 
 
 def stamp(msg):
@@ -49,7 +49,7 @@ def disc_path(arm, q):
     return (mx + START * nx, my + START * ny), (-nx, -ny)
 
 
-@pytest.mark.parametrize("extra", [{}, SHORT_HORIZON], ids=["defaults", "short_horizon"])
+@pytest.mark.parametrize("extra", [{}, PREDICTIVE], ids=["defaults", "predictive"])
 def test_a_disc_faster_than_the_arm_is_reported_before_contact_and_never_ok_while_touching(
     arm8r_bin, tmp_path, extra
 ):
