@@ -321,3 +321,21 @@ def start_tool(domain, tool, *args, log=None):
     out = open(log, "w") if log else subprocess.DEVNULL
     return subprocess.Popen([sys.executable, str(REPO / "launch_scripts" / f"{tool}.py"), *map(str, args)],
                             cwd=REPO, env=env, stdout=out, stderr=subprocess.STDOUT)
+
+
+def await_mujoco_arm(h, arm, log, command_topic, diag_depth):
+    """Subscribes to what a run against mujoco_arm watches (/joint_states, the node's
+    commands on `command_topic`, /diagnostics) and waits until the simulated arm streams
+    joint states (`arm` still running, else its `log`) and the node commands it."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64MultiArray
+
+    ros = h.ros
+    js = ros.subscribe(JointState, "/joint_states", 1000)
+    cmd = ros.subscribe(Float64MultiArray, command_topic, 100)
+    diag = ros.subscribe(DiagnosticArray, "/diagnostics", diag_depth)
+    ros.wait_until(lambda: len(js.items) > 50 or arm.poll() is not None, 60, "MuJoCo joint states")
+    assert arm.poll() is None, log.read_text()
+    ros.wait_until(lambda: cmd.items, 30, "commands from the node")
+    return js, cmd, diag

@@ -21,10 +21,8 @@ import time
 
 import pytest
 import yaml
-from conftest import REPO, Harness, a8, start_tool
-from diagnostic_msgs.msg import DiagnosticArray
+from conftest import REPO, Harness, a8, await_mujoco_arm, start_tool
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray
 
 pytest.importorskip("mujoco")
 
@@ -57,12 +55,7 @@ def test_node_drives_the_mujoco_arm_past_a_moving_disc_and_stops_on_a_stale_stat
                      "--plot", tmp_path / "mujoco.png", log=log)
     try:
         ros = h.ros
-        js = ros.subscribe(JointState, "/joint_states", 1000)
-        cmd = ros.subscribe(Float64MultiArray, SETTINGS["command_topic"], 100)
-        diag = ros.subscribe(DiagnosticArray, "/diagnostics", 10)
-        ros.wait_until(lambda: len(js.items) > 50 or arm.poll() is not None, 60, "MuJoCo joint states")
-        assert arm.poll() is None, log.read_text()
-        ros.wait_until(lambda: cmd.items, 30, "commands from the node")
+        js, cmd, diag = await_mujoco_arm(h, arm, log, SETTINGS["command_topic"], 10)
 
         # The disc moves from now on; the node hears it on its obstacles topic, and
         # mujoco_arm mirrors it into MuJoCo.

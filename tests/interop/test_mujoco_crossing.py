@@ -57,10 +57,7 @@ from pathlib import Path
 
 import pytest
 import yaml
-from conftest import REPO, Harness, a8, start_tool
-from diagnostic_msgs.msg import DiagnosticArray
-from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray
+from conftest import REPO, Harness, a8, await_mujoco_arm, start_tool
 
 pytest.importorskip("mujoco")
 
@@ -140,12 +137,7 @@ def test_discs_crossing_the_mujoco_arm_touch_nothing_and_the_goal_is_reached_or_
     reached_at = None
     try:
         ros = h.ros
-        js = ros.subscribe(JointState, "/joint_states", 1000)
-        cmd = ros.subscribe(Float64MultiArray, SETTINGS["command_topic"], 100)
-        diag = ros.subscribe(DiagnosticArray, "/diagnostics", 100)
-        ros.wait_until(lambda: len(js.items) > 50 or arm.poll() is not None, 60, "MuJoCo joint states")
-        assert arm.poll() is None, log.read_text()
-        ros.wait_until(lambda: cmd.items, 30, "commands from the node")
+        js, cmd, diag = await_mujoco_arm(h, arm, log, SETTINGS["command_topic"], 100)
         cmd.clear()
         t_start = time.time()
 
