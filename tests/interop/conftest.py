@@ -323,6 +323,14 @@ def start_tool(domain, tool, *args, log=None):
                             cwd=REPO, env=env, stdout=out, stderr=subprocess.STDOUT)
 
 
+def kill_running(*procs):
+    """Kills each of `procs` (subprocess.Popen, or None where one never started) that is
+    still running: a test's clean-up whatever way it ended."""
+    for p in procs:
+        if p is not None and p.poll() is None:
+            p.kill()
+
+
 def await_mujoco_arm(h, arm, log, command_topic, diag_depth):
     """Subscribes to what a run against mujoco_arm watches (/joint_states, the node's
     commands on `command_topic`, /diagnostics) and waits until the simulated arm streams

@@ -15,7 +15,7 @@ import time
 from pathlib import Path
 
 import pytest
-from conftest import FAST, a8, socket_inodes
+from conftest import FAST, a8, kill_running, socket_inodes
 from geometry_msgs.msg import PointStamped
 from visualization_msgs.msg import MarkerArray
 
@@ -90,9 +90,7 @@ def test_a_valid_goal_gets_through_a_flood_of_invalid_goals_and_obstacles(arm8r,
             ros.spin(0.5)
         outs = [peer.communicate(timeout=FLOOD_SECONDS + 10)[0] for peer in peers]
     finally:
-        for peer in peers:
-            if peer.poll() is None:
-                peer.kill()
+        kill_running(*peers)
     log = h.node.stderr()[err_before:]
     drops = udp_drops(h.node.proc.pid) - drops_before
     sent = [[int(w) for w in o.split() if w.isdigit()][:2] for o in outs]

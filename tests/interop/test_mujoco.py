@@ -21,7 +21,7 @@ import time
 
 import pytest
 import yaml
-from conftest import REPO, Harness, a8, await_mujoco_arm, start_tool
+from conftest import REPO, Harness, a8, await_mujoco_arm, kill_running, start_tool
 from sensor_msgs.msg import JointState
 
 pytest.importorskip("mujoco")
@@ -106,9 +106,7 @@ def test_node_drives_the_mujoco_arm_past_a_moving_disc_and_stops_on_a_stale_stat
         assert late, "the node keeps commanding"
         assert all(v == 0.0 for x in late for v in x.data), "zeros after the state stream stops"
     finally:
-        for p in (arm, disc):
-            if p is not None and p.poll() is None:
-                p.kill()
+        kill_running(arm, disc)
         rc, _ = h.close()
     assert rc == 0, h.node.stderr()[-2000:]
     s = json.loads(summary.read_text())

@@ -57,7 +57,7 @@ from pathlib import Path
 
 import pytest
 import yaml
-from conftest import REPO, Harness, a8, await_mujoco_arm, start_tool
+from conftest import REPO, Harness, a8, await_mujoco_arm, kill_running, start_tool
 
 pytest.importorskip("mujoco")
 
@@ -177,9 +177,7 @@ def test_discs_crossing_the_mujoco_arm_touch_nothing_and_the_goal_is_reached_or_
         arm.send_signal(signal.SIGINT)
         assert arm.wait(60) == 0, log.read_text()
     finally:
-        for p in (arm, disc):
-            if p is not None and p.poll() is None:
-                p.kill()
+        kill_running(arm, disc)
         rc, _ = h.close()
     assert rc == 0, h.node.stderr()[-2000:]
     s = json.loads(summary.read_text())
