@@ -335,7 +335,10 @@ proptest! {
     #![proptest_config(ProptestConfig::with_cases(64))]
 
     /// Whatever the controller commands, no point of the arm moves faster than
-    /// max_link_speed, and q̇ is only scaled (its direction kept).
+    /// max_link_speed, and q̇ is only scaled (its direction kept), except where the
+    /// goal-progress stage's exact half bent one of the two steps to take back a growth of
+    /// the goal error over the tick: then the limited step is the scaled one within 10⁻³ of
+    /// its size and does not let the error grow.
     #[test]
     fn no_point_of_the_arm_exceeds_max_link_speed(
         q in proptest::collection::vec(-3.0f64..3.0, 8),
@@ -359,10 +362,27 @@ proptest! {
         prop_assert!(speed <= limit * (1.0 + 1e-12), "{speed} > {limit}");
         let s = report.link_speed_scale;
         prop_assert!(s > 0.0 && s <= 1.0);
-        for (x, y) in a.iter().zip(&b) {
-            prop_assert!((x * s - y).abs() <= 1e-12 * (1.0 + x.abs()), "{a:?} vs {b:?}");
+        let scaled: Vec<f64> = a.iter().map(|x| x * s).collect();
+        let bent = a.iter().zip(&b).any(|(x, y)| (x * s - y).abs() > 1e-12 * (1.0 + x.abs()));
+        if bent {
+            let goal = Vector2::new(goal.0, goal.1);
+            let growth = |qdot: &[f64]| {
+                let next: Vec<f64> = q.iter().zip(qdot).map(|(q, v)| q + v * 0.05).collect();
+                let mut at = ArmPose::new(8);
+                forward_kinematics(&arm, &next, &mut at);
+                (at.tool() - goal).norm() - (pose.tool() - goal).norm()
+            };
+            // The bend takes back a second-order growth: small beside the step (6.5e-5 of
+            // it in the one case of 2,000 that bent).
+            let off = b.iter().zip(&scaled).map(|(x, y)| (x - y).powi(2)).sum::<f64>().sqrt();
+            let size = scaled.iter().map(|y| y * y).sum::<f64>().sqrt();
+            prop_assert!(off <= 1e-3 * size, "{a:?} vs {b:?}: bent by {off}");
+            prop_assert!(
+                growth(&b) <= 1e-8 || report.conditions.contains(StatusCode::LosingGround),
+                "{a:?} vs {b:?}: bent, and grew {}", growth(&b)
+            );
         }
-        if s < 1.0 {
+        if s < 1.0 && !bent {
             prop_assert!((max_point_speed(&pose, &a) * s - limit).abs() <= 1e-9 * limit);
         }
     }

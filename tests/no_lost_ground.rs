@@ -3,17 +3,17 @@
 //! filter, 100 Hz) from random start poses, joints at and near their position limits
 //! included, toward a reachable goal.
 //!
-//! - No obstacle within influence: tprr_sr and qp let the goal error grow by more than
-//!   [`ROUNDING`] from one tick to the next only on ticks whose conditions say a limit
-//!   forced it: a joint at its position limit (braking room), the task scaled down by the
-//!   joint bounds, or damping near a singularity (on the way to a goal whose reach needs a
-//!   joint past its limit, the arm nearly stretched). Far from the limits and the
-//!   workspace's border the error never grows. Plain tprr: the same, and its growth is
-//!   bounded by the arc the link-speed limit allows in a tick, unless a joint brakes at
-//!   its position limit.
+//! - No obstacle within influence: tprr_sr, qp and apf never let the goal error grow by
+//!   more than [`ROUNDING`] from one tick to the next, except on a tick whose conditions
+//!   say "losing ground": the motion limits (the acceleration window, the link-speed
+//!   limit) leave no step that keeps it, the arm's momentum carries the tool away. Joint
+//!   limits, a scaled task and damping near a singularity are no excuse: the pipeline's
+//!   goal-progress stage measures the error one tick on and takes any growth back. Plain
+//!   tprr: the same, and its growth is bounded by the arc the link-speed limit allows in a
+//!   tick, unless a joint brakes at its position limit.
 //! - With an obstacle: the error grows only on ticks whose conditions name what forced it
-//!   (the safety filter, a joint limit, avoidance first inside the critical clearance,
-//!   the link-speed or velocity limit).
+//!   (the safety filter, avoidance, which the goal yields to inside the critical clearance
+//!   and wherever apf's repulsion acts, losing ground).
 
 mod common;
 
@@ -164,24 +164,16 @@ fn poses() -> impl Strategy<Value = (Vec<(u8, f64)>, Vec<f64>)> {
     )
 }
 
-/// Conditions of a limit that may force the goal error up (without obstacles): the arm's
-/// momentum past what the acceleration window can brake in a tick (the goal-progress
-/// stage's "losing ground"), and the second-order drift of steps the stage left tangent to
-/// the error's level set where a joint limit, a scaled task or damping bent the command.
+/// The one condition that may let the goal error grow without obstacles: the arm's
+/// momentum past what the motion limits can take back in a tick (the goal-progress
+/// stage's "losing ground").
 fn limited(c: &Conditions) -> bool {
-    [
-        StatusCode::TaskScaled,
-        StatusCode::JointLimit,
-        StatusCode::NearSingularity,
-        StatusCode::LosingGround,
-    ]
-    .iter()
-    .any(|s| c.contains(*s))
+    c.contains(StatusCode::LosingGround)
 }
 
-/// Conditions that may force the goal error up: the safety filter, a joint limit (the
-/// position limit's braking, a task scaled down), the velocity and link-speed limits'
-/// uniform scaling of a blend, avoidance first inside the critical clearance.
+/// Conditions that may force the goal error up: the safety filter, avoidance (tprr_sr's
+/// avoidance first inside the critical clearance, apf's repulsion, tprr's null-space
+/// blend), losing ground.
 fn forced(c: &Conditions) -> bool {
     [
         StatusCode::InCollision,
@@ -189,10 +181,7 @@ fn forced(c: &Conditions) -> bool {
         StatusCode::ClearanceAtRisk,
         StatusCode::SafetyLimited,
         StatusCode::SafetyModified,
-        StatusCode::TaskScaled,
-        StatusCode::JointLimit,
         StatusCode::AvoidingObstacle,
-        StatusCode::NearSingularity,
         StatusCode::LosingGround,
     ]
     .iter()
@@ -207,12 +196,12 @@ proptest! {
     #![proptest_config(ProptestConfig::with_cases(24))]
 
     #[test]
-    fn without_obstacles_the_robust_controllers_never_lose_ground(
+    fn without_obstacles_the_controllers_never_lose_ground(
         (kinds, goal_q) in poses(),
-        robust_qp in proptest::bool::ANY,
+        which in 0usize..3,
     ) {
         let arm = ArmModel::default_arm();
-        let kind = if robust_qp { ControllerKind::Qp } else { ControllerKind::TprrSr };
+        let kind = [ControllerKind::TprrSr, ControllerKind::Qp, ControllerKind::Apf][which];
         let params = node_params(kind);
         let margin = params.settings().pipeline.position_limit_margin.unwrap_or(0.0);
         let q0 = start_pose(&arm, &kinds, margin);
@@ -252,10 +241,10 @@ proptest! {
     #[test]
     fn with_an_obstacle_ground_is_lost_only_where_something_forces_it(
         (kinds, goal_q) in poses(),
-        which in 0usize..3, link in 1usize..8, side in -1.0f64..1.0,
+        which in 0usize..4, link in 1usize..8, side in -1.0f64..1.0,
     ) {
         let arm = ArmModel::default_arm();
-        let kind = [ControllerKind::Tprr, ControllerKind::TprrSr, ControllerKind::Qp][which];
+        let kind = ControllerKind::ALL[which];
         let params = node_params(kind);
         let margin = params.settings().pipeline.position_limit_margin.unwrap_or(0.0);
         let q0 = start_pose(&arm, &kinds, margin);
@@ -280,19 +269,19 @@ proptest! {
     #![proptest_config(ProptestConfig::with_cases(24))]
 
     #[test]
-    fn away_from_the_limits_the_robust_controllers_lose_ground_only_at_a_named_limit(
+    fn away_from_the_limits_the_controllers_lose_ground_only_to_momentum(
         q0 in prop::collection::vec(-1.5f64..1.5, 8),
         goal_q in prop::collection::vec(-1.5f64..1.5, 8),
-        robust_qp in proptest::bool::ANY,
+        which in 0usize..3,
     ) {
         // Joints at least 1 rad from their limits at the start, the goal 1 m inside the
-        // reach. A run may still reach a joint limit or a near-singular pose on its way,
-        // and there the error can grow (a random search found tprr_sr growing 0.1 mm a tick
-        // with the task scaled at a limit near σ_min, kept in the regressions file: the
-        // link-speed and acceleration stages after the controller are not in its bounds).
-        // Every growth beyond rounding names its limit; most runs have none.
+        // reach. A run may still reach a joint limit or a near-singular pose on its way (a
+        // random search found tprr_sr growing 0.1 mm a tick there, the task scaled at a
+        // limit near σ_min, before the pipeline measured the error one tick on: kept in the
+        // regressions file); the error still grows only where the motion limits leave no
+        // step that keeps it.
         let arm = ArmModel::default_arm();
-        let kind = if robust_qp { ControllerKind::Qp } else { ControllerKind::TprrSr };
+        let kind = [ControllerKind::TprrSr, ControllerKind::Qp, ControllerKind::Apf][which];
         let params = node_params(kind);
         let goal = tool_of(&arm, &goal_q);
         prop_assume!(goal.norm() < arm.reach_annulus().outer - 1.0);

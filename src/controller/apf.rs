@@ -172,7 +172,14 @@ impl Controller for Apf {
             avoidance_active: active,
             sigma_min: sensed.j1_svd.sigma_min(),
             failed: !norm.is_finite(),
+            // Repulsion may push the tool back by design; without it the field is pure
+            // attraction, and the pipeline keeps it from losing ground like the others.
+            goal_yielded: active,
             ..ControllerReport::plain(0.0)
         }
+    }
+
+    fn keeps_ground(&self) -> bool {
+        true
     }
 }

@@ -19,6 +19,13 @@
 //! within [`MOMENTUM_ALLOWANCE`] of its value now; else the arm brakes ([`brake`]), along
 //! the path the last step was checked against: a gatekeeper on the goal error, as the
 //! predictive safety filter is one on clearance.
+//!
+//! Its last half is exact ([`keep_exact_ground`]): a step whose first-order rate is zero
+//! still curves off the circle around the goal in a tick. The error one tick on is
+//! measured by forward kinematics and, where it is above the error now, the step is
+//! projected onto a rate that takes the growth back, so with no obstacle acting the error
+//! never grows from one tick to the next by more than rounding, except where the motion
+//! limits leave no such step (then the status says "losing ground").
 
 use nalgebra::Vector2;
 
@@ -71,6 +78,19 @@ pub(super) fn keep_ground(
     bounds: Option<(&[f64], &[f64])>,
     fixed: &[bool],
 ) -> Ground {
+    keep_rate_below(qdot, pose, goal_offset, bounds, fixed, 0.0)
+}
+
+/// [`keep_ground`] for the half-space g·q̇ ≤ `target` (≤ 0) instead of g·q̇ ≤ 0: the
+/// closest step inside `bounds` whose goal-error rate is at most `target` [m/s].
+fn keep_rate_below(
+    qdot: &mut [f64],
+    pose: &ArmPose,
+    goal_offset: Vector2<f64>,
+    bounds: Option<(&[f64], &[f64])>,
+    fixed: &[bool],
+    target: f64,
+) -> Ground {
     let distance = goal_offset.norm();
     if distance.is_nan() || distance <= 0.0 {
         return Ground::Kept;
@@ -91,7 +111,7 @@ pub(super) fn keep_ground(
             g_norm2 += g * g;
         }
     }
-    if rate <= ROUNDING * size || g_norm2 == 0.0 {
+    if rate <= target + ROUNDING * size || g_norm2 == 0.0 {
         return Ground::Kept;
     }
     // The rate at μ, from the step as it came (`qdot` is only written at the end).
@@ -119,7 +139,7 @@ pub(super) fn keep_ground(
             }
         })
         .sum();
-    if braked > 0.0 {
+    if braked > target {
         // No step in the bounds keeps ground: the arm's momentum carries the tool away.
         // The step of least rate would push joints to their far bounds and build the
         // speed that carries the tool away next tick too; braking every free joint as hard
@@ -148,9 +168,9 @@ pub(super) fn keep_ground(
     // Without clamping μ = rate/|g|² would do; clamping only flattens the descent, so the
     // root is at or beyond it: bracket by doubling, then bisect.
     let mut lo_mu = 0.0;
-    let mut hi_mu = rate / g_norm2;
+    let mut hi_mu = (rate - target) / g_norm2;
     for _ in 0..1100 {
-        if rate_at(hi_mu, qdot) <= 0.0 {
+        if rate_at(hi_mu, qdot) <= target {
             break;
         }
         lo_mu = hi_mu;
@@ -158,19 +178,19 @@ pub(super) fn keep_ground(
     }
     for _ in 0..60 {
         let mid = 0.5 * (lo_mu + hi_mu);
-        if rate_at(mid, qdot) <= 0.0 {
+        if rate_at(mid, qdot) <= target {
             hi_mu = mid;
         } else {
             lo_mu = mid;
         }
     }
     // The last bracket is (to rounding) one linear piece: its root, if it keeps the rate
-    // ≤ 0, else the bracket's safe end.
+    // ≤ target, else the bracket's safe end.
     let (r_lo, r_hi) = (rate_at(lo_mu, qdot), rate_at(hi_mu, qdot));
     let mut mu = hi_mu;
     if r_lo > r_hi {
-        let root = lo_mu + r_lo * (hi_mu - lo_mu) / (r_lo - r_hi);
-        if rate_at(root, qdot) <= 0.0 {
+        let root = lo_mu + (r_lo - target) * (hi_mu - lo_mu) / (r_lo - r_hi);
+        if rate_at(root, qdot) <= target {
             mu = root;
         }
     }
@@ -289,6 +309,67 @@ pub(super) fn keep_braking_room(
     } else {
         Ground::Projected
     })
+}
+
+/// Growth of the goal error over one tick that the exact half of the stage lets pass [m]:
+/// rounding of forward kinematics at arm scale, far below any distance a user sees.
+const EXACT_ROUNDING: f64 = 1e-9;
+
+/// Rounds of [`keep_exact_ground`]'s correction: each removes the curvature the last one
+/// left to the order of the correction itself, so two suffice where the bounds allow it.
+const EXACT_ROUNDS: usize = 4;
+
+/// The second-order half of the stage: the goal error one tick on, at q + q̇·dt by exact
+/// forward kinematics, is not above the error now (to [`EXACT_ROUNDING`]). A step the
+/// first-order stage left tangent to the error's level set (its rate 0, say where a joint
+/// limit or a scaled task bent it) still moves the tool off the circle around the goal, by
+/// the arc's curvature: |t|²/(2e) for a tangent displacement t at error e, and the links'
+/// own turning. That growth is measured, not bounded: the step is projected once more
+/// ([`keep_ground`]'s projection) onto a rate that takes it back, g·q̇ ≤ g·q̇ − growth/dt,
+/// the link-speed stage applied again (`relimit`, true where it changed the step: its
+/// clamp into the bounds can bend a step), and measured again. `Ground::Forced` where the
+/// bounds (the acceleration window) or the link-speed limit leave no such step in
+/// [`EXACT_ROUNDS`] rounds; the step is then the one that came (relimited), and the status
+/// says the arm is losing ground. Allocates nothing; one `sin_cos` per joint per round.
+#[allow(clippy::too_many_arguments)]
+pub(super) fn keep_exact_ground(
+    qdot: &mut [f64],
+    pose: &ArmPose,
+    goal_offset: Vector2<f64>,
+    bounds: Option<(&[f64], &[f64])>,
+    fixed: &[bool],
+    dt: f64,
+    came: &mut [f64],
+    mut relimit: impl FnMut(&mut [f64]) -> bool,
+) -> Ground {
+    let e0 = goal_offset.norm();
+    if !(e0 > 0.0 && dt > 0.0) {
+        return Ground::Kept;
+    }
+    let goal = pose.tool() + goal_offset;
+    let unbounded = |_: usize| (f64::NEG_INFINITY, f64::INFINITY);
+    let growth_of = |qdot: &[f64]| error_along(pose, goal, qdot, unbounded, dt) - e0;
+    let mut growth = growth_of(qdot);
+    if growth <= EXACT_ROUNDING {
+        return Ground::Kept;
+    }
+    came.copy_from_slice(qdot);
+    for _ in 0..EXACT_ROUNDS {
+        // Aim a little below the measured growth, so rounding lands on the kept side.
+        let target = goal_rate(pose, goal_offset, qdot) - (growth + EXACT_ROUNDING) / dt;
+        if keep_rate_below(qdot, pose, goal_offset, bounds, fixed, target.min(0.0))
+            == Ground::Forced
+        {
+            break;
+        }
+        relimit(qdot);
+        growth = growth_of(qdot);
+        if growth <= EXACT_ROUNDING {
+            return Ground::Projected;
+        }
+    }
+    qdot.copy_from_slice(came);
+    Ground::Forced
 }
 
 /// The goal error's rate g·q̇ of `qdot` at `pose` [m/s]: positive moves the tool away.
@@ -457,6 +538,43 @@ mod tests {
                         prop_assert_eq!(&step, &qdot);
                     }
                 }
+            }
+        }
+
+        /// The exact half: the step stays in its bounds and either the goal error at
+        /// q + q̇·dt (forward kinematics from scratch) is at most the error now, or no step
+        /// was found in the bounds and the step is the one that came, unchanged.
+        #[test]
+        fn one_tick_on_the_error_is_not_above_the_error_now_or_the_step_is_forced(
+            (q, qdot, widths, goal) in case(),
+            dt in prop::sample::select(vec![0.001, 0.01, 0.05]),
+        ) {
+            let arm = ArmModel::default_arm();
+            let mut pose = ArmPose::new(8);
+            forward_kinematics(&arm, &q, &mut pose);
+            let goal = Vector2::new(goal.0, goal.1);
+            let offset = goal - pose.tool();
+            let (lo, hi) = boxed(&qdot, &widths);
+            // The first-order stage first, as in the pipeline.
+            let mut step = qdot.clone();
+            prop_assume!(keep_ground(&mut step, &pose, offset, Some((&lo, &hi)), &[false; 8]) != Ground::Forced);
+            let first = step.clone();
+            let mut came = vec![0.0; 8];
+            let what = keep_exact_ground(&mut step, &pose, offset, Some((&lo, &hi)), &[false; 8], dt, &mut came, |_| false);
+            for i in 0..8 {
+                prop_assert!(step[i] >= lo[i] && step[i] <= hi[i], "joint {i} left its bounds");
+            }
+            let next: Vec<f64> = (0..8).map(|i| q[i] + step[i] * dt).collect();
+            let mut at = ArmPose::new(8);
+            forward_kinematics(&arm, &next, &mut at);
+            let growth = (at.tool() - goal).norm() - offset.norm();
+            match what {
+                Ground::Kept => {
+                    prop_assert_eq!(&step, &first);
+                    prop_assert!(growth <= 1e-8, "grew {growth}");
+                }
+                Ground::Projected => prop_assert!(growth <= 1e-8, "grew {growth}"),
+                Ground::Forced => prop_assert_eq!(&step, &first),
             }
         }
 

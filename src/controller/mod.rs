@@ -380,9 +380,18 @@ pub trait Controller: Send {
 
     /// Whether the goal task comes first, so the pipeline keeps the step from moving the
     /// tool away from the goal where some step in the bounds does not (the task-priority
-    /// controllers and the qp; not a potential field, whose repulsion may push the tool
-    /// back by design).
+    /// controllers, and the potential field on steps where no repulsion acts: a step that
+    /// reports `goal_yielded` is exempt; not the qp, whose solve keeps it to first order
+    /// itself).
     fn keeps_ground(&self) -> bool {
         false
+    }
+
+    /// Whether the pipeline keeps the goal error from growing over a tick at all, to
+    /// rounding (the step measured at q + q̇·dt, not only its first-order rate): every
+    /// controller that [`keeps_ground`](Controller::keeps_ground), and the qp, whose
+    /// solve keeps it to first order itself.
+    fn keeps_exact_ground(&self) -> bool {
+        self.keeps_ground()
     }
 }

@@ -1,7 +1,7 @@
 //! The pipeline around a controller: sense, solve, guard, as a sequence of named stages
 //! (see `stages.rs`).
 
-use super::ground::{keep_braking_room, keep_ground, Ground};
+use super::ground::{keep_braking_room, keep_exact_ground, keep_ground, Ground};
 use super::safety::SafetyStage;
 use super::stages::{
     check_input, classify, conditions, grow_obstacles, guard_non_finite, limit_accelerations,
@@ -62,6 +62,9 @@ pub struct Pipeline {
     /// This step's bounds of q̇ with the acceleration stage on (see `Limits::step_bounds`).
     step_lo: Vec<f64>,
     step_hi: Vec<f64>,
+    /// The step as it came to the goal-progress stage's exact half (restored where that
+    /// half finds no step within the bounds).
+    ground_came: Vec<f64>,
     stuck: Option<StuckWatch>,
     /// Joint-limit hysteresis on (see `stages::solve`), and the joints locked last step.
     hysteresis: bool,
@@ -150,6 +153,7 @@ impl Pipeline {
             prev: vec![0.0; n],
             step_lo: vec![0.0; n],
             step_hi: vec![0.0; n],
+            ground_came: vec![0.0; n],
             stuck: config.stuck_window.map(StuckWatch::new),
             hysteresis: config.joint_limit_hysteresis,
             held: vec![false; n],
@@ -364,6 +368,7 @@ impl Pipeline {
         );
         let ctrl = self.controller.as_mut();
         let ctrl_keeps_ground = ctrl.keeps_ground();
+        let ctrl_keeps_exact_ground = ctrl.keeps_exact_ground();
         let held = self.hysteresis.then_some(&mut self.held[..]);
         let out = solve(
             ctrl,
@@ -433,6 +438,23 @@ impl Pipeline {
         if ground != Ground::Kept {
             // The projection moves joints the link-speed stage had not seen at that speed.
             relimit(qdot, &mut link);
+        }
+        let guard_exact =
+            failure.is_none() && !hold && ctrl_keeps_exact_ground && !out.goal_yielded;
+        if guard_exact && ground != Ground::Forced {
+            let exact = keep_exact_ground(
+                qdot,
+                &self.sensed.pose,
+                self.sensed.goal_offset,
+                step_bounds,
+                &self.sensed.locked,
+                input.dt,
+                &mut self.ground_came,
+                |qdot| relimit(qdot, &mut link),
+            );
+            if exact != Ground::Kept {
+                ground = exact;
+            }
         }
         report.link_speed_scale = link.scale;
         let safety = self.safety.run(

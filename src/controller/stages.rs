@@ -418,10 +418,10 @@ pub(super) fn relimit_link_speed(
     limits: &Limits,
     bounds: Option<(&[f64], &[f64])>,
     link: &mut Effect,
-) {
+) -> bool {
     let again = limit_link_speed(qdot, pose, limits.link_speed);
     if again.status.is_none() {
-        return;
+        return false;
     }
     if let Some((lo, hi)) = bounds {
         for (v, (l, h)) in qdot.iter_mut().zip(lo.iter().zip(hi)) {
@@ -430,6 +430,7 @@ pub(super) fn relimit_link_speed(
     }
     link.scale *= again.scale;
     link.status = again.status;
+    true
 }
 
 /// Bounds every joint's change from the last command `prev` by a·dt, scaling the change

@@ -413,4 +413,9 @@ impl Controller for Qp {
     // its objective, and the goal-progress stage after it was measured to cost it (10,000
     // static scenes of seed 1 from the joint limits: runs that lost ground 0 → 13,
     // success 87.0 → 86.7 %), where it helps tprr (docs/controllers.md).
+    // Its second-order drift (a step tangent to the error's level set curves off it) is
+    // the solve's too: the exact half of the stage takes it out.
+    fn keeps_exact_ground(&self) -> bool {
+        true
+    }
 }
