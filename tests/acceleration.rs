@@ -489,3 +489,38 @@ fn every_run_past_the_acceleration_limits_counts_its_halts() {
     }
     eprintln!("{past} runs past the limits, {halted} with halted steps");
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(48))]
+
+    /// With the acceleration stage off (config/motion_limits_off.yaml) nothing bounds a
+    /// step but the velocity limits and the braking rates: every stage after the
+    /// controller keeps inside them too, filter on or off (the goal-progress stage once
+    /// projected without bounds there and sent tprr_sr at 27 times its velocity limit).
+    #[test]
+    fn without_acceleration_limits_every_step_keeps_the_velocity_limits(
+        q0 in proptest::collection::vec(-2.0f64..2.0, 8),
+        goal_q in proptest::collection::vec(-2.0f64..2.0, 8),
+        obstacle in (-4.0f64..4.0, -4.0f64..4.0),
+        kind in 0usize..4,
+        filter in proptest::bool::ANY,
+    ) {
+        let arm = ArmModel::default_arm();
+        let kind = ControllerKind::ALL[kind];
+        let params = with(compare_params(kind), &[("safety_filter", ParamValue::Bool(filter))]);
+        let mut pipeline = Pipeline::new(&arm, &params.settings().pipeline).unwrap();
+        let mut pose = ArmPose::new(8);
+        forward_kinematics(&arm, &goal_q, &mut pose);
+        let goal = pose.tool();
+        let obstacles = [Obstacle::point(obstacle.0, obstacle.1, 0.3)];
+        let (mut q, mut qdot) = (q0.clone(), vec![0.0; 8]);
+        for tick in 0..400 {
+            let input = ControlInput { q: &q, goal, obstacles: &obstacles, dt: 0.05 };
+            pipeline.step(&input, &mut qdot);
+            for (i, (v, l)) in qdot.iter().zip(&arm.limits).enumerate() {
+                prop_assert!(v.abs() <= l.velocity * (1.0 + 1e-12), "{kind} tick {tick}: joint {i} at {v} rad/s");
+            }
+            integrate(&mut q, &qdot, 0.05, Some(&arm.limits));
+        }
+    }
+}

@@ -184,12 +184,13 @@ fn unreachable_goal_runs_stably_toward_it() {
             obstacles: &s.obstacles,
             dt: s.dt,
         };
+        // Said, as the status or among the conditions beside it (plain tprr stretched at
+        // its singularity is scaled by the velocity limits, and that ranks higher).
         let report = pipeline.step(&input, &mut qdot);
         assert!(
-            matches!(
-                report.status,
-                StatusCode::UnreachableGoal | StatusCode::NearSingularity
-            ),
+            [StatusCode::UnreachableGoal, StatusCode::NearSingularity]
+                .iter()
+                .any(|s| report.conditions.contains(*s)),
             "{c}: {report:?}"
         );
     }

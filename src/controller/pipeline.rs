@@ -410,12 +410,19 @@ impl Pipeline {
             relimit(qdot, &mut link);
         }
         let guard_ground = failure.is_none() && !hold && ctrl_keeps_ground && !out.goal_yielded;
+        // The goal-progress stage moves joints inside the controller's bounds: the step
+        // bounds where the acceleration stage is on, else the velocity limits and braking
+        // rates (without them its projection could push a joint past its velocity limit).
+        let sensed = &self.sensed;
+        let ground_bounds = sensed
+            .bounded
+            .then_some((&sensed.qdot_lo[..], &sensed.qdot_hi[..]));
         let mut ground = if guard_ground {
             keep_ground(
                 qdot,
                 &self.sensed.pose,
                 self.sensed.goal_offset,
-                step_bounds,
+                ground_bounds,
                 &self.sensed.locked,
             )
         } else {
@@ -446,7 +453,7 @@ impl Pipeline {
                 qdot,
                 &self.sensed.pose,
                 self.sensed.goal_offset,
-                step_bounds,
+                ground_bounds,
                 &self.sensed.locked,
                 input.dt,
                 &mut self.ground_came,

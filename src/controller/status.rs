@@ -262,7 +262,7 @@ impl StatusCode {
                 "no certified backup within the acceleration limits: contact may be unavoidable"
             }
             StatusCode::LosingGround => {
-                "losing ground: the acceleration limits cannot brake the motion away from the goal"
+                "losing ground: the motion limits leave no step that keeps the tool from moving away from the goal"
             }
         }
     }
