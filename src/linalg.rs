@@ -169,8 +169,8 @@ impl RowSvd {
         let n = j.ncols();
         debug_assert_eq!(n, self.w.ncols());
         // Gram–Schmidt on the rows, with one re-orthogonalisation pass for accuracy.
-        let a2: f64 = (0..n).map(|c| j[(0, c)] * j[(0, c)]).sum();
-        let b2: f64 = (0..n).map(|c| j[(1, c)] * j[(1, c)]).sum();
+        let a2: f64 = columns(j).map(|c| c[0] * c[0]).sum();
+        let b2: f64 = columns(j).map(|c| c[1] * c[1]).sum();
         let mut l = Matrix2::zeros();
         // q rows live in self.w until V is known.
         if a2 == 0.0 && b2 == 0.0 {
@@ -183,24 +183,24 @@ impl RowSvd {
         // Put the longer row first so the first normalisation is well conditioned.
         let (first, second) = if a2 >= b2 { (0, 1) } else { (1, 0) };
         let r11 = a2.max(b2).sqrt();
-        for c in 0..n {
-            self.w[(0, c)] = j[(first, c)] / r11;
-            self.w[(1, c)] = j[(second, c)];
+        for (w, c) in columns_mut(&mut self.w).zip(columns(j)) {
+            w[0] = c[first] / r11;
+            w[1] = c[second];
         }
         let mut r21 = 0.0;
         for _ in 0..2 {
-            let d: f64 = (0..n).map(|c| self.w[(0, c)] * self.w[(1, c)]).sum();
+            let d: f64 = columns(&self.w).map(|w| w[0] * w[1]).sum();
             r21 += d;
-            for c in 0..n {
-                self.w[(1, c)] -= d * self.w[(0, c)];
+            for w in columns_mut(&mut self.w) {
+                w[1] -= d * w[0];
             }
         }
-        let r22 = (0..n).map(|c| self.w[(1, c)].powi(2)).sum::<f64>().sqrt();
+        let r22 = columns(&self.w).map(|w| w[1].powi(2)).sum::<f64>().sqrt();
         // Whether the residual is a direction or rounding is the rank decision below, made
         // on σ₂ as MATLAB's pinv makes it; only an exactly parallel pair has no q2 at all.
         if r22 > 0.0 {
-            for c in 0..n {
-                self.w[(1, c)] /= r22;
+            for w in columns_mut(&mut self.w) {
+                w[1] /= r22;
             }
         }
         // Rows of J in the original order: row `first` = r11·q1, row `second` = r21·q1 + r22·q2.
@@ -210,11 +210,10 @@ impl RowSvd {
         let (u, s, v) = svd2(&l);
         // W = Vᵀ·Q.
         let vt = v.transpose();
-        for c in 0..n {
-            let q0 = self.w[(0, c)];
-            let q1 = self.w[(1, c)];
-            self.w[(0, c)] = vt[(0, 0)] * q0 + vt[(0, 1)] * q1;
-            self.w[(1, c)] = vt[(1, 0)] * q0 + vt[(1, 1)] * q1;
+        for w in columns_mut(&mut self.w) {
+            let (q0, q1) = (w[0], w[1]);
+            w[0] = vt[(0, 0)] * q0 + vt[(0, 1)] * q1;
+            w[1] = vt[(1, 0)] * q0 + vt[(1, 1)] * q1;
         }
         self.u = u;
         // σ₂ from det L = σ₁σ₂ (L is triangular, so det L = r11·r22 to one rounding): the
@@ -300,8 +299,8 @@ impl RowSvd {
     pub fn solve(&self, x: &Vector2<f64>, lambda: f64, out: &mut [f64]) {
         let c0 = self.gain(0, lambda) * self.u.column(0).dot(x);
         let c1 = self.gain(1, lambda) * self.u.column(1).dot(x);
-        for (i, o) in out.iter_mut().enumerate() {
-            *o = c0 * self.w[(0, i)] + c1 * self.w[(1, i)];
+        for (o, w) in out.iter_mut().zip(columns(&self.w)) {
+            *o = c0 * w[0] + c1 * w[1];
         }
     }
 
@@ -333,10 +332,22 @@ impl RowSvd {
     /// assert!((w[0].abs() - 1.0).abs() < 1e-12 && w[2].abs() < 1e-12);
     /// ```
     pub fn right_singular_vector(&self, k: usize, out: &mut [f64]) {
-        for (c, o) in out.iter_mut().enumerate() {
-            *o = self.w[(k, c)];
+        for (o, w) in out.iter_mut().zip(columns(&self.w)) {
+            *o = w[k];
         }
     }
+}
+
+/// The columns of a 2×N matrix, each `[row 0, row 1]`: nalgebra stores it column by
+/// column, so this walks its storage once without an index check per entry (the loops
+/// here and in the task stack run over N for every factorisation).
+pub(crate) fn columns(m: &Matrix2xX<f64>) -> std::slice::ChunksExact<'_, f64> {
+    m.as_slice().chunks_exact(2)
+}
+
+/// [`columns`], writable.
+pub(crate) fn columns_mut(m: &mut Matrix2xX<f64>) -> std::slice::ChunksExactMut<'_, f64> {
+    m.as_mut_slice().chunks_exact_mut(2)
 }
 
 #[cfg(test)]

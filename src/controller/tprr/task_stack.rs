@@ -12,7 +12,7 @@
 use nalgebra::{Matrix2xX, Vector2};
 
 use crate::geometry::MAX_OBSTACLES;
-use crate::linalg::{Damping, RowSvd};
+use crate::linalg::{columns, columns_mut, Damping, RowSvd};
 
 /// One factored task: the SVD of its Jacobian projected into the null space of the tasks
 /// above, the damping its σ_min calls for, and how many basis rows were above it.
@@ -113,9 +113,12 @@ impl TaskStack {
             _ => {
                 for b in self.basis[..self.rank * n].chunks_exact(n) {
                     for r in 0..2 {
-                        let d: f64 = (0..n).map(|c| self.projected[(r, c)] * b[c]).sum();
-                        for (c, bc) in b.iter().enumerate() {
-                            self.projected[(r, c)] -= d * bc;
+                        let d: f64 = columns(&self.projected)
+                            .zip(b)
+                            .map(|(p, bc)| p[r] * bc)
+                            .sum();
+                        for (p, bc) in columns_mut(&mut self.projected).zip(b) {
+                            p[r] -= d * bc;
                         }
                     }
                 }
@@ -163,8 +166,8 @@ impl TaskStack {
         }
         let n = qdot.len();
         let jq = Vector2::new(
-            (0..n).map(|c| j[(0, c)] * qdot[c]).sum(),
-            (0..n).map(|c| j[(1, c)] * qdot[c]).sum(),
+            columns(j).zip(&*qdot).map(|(jc, v)| jc[0] * v).sum(),
+            columns(j).zip(&*qdot).map(|(jc, v)| jc[1] * v).sum(),
         );
         level.svd.solve(&(xdot - jq), level.lambda, &mut self.delta);
         // In exact arithmetic the increment is already in the null space above; projecting
