@@ -34,7 +34,7 @@ use crate::arm::ArmModel;
 use crate::error::Error;
 use crate::geometry::Obstacle;
 use crate::kinematics::ArmPose;
-use search::{closest_on_segment, Interval, PairSpec, Sample, Slot, Step};
+use search::{closest_on_segment, Interval, PairSpec, Sample, Slot, Step, NO_TICK};
 
 /// Poses kept per call besides the step's start and end (reused round robin).
 const CACHED_POSES: usize = 32;
@@ -183,6 +183,9 @@ pub struct SweptClearance {
     q_t: Vec<f64>,
     /// Slot 0: the step's start; slot 1: its end; then a round-robin cache.
     slots: Vec<Slot>,
+    /// The sample tick each slot holds, [`NO_TICK`] if none: apart from the slots, so
+    /// that finding a cached sample scans one short array.
+    ticks: Vec<u64>,
     next_slot: usize,
     samples: Vec<Sample>,
     heap: BinaryHeap<Interval>,
@@ -212,7 +215,6 @@ impl SweptClearance {
     pub fn with_obstacles(dof: usize, obstacles: usize) -> Self {
         let max = SweptOptions::default().max_samples;
         let slot = Slot {
-            tick: None,
             pose: ArmPose::new(dof),
             vel: vec![Vector2::zeros(); dof + 1],
             vel_ready: false,
@@ -224,6 +226,7 @@ impl SweptClearance {
             lead_accel: vec![0.0; dof + 1],
             q_t: vec![0.0; dof],
             slots: vec![slot; CACHED_POSES + 2],
+            ticks: vec![NO_TICK; CACHED_POSES + 2],
             next_slot: 2,
             samples: Vec::with_capacity(max + 2),
             heap: BinaryHeap::with_capacity(max + 4),
@@ -318,12 +321,10 @@ impl SweptClearance {
         self.validate(arm, q, qdot, dt, obstacles, opts)?;
         self.prepare(arm, qdot, opts);
         let step = Step { arm, q, qdot, dt };
-        for slot in &mut self.slots[1..] {
-            slot.tick = None;
-        }
+        self.ticks[1..].fill(NO_TICK);
         if self.start_is(arm, q) {
             // The velocities are the new q̇'s.
-            self.slots[0].tick = Some(0);
+            self.ticks[0] = 0;
             self.slots[0].vel_ready = false;
         } else {
             self.fill_slot(0, 0, &step);

@@ -17,6 +17,8 @@ use crate::kinematics::{forward_kinematics, ArmPose};
 /// pairs ask for the same instants and share one pose per instant.
 const DEPTH: u32 = 40;
 const FULL: u64 = 1 << DEPTH;
+/// The tick of an empty slot (no sample tick is above [`FULL`]).
+pub(super) const NO_TICK: u64 = u64::MAX;
 /// Bisections, at most, to locate a proven crossing in time.
 const LOCATE_HALVINGS: u32 = 20;
 
@@ -52,7 +54,6 @@ pub(super) struct PairSpec<'a> {
 /// The arm at one sample instant: joint positions and velocities.
 #[derive(Debug, Clone)]
 pub(super) struct Slot {
-    pub tick: Option<u64>,
     pub pose: ArmPose,
     pub vel: Vec<Vector2<f64>>,
     pub vel_ready: bool,
@@ -111,8 +112,8 @@ impl SweptClearance {
         }
         let slot = &mut self.slots[s];
         forward_kinematics(step.arm, &self.q_t, &mut slot.pose);
-        slot.tick = Some(tick);
         slot.vel_ready = false;
+        self.ticks[s] = tick;
     }
 
     /// The slot holding the arm at `tick` with its joint velocities
@@ -121,8 +122,8 @@ impl SweptClearance {
         let s = match tick {
             0 => 0,
             FULL => 1,
-            _ => match (2..self.slots.len()).find(|&s| self.slots[s].tick == Some(tick)) {
-                Some(s) => return s,
+            _ => match self.ticks[2..].iter().position(|&t| t == tick) {
+                Some(k) => return k + 2,
                 None => {
                     let s = self.next_slot;
                     self.next_slot = if s + 1 < self.slots.len() { s + 1 } else { 2 };
@@ -130,15 +131,18 @@ impl SweptClearance {
                 }
             },
         };
-        if self.slots[s].tick != Some(tick) {
+        if self.ticks[s] != tick {
             self.fill_slot(s, tick, step);
         }
         let slot = &mut self.slots[s];
         if !slot.vel_ready {
-            slot.vel[0] = Vector2::zeros();
-            for m in 0..self.dof {
-                let r = slot.pose.points[m + 1] - slot.pose.points[m];
-                slot.vel[m + 1] = slot.vel[m] + self.omega[m] * Vector2::new(-r.y, r.x);
+            let mut v = Vector2::zeros();
+            slot.vel[0] = v;
+            let links = slot.pose.points.windows(2).zip(&self.omega);
+            for (out, (ends, &w)) in slot.vel[1..].iter_mut().zip(links) {
+                let r = ends[1] - ends[0];
+                v += w * Vector2::new(-r.y, r.x);
+                *out = v;
             }
             slot.vel_ready = true;
         }
