@@ -169,8 +169,12 @@ impl RowSvd {
         let n = j.ncols();
         debug_assert_eq!(n, self.w.ncols());
         // Gram–Schmidt on the rows, with one re-orthogonalisation pass for accuracy.
-        let a2: f64 = columns(j).map(|c| c[0] * c[0]).sum();
-        let b2: f64 = columns(j).map(|c| c[1] * c[1]).sum();
+        // Both rows' squared norms in one pass (each sum from −0.0, as `Sum` starts).
+        let (mut a2, mut b2) = (-0.0f64, -0.0f64);
+        for c in columns(j) {
+            a2 += c[0] * c[0];
+            b2 += c[1] * c[1];
+        }
         let mut l = Matrix2::zeros();
         // q rows live in self.w until V is known.
         if a2 == 0.0 && b2 == 0.0 {
@@ -363,6 +367,14 @@ mod tests {
     fn dense_pinv(j: &Matrix2xX<f64>) -> DMatrix<f64> {
         let d = DMatrix::from_fn(2, j.ncols(), |r, c| j[(r, c)]);
         d.pseudo_inverse(1e-12).unwrap()
+    }
+
+    #[test]
+    fn float_sums_start_at_negative_zero() {
+        // The one-pass loops here and in the task stack start each sum at −0.0 so that
+        // they are the `.sum()`s they replaced to the bit (the sign of a zero sum shows).
+        let empty: f64 = std::iter::empty::<f64>().sum();
+        assert!(empty == 0.0 && empty.is_sign_negative());
     }
 
     proptest! {

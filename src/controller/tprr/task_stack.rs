@@ -112,14 +112,17 @@ impl TaskStack {
             Some(svd) if self.rank == 0 => level.svd.copy_from(svd),
             _ => {
                 for b in self.basis[..self.rank * n].chunks_exact(n) {
-                    for r in 0..2 {
-                        let d: f64 = columns(&self.projected)
-                            .zip(b)
-                            .map(|(p, bc)| p[r] * bc)
-                            .sum();
-                        for (p, bc) in columns_mut(&mut self.projected).zip(b) {
-                            p[r] -= d * bc;
-                        }
+                    // Both rows in one pass each way: a row's coefficient does not depend
+                    // on the other row, and each sum runs over the columns in order from
+                    // −0.0, where `Sum` starts, so these are the per-row `.sum()`s to the bit.
+                    let (mut d0, mut d1) = (-0.0, -0.0);
+                    for (p, bc) in columns(&self.projected).zip(b) {
+                        d0 += p[0] * bc;
+                        d1 += p[1] * bc;
+                    }
+                    for (p, bc) in columns_mut(&mut self.projected).zip(b) {
+                        p[0] -= d0 * bc;
+                        p[1] -= d1 * bc;
                     }
                 }
                 level.svd.factor(&self.projected);
@@ -165,10 +168,12 @@ impl TaskStack {
             return;
         }
         let n = qdot.len();
-        let jq = Vector2::new(
-            columns(j).zip(&*qdot).map(|(jc, v)| jc[0] * v).sum(),
-            columns(j).zip(&*qdot).map(|(jc, v)| jc[1] * v).sum(),
-        );
+        // J·q̇, both rows in one pass (each sum from −0.0, as `Sum` starts).
+        let mut jq = Vector2::new(-0.0, -0.0);
+        for (jc, v) in columns(j).zip(&*qdot) {
+            jq.x += jc[0] * v;
+            jq.y += jc[1] * v;
+        }
         level.svd.solve(&(xdot - jq), level.lambda, &mut self.delta);
         // In exact arithmetic the increment is already in the null space above; projecting
         // it once more keeps it there when a nearly singular J·P amplifies rounding.
