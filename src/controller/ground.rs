@@ -347,6 +347,10 @@ pub(super) fn keep_exact_ground(
         return Ground::Kept;
     }
     let goal = pose.tool() + goal_offset;
+    // Most steps head for the goal by more than a tick's curvature: no pose needed.
+    if error_bound_after(pose, goal, qdot, dt) <= e0 + EXACT_ROUNDING {
+        return Ground::Kept;
+    }
     let unbounded = |_: usize| (f64::NEG_INFINITY, f64::INFINITY);
     let growth_of = |qdot: &[f64]| error_along(pose, goal, qdot, unbounded, dt) - e0;
     let mut growth = growth_of(qdot);
@@ -370,6 +374,23 @@ pub(super) fn keep_exact_ground(
     }
     qdot.copy_from_slice(came);
     Ground::Forced
+}
+
+/// An upper bound on the goal error at q + q̇·dt, without trigonometry: under constant
+/// joint velocities link k turns at ω_k = Σ_{j≤k} q̇_j, so the tool's acceleration is at
+/// most A = Σ l_k·ω_k² and it ends within A·dt²/2 of its first-order position
+/// x + J·q̇·dt (Taylor with the remainder bounded); the error is at most the distance from
+/// there to the goal plus that.
+fn error_bound_after(pose: &ArmPose, goal: Vector2<f64>, qdot: &[f64], dt: f64) -> f64 {
+    let tool = pose.tool();
+    let (mut velocity, mut accel, mut omega) = (Vector2::zeros(), 0.0, 0.0);
+    for (i, v) in qdot.iter().enumerate() {
+        let r = tool - pose.points[i];
+        velocity += Vector2::new(-r.y, r.x) * *v;
+        omega += v;
+        accel += (pose.points[i + 1] - pose.points[i]).norm() * omega * omega;
+    }
+    ((tool + velocity * dt - goal).norm() + 0.5 * accel * dt * dt) * (1.0 + 1e-12)
 }
 
 /// The goal error's rate g·q̇ of `qdot` at `pose` [m/s]: positive moves the tool away.
@@ -539,6 +560,24 @@ mod tests {
                     }
                 }
             }
+        }
+
+        /// The pose-free bound is never below the error one tick on.
+        #[test]
+        fn the_error_bound_one_tick_on_is_never_below_the_error(
+            (q, qdot, _widths, goal) in case(),
+            dt in prop::sample::select(vec![0.001, 0.01, 0.05, 0.2]),
+        ) {
+            let arm = ArmModel::default_arm();
+            let mut pose = ArmPose::new(8);
+            forward_kinematics(&arm, &q, &mut pose);
+            let goal = Vector2::new(goal.0, goal.1);
+            let next: Vec<f64> = (0..8).map(|i| q[i] + qdot[i] * dt).collect();
+            let mut at = ArmPose::new(8);
+            forward_kinematics(&arm, &next, &mut at);
+            let exact = (at.tool() - goal).norm();
+            let bound = error_bound_after(&pose, goal, &qdot, dt);
+            prop_assert!(bound >= exact - 1e-12, "{bound} < {exact}");
         }
 
         /// The exact half: the step stays in its bounds and either the goal error at
