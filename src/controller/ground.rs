@@ -441,6 +441,24 @@ mod tests {
             .sum()
     }
 
+    /// The default arm at `q`, its pose, the goal and its offset from the tool.
+    fn posed(q: &[f64], goal: (f64, f64)) -> (ArmModel, ArmPose, Vector2<f64>, Vector2<f64>) {
+        let arm = ArmModel::default_arm();
+        let mut pose = ArmPose::new(arm.dof());
+        forward_kinematics(&arm, q, &mut pose);
+        let goal = Vector2::new(goal.0, goal.1);
+        let offset = goal - pose.tool();
+        (arm, pose, goal, offset)
+    }
+
+    /// The tool at q + q̇·dt, forward kinematics from scratch.
+    fn tool_after(arm: &ArmModel, q: &[f64], qdot: &[f64], dt: f64) -> Vector2<f64> {
+        let next: Vec<f64> = q.iter().zip(qdot).map(|(q, v)| q + v * dt).collect();
+        let mut at = ArmPose::new(arm.dof());
+        forward_kinematics(arm, &next, &mut at);
+        at.tool()
+    }
+
     /// A pose, a step, the box's half-widths below and above the step, a goal.
     type Case = (Vec<f64>, Vec<f64>, Vec<(f64, f64)>, (f64, f64));
 
@@ -479,11 +497,7 @@ mod tests {
             accel in prop::collection::vec(0.3..2.5f64, 8),
             dt in prop::sample::select(vec![0.001, 0.01, 0.05]),
         ) {
-            let arm = ArmModel::default_arm();
-            let mut pose = ArmPose::new(8);
-            forward_kinematics(&arm, &q, &mut pose);
-            let goal = Vector2::new(goal.0, goal.1);
-            let offset = goal - pose.tool();
+            let (arm, pose, goal, offset) = posed(&q, goal);
             let position: Vec<(f64, f64)> = q.iter().map(|v| (v - 0.4, v + 0.3)).collect();
             let peak = braking_path_peak(&qdot, &pose, offset, &q, Some(&position), &accel, dt);
             let stop = qdot.iter().zip(&accel).map(|(v, a)| v.abs() / a).fold(0.0, f64::max);
@@ -572,10 +586,7 @@ mod tests {
             let mut pose = ArmPose::new(8);
             forward_kinematics(&arm, &q, &mut pose);
             let goal = Vector2::new(goal.0, goal.1);
-            let next: Vec<f64> = (0..8).map(|i| q[i] + qdot[i] * dt).collect();
-            let mut at = ArmPose::new(8);
-            forward_kinematics(&arm, &next, &mut at);
-            let exact = (at.tool() - goal).norm();
+            let exact = (tool_after(&arm, &q, &qdot, dt) - goal).norm();
             let bound = error_bound_after(&pose, goal, &qdot, dt);
             prop_assert!(bound >= exact - 1e-12, "{bound} < {exact}");
         }
@@ -588,11 +599,7 @@ mod tests {
             (q, qdot, widths, goal) in case(),
             dt in prop::sample::select(vec![0.001, 0.01, 0.05]),
         ) {
-            let arm = ArmModel::default_arm();
-            let mut pose = ArmPose::new(8);
-            forward_kinematics(&arm, &q, &mut pose);
-            let goal = Vector2::new(goal.0, goal.1);
-            let offset = goal - pose.tool();
+            let (arm, pose, goal, offset) = posed(&q, goal);
             let (lo, hi) = boxed(&qdot, &widths);
             // The first-order stage first, as in the pipeline.
             let mut step = qdot.clone();
@@ -603,10 +610,7 @@ mod tests {
             for i in 0..8 {
                 prop_assert!(step[i] >= lo[i] && step[i] <= hi[i], "joint {i} left its bounds");
             }
-            let next: Vec<f64> = (0..8).map(|i| q[i] + step[i] * dt).collect();
-            let mut at = ArmPose::new(8);
-            forward_kinematics(&arm, &next, &mut at);
-            let growth = (at.tool() - goal).norm() - offset.norm();
+            let growth = (tool_after(&arm, &q, &step, dt) - goal).norm() - offset.norm();
             match what {
                 Ground::Kept => {
                     prop_assert_eq!(&step, &first);
