@@ -71,7 +71,7 @@ pub struct SafetyConfig {
     /// clearance above d_s.
     pub step_fraction: f64,
     /// The predictive gatekeeper's longest backup [s]; 0 turns the gatekeeper off (see
-    /// `backup.rs` and docs/safety-filter.md).
+    /// `backup/` and docs/safety-filter.md).
     pub horizon: f64,
     /// Growth of every predicted obstacle's radius with the time ahead and with the age of
     /// its estimate [m/s].
@@ -293,7 +293,7 @@ impl SafetyStage {
         self.gate.as_ref().is_some_and(|g| g.committed())
     }
 
-    /// The predictive gatekeeper on the stage's answer `qdot` (see `backup.rs`): kept if a
+    /// The predictive gatekeeper on the stage's answer `qdot` (see `backup/`): kept if a
     /// certified backup follows it, else replaced by the committed backup's next step.
     /// `prev` is the last command; `outcome` is what [`run`](Self::run) returned.
     #[allow(clippy::too_many_arguments)]

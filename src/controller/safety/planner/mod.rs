@@ -6,7 +6,7 @@
 //!
 //! Two users, one search: the comparison's avoidability oracle (`compare::witness`: the
 //! scene's exact obstacle paths, clear to the end of the run) and the predictive
-//! gatekeeper (`backup.rs`: the predicted paths with their growing radii, resting clear
+//! gatekeeper (`backup/`: the predicted paths with their growing radii, resting clear
 //! forever), which plans a backup with it where its own short list of retreats finds none.
 //! Finding no plan proves nothing.
 //!
