@@ -62,9 +62,6 @@ pub struct Pipeline {
     /// This step's bounds of q̇ with the acceleration stage on (see `Limits::step_bounds`).
     step_lo: Vec<f64>,
     step_hi: Vec<f64>,
-    /// This step's braking rates before each joint's position limits (see
-    /// `Limits::position_rates_into`).
-    position_rates: Vec<(f64, f64)>,
     /// The step as it came to the goal-progress stage's exact half (restored where that
     /// half finds no step within the bounds).
     ground_came: Vec<f64>,
@@ -155,7 +152,6 @@ impl Pipeline {
             arm: arm.clone(),
             prev: vec![0.0; n],
             step_lo: vec![0.0; n],
-            position_rates: vec![(0.0, 0.0); n],
             step_hi: vec![0.0; n],
             ground_came: vec![0.0; n],
             stuck: config.stuck_window.map(StuckWatch::new),
@@ -363,26 +359,13 @@ impl Pipeline {
         let step_bounds = bounded.then_some((&self.step_lo[..], &self.step_hi[..]));
         let s = &mut self.sensed;
         s.qdot_prev.copy_from_slice(&self.prev);
-        // With the acceleration stage on, the controller's bounds are the step bounds just
-        // computed (`joint_bounds` would compute them again, braking rates and all).
-        s.bounded = if bounded {
-            s.qdot_lo.copy_from_slice(&self.step_lo);
-            s.qdot_hi.copy_from_slice(&self.step_hi);
-            true
-        } else {
-            self.limits.joint_bounds(
-                input.q,
-                &self.prev,
-                input.dt,
-                &mut s.qdot_lo,
-                &mut s.qdot_hi,
-            )
-        };
-        // The braking rates before the position limits, once: the saturation search and
-        // the position stage clamp to the same ones.
-        let has_rates =
-            self.limits
-                .position_rates_into(input.q, input.dt, &mut self.position_rates);
+        s.bounded = self.limits.joint_bounds(
+            input.q,
+            &self.prev,
+            input.dt,
+            &mut s.qdot_lo,
+            &mut s.qdot_hi,
+        );
         let ctrl = self.controller.as_mut();
         let ctrl_keeps_ground = ctrl.keeps_ground();
         let ctrl_keeps_exact_ground = ctrl.keeps_exact_ground();
@@ -393,7 +376,6 @@ impl Pipeline {
             input,
             hold,
             &self.limits,
-            &self.position_rates,
             held,
             qdot,
         );
@@ -406,7 +388,7 @@ impl Pipeline {
         if failure.is_some() {
             qdot.iter_mut().for_each(|v| *v = 0.0);
         } else {
-            let position = limit_positions(qdot, has_rates.then_some(&self.position_rates[..]));
+            let position = limit_positions(qdot, input, &self.limits);
             let velocity = limit_velocities(qdot, self.limits.velocity.as_deref());
             report.velocity_scale = velocity.scale;
             joint_limit = self.sensed.locked.iter().any(|l| *l) || position.status.is_some();

@@ -72,19 +72,6 @@ impl Limits {
         braking_rates(q, lo, hi, dt, self.dv(i, dt))
     }
 
-    /// Every joint's [`position_rates`](Self::position_rates) at `q` into `out`, computed
-    /// once a step for the stages that clamp to them; false (and nothing written) when the
-    /// position stage is off.
-    pub fn position_rates_into(&self, q: &[f64], dt: f64, out: &mut [(f64, f64)]) -> bool {
-        let Some(position) = &self.position else {
-            return false;
-        };
-        for (i, (rates, (&q, &bounds))) in out.iter_mut().zip(q.iter().zip(position)).enumerate() {
-            *rates = self.position_rates(i, q, bounds, dt);
-        }
-        true
-    }
-
     /// The bounds of every joint's q̇ this step that a controller is given to solve in
     /// ([`Sensed::bounds`]): the velocity limits, met with the braking position rates, met
     /// with the acceleration window (as [`Limits::step_bounds`]) where that stage is on.
@@ -221,16 +208,13 @@ pub(super) fn sense(
 /// being bent by a clamp. With `held` (the joints locked at the last step), a joint stays
 /// locked while it is near its limit and the controller would move it away only slowly
 /// (hysteresis), so it does not alternate hold and release from step to step; `held` is
-/// then updated to this step's locks. `rates` are this step's braking rates before the
-/// position limits ([`Limits::position_rates_into`]), what a lock is judged against.
-#[allow(clippy::too_many_arguments)] // the pipeline's step state, lent field by field
+/// then updated to this step's locks.
 pub(super) fn solve(
     controller: &mut dyn Controller,
     sensed: &mut Sensed,
     input: &ControlInput<'_>,
     hold: bool,
     limits: &Limits,
-    rates: &[(f64, f64)],
     held: Option<&mut [bool]>,
     qdot: &mut [f64],
 ) -> ControllerReport {
@@ -248,7 +232,7 @@ pub(super) fn solve(
         sticky = keep_held(qdot, input, position, limits, held, sensed);
     }
     for round in 0..qdot.len() {
-        let violators = lock_violators(qdot, rates, limits, sensed);
+        let violators = lock_violators(qdot, input, position, limits, sensed);
         let newly = violators || (round == 0 && sticky);
         if !newly || sensed.locked.iter().all(|l| *l) {
             break;
@@ -305,7 +289,8 @@ fn keep_held(
 /// a huge q̇ that is about to be scaled down locks nothing.
 fn lock_violators(
     qdot: &[f64],
-    rates: &[(f64, f64)],
+    input: &ControlInput<'_>,
+    position: &[(f64, f64)],
     limits: &Limits,
     sensed: &mut Sensed,
 ) -> bool {
@@ -314,7 +299,8 @@ fn lock_violators(
         None => 1.0,
     };
     let mut newly = false;
-    for (i, (&v, &(lo_rate, hi_rate))) in qdot.iter().zip(rates).enumerate() {
+    for (i, (&v, (&q, &bounds))) in qdot.iter().zip(input.q.iter().zip(position)).enumerate() {
+        let (lo_rate, hi_rate) = limits.position_rates(i, q, bounds, input.dt);
         let v = v * scale;
         if !sensed.locked[i] && (v < lo_rate || v > hi_rate) {
             sensed.locked[i] = true;
@@ -337,14 +323,19 @@ pub(super) fn guard_non_finite(out: &ControllerReport, qdot: &[f64]) -> Result<(
 /// outside may only move back in; with acceleration limits, a joint approaches its limit
 /// no faster than it can stop in the distance left. Reports `JointLimit` if it clamped
 /// any joint.
-pub(super) fn limit_positions(qdot: &mut [f64], rates: Option<&[(f64, f64)]>) -> Effect {
-    let Some(rates) = rates else {
+pub(super) fn limit_positions(
+    qdot: &mut [f64],
+    input: &ControlInput<'_>,
+    limits: &Limits,
+) -> Effect {
+    let Some(position) = &limits.position else {
         return Effect::NONE;
     };
     let mut held = false;
-    for (v, &(lo_rate, hi_rate)) in qdot.iter_mut().zip(rates) {
+    for (i, ((v, &q), &bounds)) in qdot.iter_mut().zip(input.q).zip(position).enumerate() {
         // Both bounds include 0, so the clamp is well defined and a later uniform
         // scaling for the velocity limits keeps it.
+        let (lo_rate, hi_rate) = limits.position_rates(i, q, bounds, input.dt);
         let clamped = v.clamp(lo_rate, hi_rate);
         if clamped != *v {
             held = true;
@@ -658,17 +649,17 @@ mod tests {
             position: Some(vec![(-1.0, 1.0), (-1.0, 1.0)]),
             ..Limits::default()
         };
-        let mut rates = [(0.0, 0.0); 2];
-        assert!(limits.position_rates_into(input.q, input.dt, &mut rates));
-        assert!(!Limits::default().position_rates_into(input.q, input.dt, &mut [(0.0, 0.0); 2]));
         let mut qdot = [1.0, -1.0];
-        let e = limit_positions(&mut qdot, Some(&rates));
+        let e = limit_positions(&mut qdot, &input, &limits);
         assert_eq!(e.status, Some(StatusCode::JointLimit));
         assert!((qdot[0] - 0.2).abs() < 1e-12, "{qdot:?}");
         assert_eq!(qdot[1], -1.0);
         let mut free = [0.1, -0.1];
-        assert_eq!(limit_positions(&mut free, Some(&rates)), Effect::NONE);
-        assert_eq!(limit_positions(&mut qdot, None), Effect::NONE);
+        assert_eq!(limit_positions(&mut free, &input, &limits), Effect::NONE);
+        assert_eq!(
+            limit_positions(&mut qdot, &input, &Limits::default()),
+            Effect::NONE
+        );
     }
 
     #[test]
