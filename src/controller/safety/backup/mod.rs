@@ -118,6 +118,10 @@ pub(super) struct Gatekeeper {
     stop: Vec<f64>,
     /// Scratch joint positions.
     first_pose: Vec<f64>,
+    /// A move's joint offsets, target − stop [rad].
+    offset: Vec<f64>,
+    /// The move profiles of the last few lengths.
+    profiles: retreat::Profiles,
     /// Each joint's largest deviation from a group's chord [rad].
     worst: Vec<f64>,
     /// Steps of the current trial that brake (the rest is a move checked when written).
@@ -163,6 +167,8 @@ impl Gatekeeper {
             target: vec![0.0; n],
             stop: vec![0.0; n],
             first_pose: vec![0.0; n],
+            offset: vec![0.0; n],
+            profiles: retreat::Profiles::new(PUSHES.len() + 4),
             worst: vec![0.0; n],
             braking: 0,
             profiled: false,

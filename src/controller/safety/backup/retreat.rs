@@ -210,13 +210,14 @@ impl Gatekeeper {
         if !self.rests_clear(arm, true, obstacles, t, self.until(dt), TOLERANCE - 1e-6) {
             return false;
         }
-        for j in 0..k {
-            let s = (std::f64::consts::PI * (j as f64 + 0.5) / k as f64).sin();
-            let phi = 2.0 / k as f64 * s * s;
+        for i in 0..n {
+            self.offset[i] = self.target[i] - self.stop[i];
+        }
+        let profile = self.profiles.get(k);
+        for (j, phi) in profile.iter().enumerate() {
             let row = (braking + j) * n;
             for i in 0..n {
-                let d = self.target[i] - self.stop[i];
-                self.trial.rates[row + i] = d * phi / dt;
+                self.trial.rates[row + i] = self.offset[i] * phi / dt;
             }
         }
         self.trial.len = braking + k;
@@ -277,5 +278,49 @@ impl Gatekeeper {
         }
         forward_kinematics(arm, &self.first_pose, &mut self.pose);
         max_point_speed(&self.pose, &self.rate)
+    }
+}
+
+/// The profiles φ_j = (2/K)·sin²(π(j + ½)/K) of the last few move lengths K: the same
+/// retreats are tried tick after tick, and their K changes seldom (a sine a step of every
+/// move otherwise).
+#[derive(Debug, Clone)]
+pub(super) struct Profiles {
+    /// (K, φ_0..φ_{K−1}) per slot, K = 0 for an empty one; each buffer holds
+    /// [`MAX_BACKUP_STEPS`](super::MAX_BACKUP_STEPS) values, allocated once.
+    slots: Vec<(usize, Vec<f64>)>,
+    /// The slot written next when K is not cached (the oldest).
+    next: usize,
+}
+
+impl Profiles {
+    /// As many slots as retreats a backup search tries.
+    pub(super) fn new(slots: usize) -> Self {
+        Self {
+            slots: (0..slots)
+                .map(|_| (0, Vec::with_capacity(super::MAX_BACKUP_STEPS)))
+                .collect(),
+            next: 0,
+        }
+    }
+
+    /// φ_0..φ_{K−1} for `k` ≤ [`MAX_BACKUP_STEPS`](super::MAX_BACKUP_STEPS).
+    pub(super) fn get(&mut self, k: usize) -> &[f64] {
+        let at = match self.slots.iter().position(|(len, _)| *len == k) {
+            Some(at) => at,
+            None => {
+                let at = self.next;
+                self.next = (self.next + 1) % self.slots.len();
+                let (len, phi) = &mut self.slots[at];
+                phi.clear();
+                phi.extend((0..k).map(|j| {
+                    let s = (std::f64::consts::PI * (j as f64 + 0.5) / k as f64).sin();
+                    2.0 / k as f64 * s * s
+                }));
+                *len = k;
+                at
+            }
+        };
+        &self.slots[at].1
     }
 }
