@@ -15,6 +15,8 @@ impl Gatekeeper {
     /// Whether the step `first` from `q` followed by the trial is certified: within the
     /// limits at every step, every step sweeping clear of every predicted obstacle, the
     /// resting pose clear of every obstacle's remaining path. Sets the trial's end pose.
+    /// `slot` names the kind of backup (where it last failed is checked first).
+    #[allow(clippy::too_many_arguments)]
     pub(super) fn certify(
         &mut self,
         arm: &ArmModel,
@@ -23,6 +25,7 @@ impl Gatekeeper {
         obstacles: &[Obstacle],
         limits: &Limits,
         dt: f64,
+        slot: usize,
     ) -> bool {
         let n = self.n;
         let len = self.trial.len;
@@ -58,30 +61,59 @@ impl Gatekeeper {
         if !self.sweeps_clear(arm, 0, 1, obstacles, dt) {
             return false;
         }
-        // A group that is not clear is halved (the deviation from the straight step
-        // shrinks as the square of its length), down to single steps, which are exact.
+        // The trial in groups, the one where this kind of backup last failed first: the
+        // same backups are tried tick after tick, and a failing one fails where it did
+        // (the answer is the same in any order; only its cost changes).
         let group = len.div_ceil(CHUNKS).max(1);
+        let hot = self.hot[slot]
+            .checked_sub(self.tick)
+            .filter(|h| (1..=len).contains(h))
+            .map(|h| 1 + (h - 1) / group * group);
+        if let Some(a) = hot {
+            if !self.group_clear(arm, a, (a + group).min(len + 1), obstacles, dt, slot) {
+                return false;
+            }
+        }
         let mut a = 1;
         while a <= len {
             let b = (a + group).min(len + 1);
-            let mut stack = [(0usize, 0usize); 64];
-            stack[0] = (a, b);
-            let mut top = 1;
-            while top > 0 {
-                top -= 1;
-                let (x, y) = stack[top];
-                if self.sweeps_clear(arm, x, y, obstacles, dt) {
-                    continue;
-                }
-                if y - x == 1 || top + 2 > stack.len() {
-                    return false;
-                }
-                let mid = x + (y - x) / 2;
-                stack[top] = (mid, y);
-                stack[top + 1] = (x, mid);
-                top += 2;
+            if Some(a) != hot && !self.group_clear(arm, a, b, obstacles, dt, slot) {
+                return false;
             }
             a = b;
+        }
+        true
+    }
+
+    /// Whether states a..b sweep clear: a group that is not is halved (the deviation
+    /// from the straight step shrinks as the square of its length), down to single steps,
+    /// which are exact. Where one is not clear, `slot`'s hot step is set to it.
+    fn group_clear(
+        &mut self,
+        arm: &ArmModel,
+        a: usize,
+        b: usize,
+        obstacles: &[Obstacle],
+        dt: f64,
+        slot: usize,
+    ) -> bool {
+        let mut stack = [(0usize, 0usize); 64];
+        stack[0] = (a, b);
+        let mut top = 1;
+        while top > 0 {
+            top -= 1;
+            let (x, y) = stack[top];
+            if self.sweeps_clear(arm, x, y, obstacles, dt) {
+                continue;
+            }
+            if y - x == 1 || top + 2 > stack.len() {
+                self.hot[slot] = self.tick + x;
+                return false;
+            }
+            let mid = x + (y - x) / 2;
+            stack[top] = (mid, y);
+            stack[top + 1] = (x, mid);
+            top += 2;
         }
         true
     }

@@ -41,6 +41,13 @@ const FOLD: f64 = 3.0;
 const PUSH_STEP: f64 = 0.25;
 /// Forward kinematics a move's link-speed bound may take, at most.
 const PATH_SAMPLES: usize = 48;
+/// The kinds of backup certified (their hot steps): braking, each retreat of the short
+/// list, a planned one, the rest of the committed one.
+const SLOT_BRAKING: usize = 0;
+const SLOT_RETREAT: usize = 1;
+const SLOT_PLANNED: usize = SLOT_RETREAT + PUSHES.len() + 4;
+const SLOT_COMMITTED: usize = SLOT_PLANNED + 1;
+const SLOTS: usize = SLOT_COMMITTED + 1;
 
 /// The predictive gatekeeper's settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -138,6 +145,8 @@ pub(super) struct Gatekeeper {
     pub planned: usize,
     /// Gate calls so far (the clock of `expires_at`).
     tick: usize,
+    /// Per kind of backup, the step (on the clock of `tick`) where it last failed.
+    hot: [usize; SLOTS],
 }
 
 impl Gatekeeper {
@@ -177,6 +186,7 @@ impl Gatekeeper {
             plans: 0,
             planned: 0,
             tick: 0,
+            hot: [0; SLOTS],
         }
     }
 
@@ -260,7 +270,7 @@ impl Gatekeeper {
             self.braking = rest;
             self.profiled = false;
             let first = std::mem::take(&mut self.first);
-            let ok = self.certify(arm, q, &first, obstacles, limits, dt);
+            let ok = self.certify(arm, q, &first, obstacles, limits, dt, SLOT_COMMITTED);
             self.first = first;
             if ok {
                 return Gate::Backup;
@@ -361,7 +371,7 @@ impl Gatekeeper {
                 steps >= 2 && self.write_plan(arm, obstacles, limits, dt, braking, steps, start)
             }
         };
-        let found = found && self.certify(arm, q, &first, obstacles, limits, dt);
+        let found = found && self.certify(arm, q, &first, obstacles, limits, dt, SLOT_PLANNED);
         if found {
             qdot.copy_from_slice(&first);
             self.commit();
@@ -488,7 +498,7 @@ impl Gatekeeper {
         if !self.brake(first, limits, dt, cap) {
             return false;
         }
-        if self.certify(arm, q, first, obstacles, limits, dt) {
+        if self.certify(arm, q, first, obstacles, limits, dt, SLOT_BRAKING) {
             return true;
         }
         // Where braking stops (`certify` set the trial's end); a move is appended after
@@ -518,7 +528,7 @@ impl Gatekeeper {
             };
             if aimed
                 && self.append_move(arm, obstacles, limits, dt, braking, cap)
-                && self.certify(arm, q, first, obstacles, limits, dt)
+                && self.certify(arm, q, first, obstacles, limits, dt, SLOT_RETREAT + attempt)
             {
                 return true;
             }
