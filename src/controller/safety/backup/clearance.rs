@@ -61,14 +61,22 @@ impl Gatekeeper {
         if !self.sweeps_clear(arm, 0, 1, obstacles, dt) {
             return false;
         }
-        // The trial in groups, the one where this kind of backup last failed first: the
-        // same backups are tried tick after tick, and a failing one fails where it did
-        // (the answer is the same in any order; only its cost changes).
+        // The same backups are tried tick after tick, and a failing one fails where it
+        // did: first the single step where this kind of backup last failed (a step whose
+        // own check fails is not certified, whatever a coarser group's bound would say:
+        // stricter than the halving only where the two bounds disagree), then the group
+        // that holds it, then the rest (for the groups the order changes only the cost).
         let group = len.div_ceil(CHUNKS).max(1);
-        let hot = self.hot[slot]
+        let hot_step = self.hot[slot]
             .checked_sub(self.tick)
-            .filter(|h| (1..=len).contains(h))
-            .map(|h| 1 + (h - 1) / group * group);
+            .filter(|h| (1..=len).contains(h));
+        if let Some(h) = hot_step {
+            if !self.sweeps_clear(arm, h, h + 1, obstacles, dt) {
+                self.hot[slot] = self.tick + h;
+                return false;
+            }
+        }
+        let hot = hot_step.map(|h| 1 + (h - 1) / group * group);
         if let Some(a) = hot {
             if !self.group_clear(arm, a, (a + group).min(len + 1), obstacles, dt, slot) {
                 return false;
