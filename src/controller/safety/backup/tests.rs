@@ -63,3 +63,74 @@ proptest! {
         }
     }
 }
+
+/// The cached profiles are the formula's, bit for bit, whatever was asked before them
+/// (more lengths than slots, some asked again after their slot was taken).
+#[test]
+fn a_cached_move_profile_is_the_formulas() {
+    let mut profiles = retreat::Profiles::new(3);
+    for k in [2usize, 7, 2, 40, 7, 1000, 3, 40, 2, 6144] {
+        let phi = profiles.get(k).to_vec();
+        assert_eq!(phi.len(), k);
+        for (j, p) in phi.iter().enumerate() {
+            let s = (std::f64::consts::PI * (j as f64 + 0.5) / k as f64).sin();
+            assert_eq!(
+                p.to_bits(),
+                (2.0 / k as f64 * s * s).to_bits(),
+                "K = {k}, j = {j}"
+            );
+        }
+        // A rest-to-rest move covers the whole offset.
+        assert!((phi.iter().sum::<f64>() - 1.0).abs() < 1e-9, "K = {k}");
+    }
+}
+
+/// A backup that failed is checked first where it failed, and fails again there; a hot
+/// step left over from another situation does not keep a clear backup from certifying.
+#[test]
+fn where_a_backup_failed_is_checked_first_and_a_stale_hot_step_changes_no_answer() {
+    let arm = ArmModel::uniform(4, 0.5, 1.5).unwrap();
+    let limits = Limits {
+        velocity: None,
+        position: None,
+        acceleration: Some(vec![0.5; 4]),
+        link_speed: None,
+    };
+    let config = Prediction {
+        horizon: 10.0,
+        growth: 0.0,
+        margin: 0.0,
+        plan_interval: 0.0,
+    };
+    let (q, first, dt) = ([0.0; 4], [0.5, 0.0, 0.0, 0.0], 0.01);
+    // The base turns 0.25 rad as it brakes; the tip passes through a disc at 0.2 rad and
+    // rests 0.1 m beyond it.
+    let on_the_way = [Obstacle::disc(
+        2.0 * 0.2f64.cos(),
+        2.0 * 0.2f64.sin(),
+        0.05,
+        0.3,
+    )];
+    let far = [Obstacle::disc(5.0, 5.0, 0.05, 0.3)];
+    let certify = |g: &mut Gatekeeper, obstacles: &[Obstacle]| {
+        g.tick += 1;
+        let cap = g.longest_backup(dt);
+        assert!(g.brake(&first, &limits, dt, cap));
+        g.certify(&arm, &q, &first, obstacles, &limits, dt, SLOT_BRAKING)
+    };
+    let mut g = Gatekeeper::new(&arm, config, 1);
+    assert!(!certify(&mut g, &on_the_way));
+    let hot = g.hot[SLOT_BRAKING] - g.tick;
+    // Where the tip reaches the disc: 0.2 − 0.025 rad of the base's 0.25, ~0.6 s in.
+    assert!((40..80).contains(&hot), "hot step {hot}");
+    // A tick on, from the same state (the arm stood still): it fails again, at the same
+    // step from now, one later on the clock.
+    assert!(!certify(&mut g, &on_the_way));
+    assert_eq!(g.hot[SLOT_BRAKING] - g.tick, hot);
+    // A fresh gatekeeper, without a hot step, gives the same answers.
+    let mut fresh = Gatekeeper::new(&arm, config, 1);
+    assert!(!certify(&mut fresh, &on_the_way));
+    assert!(certify(&mut fresh, &far));
+    // The stale hot step is clear now: the backup certifies.
+    assert!(certify(&mut g, &far));
+}
