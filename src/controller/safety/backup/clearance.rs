@@ -3,7 +3,7 @@
 
 use nalgebra::Vector2;
 
-use super::{Gatekeeper, CHUNKS, ROOM, TOLERANCE};
+use super::{Gatekeeper, CHUNKS, ROOM, SLOT_BRAKING, TOLERANCE};
 use crate::arm::ArmModel;
 use crate::controller::motion::{max_point_speed, point_speed_bound};
 use crate::controller::stages::Limits;
@@ -29,21 +29,35 @@ impl Gatekeeper {
     ) -> bool {
         let n = self.n;
         let len = self.trial.len;
-        // States: q, after `first`, after every trial step.
         self.states[..n].copy_from_slice(q);
-        for k in 0..=len {
-            let rates = if k == 0 {
-                first
-            } else {
-                &self.trial.rates[(k - 1) * n..k * n]
-            };
-            let (done, next) = self.states.split_at_mut((k + 1) * n);
-            for ((x, from), v) in next[..n].iter_mut().zip(&done[k * n..]).zip(rates) {
-                *x = from + v * dt;
+        // The same backups are tried tick after tick, and a failing one fails where it
+        // did: first the single step where this kind of backup last failed, integrated
+        // only that far (a step whose own check fails is not certified, whatever a
+        // coarser group's bound would say: stricter than the halving only where the two
+        // bounds disagree). Not for braking, whose end (where it stops) the retreats
+        // start from even when it fails.
+        let group = len.div_ceil(CHUNKS).max(1);
+        let hot_step = self.hot[slot]
+            .checked_sub(self.tick)
+            .filter(|h| (1..=len).contains(h));
+        let mut integrated = 0;
+        if let (Some(h), false) = (hot_step, slot == SLOT_BRAKING) {
+            integrated = self.integrate(first, integrated, h + 1, dt);
+            if !self.sweeps_clear(arm, h, h + 1, obstacles, dt) {
+                self.hot[slot] = self.tick + h;
+                return false;
             }
         }
+        // States: q, after `first`, after every trial step.
+        self.integrate(first, integrated, len + 1, dt);
         let end = (len + 1) * n;
         self.trial.end.copy_from_slice(&self.states[end..end + n]);
+        if let (Some(h), true) = (hot_step, slot == SLOT_BRAKING) {
+            if !self.sweeps_clear(arm, h, h + 1, obstacles, dt) {
+                self.hot[slot] = self.tick + h;
+                return false;
+            }
+        }
         // The cheapest test first: where it rests.
         let until = self.until(dt);
         if !self.rests_clear(
@@ -57,24 +71,10 @@ impl Gatekeeper {
         {
             return false;
         }
-        // The first step alone, exactly; then the trial in groups.
+        // The first step alone, exactly; then the trial in groups, the one that holds the
+        // hot step first (for the groups the order changes only the cost).
         if !self.sweeps_clear(arm, 0, 1, obstacles, dt) {
             return false;
-        }
-        // The same backups are tried tick after tick, and a failing one fails where it
-        // did: first the single step where this kind of backup last failed (a step whose
-        // own check fails is not certified, whatever a coarser group's bound would say:
-        // stricter than the halving only where the two bounds disagree), then the group
-        // that holds it, then the rest (for the groups the order changes only the cost).
-        let group = len.div_ceil(CHUNKS).max(1);
-        let hot_step = self.hot[slot]
-            .checked_sub(self.tick)
-            .filter(|h| (1..=len).contains(h));
-        if let Some(h) = hot_step {
-            if !self.sweeps_clear(arm, h, h + 1, obstacles, dt) {
-                self.hot[slot] = self.tick + h;
-                return false;
-            }
         }
         let hot = hot_step.map(|h| 1 + (h - 1) / group * group);
         if let Some(a) = hot {
@@ -124,6 +124,25 @@ impl Gatekeeper {
             top += 2;
         }
         true
+    }
+
+    /// States `from + 1..=to` (state k + 1 after step k: `first`, then the trial's steps),
+    /// each from the one before; returns `to`.
+    fn integrate(&mut self, first: &[f64], from: usize, to: usize, dt: f64) -> usize {
+        let n = self.n;
+        self.write_rows(to.saturating_sub(1), dt);
+        for k in from..to {
+            let rates = if k == 0 {
+                first
+            } else {
+                &self.trial.rates[(k - 1) * n..k * n]
+            };
+            let (done, next) = self.states.split_at_mut((k + 1) * n);
+            for ((x, from), v) in next[..n].iter_mut().zip(&done[k * n..]).zip(rates) {
+                *x = from + v * dt;
+            }
+        }
+        to
     }
 
     /// Velocity, acceleration (from `first` on, and to rest), position and link-speed

@@ -136,6 +136,11 @@ pub(super) struct Gatekeeper {
     /// Whether the steps after `braking` are a rest-to-rest move of `append_move`, within
     /// the velocity, acceleration and position limits by construction.
     profiled: bool,
+    /// Rows of the trial written, while `profiled`: a move's rows are written as far as
+    /// they are checked (most moves tried fail early), from `offset` and the profile
+    /// `move_profile` of `profiles`.
+    move_written: usize,
+    move_profile: usize,
     /// Backups certified and steps certified over the stage's life (figures).
     pub certified: usize,
     /// Steps since the last planning search (it may run again after the interval).
@@ -181,6 +186,8 @@ impl Gatekeeper {
             worst: vec![0.0; n],
             braking: 0,
             profiled: false,
+            move_written: 0,
+            move_profile: 0,
             certified: 0,
             since_plan: usize::MAX,
             plans: 0,

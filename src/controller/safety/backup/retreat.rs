@@ -213,16 +213,30 @@ impl Gatekeeper {
         for i in 0..n {
             self.offset[i] = self.target[i] - self.stop[i];
         }
-        let profile = self.profiles.get(k);
-        for (j, phi) in profile.iter().enumerate() {
-            let row = (braking + j) * n;
-            for i in 0..n {
-                self.trial.rates[row + i] = self.offset[i] * phi / dt;
-            }
-        }
+        // Its rows are written as `certify` reaches them (`write_rows`).
+        self.move_profile = self.profiles.index(k);
+        self.move_written = braking;
         self.trial.len = braking + k;
         self.profiled = true;
         true
+    }
+
+    /// Writes the trial's rows up to `rows` (of a move appended by `append_move`:
+    /// row braking + j is offset·φ_j/dt); nothing if the trial is not such a move.
+    pub(super) fn write_rows(&mut self, rows: usize, dt: f64) {
+        if !self.profiled {
+            return;
+        }
+        let n = self.n;
+        let rows = rows.min(self.trial.len);
+        let phi = self.profiles.profile(self.move_profile);
+        for row in self.move_written..rows {
+            let p = phi[row - self.braking];
+            for i in 0..n {
+                self.trial.rates[row * n + i] = self.offset[i] * p / dt;
+            }
+        }
+        self.move_written = self.move_written.max(rows);
     }
 
     /// An upper bound on S(Φ) = `max_point_speed`(pose(stop + d·Φ), d) over Φ ∈ [0, 1],
@@ -305,8 +319,21 @@ impl Profiles {
     }
 
     /// φ_0..φ_{K−1} for `k` ≤ [`MAX_BACKUP_STEPS`](super::MAX_BACKUP_STEPS).
+    #[cfg(test)]
     pub(super) fn get(&mut self, k: usize) -> &[f64] {
-        let at = match self.slots.iter().position(|(len, _)| *len == k) {
+        let at = self.index(k);
+        self.profile(at)
+    }
+
+    /// The profile of slot `at` (valid until `index` fills that slot again).
+    pub(super) fn profile(&self, at: usize) -> &[f64] {
+        &self.slots[at].1
+    }
+
+    /// The slot holding the profile of `k` ≤ [`MAX_BACKUP_STEPS`](super::MAX_BACKUP_STEPS),
+    /// computed if no slot holds it.
+    pub(super) fn index(&mut self, k: usize) -> usize {
+        match self.slots.iter().position(|(len, _)| *len == k) {
             Some(at) => at,
             None => {
                 let at = self.next;
@@ -320,7 +347,6 @@ impl Profiles {
                 *len = k;
                 at
             }
-        };
-        &self.slots[at].1
+        }
     }
 }

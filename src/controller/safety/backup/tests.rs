@@ -36,6 +36,7 @@ proptest! {
         let cap = g.longest_backup(dt);
         prop_assume!(g.append_move(&arm, &[], &limits, dt, 0, cap));
         prop_assert!(g.profiled);
+        g.write_rows(g.trial.len, dt);
         let (len, v) = (g.trial.len, limits.velocity.as_ref().unwrap());
         let (p, a) = (limits.position.as_ref().unwrap(), limits.acceleration.as_ref().unwrap());
         let mut q = g.stop.clone();
