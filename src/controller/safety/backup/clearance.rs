@@ -34,14 +34,17 @@ impl Gatekeeper {
         // did: first the single step where this kind of backup last failed, integrated
         // only that far (a step whose own check fails is not certified, whatever a
         // coarser group's bound would say: stricter than the halving only where the two
-        // bounds disagree). Not for braking, whose end (where it stops) the retreats
-        // start from even when it fails.
+        // bounds disagree). Braking is integrated in full first: the retreats start from
+        // where it stops (the trial's end) even when it fails.
         let group = len.div_ceil(CHUNKS).max(1);
         let hot_step = self.hot[slot]
             .checked_sub(self.tick)
             .filter(|h| (1..=len).contains(h));
         let mut integrated = 0;
-        if let (Some(h), false) = (hot_step, slot == SLOT_BRAKING) {
+        if slot == SLOT_BRAKING {
+            integrated = self.integrate(first, integrated, len + 1, dt);
+        }
+        if let Some(h) = hot_step {
             integrated = self.integrate(first, integrated, h + 1, dt);
             if !self.sweeps_clear(arm, h, h + 1, obstacles, dt) {
                 self.hot[slot] = self.tick + h;
@@ -50,14 +53,6 @@ impl Gatekeeper {
         }
         // States: q, after `first`, after every trial step.
         self.integrate(first, integrated, len + 1, dt);
-        let end = (len + 1) * n;
-        self.trial.end.copy_from_slice(&self.states[end..end + n]);
-        if let (Some(h), true) = (hot_step, slot == SLOT_BRAKING) {
-            if !self.sweeps_clear(arm, h, h + 1, obstacles, dt) {
-                self.hot[slot] = self.tick + h;
-                return false;
-            }
-        }
         // The cheapest test first: where it rests.
         let until = self.until(dt);
         if !self.rests_clear(
@@ -127,10 +122,14 @@ impl Gatekeeper {
     }
 
     /// States `from + 1..=to` (state k + 1 after step k: `first`, then the trial's steps),
-    /// each from the one before; returns `to`.
+    /// each from the one before, states `0..=from` known; sets the trial's end once its
+    /// last state is known. Returns up to which state all are known, `max(from, to)`.
     fn integrate(&mut self, first: &[f64], from: usize, to: usize, dt: f64) -> usize {
         let n = self.n;
-        self.write_rows(to.saturating_sub(1), dt);
+        if to <= from {
+            return from;
+        }
+        self.write_rows(to - 1, dt);
         for k in from..to {
             let rates = if k == 0 {
                 first
@@ -141,6 +140,11 @@ impl Gatekeeper {
             for ((x, from), v) in next[..n].iter_mut().zip(&done[k * n..]).zip(rates) {
                 *x = from + v * dt;
             }
+        }
+        let len = self.trial.len;
+        if to == len + 1 {
+            let end = to * n;
+            self.trial.end.copy_from_slice(&self.states[end..end + n]);
         }
         to
     }

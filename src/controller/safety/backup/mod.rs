@@ -41,11 +41,14 @@ const FOLD: f64 = 3.0;
 const PUSH_STEP: f64 = 0.25;
 /// Forward kinematics a move's link-speed bound may take, at most.
 const PATH_SAMPLES: usize = 48;
+/// Retreats the short list tries after braking: to the committed backup's pose, folded,
+/// away from the paths (two), pushed along the clearance gradient (one per distance).
+const RETREATS: usize = PUSHES.len() + 4;
 /// The kinds of backup certified (their hot steps): braking, each retreat of the short
 /// list, a planned one, the rest of the committed one.
 const SLOT_BRAKING: usize = 0;
 const SLOT_RETREAT: usize = 1;
-const SLOT_PLANNED: usize = SLOT_RETREAT + PUSHES.len() + 4;
+const SLOT_PLANNED: usize = SLOT_RETREAT + RETREATS;
 const SLOT_COMMITTED: usize = SLOT_PLANNED + 1;
 const SLOTS: usize = SLOT_COMMITTED + 1;
 
@@ -182,7 +185,7 @@ impl Gatekeeper {
             stop: vec![0.0; n],
             first_pose: vec![0.0; n],
             offset: vec![0.0; n],
-            profiles: retreat::Profiles::new(PUSHES.len() + 4),
+            profiles: retreat::Profiles::new(RETREATS),
             worst: vec![0.0; n],
             braking: 0,
             profiled: false,
@@ -513,7 +516,7 @@ impl Gatekeeper {
         let braking = self.trial.len;
         self.braking = braking;
         self.stop.copy_from_slice(&self.trial.end);
-        let attempts = if full { PUSHES.len() + 4 } else { 1 };
+        let attempts = if full { RETREATS } else { 1 };
         for attempt in 0..attempts {
             let aimed = match attempt {
                 0 if self.has_committed => {
