@@ -10,6 +10,10 @@ use arm8r::{
 use criterion::{black_box, criterion_group, criterion_main, BenchmarkId, Criterion};
 use nalgebra::Vector2;
 
+#[path = "common/predictive_scene.rs"]
+mod predictive_scene;
+use predictive_scene::PredictiveRun;
+
 fn params(controller: &str, filter: bool) -> Params {
     let mut p = Params::new();
     p.set_many([
@@ -92,89 +96,24 @@ fn whole_run(c: &mut Criterion) {
     group.finish();
 }
 
-/// One step of the predictive safety filter (issue 15): the node's defaults
-/// (config/default.yaml: the URDF's acceleration limits, 1 m/s per point) with
-/// config/predictive.yaml (backups of up to 30 s, the planner at most once a second), predictions growing 0.02 m/s and a
-/// 0.01 m tracking margin, at the node's 100 Hz, its default controller (qp), 8 joints,
-/// against 3 and 64 discs coming at the arm at 0.2 m/s; once as config/predictive.yaml has
-/// it and once without the planning search (`safety_plan_interval` 0: the short list of
-/// retreats only). The pipeline steps along (each iteration one tick of a run), restarted every
-/// 300 ticks so the discs stay near.
+/// One step of the predictive safety filter (issue 15), in the scene of
+/// `common/predictive_scene.rs` (the node's defaults with config/predictive.yaml, 100 Hz,
+/// qp, 8 joints, 3 and 64 discs coming at the arm at 0.2 m/s): once as
+/// config/predictive.yaml has it and once without the planning search. The pipeline steps
+/// along (each iteration one tick of a run), restarted every 300 ticks so the discs stay
+/// near.
 fn predictive(c: &mut Criterion) {
     let mut group = c.benchmark_group("predictive");
     group.measurement_time(std::time::Duration::from_secs(4));
     let arm = ArmModel::default_arm();
-    let mut p = Params::from_yaml_str(arm8r::NODE_DEFAULT_YAML, "config/default.yaml").unwrap();
-    let root = env!("CARGO_MANIFEST_DIR");
-    p.merge_yaml_str(
-        &std::fs::read_to_string(format!("{root}/config/predictive.yaml")).unwrap(),
-        "config/predictive.yaml",
-    )
-    .unwrap();
-    p.set_many([
-        (
-            "safety_prediction_growth".to_string(),
-            ParamValue::Double(0.02),
-        ),
-        (
-            "safety_tracking_margin".to_string(),
-            ParamValue::Double(0.01),
-        ),
-    ])
-    .unwrap();
-    let planned = p.settings().clone();
-    // The same without the planning search: the short list of retreats only.
-    p.set_many([("safety_plan_interval".to_string(), ParamValue::Double(0.0))])
-        .unwrap();
-    let short_list = p.settings().clone();
-    let q0 = planned.initial_positions.clone();
-    let mut pose = arm8r::ArmPose::new(8);
-    arm8r::forward_kinematics(&arm, &q0, &mut pose);
+    let (planned, short_list) = predictive_scene::settings();
     for (name, s) in [
         ("qp_8_joints", &planned),
         ("qp_8_joints_no_planner", &short_list),
     ] {
         for k in [3usize, 64] {
-            let start: Vec<Obstacle> = (0..k)
-                .map(|i| {
-                    let p = pose.points[1 + i % 8];
-                    let a = i as f64 * 2.4;
-                    let dir = Vector2::new(a.cos(), a.sin());
-                    let c = p + dir * (0.8 + 0.05 * (i % 5) as f64);
-                    let mut o = Obstacle::disc(c.x, c.y, 0.05, 0.3);
-                    o.velocity = -dir * 0.2;
-                    o
-                })
-                .collect();
-            let mut pipeline = Pipeline::new(&arm, &s.pipeline).unwrap();
-            let mut q = q0.clone();
-            let mut obstacles = start.clone();
-            let mut qdot = vec![0.0; 8];
-            let mut tick = 0;
-            group.bench_function(BenchmarkId::new(name, k), |b| {
-                b.iter(|| {
-                    if tick % 300 == 0 {
-                        pipeline = Pipeline::new(&arm, &s.pipeline).unwrap();
-                        q.copy_from_slice(&q0);
-                        obstacles.clone_from(&start);
-                    }
-                    tick += 1;
-                    let input = ControlInput {
-                        q: &q,
-                        goal: s.goal,
-                        obstacles: &obstacles,
-                        dt: 0.01,
-                    };
-                    let r = pipeline.step(black_box(&input), black_box(&mut qdot));
-                    for (qi, v) in q.iter_mut().zip(&qdot) {
-                        *qi += v * 0.01;
-                    }
-                    for o in &mut obstacles {
-                        o.center += o.velocity * 0.01;
-                    }
-                    r
-                })
-            });
+            let mut run = PredictiveRun::new(&arm, s, k);
+            group.bench_function(BenchmarkId::new(name, k), |b| b.iter(|| run.tick()));
         }
     }
     group.finish();
