@@ -40,7 +40,12 @@ impl Gatekeeper {
         let hot_step = self.hot[slot]
             .checked_sub(self.tick)
             .filter(|h| (1..=len).contains(h));
-        let mut integrated = 0;
+        // A retreat shares braking's states, integrated by braking's `certify` just before.
+        let mut integrated = if slot == SLOT_BRAKING {
+            0
+        } else {
+            self.braked_states
+        };
         if slot == SLOT_BRAKING {
             integrated = self.integrate(first, integrated, len + 1, dt);
         }

@@ -144,6 +144,10 @@ pub(super) struct Gatekeeper {
     /// `move_profile` of `profiles`.
     move_written: usize,
     move_profile: usize,
+    /// While `find_backup` tries its retreats: the last of the states `0..=braked_states`
+    /// braking's `certify` integrated, which every retreat after it shares (q, the first
+    /// step, the braking steps); 0 otherwise.
+    braked_states: usize,
     /// Backups certified and steps certified over the stage's life (figures).
     pub certified: usize,
     /// Steps since the last planning search (it may run again after the interval).
@@ -191,6 +195,7 @@ impl Gatekeeper {
             profiled: false,
             move_written: 0,
             move_profile: 0,
+            braked_states: 0,
             certified: 0,
             since_plan: usize::MAX,
             plans: 0,
@@ -517,33 +522,48 @@ impl Gatekeeper {
         self.braking = braking;
         self.stop.copy_from_slice(&self.trial.end);
         let attempts = if full { RETREATS } else { 1 };
-        for attempt in 0..attempts {
-            let aimed = match attempt {
-                0 if self.has_committed => {
-                    self.target.copy_from_slice(&self.committed.end);
-                    true
-                }
-                0 => false,
-                1 => {
-                    // Folded where it stands: the base kept, every further link folded
-                    // back on the one before (the arm compact along its first link).
-                    self.target.copy_from_slice(&self.stop);
-                    for (j, v) in self.target.iter_mut().enumerate().skip(1) {
-                        *v = if j % 2 == 1 { FOLD } else { -FOLD };
-                    }
-                    true
-                }
-                2 | 3 => self.away_target(obstacles, attempt == 2),
-                k => self.push_target(arm, obstacles, PUSHES[k - 4]),
-            };
-            if aimed
-                && self.append_move(arm, obstacles, limits, dt, braking, cap)
-                && self.certify(arm, q, first, obstacles, limits, dt, SLOT_RETREAT + attempt)
-            {
-                return true;
+        self.braked_states = braking + 1;
+        let found = (0..attempts)
+            .any(|attempt| self.try_retreat(arm, q, first, obstacles, limits, dt, attempt));
+        self.braked_states = 0;
+        found
+    }
+
+    /// Retreat `attempt` of the short list after braking, certified.
+    #[allow(clippy::too_many_arguments)]
+    fn try_retreat(
+        &mut self,
+        arm: &ArmModel,
+        q: &[f64],
+        first: &[f64],
+        obstacles: &[Obstacle],
+        limits: &Limits,
+        dt: f64,
+        attempt: usize,
+    ) -> bool {
+        let braking = self.braking;
+        let cap = self.longest_backup(dt);
+        let aimed = match attempt {
+            0 if self.has_committed => {
+                self.target.copy_from_slice(&self.committed.end);
+                true
             }
-        }
-        false
+            0 => false,
+            1 => {
+                // Folded where it stands: the base kept, every further link folded
+                // back on the one before (the arm compact along its first link).
+                self.target.copy_from_slice(&self.stop);
+                for (j, v) in self.target.iter_mut().enumerate().skip(1) {
+                    *v = if j % 2 == 1 { FOLD } else { -FOLD };
+                }
+                true
+            }
+            2 | 3 => self.away_target(obstacles, attempt == 2),
+            k => self.push_target(arm, obstacles, PUSHES[k - 4]),
+        };
+        aimed
+            && self.append_move(arm, obstacles, limits, dt, braking, cap)
+            && self.certify(arm, q, first, obstacles, limits, dt, SLOT_RETREAT + attempt)
     }
 
     /// [`find_backup`](Self::find_backup) after the step held in `self.first`, lent out

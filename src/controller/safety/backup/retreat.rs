@@ -229,7 +229,9 @@ impl Gatekeeper {
         }
         let n = self.n;
         let rows = rows.min(self.trial.len);
-        let phi = self.profiles.profile(self.move_profile);
+        let phi = self
+            .profiles
+            .profile(self.move_profile, rows.saturating_sub(self.braking));
         for row in self.move_written..rows {
             let p = phi[row - self.braking];
             for i in 0..n {
@@ -297,11 +299,13 @@ impl Gatekeeper {
 
 /// The profiles φ_j = (2/K)·sin²(π(j + ½)/K) of the last few move lengths K: the same
 /// retreats are tried tick after tick, and their K changes seldom (a sine a step of every
-/// move otherwise).
+/// move otherwise). A profile is computed only as far as it is read: most moves tried fail
+/// early, and K often changes by one from one tick to the next.
 #[derive(Debug, Clone)]
 pub(super) struct Profiles {
-    /// (K, φ_0..φ_{K−1}) per slot, K = 0 for an empty one; each buffer holds
-    /// [`MAX_BACKUP_STEPS`](super::MAX_BACKUP_STEPS) values, allocated once.
+    /// (K, φ_0..φ_{m−1}) per slot, the first m ≤ K values computed, K = 0 for an empty
+    /// one; each buffer holds [`MAX_BACKUP_STEPS`](super::MAX_BACKUP_STEPS) values,
+    /// allocated once.
     slots: Vec<(usize, Vec<f64>)>,
     /// The slot written next when K is not cached (the oldest).
     next: usize,
@@ -322,16 +326,26 @@ impl Profiles {
     #[cfg(test)]
     pub(super) fn get(&mut self, k: usize) -> &[f64] {
         let at = self.index(k);
-        self.profile(at)
+        self.profile(at, k)
     }
 
-    /// The profile of slot `at` (valid until `index` fills that slot again).
-    pub(super) fn profile(&self, at: usize) -> &[f64] {
-        &self.slots[at].1
+    /// The first `m` values (at most K) of the profile of slot `at`, computed where they
+    /// are not yet (valid until `index` fills that slot again).
+    pub(super) fn profile(&mut self, at: usize, m: usize) -> &[f64] {
+        let (k, phi) = &mut self.slots[at];
+        let k = *k;
+        let m = m.min(k);
+        if phi.len() < m {
+            phi.extend((phi.len()..m).map(|j| {
+                let s = (std::f64::consts::PI * (j as f64 + 0.5) / k as f64).sin();
+                2.0 / k as f64 * s * s
+            }));
+        }
+        &phi[..m]
     }
 
-    /// The slot holding the profile of `k` ≤ [`MAX_BACKUP_STEPS`](super::MAX_BACKUP_STEPS),
-    /// computed if no slot holds it.
+    /// The slot that holds the profile of `k` ≤ [`MAX_BACKUP_STEPS`](super::MAX_BACKUP_STEPS),
+    /// claimed (nothing computed yet) if no slot holds it.
     pub(super) fn index(&mut self, k: usize) -> usize {
         match self.slots.iter().position(|(len, _)| *len == k) {
             Some(at) => at,
@@ -340,10 +354,6 @@ impl Profiles {
                 self.next = (self.next + 1) % self.slots.len();
                 let (len, phi) = &mut self.slots[at];
                 phi.clear();
-                phi.extend((0..k).map(|j| {
-                    let s = (std::f64::consts::PI * (j as f64 + 0.5) / k as f64).sin();
-                    2.0 / k as f64 * s * s
-                }));
                 *len = k;
                 at
             }
