@@ -14,8 +14,12 @@ use predictive_scene::{PredictiveRun, RUN_TICKS};
 
 fn main() {
     let mut args = std::env::args().skip(1);
-    let discs: usize = args.next().map_or(3, |s| s.parse().expect("DISCS: a count"));
-    let runs: usize = args.next().map_or(10, |s| s.parse().expect("RUNS: a count"));
+    let discs: usize = args
+        .next()
+        .map_or(3, |s| s.parse().expect("DISCS: a count"));
+    let runs: usize = args
+        .next()
+        .map_or(10, |s| s.parse().expect("RUNS: a count"));
     let with_planner = args.next().as_deref() == Some("planner");
     let arm = arm8r::ArmModel::default_arm();
     let (planned, short_list) = predictive_scene::settings();

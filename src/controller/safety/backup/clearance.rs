@@ -3,7 +3,7 @@
 
 use nalgebra::Vector2;
 
-use super::{Gatekeeper, CHUNKS, ROOM, SLOT_BRAKING, TOLERANCE};
+use super::{Gatekeeper, CHUNKS, ROOM, SLOT_BRAKING, SLOT_PLANNED, SLOT_RETREAT, TOLERANCE};
 use crate::arm::ArmModel;
 use crate::controller::motion::{max_point_speed, point_speed_bound};
 use crate::controller::stages::Limits;
@@ -40,12 +40,13 @@ impl Gatekeeper {
         let hot_step = self.hot[slot]
             .checked_sub(self.tick)
             .filter(|h| (1..=len).contains(h));
-        // A retreat shares braking's states, integrated by braking's `certify` just before.
-        let mut integrated = if slot == SLOT_BRAKING {
-            0
-        } else {
-            self.braked_states
-        };
+        // A retreat's move was appended only where its target rests clear, so its own
+        // resting test seldom fails: it is made last, and the states are integrated only
+        // as far as the groups checked reach (most retreats tried fail early). The other
+        // kinds make the cheapest test first: where they rest. A retreat shares braking's
+        // states, integrated by braking's `certify` just before.
+        let retreat = (SLOT_RETREAT..SLOT_PLANNED).contains(&slot);
+        let mut integrated = if retreat { self.braked_states } else { 0 };
         if slot == SLOT_BRAKING {
             integrated = self.integrate(first, integrated, len + 1, dt);
         }
@@ -56,41 +57,57 @@ impl Gatekeeper {
                 return false;
             }
         }
-        // States: q, after `first`, after every trial step.
-        self.integrate(first, integrated, len + 1, dt);
-        // The cheapest test first: where it rests.
-        let until = self.until(dt);
-        if !self.rests_clear(
-            arm,
-            false,
-            obstacles,
-            (len + 1) as f64 * dt,
-            until,
-            TOLERANCE,
-        ) || !self.within_limits(arm, first, limits, dt)
-        {
+        if !retreat && !self.rests_and_keeps_limits(arm, first, obstacles, limits, dt, integrated) {
             return false;
         }
         // The first step alone, exactly; then the trial in groups, the one that holds the
         // hot step first (for the groups the order changes only the cost).
+        integrated = self.integrate(first, integrated, 1, dt);
         if !self.sweeps_clear(arm, 0, 1, obstacles, dt) {
             return false;
         }
         let hot = hot_step.map(|h| 1 + (h - 1) / group * group);
         if let Some(a) = hot {
-            if !self.group_clear(arm, a, (a + group).min(len + 1), obstacles, dt, slot) {
+            let b = (a + group).min(len + 1);
+            integrated = self.integrate(first, integrated, b, dt);
+            if !self.group_clear(arm, a, b, obstacles, dt, slot) {
                 return false;
             }
         }
         let mut a = 1;
         while a <= len {
             let b = (a + group).min(len + 1);
+            integrated = self.integrate(first, integrated, b, dt);
             if Some(a) != hot && !self.group_clear(arm, a, b, obstacles, dt, slot) {
                 return false;
             }
             a = b;
         }
-        true
+        !retreat || self.rests_and_keeps_limits(arm, first, obstacles, limits, dt, integrated)
+    }
+
+    /// Whether the trial, its states integrated to its end (from state `integrated` on),
+    /// rests clear and keeps the limits.
+    fn rests_and_keeps_limits(
+        &mut self,
+        arm: &ArmModel,
+        first: &[f64],
+        obstacles: &[Obstacle],
+        limits: &Limits,
+        dt: f64,
+        integrated: usize,
+    ) -> bool {
+        let len = self.trial.len;
+        self.integrate(first, integrated, len + 1, dt);
+        let until = self.until(dt);
+        self.rests_clear(
+            arm,
+            false,
+            obstacles,
+            (len + 1) as f64 * dt,
+            until,
+            TOLERANCE,
+        ) && self.within_limits(arm, first, limits, dt)
     }
 
     /// Whether states a..b sweep clear: a group that is not is halved (the deviation
