@@ -258,22 +258,27 @@ impl Gatekeeper {
             c += self.rate[i];
             lipschitz += c * c * arm.link_lengths[i];
         }
-        // (Φ, S) sorted by Φ.
+        // (Φ, S) sorted by Φ, the bound of each interval between neighbours, the largest S.
+        let bound =
+            |(a, sa): (f64, f64), (b, sb): (f64, f64)| 0.5 * (sa + sb) + 0.5 * lipschitz * (b - a);
         let mut samples = [(0.0f64, 0.0f64); PATH_SAMPLES];
+        let mut bounds = [0.0f64; PATH_SAMPLES];
+        let mut top = 0.0f64;
         let mut len = 0;
         for m in 0..=4 {
             let phi = m as f64 / 4.0;
             samples[len] = (phi, self.unit_speed_at(arm, phi));
+            top = top.max(samples[len].1);
             len += 1;
         }
+        for w in 0..len - 1 {
+            bounds[w] = bound(samples[w], samples[w + 1]);
+        }
         loop {
-            let top = samples[..len].iter().fold(0.0f64, |a, s| a.max(s.1));
             let (mut worst, mut at) = (top, usize::MAX);
-            for w in 0..len - 1 {
-                let ((a, sa), (b, sb)) = (samples[w], samples[w + 1]);
-                let bound = 0.5 * (sa + sb) + 0.5 * lipschitz * (b - a);
-                if bound > worst {
-                    (worst, at) = (bound, w);
+            for (w, b) in bounds[..len - 1].iter().enumerate() {
+                if *b > worst {
+                    (worst, at) = (*b, w);
                 }
             }
             if at == usize::MAX || worst <= top * 1.01 || len == PATH_SAMPLES {
@@ -283,6 +288,10 @@ impl Gatekeeper {
             let mid = 0.5 * (samples[at].0 + samples[at + 1].0);
             samples.copy_within(at + 1..len, at + 2);
             samples[at + 1] = (mid, self.unit_speed_at(arm, mid));
+            top = top.max(samples[at + 1].1);
+            bounds.copy_within(at + 1..len - 1, at + 2);
+            bounds[at] = bound(samples[at], samples[at + 1]);
+            bounds[at + 1] = bound(samples[at + 1], samples[at + 2]);
             len += 1;
         }
     }
