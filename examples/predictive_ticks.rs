@@ -26,16 +26,18 @@ fn main() {
     let settings = if with_planner { &planned } else { &short_list };
     let mut run = PredictiveRun::new(&arm, settings, discs);
     let ticks = runs * RUN_TICKS;
-    let (mut accepted, mut safe) = (0usize, 0usize);
+    // Ticks per status (the bench's scene is a hard one: which statuses it measures).
+    let mut statuses = std::collections::BTreeMap::<String, usize>::new();
+    let mut safe = 0usize;
     let started = Instant::now();
     for _ in 0..ticks {
         let r = run.tick();
-        accepted += usize::from(r.status == arm8r::StatusCode::Ok);
+        *statuses.entry(format!("{:?}", r.status)).or_default() += 1;
         safe += usize::from(r.min_clearance > 0.0);
     }
     let us = started.elapsed().as_secs_f64() * 1e6 / ticks as f64;
     println!(
-        "discs {discs}, {ticks} ticks ({}): {us:.1} µs a tick; status OK in {accepted}, clearance > 0 in {safe}",
+        "discs {discs}, {ticks} ticks ({}): {us:.1} µs a tick; clearance > 0 in {safe}; statuses {statuses:?}",
         if with_planner { "with the planner" } else { "short list only" }
     );
 }
