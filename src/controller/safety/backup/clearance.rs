@@ -152,15 +152,23 @@ impl Gatekeeper {
             return from;
         }
         self.write_rows(to - 1, dt);
-        for k in from..to {
-            let rates = if k == 0 {
-                first
-            } else {
-                &self.trial.rates[(k - 1) * n..k * n]
-            };
-            let (done, next) = self.states.split_at_mut((k + 1) * n);
-            for ((x, from), v) in next[..n].iter_mut().zip(&done[k * n..]).zip(rates) {
-                *x = from + v * dt;
+        if from == 0 {
+            let (q, next) = self.states.split_at_mut(n);
+            for ((x, at), v) in next[..n].iter_mut().zip(&*q).zip(first) {
+                *x = at + v * dt;
+            }
+        }
+        // State k + 1 from state k and trial row k − 1, for k from max(from, 1).
+        let start = from.max(1);
+        if to > start {
+            let (done, next) = self.states.split_at_mut((start + 1) * n);
+            let mut prev: &[f64] = &done[start * n..];
+            let rows = self.trial.rates[(start - 1) * n..(to - 1) * n].chunks_exact(n);
+            for (x, rates) in next[..(to - start) * n].chunks_exact_mut(n).zip(rows) {
+                for ((x, at), v) in x.iter_mut().zip(prev).zip(rates) {
+                    *x = at + v * dt;
+                }
+                prev = x;
             }
         }
         let len = self.trial.len;
@@ -260,13 +268,13 @@ impl Gatekeeper {
             self.worst[i] = 0.0;
         }
         // Each joint's largest deviation from the chord, the states walked in memory order.
-        let start = &self.states[a * n..(a + 1) * n];
-        for s in a + 1..b {
-            let steps = (s - a) as f64;
-            let state = &self.states[s * n..(s + 1) * n];
-            for i in 0..n {
-                let chord = start[i] + self.rate[i] * steps * dt;
-                self.worst[i] = self.worst[i].max((state[i] - chord).abs());
+        let (start, inner) = self.states[a * n..b * n].split_at(n);
+        for (m, state) in inner.chunks_exact(n).enumerate() {
+            let steps = (m + 1) as f64;
+            let lanes = state.iter().zip(start).zip(&self.rate).zip(&mut self.worst);
+            for (((x, at), v), worst) in lanes {
+                let chord = at + v * steps * dt;
+                *worst = worst.max((x - chord).abs());
             }
         }
         let deviation: f64 = (0..n).map(|i| self.worst[i] * self.levers[i]).sum();
