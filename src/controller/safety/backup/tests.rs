@@ -1,5 +1,7 @@
 use proptest::prelude::*;
 
+use nalgebra::Vector2;
+
 use super::*;
 use crate::controller::motion::max_point_speed;
 use crate::kinematics::forward_kinematics;
@@ -65,12 +67,82 @@ proptest! {
     }
 }
 
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(160))]
+    /// A retreat is certified lazily (braking's states reused, its states integrated only
+    /// as far as the groups checked reach, its resting test last); the same trial
+    /// certified the eager way (every state integrated from q, the resting test first, as
+    /// a committed backup is) gets the same answer, and where it is certified the same
+    /// states, bit for bit. With and without a hot step, clear and in the way.
+    #[test]
+    fn a_retreat_certified_lazily_gets_the_eager_answer(
+        q in proptest::collection::vec(-1.5f64..1.5, 4),
+        first in proptest::collection::vec(-0.4f64..0.4, 4),
+        target in proptest::collection::vec(-2.5f64..2.5, 4),
+        discs in proptest::collection::vec(
+            (0.3f64..2.2, -3.2f64..3.2, 0.05f64..0.4, -3.2f64..3.2, 0.0f64..0.3), 1..4),
+        hot in proptest::option::of(1usize..400),
+    ) {
+        let arm = ArmModel::uniform(4, 0.5, 1.5).unwrap();
+        let limits = Limits {
+            velocity: Some(vec![1.5; 4]),
+            position: Some(vec![(-3.0, 3.0); 4]),
+            acceleration: Some(vec![0.8; 4]),
+            link_speed: Some(1.0),
+        };
+        let config = Prediction { horizon: 20.0, growth: 0.01, margin: 0.005, plan_interval: 0.0 };
+        let obstacles: Vec<Obstacle> = discs
+            .iter()
+            .map(|&(r, a, radius, heading, speed)| {
+                let mut o = Obstacle::disc(r * a.cos(), r * a.sin(), radius, radius);
+                o.velocity = Vector2::new(heading.cos(), heading.sin()) * speed;
+                o
+            })
+            .collect();
+        let dt = 0.05;
+        let mut g = Gatekeeper::new(&arm, config, obstacles.len());
+        g.tick = 1;
+        let cap = g.longest_backup(dt);
+        prop_assume!(g.brake(&first, &limits, dt, cap));
+        // As `find_backup` does: braking first (it integrates every braking state).
+        let braked = g.certify(&arm, &q, &first, &obstacles, &limits, dt, SLOT_BRAKING);
+        prop_assume!(!braked);
+        let braking = g.trial.len;
+        g.braking = braking;
+        g.stop.copy_from_slice(&g.trial.end);
+        g.braked_states = braking + 1;
+        g.target.copy_from_slice(&target);
+        prop_assume!(g.append_move(&arm, &obstacles, &limits, dt, braking, cap));
+        let len = g.trial.len;
+        let mut eager = g.clone();
+        eager.braked_states = 0;
+        if let Some(h) = hot {
+            g.hot[SLOT_RETREAT] = g.tick + h;
+            eager.hot[SLOT_COMMITTED] = eager.tick + h;
+        }
+        let lazy_ok = g.certify(&arm, &q, &first, &obstacles, &limits, dt, SLOT_RETREAT);
+        let eager_ok = eager.certify(&arm, &q, &first, &obstacles, &limits, dt, SLOT_COMMITTED);
+        prop_assert_eq!(lazy_ok, eager_ok);
+        if lazy_ok {
+            let n = 4;
+            let states = |g: &Gatekeeper| g.states[..(len + 2) * n].iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            prop_assert_eq!(states(&g), states(&eager));
+            prop_assert_eq!(&g.trial.end, &eager.trial.end);
+            prop_assert_eq!(&g.trial.rates[..len * n], &eager.trial.rates[..len * n]);
+        }
+    }
+}
+
 /// The cached profiles are the formula's, bit for bit, whatever was asked before them
-/// (more lengths than slots, some asked again after their slot was taken).
+/// (more lengths than slots, some asked again after their slot was taken, some read part
+/// of the way before).
 #[test]
 fn a_cached_move_profile_is_the_formulas() {
     let mut profiles = retreat::Profiles::new(3);
     for k in [2usize, 7, 2, 40, 7, 1000, 3, 40, 2, 6144] {
+        // Read part of the way first (a move that fails early), then in full.
+        let at = profiles.index(k);
+        assert_eq!(profiles.profile(at, k / 3).len(), k / 3);
         let phi = profiles.get(k).to_vec();
         assert_eq!(phi.len(), k);
         for (j, p) in phi.iter().enumerate() {
