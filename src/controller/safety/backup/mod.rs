@@ -522,48 +522,38 @@ impl Gatekeeper {
         self.braking = braking;
         self.stop.copy_from_slice(&self.trial.end);
         let attempts = if full { RETREATS } else { 1 };
+        // Every retreat shares braking's states (q, the first step, the braking steps).
         self.braked_states = braking + 1;
-        let found = (0..attempts)
-            .any(|attempt| self.try_retreat(arm, q, first, obstacles, limits, dt, attempt));
+        let mut found = false;
+        for attempt in 0..attempts {
+            let aimed = match attempt {
+                0 if self.has_committed => {
+                    self.target.copy_from_slice(&self.committed.end);
+                    true
+                }
+                0 => false,
+                1 => {
+                    // Folded where it stands: the base kept, every further link folded
+                    // back on the one before (the arm compact along its first link).
+                    self.target.copy_from_slice(&self.stop);
+                    for (j, v) in self.target.iter_mut().enumerate().skip(1) {
+                        *v = if j % 2 == 1 { FOLD } else { -FOLD };
+                    }
+                    true
+                }
+                2 | 3 => self.away_target(obstacles, attempt == 2),
+                k => self.push_target(arm, obstacles, PUSHES[k - 4]),
+            };
+            if aimed
+                && self.append_move(arm, obstacles, limits, dt, braking, cap)
+                && self.certify(arm, q, first, obstacles, limits, dt, SLOT_RETREAT + attempt)
+            {
+                found = true;
+                break;
+            }
+        }
         self.braked_states = 0;
         found
-    }
-
-    /// Retreat `attempt` of the short list after braking, certified.
-    #[allow(clippy::too_many_arguments)]
-    fn try_retreat(
-        &mut self,
-        arm: &ArmModel,
-        q: &[f64],
-        first: &[f64],
-        obstacles: &[Obstacle],
-        limits: &Limits,
-        dt: f64,
-        attempt: usize,
-    ) -> bool {
-        let braking = self.braking;
-        let cap = self.longest_backup(dt);
-        let aimed = match attempt {
-            0 if self.has_committed => {
-                self.target.copy_from_slice(&self.committed.end);
-                true
-            }
-            0 => false,
-            1 => {
-                // Folded where it stands: the base kept, every further link folded
-                // back on the one before (the arm compact along its first link).
-                self.target.copy_from_slice(&self.stop);
-                for (j, v) in self.target.iter_mut().enumerate().skip(1) {
-                    *v = if j % 2 == 1 { FOLD } else { -FOLD };
-                }
-                true
-            }
-            2 | 3 => self.away_target(obstacles, attempt == 2),
-            k => self.push_target(arm, obstacles, PUSHES[k - 4]),
-        };
-        aimed
-            && self.append_move(arm, obstacles, limits, dt, braking, cap)
-            && self.certify(arm, q, first, obstacles, limits, dt, SLOT_RETREAT + attempt)
     }
 
     /// [`find_backup`](Self::find_backup) after the step held in `self.first`, lent out
