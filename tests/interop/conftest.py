@@ -16,6 +16,7 @@ with SIGINT and asserts that it exits 0 within a second.
 """
 
 import fcntl
+import itertools
 import json
 import math
 import os
@@ -115,14 +116,18 @@ def params_yaml(params):
 class NodeProcess:
     """The real arm8r binary with its own domain id and loopback-only DDS."""
 
+    # Files are named per instance: two nodes on one domain may share a work directory.
+    _instances = itertools.count()
+
     def __init__(self, binary, domain, workdir, params=None, args=None):
         self.domain = domain
-        self.stderr_path = Path(workdir) / f"arm8r-{domain}.stderr"
+        tag = f"{domain}-{next(NodeProcess._instances)}"
+        self.stderr_path = Path(workdir) / f"arm8r-{tag}.stderr"
         cmd = [str(binary)]
         if args is not None:
             cmd += args
         elif params is not None:
-            pfile = Path(workdir) / f"params-{domain}.yaml"
+            pfile = Path(workdir) / f"params-{tag}.yaml"
             pfile.write_text(params_yaml(params))
             cmd += ["node", "--params-file", str(pfile)]
         env = dict(os.environ)

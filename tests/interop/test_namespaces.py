@@ -27,19 +27,20 @@ def two_arms(arm8r_bin, tmp_path_factory):
         f"    initial_positions: {q0}\n    goal: [{tool[0]!r}, {tool[1]!r}]\n"
         "    tprr:\n      vmax: 1.0\n      eps_p: 0.01\n      lambda_p: 20.0\n"
     )
-    nodes = {}
-    for ns in ("left", "right"):
-        (work / ns).mkdir()  # one stderr file each (NodeProcess names it by domain)
-        nodes[ns] = NodeProcess(arm8r_bin, lease.id, work / ns,
-                                args=["node", "--params-file", str(params), "--ros-args", "-r", f"__ns:=/{ns}"])
-    # The rclpy side joins once both participants exist: when Fast DDS is already on the
-    # domain as two RustDDS participants start together, one of them can stay unmatched
-    # for minutes (docs/dds-limits.md, "Two nodes starting beside a running peer").
-    for ns, n in nodes.items():
-        err = n.wait_log(f"node /{ns}/arm8r up", timeout=30)
-        assert f"node /{ns}/arm8r up" in err and n.alive(), err[-2000:]
-    ros = Ros(lease.id, name="ns_probe")
+    nodes = {
+        ns: NodeProcess(arm8r_bin, lease.id, work,
+                        args=["node", "--params-file", str(params), "--ros-args", "-r", f"__ns:=/{ns}"])
+        for ns in ("left", "right")
+    }
+    ros = None
     try:
+        # The rclpy side joins once both participants exist: when Fast DDS is already on
+        # the domain as two RustDDS participants start together, one of them can stay
+        # unmatched for good (docs/dds-limits.md, "Two nodes starting beside a running peer").
+        for ns, n in nodes.items():
+            err = n.wait_log(f"node /{ns}/arm8r up", timeout=30)
+            assert f"node /{ns}/arm8r up" in err and n.alive(), err[-2000:]
+        ros = Ros(lease.id, name="ns_probe")
         for ns, n in nodes.items():
             desc = ros.subscribe(String, f"/{ns}/robot_description", a8.latched_qos())
             ros.wait_until(lambda: desc.items or not n.alive(), 15, f"/{ns}/robot_description")
@@ -47,7 +48,8 @@ def two_arms(arm8r_bin, tmp_path_factory):
         yield ros, nodes, arm
     finally:
         # Also when start-up fails: a node left running would join the next test's domain.
-        ros.close()
+        if ros is not None:
+            ros.close()
         codes = {ns: n.stop()[0] for ns, n in nodes.items()}
         lease.release()
     for ns, rc in codes.items():

@@ -56,8 +56,7 @@ def main():
             time.sleep(args.peer_first)
         nodes = {}
         for ns in args.namespaces:
-            (work / f"{run}-{ns}").mkdir()
-            nodes[ns] = NodeProcess(Path(args.binary), lease.id, work / f"{run}-{ns}",
+            nodes[ns] = NodeProcess(Path(args.binary), lease.id, work,
                                     args=["node", "--params-file", str(params),
                                           "--ros-args", "-r", f"__ns:=/{ns}"])
             time.sleep(args.stagger)
