@@ -23,6 +23,7 @@ use crate::kinematics::ArmPose;
 use crate::swept::SweptClearance;
 
 mod clearance;
+mod path_speed;
 mod retreat;
 
 /// Longest backup the buffers hold [steps] (a longer `horizon/dt` is cut to it).
@@ -39,7 +40,7 @@ const FOLD: f64 = 3.0;
 /// The retreat follows the gradient in steps of at most this [rad], each from the pose the
 /// last one reached.
 const PUSH_STEP: f64 = 0.25;
-/// Forward kinematics a move's link-speed bound may take, at most.
+/// Samples a move's link-speed bound may take, at most.
 const PATH_SAMPLES: usize = 48;
 /// Retreats the short list tries after braking: to the committed backup's pose, folded,
 /// away from the paths (two), pushed along the clearance gradient (one per distance).
@@ -126,12 +127,12 @@ pub(super) struct Gatekeeper {
     target: Vec<f64>,
     /// Where the braking of the current trial stops.
     stop: Vec<f64>,
-    /// Scratch joint positions.
-    first_pose: Vec<f64>,
     /// A move's joint offsets, target − stop [rad].
     offset: Vec<f64>,
     /// The move profiles of the last few lengths.
     profiles: retreat::Profiles,
+    /// The buffers of a move's link-speed bound.
+    path_speed: path_speed::PathSpeed,
     /// Each joint's largest deviation from a group's chord [rad].
     worst: Vec<f64>,
     /// Steps of the current trial that brake (the rest is a move checked when written).
@@ -187,9 +188,9 @@ impl Gatekeeper {
             first: vec![0.0; n],
             target: vec![0.0; n],
             stop: vec![0.0; n],
-            first_pose: vec![0.0; n],
             offset: vec![0.0; n],
             profiles: retreat::Profiles::new(RETREATS),
+            path_speed: path_speed::PathSpeed::new(n),
             worst: vec![0.0; n],
             braking: 0,
             profiled: false,

@@ -4,9 +4,8 @@
 use nalgebra::Vector2;
 
 use super::clearance::closest_between;
-use super::{Gatekeeper, FOLD, PATH_SAMPLES, PUSH_STEP, TOLERANCE};
+use super::{Gatekeeper, FOLD, PUSH_STEP, TOLERANCE};
 use crate::arm::ArmModel;
-use crate::controller::motion::max_point_speed;
 use crate::controller::stages::Limits;
 use crate::geometry::Obstacle;
 use crate::kinematics::forward_kinematics;
@@ -243,66 +242,13 @@ impl Gatekeeper {
 
     /// An upper bound on S(Φ) = `max_point_speed`(pose(stop + d·Φ), d) over Φ ∈ [0, 1],
     /// d = target − stop: the fastest point's speed per unit of profile rate anywhere on
-    /// the straight joint-space path of the move. S is Lipschitz in Φ with constant
-    /// C = Σ_k c_k²·L_k (link k turns at c_k = Σ_{i≤k} d_i per unit of Φ, and its term in a
-    /// point's velocity, c_k·L_k·u_k⊥, changes at c_k²·L_k), so between samples a and b it is
-    /// at most (S_a + S_b)/2 + C·(b − a)/2. The interval with the largest such bound is
-    /// halved until its bound is within 1 % of the largest sample (at most
-    /// [`PATH_SAMPLES`] forward kinematics instead of one per step of the move).
+    /// the straight joint-space path of the move ([`PathSpeed::bound`](super::path_speed::PathSpeed::bound)).
     fn path_speed_bound(&mut self, arm: &ArmModel) -> f64 {
-        let n = self.n;
-        let mut c = 0.0;
-        let mut lipschitz = 0.0;
-        for i in 0..n {
-            self.rate[i] = self.target[i] - self.stop[i];
-            c += self.rate[i];
-            lipschitz += c * c * arm.link_lengths[i];
-        }
-        // (Φ, S) sorted by Φ, the bound of each interval between neighbours, the largest S.
-        let bound =
-            |(a, sa): (f64, f64), (b, sb): (f64, f64)| 0.5 * (sa + sb) + 0.5 * lipschitz * (b - a);
-        let mut samples = [(0.0f64, 0.0f64); PATH_SAMPLES];
-        let mut bounds = [0.0f64; PATH_SAMPLES];
-        let mut top = 0.0f64;
-        let mut len = 0;
-        for m in 0..=4 {
-            let phi = m as f64 / 4.0;
-            samples[len] = (phi, self.unit_speed_at(arm, phi));
-            top = top.max(samples[len].1);
-            len += 1;
-        }
-        for w in 0..len - 1 {
-            bounds[w] = bound(samples[w], samples[w + 1]);
-        }
-        loop {
-            let (mut worst, mut at) = (top, usize::MAX);
-            for (w, b) in bounds[..len - 1].iter().enumerate() {
-                if *b > worst {
-                    (worst, at) = (*b, w);
-                }
-            }
-            if at == usize::MAX || worst <= top * 1.01 || len == PATH_SAMPLES {
-                // Rounding of the samples' arithmetic (relative 1e-15) is within the 1e-9.
-                return worst * (1.0 + 1e-9);
-            }
-            let mid = 0.5 * (samples[at].0 + samples[at + 1].0);
-            samples.copy_within(at + 1..len, at + 2);
-            samples[at + 1] = (mid, self.unit_speed_at(arm, mid));
-            top = top.max(samples[at + 1].1);
-            bounds.copy_within(at + 1..len - 1, at + 2);
-            bounds[at] = bound(samples[at], samples[at + 1]);
-            bounds[at + 1] = bound(samples[at + 1], samples[at + 2]);
-            len += 1;
-        }
-    }
-
-    /// S(Φ) of [`path_speed_bound`](Self::path_speed_bound), with d in `self.rate`.
-    fn unit_speed_at(&mut self, arm: &ArmModel, phi: f64) -> f64 {
         for i in 0..self.n {
-            self.first_pose[i] = self.stop[i] + self.rate[i] * phi;
+            self.rate[i] = self.target[i] - self.stop[i];
         }
-        forward_kinematics(arm, &self.first_pose, &mut self.pose);
-        max_point_speed(&self.pose, &self.rate)
+        self.path_speed
+            .bound(&arm.link_lengths, &self.stop, &self.rate)
     }
 }
 
