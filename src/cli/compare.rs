@@ -12,6 +12,10 @@ pub struct CompareArgs {
     /// Number of random scenes.
     #[arg(long, default_value_t = 1000)]
     scenes: usize,
+    /// Index of the first scene: scenes K..K+scenes run (a long comparison in slices;
+    /// records carry the scene's index, so joined slices are the whole run's).
+    #[arg(long, value_name = "K", default_value_t = 0)]
+    first_scene: u64,
     /// Seed of the scene generator (scene i depends only on the seed and i).
     #[arg(long, default_value_t = 1)]
     seed: u64,
@@ -49,6 +53,7 @@ pub struct CompareArgs {
 pub fn run(a: CompareArgs) -> Result<(), Error> {
     let opts = CompareOptions {
         scenes: a.scenes,
+        first_scene: a.first_scene,
         seed: a.seed,
         controllers: a
             .controllers

@@ -109,6 +109,9 @@ impl FromStr for FilterChoice {
 pub struct CompareOptions {
     /// Number of scenes.
     pub scenes: usize,
+    /// Index of the first scene: scenes `first_scene..first_scene + scenes` run, so a long
+    /// comparison can run in slices whose records, joined, are the whole run's.
+    pub first_scene: u64,
     /// Seed of the scene generator.
     pub seed: u64,
     /// The controllers, in the order reported.
@@ -131,6 +134,7 @@ impl Default for CompareOptions {
     fn default() -> Self {
         Self {
             scenes: 1000,
+            first_scene: 0,
             seed: 1,
             controllers: ControllerKind::ALL.to_vec(),
             obstacles: 1,
@@ -345,7 +349,14 @@ pub fn compare(
     let limits = witness_limits(&arm, settings[0])?;
     let margin = settings[0].pipeline.position_limit_margin.unwrap_or(0.0);
     let started = std::time::Instant::now();
-    let per_scene: Vec<(Avoidability, Vec<SimSummary>)> = (0..opts.scenes as u64)
+    let first = opts.first_scene;
+    let last = first.checked_add(opts.scenes as u64).ok_or_else(|| {
+        Error::input(
+            "--first-scene",
+            format!("{first} + {} scenes is past the last index", opts.scenes),
+        )
+    })?;
+    let per_scene: Vec<(Avoidability, Vec<SimSummary>)> = (first..last)
         .into_par_iter()
         .map(|i| {
             let mut scene = generate_scene(&arm, opts.seed, i, &scene_opts);
@@ -378,7 +389,11 @@ pub fn compare(
         scenes.add(avoidable);
         for (v, summary) in summaries.into_iter().enumerate() {
             records.push(RunRecord::new(
-                opts.seed, i as u64, filters[v], avoidable, &summary,
+                opts.seed,
+                first + i as u64,
+                filters[v],
+                avoidable,
+                &summary,
             ));
             runs.push(summary);
         }

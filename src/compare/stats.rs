@@ -392,8 +392,12 @@ impl CompareReport {
         );
         let _ = writeln!(
             out,
-            "{} scenes × {} runs each, {} obstacle(s){}{}, seed {}, link radius {} m, safety filter {}, {}: {:.2} s wall",
+            "{} scenes{} × {} runs each, {} obstacle(s){}{}, seed {}, link radius {} m, safety filter {}, {}: {:.2} s wall",
             o.scenes,
+            match (o.first_scene, o.scenes) {
+                (0, _) | (_, 0) => String::new(),
+                (first, n) => format!(" (indices {first}–{})", first + n as u64 - 1),
+            },
             self.controllers.len(),
             o.obstacles,
             if o.moving { ", moving" } else { "" },

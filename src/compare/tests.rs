@@ -149,6 +149,32 @@ fn a_record_is_reproduced_by_rerunning_its_scene_alone() {
 }
 
 #[test]
+fn a_slice_of_scenes_gives_the_records_of_the_whole_run() {
+    let whole = compare(&small(3, true), &|| {}).unwrap();
+    let slice = CompareOptions {
+        first_scene: 1,
+        ..small(2, true)
+    };
+    let sliced = compare(&slice, &|| {}).unwrap();
+    assert_eq!(sliced.records.len(), 2 * 4);
+    assert_eq!(sliced.records[0].scene, 1);
+    // Every field of every record, the scene index included.
+    let json = |r: &[RunRecord]| serde_json::to_value(r).unwrap();
+    assert_eq!(json(&sliced.records), json(&whole.records[4..]));
+    assert!(
+        sliced.table().contains("2 scenes (indices 1–2)"),
+        "{}",
+        sliced.table()
+    );
+    let past = CompareOptions {
+        first_scene: u64::MAX,
+        ..small(2, false)
+    };
+    let e = compare(&past, &|| {}).unwrap_err().to_string();
+    assert!(e.contains("--first-scene"), "{e}");
+}
+
+#[test]
 fn the_filter_choice_sets_the_safety_filter_or_names_it() {
     let opts = CompareOptions {
         scenes: 2,
