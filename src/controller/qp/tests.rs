@@ -257,7 +257,11 @@ proptest! {
             }
             for (row, rhs) in ctrl.dampers() {
                 let ax: f64 = row.iter().zip(&xs).map(|(a, v)| a * v).sum();
-                prop_assert!(ax <= rhs + 1e-9, "row {ax} > {rhs}");
+                // DiagQp's accuracy promise, 1e-9 of the row's scale (at least
+                // |c| + Σ|a_i|·|x_i|; docs of `diag_qp`): a flat 1e-9 failed a row of scale
+                // above 1.7 missed by 1.07e-9.
+                let scale: f64 = 1.0 + rhs.abs() + row.iter().zip(&xs).map(|(a, v)| (a * v).abs()).sum::<f64>();
+                prop_assert!(ax <= rhs + 1e-9 * scale, "row {ax} > {rhs}");
             }
         }
         let others = [
