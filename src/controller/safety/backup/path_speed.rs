@@ -185,6 +185,25 @@ mod tests {
     use crate::controller::motion::max_point_speed;
     use crate::kinematics::{forward_kinematics, ArmPose};
 
+    /// The arm of `links` (length, stop angle, offset each) and its move: stop, d.
+    fn straight_path(links: &[(f64, f64, f64)]) -> (ArmModel, Vec<f64>, Vec<f64>) {
+        let arm = ArmModel::new(
+            links.iter().map(|l| l.0).collect(),
+            vec![JointLimits::default(); links.len()],
+        )
+        .unwrap();
+        let stop = links.iter().map(|l| l.1).collect();
+        let d = links.iter().map(|l| l.2).collect();
+        (arm, stop, d)
+    }
+
+    /// S(Φ) the slow way: forward kinematics of stop + d·Φ, the fastest point moving at d.
+    fn speed_at(arm: &ArmModel, stop: &[f64], d: &[f64], phi: f64, pose: &mut ArmPose) -> f64 {
+        let q: Vec<f64> = stop.iter().zip(d).map(|(s, d)| s + d * phi).collect();
+        forward_kinematics(arm, &q, pose);
+        max_point_speed(pose, d)
+    }
+
     proptest! {
         /// The bound is never below the fastest point's speed found the slow way (forward
         /// kinematics of 2,001 poses along the path), and, where the refinement reached
@@ -193,23 +212,13 @@ mod tests {
         fn the_bound_holds_the_densely_sampled_speed(
             links in proptest::collection::vec((0.1f64..1.5, -3.0f64..3.0, -4.0f64..4.0), 2..12),
         ) {
-            let n = links.len();
-            let arm = ArmModel::new(
-                links.iter().map(|l| l.0).collect(),
-                vec![JointLimits::default(); n],
-            )
-            .unwrap();
-            let stop: Vec<f64> = links.iter().map(|l| l.1).collect();
-            let d: Vec<f64> = links.iter().map(|l| l.2).collect();
+            let (arm, stop, d) = straight_path(&links);
+            let n = d.len();
             let bound = PathSpeed::new(n).bound(&arm.link_lengths, &stop, &d);
             let mut pose = ArmPose::new(n);
-            let mut most: f64 = 0.0;
-            for m in 0..=2000 {
-                let phi = m as f64 / 2000.0;
-                let q: Vec<f64> = stop.iter().zip(&d).map(|(s, d)| s + d * phi).collect();
-                forward_kinematics(&arm, &q, &mut pose);
-                most = most.max(max_point_speed(&pose, &d));
-            }
+            let most = (0..=2000)
+                .map(|m| speed_at(&arm, &stop, &d, m as f64 / 2000.0, &mut pose))
+                .fold(0.0f64, f64::max);
             prop_assert!(most <= bound, "sampled {most} above the bound {bound}");
             // Between dense samples S can peak above them by at most C·h/2 (h = 1/2000).
             let lipschitz: f64 = (0..n)
@@ -231,14 +240,8 @@ mod tests {
             h in 0.05f64..2.0,
             sign in prop::sample::select(vec![1.0, -1.0]),
         ) {
-            let n = links.len();
-            let arm = ArmModel::new(
-                links.iter().map(|l| l.0).collect(),
-                vec![JointLimits::default(); n],
-            )
-            .unwrap();
-            let stop: Vec<f64> = links.iter().map(|l| l.1).collect();
-            let d: Vec<f64> = links.iter().map(|l| l.2).collect();
+            let (arm, stop, d) = straight_path(&links);
+            let n = d.len();
             let mut path = PathSpeed::new(n);
             // The first sample (Φ = 0) is taken by `bound`; its side is judged here.
             path.bound(&arm.link_lengths, &stop, &d);
@@ -246,9 +249,7 @@ mod tests {
             let mut pose = ArmPose::new(n);
             for m in 0..=200 {
                 let phi = sign * 0.5 * h * m as f64 / 200.0;
-                let q: Vec<f64> = stop.iter().zip(&d).map(|(s, d)| s + d * phi).collect();
-                forward_kinematics(&arm, &q, &mut pose);
-                let speed = max_point_speed(&pose, &d);
+                let speed = speed_at(&arm, &stop, &d, phi, &mut pose);
                 prop_assert!(speed <= side * (1.0 + 1e-12), "at {phi}: {speed} > {side}");
             }
         }
